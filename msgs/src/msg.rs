@@ -1,0 +1,44 @@
+//! asv_msgs: the two custom messages of the stack (no standard type fits them).
+
+use crate::geometry_msgs::{POINT, Point};
+use crate::message::ros_message;
+use crate::std_msgs::{HEADER, Header};
+use serde::{Deserialize, Serialize};
+
+/// `asv_msgs/msg/Observation`: one point-sensor reading (see `msg/Observation.msg`).
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq, Default)]
+pub struct Observation {
+    pub header: Header,
+    pub sequence: u64,
+    pub position: Point,
+    pub value: f32,
+    pub noise_std: f32,
+}
+
+/// `asv_msgs/msg/MissionStatus`: progress of a mission (see `msg/MissionStatus.msg`).
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq, Default)]
+pub struct MissionStatus {
+    pub header: Header,
+    pub step: u32,
+    pub distance_travelled_m: f64,
+    pub budget_left_m: f64,
+    pub active_planner: String,
+    pub active_model: String,
+    pub observation_count: u64,
+    pub finished: bool,
+}
+
+ros_message!(
+    Observation,
+    OBSERVATION,
+    "asv_msgs",
+    "../msg/Observation.msg",
+    [HEADER, POINT]
+);
+ros_message!(
+    MissionStatus,
+    MISSION_STATUS,
+    "asv_msgs",
+    "../msg/MissionStatus.msg",
+    [HEADER]
+);

@@ -1,0 +1,163 @@
+//! The one topic table of the system: every topic's name, message type and QoS, typed so that a
+//! publisher and its subscribers cannot disagree.
+
+use crate::geometry_msgs::PoseStamped;
+use crate::grid_map_msgs::GridMap;
+use crate::message::{RosMessage, TypeInfo};
+use crate::msg::{MissionStatus, Observation};
+use crate::nav_msgs::{Odometry, Path};
+use crate::rosgraph_msgs::Clock;
+use std::marker::PhantomData;
+
+/// DDS reliability.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reliability {
+    /// Lost samples are resent (observations, waypoints, status).
+    Reliable,
+    /// Newest wins, nothing is resent.
+    BestEffort,
+}
+
+/// DDS durability.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Durability {
+    /// Only subscribers present at publication time get a sample.
+    Volatile,
+    /// The publisher keeps its last `depth` samples for subscribers that join later.
+    TransientLocal,
+}
+
+/// QoS profile of a topic, in the terms of `ros2 topic info --verbose`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Qos {
+    pub reliability: Reliability,
+    pub durability: Durability,
+    /// History depth (KEEP_LAST).
+    pub depth: u32,
+}
+
+impl Qos {
+    /// Reliable, volatile, keep last `depth`: a stream where every sample matters.
+    pub const fn reliable(depth: u32) -> Self {
+        Qos {
+            reliability: Reliability::Reliable,
+            durability: Durability::Volatile,
+            depth,
+        }
+    }
+
+    /// Reliable and transient-local with depth 1: the latest state, delivered to late joiners.
+    pub const fn latched() -> Self {
+        Qos {
+            reliability: Reliability::Reliable,
+            durability: Durability::TransientLocal,
+            depth: 1,
+        }
+    }
+}
+
+/// A topic of message type `M`. `name` is relative: the runtime puts it under the namespace
+/// (default `/asv`), except absolute names such as `/clock`.
+#[derive(Debug)]
+pub struct Topic<M> {
+    pub name: &'static str,
+    pub qos: Qos,
+    _message: PhantomData<fn() -> M>,
+}
+
+impl<M> Clone for Topic<M> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<M> Copy for Topic<M> {}
+
+impl<M: RosMessage> Topic<M> {
+    const fn new(name: &'static str, qos: Qos) -> Self {
+        Topic {
+            name,
+            qos,
+            _message: PhantomData,
+        }
+    }
+
+    /// The untyped row of this topic in [`TOPICS`].
+    pub fn info(&self) -> TopicInfo {
+        TopicInfo {
+            name: self.name,
+            message: M::INFO,
+            qos: self.qos,
+        }
+    }
+}
+
+/// One row of the topic table with the message type erased (for recorders and introspection).
+#[derive(Debug, Clone, Copy)]
+pub struct TopicInfo {
+    pub name: &'static str,
+    pub message: &'static TypeInfo,
+    pub qos: Qos,
+}
+
+/// Sim time, published by `sensor_sim` (absolute name, as ROS 2 expects it).
+pub const CLOCK: Topic<Clock> = Topic::new("/clock", Qos::reliable(1));
+/// Every sensor reading, one per cell crossed, in sequence order (`sensor_sim` -> `field_estimator`).
+pub const OBSERVATIONS: Topic<Observation> = Topic::new("observations", Qos::reliable(1000));
+/// The scenario's true field, published once (`sensor_sim`; layer `ground_truth`).
+pub const GROUND_TRUTH: Topic<GridMap> = Topic::new("ground_truth", Qos::latched());
+/// The latest estimate: layers `mean`, `epistemic`, `aleatoric` (`field_estimator` -> `planner`).
+pub const MAP: Topic<GridMap> = Topic::new("map", Qos::latched());
+/// The vessel's pose and velocity (`waypoint_follower` -> `sensor_sim`, `planner`).
+pub const ODOMETRY: Topic<Odometry> = Topic::new("odom", Qos::reliable(10));
+/// The next cell to go to (`planner` -> `waypoint_follower`).
+pub const WAYPOINT: Topic<PoseStamped> = Topic::new("waypoint", Qos::reliable(10));
+/// The planner's whole candidate trajectory, of which only the first step is executed.
+pub const PLAN: Topic<Path> = Topic::new("plan", Qos::reliable(10));
+/// Mission progress after each decision (`planner`).
+pub const STATUS: Topic<MissionStatus> = Topic::new("status", Qos::reliable(10));
+
+/// Every topic of the system.
+pub fn all() -> [TopicInfo; 8] {
+    [
+        CLOCK.info(),
+        OBSERVATIONS.info(),
+        GROUND_TRUTH.info(),
+        MAP.info(),
+        ODOMETRY.info(),
+        WAYPOINT.info(),
+        PLAN.info(),
+        STATUS.info(),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_are_unique_and_ros_valid() {
+        let topics = all();
+        for (i, t) in topics.iter().enumerate() {
+            assert!(
+                topics[i + 1..].iter().all(|o| o.name != t.name),
+                "{}",
+                t.name
+            );
+            let bare = t.name.trim_start_matches('/');
+            assert!(!bare.is_empty() && !bare.starts_with(|c: char| c.is_ascii_digit()));
+            assert!(
+                bare.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '/'),
+                "{}",
+                t.name
+            );
+        }
+    }
+
+    #[test]
+    fn late_joiners_get_the_ground_truth_and_the_latest_map() {
+        assert_eq!(GROUND_TRUTH.qos.durability, Durability::TransientLocal);
+        assert_eq!(MAP.qos.durability, Durability::TransientLocal);
+        assert_eq!(OBSERVATIONS.qos.reliability, Reliability::Reliable);
+    }
+}

@@ -1,0 +1,4 @@
+//! The `field_estimator` node executable: one OS process per node, named after it.
+fn main() -> std::process::ExitCode {
+    asv_runtime::node_main::<field_estimator::FieldEstimatorParams>()
+}

@@ -1,0 +1,20 @@
+//! `sensor_sim`: the oil-spill scenario generator (ground truth) and the vessel's point sensor.
+//!
+//! A pure core: no I/O, no wall clock; every random draw comes from the seed passed in.
+
+pub mod dataset;
+pub mod field;
+pub mod land;
+pub mod params;
+pub mod raster;
+pub mod rng;
+pub mod sensor;
+pub mod spill;
+pub mod split;
+pub mod tide;
+
+pub use field::{Field, LandMask};
+pub use params::{LandMaskKind, ScenarioParams, SensorParams, SensorSimParams};
+pub use sensor::{Sensor, SensorError, cells_crossed};
+pub use spill::{Scenario, ScenarioError, Simulation, generate};
+pub use split::Split;

@@ -1,0 +1,178 @@
+//! Tidal current: a divergence-free velocity field from a stream function, modulated in time.
+//!
+//! The stream function psi (the authors' Rosenbrock function over x in [-2, 2], y in [-1, 3]) is
+//! sampled at the cell corners and differenced onto the cell faces (an Arakawa C grid):
+//! u = d(psi)/dy on the vertical faces, v = -d(psi)/dx on the horizontal ones. The flux
+//! through every cell's four faces then sums to zero exactly, whatever psi is. The field is scaled
+//! so that its fastest cell-centre speed is the scenario's peak tidal speed.
+
+/// Face velocities of the tidal current, in cells per second at peak tide.
+#[derive(Debug, Clone)]
+pub struct TideField {
+    n: usize,
+    /// x-velocity on vertical faces: `u[r * (n + 1) + c]` at x = c, y = r + 1/2.
+    u: Vec<f64>,
+    /// y-velocity on horizontal faces: `v[r * n + c]` at x = c + 1/2, y = r.
+    v: Vec<f64>,
+}
+
+impl TideField {
+    /// The Rosenbrock stream function on an `n x n` grid, in one of its 8 orientations
+    /// (rotations and mirrorings, `orientation % 8`), scaled to `peak_cells_per_s`.
+    pub fn rosenbrock(n: usize, orientation: u8, peak_cells_per_s: f64) -> Self {
+        let nodes = n + 1;
+        let psi_at = |r: usize, c: usize| {
+            let x = -2.0 + 4.0 * c as f64 / n as f64;
+            let y = -1.0 + 4.0 * r as f64 / n as f64;
+            (1.0 - x) * (1.0 - x) + 100.0 * (y - x * x) * (y - x * x)
+        };
+        let last = n;
+        let mut psi = vec![0.0; nodes * nodes];
+        for r in 0..nodes {
+            for c in 0..nodes {
+                let (mut rr, mut cc) = (r, c);
+                if orientation & 1 != 0 {
+                    cc = last - cc;
+                }
+                if orientation & 2 != 0 {
+                    rr = last - rr;
+                }
+                if orientation & 4 != 0 {
+                    std::mem::swap(&mut rr, &mut cc);
+                }
+                psi[r * nodes + c] = psi_at(rr, cc);
+            }
+        }
+        Self::from_stream_function(n, &psi, peak_cells_per_s)
+    }
+
+    /// Face velocities of the stream function `psi` given at the `(n + 1)^2` cell corners, scaled
+    /// so the fastest cell centre moves at `peak_cells_per_s` (a zero field stays zero).
+    pub fn from_stream_function(n: usize, psi: &[f64], peak_cells_per_s: f64) -> Self {
+        let nodes = n + 1;
+        let mut u = vec![0.0; n * nodes];
+        let mut v = vec![0.0; nodes * n];
+        for r in 0..n {
+            for c in 0..nodes {
+                u[r * nodes + c] = psi[(r + 1) * nodes + c] - psi[r * nodes + c];
+            }
+        }
+        for r in 0..nodes {
+            for c in 0..n {
+                v[r * n + c] = -(psi[r * nodes + c + 1] - psi[r * nodes + c]);
+            }
+        }
+        let mut field = TideField { n, u, v };
+        let peak = (0..n)
+            .flat_map(|r| (0..n).map(move |c| (r, c)))
+            .map(|(r, c)| {
+                let (x, y) = field.velocity(c as f64 + 0.5, r as f64 + 0.5);
+                (x * x + y * y).sqrt()
+            })
+            .fold(0.0, f64::max);
+        if peak > 0.0 {
+            let k = peak_cells_per_s / peak;
+            field.u.iter_mut().for_each(|x| *x *= k);
+            field.v.iter_mut().for_each(|x| *x *= k);
+        }
+        field
+    }
+
+    /// Velocity (dx/dt, dy/dt) at position (x, y) in cells, by linear interpolation of the face
+    /// velocities (clamped at the map edge).
+    pub fn velocity(&self, x: f64, y: f64) -> (f64, f64) {
+        let n = self.n;
+        let nodes = n + 1;
+        // u lives at (x = c, y = r + 1/2): c in 0..=n, r in 0..n.
+        let ux = x.clamp(0.0, n as f64);
+        let uy = (y - 0.5).clamp(0.0, (n - 1) as f64);
+        let u = bilinear(&self.u, nodes, n, ux, uy);
+        // v lives at (x = c + 1/2, y = r): c in 0..n, r in 0..=n.
+        let vx = (x - 0.5).clamp(0.0, (n - 1) as f64);
+        let vy = y.clamp(0.0, n as f64);
+        let v = bilinear(&self.v, n, nodes, vx, vy);
+        (u, v)
+    }
+
+    /// Net outward flux of each cell (cells/s): zero for a divergence-free field.
+    pub fn cell_divergence(&self) -> Vec<f64> {
+        let n = self.n;
+        let nodes = n + 1;
+        let mut div = vec![0.0; n * n];
+        for r in 0..n {
+            for c in 0..n {
+                div[r * n + c] = self.u[r * nodes + c + 1] - self.u[r * nodes + c]
+                    + self.v[(r + 1) * n + c]
+                    - self.v[r * n + c];
+            }
+        }
+        div
+    }
+}
+
+/// Bilinear interpolation on a row-major `width x height` lattice at fractional (x, y) inside it.
+fn bilinear(data: &[f64], width: usize, height: usize, x: f64, y: f64) -> f64 {
+    let c0 = (x.floor() as usize).min(width.saturating_sub(2));
+    let r0 = (y.floor() as usize).min(height.saturating_sub(2));
+    let (c1, r1) = ((c0 + 1).min(width - 1), (r0 + 1).min(height - 1));
+    let (fx, fy) = (x - c0 as f64, y - r0 as f64);
+    let top = data[r0 * width + c0] * (1.0 - fx) + data[r0 * width + c1] * fx;
+    let bottom = data[r1 * width + c0] * (1.0 - fx) + data[r1 * width + c1] * fx;
+    top * (1.0 - fy) + bottom * fy
+}
+
+/// Tidal modulation at time `t_s`: cos(2 pi t / period + phase).
+pub fn modulation(t_s: f64, period_s: f64, phase_rad: f64) -> f64 {
+    libm::cos(2.0 * std::f64::consts::PI * t_s / period_s + phase_rad)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_orientation_is_divergence_free() {
+        for o in 0..8 {
+            let t = TideField::rosenbrock(100, o, 0.004);
+            let scale = t.u.iter().chain(&t.v).fold(0.0f64, |m, x| m.max(x.abs()));
+            let worst = t
+                .cell_divergence()
+                .iter()
+                .fold(0.0f64, |m, d| m.max(d.abs()));
+            assert!(scale > 0.0);
+            assert!(
+                worst <= 1e-12 * scale,
+                "orientation {o}: {worst} vs {scale}"
+            );
+        }
+    }
+
+    #[test]
+    fn peak_speed_is_the_requested_one_and_the_flow_is_not_trivial() {
+        let t = TideField::rosenbrock(100, 0, 0.004);
+        let speeds: Vec<f64> = (0..100)
+            .flat_map(|r| (0..100).map(move |c| (r, c)))
+            .map(|(r, c)| {
+                let (u, v) = t.velocity(c as f64 + 0.5, r as f64 + 0.5);
+                (u * u + v * v).sqrt()
+            })
+            .collect();
+        let max = speeds.iter().fold(0.0f64, |m, &s| m.max(s));
+        assert!((max - 0.004).abs() < 1e-12);
+        assert!(speeds.iter().filter(|&&s| s > 0.0004).count() > 1000);
+    }
+
+    #[test]
+    fn a_field_with_net_flux_is_caught() {
+        // Guard for the check above: a source-like field must show divergence.
+        let mut t = TideField::rosenbrock(10, 0, 1.0);
+        t.u[5 * 11 + 6] += 0.1;
+        assert!(t.cell_divergence().iter().any(|d| d.abs() > 0.05));
+    }
+
+    #[test]
+    fn modulation_has_the_tidal_period() {
+        assert!((modulation(0.0, 44_712.0, 0.0) - 1.0).abs() < 1e-12);
+        assert!((modulation(22_356.0, 44_712.0, 0.0) + 1.0).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,33 @@
+//! One module per `asv` subcommand.
+
+pub mod dataset;
+pub mod scenario;
+
+use anyhow::{Context, Result};
+use sensor_sim::SensorSimParams;
+use std::path::{Path, PathBuf};
+
+/// The default parameter file of the simulator.
+pub const DEFAULT_SCENARIO_PARAMS: &str = "params/scenario.yaml";
+
+/// Loads the simulator's parameters from `path`, or the defaults when no file is named and
+/// `params/scenario.yaml` is not there.
+pub fn load_sensor_sim_params(path: Option<&Path>) -> Result<SensorSimParams> {
+    let path: Option<PathBuf> = match path {
+        Some(p) => Some(p.to_owned()),
+        None => Some(PathBuf::from(DEFAULT_SCENARIO_PARAMS)).filter(|p| p.exists()),
+    };
+    match path {
+        Some(p) => Ok(asv_runtime::params::load_file(&p)?),
+        None => Ok(SensorSimParams::default()),
+    }
+}
+
+/// Writes `bytes` to `path`, creating its directory.
+pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create directory {}", dir.display()))?;
+    }
+    std::fs::write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
+}

@@ -1,0 +1,49 @@
+//! `asv`: the operator's command line of the ASV oil-spill mapping stack (thin commands over the
+//! node cores and the runtime).
+
+mod cli;
+mod plot;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "asv",
+    version,
+    about = "Autonomy stack for ASVs that map oil spills"
+)]
+struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Generate one oil-spill scenario and write its ground-truth field (.npy) and/or picture (.png).
+    Scenario(cli::scenario::ScenarioArgs),
+    /// Generate a dataset of scenarios plus observation masks for training (numpy-readable).
+    Dataset(cli::dataset::DatasetArgs),
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let args = Args::parse();
+    let result = match args.command {
+        Command::Scenario(a) => cli::scenario::run(a),
+        Command::Dataset(a) => cli::dataset::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,133 @@
+//! PNG pictures of maps: a field in a colour map with land drawn, a colour bar and annotations.
+
+use anyhow::{Context, Result};
+use plotters::prelude::*;
+use std::path::Path;
+
+/// Viridis anchors (matplotlib's), interpolated linearly.
+const VIRIDIS: [(u8, u8, u8); 9] = [
+    (68, 1, 84),
+    (71, 44, 122),
+    (59, 81, 139),
+    (44, 113, 142),
+    (33, 144, 141),
+    (39, 173, 129),
+    (92, 200, 99),
+    (170, 220, 50),
+    (253, 231, 37),
+];
+
+/// Colour of `v` in [0, 1] (clamped; NaN shows magenta so it cannot pass unnoticed).
+pub fn colour(v: f32) -> RGBColor {
+    if !v.is_finite() {
+        return RGBColor(255, 0, 255);
+    }
+    let x = f64::from(v.clamp(0.0, 1.0)) * (VIRIDIS.len() - 1) as f64;
+    let i = (x.floor() as usize).min(VIRIDIS.len() - 2);
+    let f = x - i as f64;
+    let mix = |a: u8, b: u8| (f64::from(a) + (f64::from(b) - f64::from(a)) * f).round() as u8;
+    let (a, b) = (VIRIDIS[i], VIRIDIS[i + 1]);
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+const LAND: RGBColor = RGBColor(176, 160, 128);
+
+/// What to draw: a row-major `size x size` field in [0, 1], row 0 at the bottom (south).
+pub struct MapPicture<'a> {
+    pub title: String,
+    pub size: usize,
+    pub values: &'a [f32],
+    /// Water cells (`None`: all water).
+    pub water: Option<&'a [bool]>,
+    /// Marker at a cell (row, col) with its label.
+    pub marker: Option<((usize, usize), String)>,
+    /// Arrow from the marker along (east, north), in cells.
+    pub arrow: Option<(f64, f64)>,
+    /// Observed cells to outline (row, col).
+    pub observed: &'a [(usize, usize)],
+    pub colour_bar_label: String,
+}
+
+/// Writes the picture as a PNG.
+pub fn write_map_png(pic: &MapPicture, path: &Path) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create directory {}", dir.display()))?;
+    }
+    draw(pic, path).with_context(|| format!("cannot draw PNG {}", path.display()))
+}
+
+fn draw(pic: &MapPicture, path: &Path) -> Result<()> {
+    let n = pic.size;
+    let root = BitMapBackend::new(path, (820, 700)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (map_area, bar_area) = root.split_horizontally(700);
+    let mut chart = ChartBuilder::on(&map_area)
+        .caption(&pic.title, ("sans-serif", 20))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(45)
+        .build_cartesian_2d(0.0..n as f64, 0.0..n as f64)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("column (x, east) [cells]")
+        .y_desc("row (y, north) [cells]")
+        .axis_desc_style(("sans-serif", 15))
+        .label_style(("sans-serif", 13))
+        .draw()?;
+    chart.draw_series((0..n * n).map(|i| {
+        let (r, c) = (i / n, i % n);
+        let water = pic.water.is_none_or(|w| w[i]);
+        let fill = if water { colour(pic.values[i]) } else { LAND };
+        Rectangle::new(
+            [(c as f64, r as f64), (c as f64 + 1.0, r as f64 + 1.0)],
+            fill.filled(),
+        )
+    }))?;
+    chart.draw_series(pic.observed.iter().map(|&(r, c)| {
+        Rectangle::new(
+            [(c as f64, r as f64), (c as f64 + 1.0, r as f64 + 1.0)],
+            RED.stroke_width(1),
+        )
+    }))?;
+    if let Some(((r, c), label)) = &pic.marker {
+        let at = (*c as f64 + 0.5, *r as f64 + 0.5);
+        if let Some((dx, dy)) = pic.arrow {
+            let tip = (at.0 + dx, at.1 + dy);
+            chart.draw_series(std::iter::once(PathElement::new(
+                vec![at, tip],
+                WHITE.stroke_width(3),
+            )))?;
+            chart.draw_series(std::iter::once(Circle::new(tip, 4, WHITE.filled())))?;
+        }
+        chart.draw_series(std::iter::once(Cross::new(at, 7, WHITE.stroke_width(3))))?;
+        chart.draw_series(std::iter::once(Text::new(
+            label.clone(),
+            (at.0 + 2.0, at.1 + 2.0),
+            ("sans-serif", 16).into_font().color(&WHITE),
+        )))?;
+    }
+
+    let mut bar = ChartBuilder::on(&bar_area)
+        .margin_top(40)
+        .margin_bottom(50)
+        .margin_right(10)
+        .y_label_area_size(45)
+        .build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
+    bar.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_desc(&pic.colour_bar_label)
+        .axis_desc_style(("sans-serif", 15))
+        .label_style(("sans-serif", 13))
+        .draw()?;
+    let steps = 100;
+    bar.draw_series((0..steps).map(|i| {
+        let lo = i as f64 / steps as f64;
+        let hi = (i + 1) as f64 / steps as f64;
+        Rectangle::new([(0.0, lo), (1.0, hi)], colour(lo as f32).filled())
+    }))?;
+    root.present()?;
+    Ok(())
+}
