@@ -2,7 +2,7 @@
 # ROS 2 parameter-file form; nested keys are the dotted ROS parameter names (scenario.grid_cells).
 # Every key is optional (defaults below); an unknown key is an error.
 #
-# Physical calibration: with 25 m cells and 60 s steps, D = 7.5 m^2/s gives a random-walk step of
+# Physical calibration: with 25 m cells and 60 s steps, D = 7.5 m^2/s gives a random-walk step std of
 # sqrt(2 D dt) = 30 m = 1.2 cells, the authors' W_R = 1.2; wind drift 0.035 x 0.5-3 m/s is
 # 0.04-0.25 cells per step (authors: W_W 0.2 x wind); tides of 0.05-0.15 m/s peak.
 sensor_sim:

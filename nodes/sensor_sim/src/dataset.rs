@@ -231,9 +231,10 @@ mod tests {
 
     #[test]
     fn masks_reach_their_coverage_on_water_only() {
-        let mut p = ScenarioParams::default();
-        p.land_mask = LandMaskKind::Port;
-        let land = land_mask(&p);
+        let land = land_mask(&ScenarioParams {
+            land_mask: LandMaskKind::Port,
+            ..ScenarioParams::default()
+        });
         let mut rng = SimRng::new(5);
         for kind in [MaskKind::Path, MaskKind::Scatter] {
             for coverage in [0.02, 0.3] {

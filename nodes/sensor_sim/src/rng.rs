@@ -30,6 +30,16 @@ impl SimRng {
         lo + (hi - lo) * self.uniform()
     }
 
+    /// Two independent uniforms in [-1, 1) from one 64-bit draw (32 bits each).
+    pub fn symmetric_pair(&mut self) -> (f64, f64) {
+        let bits = self.inner.next_u64();
+        let scale = 1.0 / (1u64 << 31) as f64;
+        (
+            (bits >> 32) as f64 * scale - 1.0,
+            (bits & 0xffff_ffff) as f64 * scale - 1.0,
+        )
+    }
+
     /// Uniform integer in [lo, hi] (inclusive).
     pub fn int_in(&mut self, lo: u32, hi: u32) -> u32 {
         self.inner.random_range(lo..=hi)
@@ -67,6 +77,22 @@ mod tests {
         // Standard errors: mean 1/sqrt(n) = 0.0022, variance sqrt(2/n) = 0.0032; allow 5 of them.
         assert!(mean.abs() < 0.011, "{mean}");
         assert!((var - 1.0).abs() < 0.016, "{var}");
+    }
+
+    #[test]
+    fn symmetric_pairs_have_variance_one_third() {
+        let mut rng = SimRng::new(4);
+        let n = 200_000;
+        let (mut sx, mut sy, mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for _ in 0..n {
+            let (x, y) = rng.symmetric_pair();
+            assert!((-1.0..1.0).contains(&x) && (-1.0..1.0).contains(&y));
+            (sx, sy, sxx, syy, sxy) = (sx + x, sy + y, sxx + x * x, syy + y * y, sxy + x * y);
+        }
+        let n = n as f64;
+        assert!((sx / n).abs() < 0.01 && (sy / n).abs() < 0.01);
+        assert!((sxx / n - 1.0 / 3.0).abs() < 0.005 && (syy / n - 1.0 / 3.0).abs() < 0.005);
+        assert!((sxy / n).abs() < 0.005, "the two halves are correlated");
     }
 
     #[test]

@@ -2,8 +2,10 @@
 //! tidal current and spread by a random walk; the last frame, rasterised, is the ground truth.
 //!
 //! Per step of dt seconds each particle moves by
-//! `wind_drift_factor * wind * dt + tide(p) * cos(2 pi t / T + phase) * dt + sqrt(2 D dt) * N(0, I)`,
-//! so the cloud's variance grows by 2 D t per axis. A move onto land or into a cell that already
+//! `wind_drift_factor * wind * dt + tide(p) * cos(2 pi t / T + phase) * dt + sqrt(6 D dt) * U(-1, 1)^2`,
+//! PyGNOME's random walk: a uniform step per axis of variance 2 D dt, so the cloud's variance
+//! grows by 2 D t per axis (and, summed over steps, the spread is Gaussian). It costs a fraction
+//! of a Gaussian draw, which matters at 10^5-10^6 particle steps per scenario. A move onto land or into a cell that already
 //! holds `max_particles_per_cell` is undone; a particle that leaves the map is gone.
 
 use crate::field::{Field, LandMask};
@@ -198,7 +200,7 @@ impl Simulation {
         let to_cells = dt / p.cell_size_m;
         let drift_x = p.wind_drift_factor * self.draw.wind_mps.0 * to_cells;
         let drift_y = p.wind_drift_factor * self.draw.wind_mps.1 * to_cells;
-        let walk = (2.0 * p.diffusivity_m2_per_s * dt).sqrt() / p.cell_size_m;
+        let walk = (6.0 * p.diffusivity_m2_per_s * dt).sqrt() / p.cell_size_m;
         let tide_scale = modulation(self.time_s(), p.tide_period_s, self.draw.tide_phase_rad) * dt;
         let cap = p.max_particles_per_cell as u16;
 
@@ -209,8 +211,9 @@ impl Simulation {
             let mut nx = x + drift_x + tide_scale * tu;
             let mut ny = y + drift_y + tide_scale * tv;
             if walk > 0.0 {
-                nx += walk * self.rng.normal();
-                ny += walk * self.rng.normal();
+                let (ux, uy) = self.rng.symmetric_pair();
+                nx += walk * ux;
+                ny += walk * uy;
             }
             let from = self.cells[i] as usize;
             let (moved, cell) = match self.cell_of(nx, ny) {

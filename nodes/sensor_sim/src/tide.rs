@@ -110,10 +110,11 @@ impl TideField {
     }
 }
 
-/// Bilinear interpolation on a row-major `width x height` lattice at fractional (x, y) inside it.
+/// Bilinear interpolation on a row-major `width x height` lattice at fractional (x, y) inside it
+/// (x, y >= 0: the callers clamp, so truncation is the floor).
 fn bilinear(data: &[f64], width: usize, height: usize, x: f64, y: f64) -> f64 {
-    let c0 = (x.floor() as usize).min(width.saturating_sub(2));
-    let r0 = (y.floor() as usize).min(height.saturating_sub(2));
+    let c0 = (x as usize).min(width.saturating_sub(2));
+    let r0 = (y as usize).min(height.saturating_sub(2));
     let (c1, r1) = ((c0 + 1).min(width - 1), (r0 + 1).min(height - 1));
     let (fx, fy) = (x - c0 as f64, y - r0 as f64);
     let top = data[r0 * width + c0] * (1.0 - fx) + data[r0 * width + c1] * fx;

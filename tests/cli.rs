@@ -1,0 +1,183 @@
+//! The `asv` commands as an operator runs them: outputs that numpy reads, PNGs, and clear errors
+//! for bad input.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use common::asv;
+use std::path::Path;
+
+fn stderr_of(args: &[&str], cwd: &Path) -> (bool, String) {
+    let out = asv().args(args).current_dir(cwd).output().unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn is_png(path: &Path) -> bool {
+    std::fs::read(path).is_ok_and(|b| b.len() > 1000 && b.starts_with(b"\x89PNG\r\n\x1a\n"))
+}
+
+#[test]
+fn scenario_and_dataset_outputs_are_read_by_numpy() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let npy = d.join("s.npy");
+    let png = d.join("pics/s.png");
+    let out = asv()
+        .args(["scenario", "--seed", "8589934599", "--out"])
+        .arg(&npy)
+        .arg("--out")
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("(split test)"), "{stdout}");
+    assert!(is_png(&png));
+
+    let data = d.join("data");
+    let out = asv()
+        .args([
+            "dataset",
+            "--split",
+            "val",
+            "--count",
+            "6",
+            "--masks-per-field",
+            "3",
+            "--out",
+        ])
+        .arg(&data)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(is_png(&data.join("preview.png")));
+    let report = common::run_peer("check_dataset.py", &[npy.as_os_str(), data.as_os_str()]);
+    assert!(report.starts_with("ok:"), "{report}");
+
+    // The dataset's fields are the scenarios `asv scenario` gives for the same seeds.
+    let first = d.join("first.npy");
+    let out = asv()
+        .args(["scenario", "--seed", "4294967296", "--out"])
+        .arg(&first)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let fields = std::fs::read(data.join("fields.npy")).unwrap();
+    let one = std::fs::read(&first).unwrap();
+    let (_, all) = sensor_sim::dataset::read_npy_f32(&fields).unwrap();
+    let (_, single) = sensor_sim::dataset::read_npy_f32(&one).unwrap();
+    assert_eq!(&all[..10_000], &single[..]);
+}
+
+#[test]
+fn the_same_seed_writes_the_same_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a.npy"), dir.path().join("b.npy"));
+    for p in [&a, &b] {
+        assert!(
+            asv()
+                .args(["scenario", "--seed", "77", "--out"])
+                .arg(p)
+                .status()
+                .unwrap()
+                .success()
+        );
+    }
+    assert_eq!(std::fs::read(a).unwrap(), std::fs::read(b).unwrap());
+}
+
+#[test]
+fn bad_parameters_fail_with_the_key_and_file_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let cases = [
+        (
+            "unknown.yaml",
+            "sensor_sim:\n  ros__parameters:\n    scenario:\n      difusivity_m2_per_s: 1.0\n",
+            "scenario.difusivity_m2_per_s",
+        ),
+        (
+            "typed.yaml",
+            "sensor_sim:\n  ros__parameters:\n    scenario:\n      grid_cells: large\n",
+            "scenario.grid_cells",
+        ),
+        (
+            "range.yaml",
+            "sensor_sim:\n  ros__parameters:\n    scenario:\n      diffusivity_m2_per_s: -2.0\n",
+            "scenario.diffusivity_m2_per_s",
+        ),
+        (
+            "zero.yaml",
+            "sensor_sim:\n  ros__parameters:\n    scenario:\n      grid_cells: 0\n",
+            "scenario.grid_cells",
+        ),
+        (
+            "noise.yaml",
+            "sensor_sim:\n  ros__parameters:\n    sensor:\n      noise_std: -0.1\n",
+            "sensor.noise_std",
+        ),
+        ("notyaml.yaml", "sensor_sim: [unclosed\n", "not valid YAML"),
+        (
+            "layout.yaml",
+            "scenario:\n  grid_cells: 100\n",
+            "ros__parameters",
+        ),
+    ];
+    for (file, text, expected) in cases {
+        std::fs::write(d.join(file), text).unwrap();
+        let (ok, err) = stderr_of(
+            &[
+                "scenario", "--seed", "1", "--params", file, "--out", "x.npy",
+            ],
+            d,
+        );
+        assert!(!ok, "{file} was accepted");
+        assert!(
+            err.contains(expected) && err.contains(file),
+            "{file}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(!d.join("x.npy").exists());
+    }
+    let (ok, err) = stderr_of(
+        &[
+            "scenario",
+            "--seed",
+            "1",
+            "--params",
+            "missing.yaml",
+            "--out",
+            "x.npy",
+        ],
+        d,
+    );
+    assert!(!ok && err.contains("missing.yaml"), "{err}");
+    let (ok, err) = stderr_of(&["scenario", "--seed", "1", "--out", "x.txt"], d);
+    assert!(!ok && err.contains("x.txt"), "{err}");
+    let (ok, err) = stderr_of(
+        &[
+            "dataset", "--split", "holdout", "--count", "1", "--out", "o",
+        ],
+        d,
+    );
+    assert!(!ok && err.contains("holdout"), "{err}");
+}
+
+#[test]
+fn the_shipped_parameter_file_is_valid_and_gives_the_defaults() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let p: sensor_sim::SensorSimParams =
+        asv_runtime::params::load_file(&root.join("params/scenario.yaml")).unwrap();
+    assert_eq!(p, sensor_sim::SensorSimParams::default());
+}

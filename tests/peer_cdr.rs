@@ -1,0 +1,264 @@
+//! Our CDR bytes and ros2msg schemas, judged by two independent implementations (Python rosbags
+//! and mcap-ros2-support): same bytes, same values, same fields, for every message type.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use asv_msgs::RosMessage;
+use asv_msgs::builtin_interfaces::Time;
+use asv_msgs::geometry_msgs::*;
+use asv_msgs::grid_map_msgs::{GridMap, GridMapInfo};
+use asv_msgs::msg::{MissionStatus, Observation};
+use asv_msgs::nav_msgs::{Odometry, Path};
+use asv_msgs::rosgraph_msgs::Clock;
+use asv_msgs::std_msgs::*;
+use serde_json::{Value, json};
+
+fn sample<M: RosMessage>(label: &str, m: &M) -> Value {
+    let bytes = m.to_cdr().unwrap();
+    let hex: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
+    json!({
+        "label": label,
+        "type": M::INFO.ros_name(),
+        "schema": M::INFO.schema_text(),
+        "value": serde_json::to_value(m).unwrap(),
+        "cdr_hex": hex,
+    })
+}
+
+fn header(frame: &str) -> Header {
+    Header {
+        stamp: Time {
+            sec: -7,
+            nanosec: 999_999_999,
+        },
+        frame_id: frame.into(),
+    }
+}
+
+fn pose() -> Pose {
+    Pose {
+        position: Point {
+            x: 1.5,
+            y: -2.25,
+            z: 1e-300,
+        },
+        orientation: Quaternion::from_yaw(0.3),
+    }
+}
+
+fn covariance() -> Covariance {
+    let mut c = [0.0; 36];
+    c.iter_mut()
+        .enumerate()
+        .for_each(|(i, v)| *v = i as f64 * 0.1 - 1.0);
+    Covariance(c)
+}
+
+fn layer(n: usize, seed: f32) -> Float32MultiArray {
+    Float32MultiArray {
+        layout: MultiArrayLayout {
+            dim: vec![
+                MultiArrayDimension {
+                    label: "column_index".into(),
+                    size: 100,
+                    stride: 10_000,
+                },
+                MultiArrayDimension {
+                    label: "row_index".into(),
+                    size: 100,
+                    stride: 100,
+                },
+            ],
+            data_offset: 0,
+        },
+        data: (0..n)
+            .map(|i| ((i as f32) * seed).sin() * 0.5 + 0.5)
+            .collect(),
+    }
+}
+
+#[test]
+fn rosbags_and_mcap_ros2_agree_with_our_bytes_for_every_type() {
+    let twist = Twist {
+        linear: Vector3 {
+            x: 2.0,
+            y: -0.5,
+            z: 0.0,
+        },
+        angular: Vector3 {
+            x: 0.0,
+            y: 0.0,
+            z: 0.125,
+        },
+    };
+    let samples = vec![
+        sample(
+            "time",
+            &Time {
+                sec: 1_700_000_000,
+                nanosec: 5,
+            },
+        ),
+        sample(
+            "clock",
+            &Clock {
+                clock: Time { sec: 3, nanosec: 7 },
+            },
+        ),
+        sample(
+            "header, 1-char frame needs 3 bytes of padding",
+            &header("m"),
+        ),
+        sample("header, empty frame", &header("")),
+        sample("header, multibyte frame", &header("mapa_señal_ü")),
+        sample(
+            "multi-array dimension",
+            &MultiArrayDimension {
+                label: "row_index".into(),
+                size: 100,
+                stride: 100,
+            },
+        ),
+        sample("multi-array layout", &layer(0, 1.0).layout),
+        sample("float32 multi-array, 7 floats", &layer(7, 0.3)),
+        sample(
+            "point",
+            &Point {
+                x: f64::MAX,
+                y: f64::MIN_POSITIVE,
+                z: -0.0,
+            },
+        ),
+        sample("quaternion", &Quaternion::from_yaw(-2.0)),
+        sample("pose", &pose()),
+        sample(
+            "pose stamped",
+            &PoseStamped {
+                header: header("map"),
+                pose: pose(),
+            },
+        ),
+        sample(
+            "pose with covariance",
+            &PoseWithCovariance {
+                pose: pose(),
+                covariance: covariance(),
+            },
+        ),
+        sample(
+            "vector3",
+            &Vector3 {
+                x: 1.0,
+                y: 2.0,
+                z: 3.0,
+            },
+        ),
+        sample("twist", &twist),
+        sample(
+            "twist with covariance",
+            &TwistWithCovariance {
+                twist,
+                covariance: covariance(),
+            },
+        ),
+        sample(
+            "path of 3 poses",
+            &Path {
+                header: header("map"),
+                poses: (0..3)
+                    .map(|i| PoseStamped {
+                        header: header(&"x".repeat(i)),
+                        pose: pose(),
+                    })
+                    .collect(),
+            },
+        ),
+        sample(
+            "odometry",
+            &Odometry {
+                header: header("map"),
+                child_frame_id: "base_link".into(),
+                pose: PoseWithCovariance {
+                    pose: pose(),
+                    covariance: covariance(),
+                },
+                twist: TwistWithCovariance {
+                    twist,
+                    covariance: covariance(),
+                },
+            },
+        ),
+        sample(
+            "grid map info",
+            &GridMapInfo {
+                resolution: 25.0,
+                length_x: 2500.0,
+                length_y: 2500.0,
+                pose: pose(),
+            },
+        ),
+        sample(
+            "grid map, 4 layers of 10,000 floats",
+            &GridMap {
+                header: header("map"),
+                info: GridMapInfo {
+                    resolution: 25.0,
+                    length_x: 2500.0,
+                    length_y: 2500.0,
+                    pose: pose(),
+                },
+                layers: ["mean", "epistemic", "aleatoric", "ground_truth"]
+                    .map(String::from)
+                    .to_vec(),
+                basic_layers: vec!["mean".into()],
+                data: (1..=4).map(|k| layer(10_000, k as f32 * 0.01)).collect(),
+                outer_start_index: 3,
+                inner_start_index: 65_535,
+            },
+        ),
+        sample(
+            "observation",
+            &Observation {
+                header: header("map"),
+                sequence: u64::MAX - 1,
+                position: Point {
+                    x: 1262.5,
+                    y: 12.5,
+                    z: 0.0,
+                },
+                value: 0.731,
+                noise_std: 0.1,
+            },
+        ),
+        sample(
+            "mission status",
+            &MissionStatus {
+                header: header("map"),
+                step: 42,
+                distance_travelled_m: 1234.5,
+                budget_left_m: 6265.5,
+                active_planner: "mcts".into(),
+                active_model: "ensemble".into(),
+                observation_count: 57,
+                finished: true,
+            },
+        ),
+    ];
+    // Every message type of the crate is in the sample set.
+    for info in asv_msgs::all_types() {
+        assert!(
+            samples.iter().any(|s| s["type"] == info.ros_name()),
+            "no sample of {}",
+            info.ros_name()
+        );
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("samples.json");
+    std::fs::write(&file, serde_json::to_vec(&samples).unwrap()).unwrap();
+    let out = common::run_peer("check_cdr.py", &[file.as_os_str()]);
+    assert!(
+        out.contains(&format!("{0}/{0} samples agree", samples.len())),
+        "{out}"
+    );
+}

@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# The project's test command (README "Run the tests"; CI runs exactly this).
+# Installs what the tests need on a fresh machine - a Python venv with the pinned independent
+# peers (numpy, rosbags, mcap, mcap-ros2-support) - then checks formatting, lints and runs the
+# whole test suite. The peer checks are part of the suite and fail, never skip, without the venv.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+if [ ! -x .venv/bin/python ]; then
+    python3 -m venv .venv
+fi
+.venv/bin/python -m pip install --disable-pip-version-check --quiet -r tests/peers/requirements.txt
+export ASV_PYTHON="$PWD/.venv/bin/python"
+
+cargo fmt --all --check
+cargo clippy --workspace --all-targets -- -D warnings
+cargo test --workspace
