@@ -1,76 +1,184 @@
 //! `planner`: chooses the vessel's next waypoint from the estimated maps.
 //!
-//! Today this crate holds the node's parameters; the `Planner` trait and the five planners land
-//! with the planners issue.
+//! One trait, [`Planner`], for the five algorithms of the paper (one file each); one receding-horizon
+//! loop: a planner returns a whole candidate trajectory and the mission executes only its first
+//! waypoint. A pure core: no I/O, no clock, randomness from the seed in the parameters.
 
-use asv_runtime::params::{InvalidParam, NodeParams};
-use serde::{Deserialize, Serialize};
+pub mod candidates;
+pub mod eps_greedy;
+pub mod mcts;
+pub mod mission;
+pub mod orienteering;
+pub mod params;
+pub mod synthetic;
+pub mod uncertainty_greedy;
+pub mod value_greedy;
 
-/// Names of the planners the node can run.
-pub const ALGORITHMS: [&str; 5] = [
-    "eps_greedy",
-    "value_greedy",
-    "uncertainty_greedy",
-    "mcts",
-    "orienteering",
-];
+pub use mission::Mission;
+pub use params::{ALGORITHMS, PlannerParams, UncertaintySource};
 
-/// Parameters of the `planner` node.
-#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
-#[serde(default, deny_unknown_fields)]
-pub struct PlannerParams {
-    /// Planning algorithm, one of [`ALGORITHMS`].
-    pub algorithm: String,
-    /// Path-length budget of the mission [cells] (the paper: 300).
-    pub budget_cells: f64,
+/// A grid cell as (row, col); row = y (north), col = x (east).
+pub type Cell = (usize, usize);
+
+/// Euclidean distance between two cells [cells].
+pub fn distance(a: Cell, b: Cell) -> f64 {
+    let dr = a.0 as f64 - b.0 as f64;
+    let dc = a.1 as f64 - b.1 as f64;
+    (dr * dr + dc * dc).sqrt()
 }
 
-impl Default for PlannerParams {
-    fn default() -> Self {
-        PlannerParams {
-            algorithm: "mcts".into(),
-            budget_cells: 300.0,
+/// Path length of `start` followed by `waypoints` [cells].
+pub fn path_length(start: Cell, waypoints: &[Cell]) -> f64 {
+    let mut at = start;
+    waypoints
+        .iter()
+        .map(|&w| {
+            let d = distance(at, w);
+            at = w;
+            d
+        })
+        .sum()
+}
+
+/// Why a plan could not be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    #[error("cell {cell:?} is outside the {size}x{size} map")]
+    OutsideMap { cell: Cell, size: usize },
+    #[error("map layer `{layer}` has {found} cells, expected {expected}")]
+    LayerSize {
+        layer: &'static str,
+        found: usize,
+        expected: usize,
+    },
+    #[error("map layer `{layer}` has the invalid value {value} at cell {cell:?}")]
+    InvalidValue {
+        layer: &'static str,
+        cell: Cell,
+        value: f32,
+    },
+    #[error("invalid budget {0} (must be finite and >= 0)")]
+    InvalidBudget(f64),
+    #[error("a move of {length:.3} cells exceeds the {budget_left:.3} cells of budget left")]
+    OverBudget { length: f64, budget_left: f64 },
+    #[error(
+        "unknown planner `{0}` (expected one of eps_greedy, value_greedy, uncertainty_greedy, mcts, orienteering)"
+    )]
+    UnknownPlanner(String),
+}
+
+/// The maps a planner reads: the field model's mean, epistemic and aleatoric variance, row-major.
+#[derive(Debug, Clone, Copy)]
+pub struct Maps<'a> {
+    pub size: usize,
+    pub mean: &'a [f32],
+    pub epistemic: &'a [f32],
+    pub aleatoric: &'a [f32],
+}
+
+/// Everything a planner is given at one decision.
+#[derive(Debug, Clone, Copy)]
+pub struct PlanRequest<'a> {
+    pub maps: Maps<'a>,
+    /// Where the vessel is.
+    pub position: Cell,
+    /// Cells observed so far, row-major.
+    pub observed: &'a [bool],
+    /// Path length left [cells].
+    pub budget_left: f64,
+    /// Decision steps taken so far in this mission.
+    pub step: u32,
+}
+
+impl PlanRequest<'_> {
+    /// Checks shapes and values: every layer `size^2` long and finite, variances non-negative,
+    /// the position on the map, the budget finite and non-negative.
+    pub fn validate(&self) -> Result<(), PlanError> {
+        let n = self.maps.size;
+        if self.position.0 >= n || self.position.1 >= n {
+            return Err(PlanError::OutsideMap {
+                cell: self.position,
+                size: n,
+            });
+        }
+        if !self.budget_left.is_finite() || self.budget_left < 0.0 {
+            return Err(PlanError::InvalidBudget(self.budget_left));
+        }
+        if self.observed.len() != n * n {
+            return Err(PlanError::LayerSize {
+                layer: "observed",
+                found: self.observed.len(),
+                expected: n * n,
+            });
+        }
+        for (layer, data, variance) in [
+            ("mean", self.maps.mean, false),
+            ("epistemic", self.maps.epistemic, true),
+            ("aleatoric", self.maps.aleatoric, true),
+        ] {
+            if data.len() != n * n {
+                return Err(PlanError::LayerSize {
+                    layer,
+                    found: data.len(),
+                    expected: n * n,
+                });
+            }
+            if let Some(i) = data
+                .iter()
+                .position(|v| !v.is_finite() || (variance && *v < 0.0))
+            {
+                return Err(PlanError::InvalidValue {
+                    layer,
+                    cell: (i / n, i % n),
+                    value: data[i],
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The map the planners maximise: epistemic variance (the paper) or total std (the code).
+    pub fn utility(&self, source: UncertaintySource) -> Vec<f32> {
+        match source {
+            UncertaintySource::Epistemic => self.maps.epistemic.to_vec(),
+            UncertaintySource::TotalStd => self
+                .maps
+                .epistemic
+                .iter()
+                .zip(self.maps.aleatoric)
+                .map(|(e, a)| (e + a).sqrt())
+                .collect(),
         }
     }
 }
 
-impl NodeParams for PlannerParams {
-    const NODE: &'static str = "planner";
-
-    fn validate(&self) -> Result<(), InvalidParam> {
-        if !ALGORITHMS.contains(&self.algorithm.as_str()) {
-            return Err(InvalidParam::new(
-                "algorithm",
-                format!(
-                    "unknown planner `{}` (expected one of {})",
-                    self.algorithm,
-                    ALGORITHMS.join(", ")
-                ),
-            ));
-        }
-        asv_runtime::params::non_negative("budget_cells", self.budget_cells)
-    }
+/// A candidate trajectory: the waypoints to visit in order; the loop executes only the first.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Plan {
+    pub waypoints: Vec<Cell>,
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+/// An informative path planner.
+pub trait Planner: Send {
+    /// The name the `algorithm` parameter selects it by.
+    fn name(&self) -> &'static str;
 
-    #[test]
-    fn unknown_planner_and_negative_budget_are_refused() {
-        let mut p = PlannerParams {
-            algorithm: "astar".into(),
-            ..PlannerParams::default()
-        };
-        assert!(p.validate().unwrap_err().to_string().contains("astar"));
-        p.algorithm = "mcts".into();
-        p.budget_cells = -1.0;
-        assert!(
-            p.validate()
-                .unwrap_err()
-                .to_string()
-                .contains("budget_cells")
-        );
-        assert!(PlannerParams::default().validate().is_ok());
-    }
+    /// A trajectory from `req.position` within `req.budget_left`. An empty plan means no cell is
+    /// within reach (less than one cell of budget left); otherwise it is never empty.
+    fn plan(&mut self, req: &PlanRequest) -> Result<Plan, PlanError>;
+
+    /// Forgets state carried between calls (a new mission, a model or planner swap).
+    fn reset(&mut self) {}
+}
+
+/// Builds the planner that `params.algorithm` names.
+pub fn build(params: &PlannerParams) -> Result<Box<dyn Planner>, PlanError> {
+    Ok(match params.algorithm.as_str() {
+        "eps_greedy" => Box::new(eps_greedy::EpsGreedy::new(params)),
+        "value_greedy" => Box::new(value_greedy::ValueGreedy::new(params)),
+        "uncertainty_greedy" => Box::new(uncertainty_greedy::UncertaintyGreedy::new(params)),
+        "mcts" => Box::new(mcts::Mcts::new(params)),
+        "orienteering" => Box::new(orienteering::Orienteering::new(params)),
+        other => return Err(PlanError::UnknownPlanner(other.to_owned())),
+    })
 }

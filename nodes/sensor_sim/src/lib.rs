@@ -15,6 +15,6 @@ pub mod tide;
 
 pub use field::{Field, LandMask};
 pub use params::{LandMaskKind, ScenarioParams, SensorParams, SensorSimParams};
-pub use sensor::{Sensor, SensorError, cells_crossed};
+pub use sensor::{Sensor, SensorError, cells_crossed, for_each_cell_crossed};
 pub use spill::{Scenario, ScenarioError, Simulation, generate};
 pub use split::Split;

@@ -50,12 +50,22 @@ impl Sensor {
 /// passes through, in order, `from` excluded and `to` included. Where the segment goes exactly
 /// through a cell corner it steps diagonally. Exact integer arithmetic: no rounding ties.
 pub fn cells_crossed(from: (usize, usize), to: (usize, usize)) -> Vec<(usize, usize)> {
+    let mut out = Vec::with_capacity(from.0.abs_diff(to.0) + from.1.abs_diff(to.1));
+    for_each_cell_crossed(from, to, |cell| out.push(cell));
+    out
+}
+
+/// [`cells_crossed`] without the allocation: calls `visit` on each cell in order.
+pub fn for_each_cell_crossed(
+    from: (usize, usize),
+    to: (usize, usize),
+    mut visit: impl FnMut((usize, usize)),
+) {
     let (dy, dx) = (to.0 as i64 - from.0 as i64, to.1 as i64 - from.1 as i64);
     let (ny, nx) = (dy.abs(), dx.abs());
     let (sy, sx) = (dy.signum(), dx.signum());
     let (mut r, mut c) = (from.0 as i64, from.1 as i64);
     let (mut iy, mut ix) = (0i64, 0i64);
-    let mut out = Vec::with_capacity((nx + ny) as usize);
     while ix < nx || iy < ny {
         // The next column boundary is at t = (2 ix + 1) / (2 nx), the next row boundary at
         // t = (2 iy + 1) / (2 ny); compare them cross-multiplied.
@@ -73,9 +83,8 @@ pub fn cells_crossed(from: (usize, usize), to: (usize, usize)) -> Vec<(usize, us
             r += sy;
             iy += 1;
         }
-        out.push((r as usize, c as usize));
+        visit((r as usize, c as usize));
     }
-    out
 }
 
 #[cfg(test)]

@@ -1,0 +1,447 @@
+//! Monte Carlo Tree Search with uncertainty-adaptive branching (the paper's MCTS).
+//!
+//! Information map: the uncertainty with the 3x3-dilated observed cells zeroed, min-max
+//! normalised. A node is a vessel position reached by a path of moves; its actions are the 8
+//! compass moves of length r(x), the adaptive radius of the paper's equation (the previous position
+//! excluded, within map and budget). The reward of a move is the information of the cells it newly
+//! visits on that path. Selection is UCT (c = 1.414) on the discounted return (gamma = 0.8)
+//! normalised among siblings, expansion adds all children of a node at its first visit, the rollout
+//! follows the uncertainty-greedy heuristic (the neighbour move of highest reward) until the budget is
+//! spent or gamma^depth falls below `rollout_cutoff`. The tree lives in one arena reused across
+//! calls; after the executed move it is re-rooted on that child unless the map changed by more than
+//! `rebuild_threshold`. Visited cells are tracked with per-simulation stamps, so a simulation
+//! allocates nothing.
+
+use crate::candidates::dilate3;
+use crate::params::{MctsParams, RadiusScale};
+use crate::{Cell, Plan, PlanError, PlanRequest, Planner, PlannerParams, UncertaintySource};
+use sensor_sim::for_each_cell_crossed;
+use sensor_sim::rng::SimRng;
+
+const NONE: u32 = u32::MAX;
+const DIRECTIONS: [(i32, i32); 8] = [
+    (-1, -1),
+    (-1, 0),
+    (-1, 1),
+    (0, -1),
+    (0, 1),
+    (1, -1),
+    (1, 0),
+    (1, 1),
+];
+
+#[derive(Debug, Clone)]
+struct Node {
+    /// Cell index (row * n + col).
+    cell: u32,
+    parent: u32,
+    first_child: u32,
+    children: u8,
+    expanded: bool,
+    visits: u32,
+    /// Sum over visits of the discounted return after arriving here.
+    value_sum: f64,
+    /// Information of the cells the move into this node newly visits.
+    reward: f32,
+    /// Budget left after arriving [cells].
+    budget_left: f32,
+}
+
+/// The MCTS planner and its tree, kept between calls for reuse.
+pub struct Mcts {
+    p: MctsParams,
+    source: UncertaintySource,
+    seed: u64,
+    rng: SimRng,
+    n: usize,
+    nodes: Vec<Node>,
+    root: u32,
+    /// The cell the last plan asked the vessel to move to (where the next call's root should be).
+    expected_next: Option<Cell>,
+    info: Vec<f32>,
+    last_info: Vec<f32>,
+    radius: Vec<u8>,
+    stamps: Vec<u32>,
+    stamp: u32,
+    path: Vec<u32>,
+    /// Whether the last call reused the previous tree (for tests and logs).
+    reused: bool,
+}
+
+impl Mcts {
+    pub fn new(params: &PlannerParams) -> Self {
+        Mcts {
+            p: params.mcts.clone(),
+            source: params.uncertainty_source,
+            seed: params.seed,
+            rng: SimRng::new(params.seed),
+            n: 0,
+            nodes: Vec::new(),
+            root: NONE,
+            expected_next: None,
+            info: Vec::new(),
+            last_info: Vec::new(),
+            radius: Vec::new(),
+            stamps: Vec::new(),
+            stamp: 0,
+            path: Vec::new(),
+            reused: false,
+        }
+    }
+
+    /// True when the last call re-rooted the previous tree instead of building a new one.
+    pub fn reused_tree(&self) -> bool {
+        self.reused
+    }
+
+    /// Nodes in the arena (for tests and benchmarks).
+    pub fn tree_size(&self) -> usize {
+        self.nodes.len()
+    }
+
+    fn cell(&self, index: u32) -> Cell {
+        (index as usize / self.n, index as usize % self.n)
+    }
+
+    /// Information map and adaptive radii for this call.
+    fn prepare_maps(&mut self, req: &PlanRequest) {
+        let n = req.maps.size;
+        let utility = req.utility(self.source);
+        let near = dilate3(req.observed, n);
+        let mut info: Vec<f32> = utility
+            .iter()
+            .zip(&near)
+            .map(|(&u, &o)| if o { 0.0 } else { u })
+            .collect();
+        let (lo, hi) = info
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), &v| {
+                (l.min(v), h.max(v))
+            });
+        if hi > lo {
+            info.iter_mut().for_each(|v| *v = (*v - lo) / (hi - lo));
+        } else {
+            info.iter_mut().for_each(|v| *v = 0.0);
+        }
+        self.info = info;
+
+        // sigma: the std behind the utility (epistemic variance -> its square root).
+        let sigma: Vec<f64> = utility
+            .iter()
+            .map(|&u| match self.source {
+                UncertaintySource::Epistemic => f64::from(u).sqrt(),
+                UncertaintySource::TotalStd => f64::from(u),
+            })
+            .collect();
+        let scale = match self.p.radius_scale {
+            RadiusScale::Absolute => 1.0,
+            RadiusScale::MapMean => {
+                let mean = sigma.iter().sum::<f64>() / sigma.len().max(1) as f64;
+                if mean > 0.0 { mean } else { 1.0 }
+            }
+        };
+        let (rmin, rmax) = (self.p.radius_min_cells, self.p.radius_max_cells);
+        self.radius = sigma
+            .iter()
+            .map(|&s| {
+                let r = (rmax - rmin) / (s / scale + self.p.radius_epsilon) + rmin;
+                r.clamp(rmin, rmax).round().max(1.0) as u8
+            })
+            .collect();
+    }
+
+    fn mean_abs_change(&self) -> f64 {
+        if self.last_info.len() != self.info.len() {
+            return f64::INFINITY;
+        }
+        let total: f64 = self
+            .info
+            .iter()
+            .zip(&self.last_info)
+            .map(|(a, b)| f64::from((a - b).abs()))
+            .sum();
+        total / self.info.len().max(1) as f64
+    }
+
+    fn next_stamp(&mut self) {
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            self.stamps.iter_mut().for_each(|s| *s = 0);
+            self.stamp = 1;
+        }
+    }
+
+    /// The move from `at` in direction `d` with the step radius at `at`: target and length, if it
+    /// stays on the map, avoids `prev` and fits `budget`.
+    fn action(&self, at: u32, prev: u32, d: (i32, i32), budget: f32) -> Option<(u32, f32)> {
+        let n = self.n as i32;
+        let (r, c) = (at as i32 / n, at as i32 % n);
+        // The adaptive radius, shortened where the budget left is less.
+        let s = i32::from(self.radius[at as usize]).min(budget.floor() as i32);
+        if s < 1 {
+            return None;
+        }
+        let (tr, tc) = (r + d.0 * s, c + d.1 * s);
+        if tr < 0 || tc < 0 || tr >= n || tc >= n {
+            return None;
+        }
+        let target = (tr * n + tc) as u32;
+        if target == prev {
+            return None;
+        }
+        let length = if d.0 != 0 && d.1 != 0 {
+            s as f32 * std::f32::consts::SQRT_2
+        } else {
+            s as f32
+        };
+        (length <= budget + 1e-4).then_some((target, length))
+    }
+
+    /// Information of the cells between `from` and `to` not yet visited in this simulation.
+    fn gain(&self, from: u32, to: u32) -> f32 {
+        let mut sum = 0.0;
+        let n = self.n;
+        for_each_cell_crossed(self.cell(from), self.cell(to), |(r, c)| {
+            let i = r * n + c;
+            if self.stamps[i] != self.stamp {
+                sum += self.info[i];
+            }
+        });
+        sum
+    }
+
+    fn visit(&mut self, from: u32, to: u32) {
+        let n = self.n;
+        let (stamps, stamp) = (&mut self.stamps, self.stamp);
+        for_each_cell_crossed(
+            (from as usize / n, from as usize % n),
+            (to as usize / n, to as usize % n),
+            |(r, c)| stamps[r * n + c] = stamp,
+        );
+    }
+
+    fn expand(&mut self, id: u32) {
+        let node = self.nodes[id as usize].clone();
+        let prev = if node.parent == NONE {
+            NONE
+        } else {
+            self.nodes[node.parent as usize].cell
+        };
+        let first = self.nodes.len() as u32;
+        let mut count = 0u8;
+        for d in DIRECTIONS {
+            if let Some((target, length)) = self.action(node.cell, prev, d, node.budget_left) {
+                let reward = self.gain(node.cell, target);
+                self.nodes.push(Node {
+                    cell: target,
+                    parent: id,
+                    first_child: NONE,
+                    children: 0,
+                    expanded: false,
+                    visits: 0,
+                    value_sum: 0.0,
+                    reward,
+                    budget_left: node.budget_left - length,
+                });
+                count += 1;
+            }
+        }
+        let node = &mut self.nodes[id as usize];
+        node.expanded = true;
+        node.first_child = if count > 0 { first } else { NONE };
+        node.children = count;
+    }
+
+    /// Q of a child as its parent sees it: its reward plus the discounted value after it.
+    fn q(&self, child: &Node) -> f64 {
+        let after = if child.visits > 0 {
+            child.value_sum / f64::from(child.visits)
+        } else {
+            0.0
+        };
+        f64::from(child.reward) + self.p.discount * after
+    }
+
+    fn select(&self, id: u32) -> u32 {
+        let node = &self.nodes[id as usize];
+        let range = node.first_child..node.first_child + u32::from(node.children);
+        if let Some(unvisited) = range.clone().find(|&c| self.nodes[c as usize].visits == 0) {
+            return unvisited;
+        }
+        let (lo, hi) = range
+            .clone()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), c| {
+                let q = self.q(&self.nodes[c as usize]);
+                (l.min(q), h.max(q))
+            });
+        let spread = if hi > lo { hi - lo } else { 1.0 };
+        let log_n = f64::from(node.visits.max(1)).ln();
+        let mut best = (f64::NEG_INFINITY, range.start);
+        for c in range {
+            let child = &self.nodes[c as usize];
+            let score = (self.q(child) - lo) / spread
+                + self.p.exploration_c * (log_n / f64::from(child.visits)).sqrt();
+            if score > best.0 {
+                best = (score, c);
+            }
+        }
+        best.1
+    }
+
+    /// Uncertainty-greedy rollout from node `id`; returns the discounted return after it.
+    fn rollout(&mut self, id: u32) -> f64 {
+        let node = &self.nodes[id as usize];
+        let mut at = node.cell;
+        let mut prev = if node.parent == NONE {
+            NONE
+        } else {
+            self.nodes[node.parent as usize].cell
+        };
+        let mut budget = node.budget_left;
+        let mut weight = self.p.discount;
+        let mut total = 0.0;
+        while weight >= self.p.rollout_cutoff {
+            let offset = (self.rng.uniform() * 8.0) as usize;
+            let mut best: Option<(f32, u32, f32)> = None;
+            for k in 0..8 {
+                let d = DIRECTIONS[(offset + k) % 8];
+                if let Some((target, length)) = self.action(at, prev, d, budget) {
+                    let g = self.gain(at, target);
+                    if best.is_none_or(|(bg, _, _)| g > bg) {
+                        best = Some((g, target, length));
+                    }
+                }
+            }
+            let Some((g, target, length)) = best else {
+                break;
+            };
+            self.visit(at, target);
+            total += weight * f64::from(g);
+            weight *= self.p.discount;
+            budget -= length;
+            prev = at;
+            at = target;
+        }
+        total
+    }
+
+    fn simulate(&mut self) {
+        self.next_stamp();
+        self.path.clear();
+        let mut id = self.root;
+        self.path.push(id);
+        loop {
+            if !self.nodes[id as usize].expanded {
+                self.expand(id);
+            }
+            if self.nodes[id as usize].children == 0 {
+                break;
+            }
+            let child = self.select(id);
+            let (from, to) = (
+                self.nodes[id as usize].cell,
+                self.nodes[child as usize].cell,
+            );
+            self.visit(from, to);
+            self.path.push(child);
+            id = child;
+            if self.nodes[child as usize].visits == 0 {
+                break;
+            }
+        }
+        let mut g = self.rollout(id);
+        for k in (0..self.path.len()).rev() {
+            let node = &mut self.nodes[self.path[k] as usize];
+            node.visits += 1;
+            node.value_sum += g;
+            g = f64::from(node.reward) + self.p.discount * g;
+        }
+    }
+
+    fn best_child(&self, id: u32) -> Option<u32> {
+        let node = &self.nodes[id as usize];
+        (node.first_child..node.first_child + u32::from(node.children))
+            .filter(|&c| self.nodes[c as usize].visits > 0)
+            .max_by(|&a, &b| {
+                let (na, nb) = (&self.nodes[a as usize], &self.nodes[b as usize]);
+                na.visits
+                    .cmp(&nb.visits)
+                    .then(self.q(na).total_cmp(&self.q(nb)))
+                    .then(b.cmp(&a))
+            })
+    }
+}
+
+impl Planner for Mcts {
+    fn name(&self) -> &'static str {
+        "mcts"
+    }
+
+    fn plan(&mut self, req: &PlanRequest) -> Result<Plan, PlanError> {
+        req.validate()?;
+        let n = req.maps.size;
+        if n != self.n {
+            self.n = n;
+            self.stamps = vec![0; n * n];
+            self.root = NONE;
+        }
+        self.prepare_maps(req);
+        let position = (req.position.0 * n + req.position.1) as u32;
+
+        // Re-root on the child the vessel executed, if the map barely moved.
+        self.reused = false;
+        if self.p.tree_reuse
+            && self.root != NONE
+            && self.expected_next == Some(req.position)
+            && self.mean_abs_change() <= self.p.rebuild_threshold
+            && self.nodes.len() < 64 * self.p.simulations as usize
+        {
+            let root = &self.nodes[self.root as usize];
+            let child = (root.first_child..root.first_child + u32::from(root.children))
+                .find(|&c| self.nodes[c as usize].cell == position);
+            if let Some(c) = child
+                && (f64::from(self.nodes[c as usize].budget_left) - req.budget_left).abs() < 1e-3
+            {
+                self.root = c;
+                self.reused = true;
+            }
+        }
+        if !self.reused {
+            self.nodes.clear();
+            self.nodes.push(Node {
+                cell: position,
+                parent: NONE,
+                first_child: NONE,
+                children: 0,
+                expanded: false,
+                visits: 0,
+                value_sum: 0.0,
+                reward: 0.0,
+                budget_left: req.budget_left as f32,
+            });
+            self.root = 0;
+        }
+        // The root's parent (if re-rooted) is the previous position: keep it out of its actions.
+        for _ in 0..self.p.simulations {
+            self.simulate();
+        }
+
+        let mut waypoints = Vec::new();
+        let mut id = self.root;
+        while let Some(child) = self.best_child(id) {
+            waypoints.push(self.cell(self.nodes[child as usize].cell));
+            id = child;
+        }
+        self.expected_next = waypoints.first().copied();
+        self.last_info = std::mem::take(&mut self.info);
+        Ok(Plan { waypoints })
+    }
+
+    fn reset(&mut self) {
+        self.nodes.clear();
+        self.root = NONE;
+        self.expected_next = None;
+        self.last_info.clear();
+        self.rng = SimRng::new(self.seed);
+    }
+}

@@ -1,0 +1,329 @@
+//! Receding-horizon orienteering (the paper's second lookahead planner).
+//!
+//! Candidates: cells of a 2-cell sub-grid outside the 3x3-dilated observed mask, within the
+//! horizon (30 cells, or the budget left if less). A plan is an ordered subset of them from the
+//! vessel's cell whose Euclidean length fits the horizon; its reward is the uncertainty summed over
+//! the cells its segments cross, observed cells zeroed and each cell counted once. Construction:
+//! `starts` greedy builds on reward/cost (the first purely greedy, the others choosing at random
+//! among the three best ratios), the best kept; then hill climbing with remove and insert moves,
+//! taking the first move that improves the reward, restarting after each, until none improves or
+//! `max_iterations`. The vessel executes the plan for `actuation_cells` (5) of travel, then the
+//! planner plans again; with no candidate left it falls back to the global argmax of uncertainty.
+
+use crate::candidates::{argmax, dilate3, greedy_candidates};
+use crate::params::OrienteeringParams;
+use crate::{
+    Cell, Plan, PlanError, PlanRequest, Planner, PlannerParams, UncertaintySource, distance,
+    path_length,
+};
+use sensor_sim::rng::SimRng;
+use sensor_sim::{cells_crossed, for_each_cell_crossed};
+
+pub struct Orienteering {
+    p: OrienteeringParams,
+    source: UncertaintySource,
+    seed: u64,
+    rng: SimRng,
+    /// The rest of the current plan, and how far the vessel has followed it.
+    current: Vec<Cell>,
+    followed_cells: f64,
+    /// Reward of the last greedy construction and of the plan after hill climbing (for tests).
+    last_rewards: (f64, f64),
+}
+
+/// Reward bookkeeping over one utility map: cells counted once per evaluation via stamps.
+struct Scorer<'a> {
+    n: usize,
+    utility: &'a [f32],
+    stamps: Vec<u32>,
+    stamp: u32,
+}
+
+impl Scorer<'_> {
+    fn begin(&mut self) {
+        self.stamp += 1;
+    }
+
+    /// Utility of the cells from `a` to `b` not yet counted since `begin` (without counting them).
+    fn peek(&self, a: Cell, b: Cell) -> f64 {
+        let mut sum = 0.0;
+        for_each_cell_crossed(a, b, |(r, c)| {
+            let i = r * self.n + c;
+            if self.stamps[i] != self.stamp {
+                sum += f64::from(self.utility[i]);
+            }
+        });
+        sum
+    }
+
+    /// Counts the cells from `a` to `b`; returns the utility they added.
+    fn take(&mut self, a: Cell, b: Cell) -> f64 {
+        let mut sum = 0.0;
+        let (n, stamp) = (self.n, self.stamp);
+        let (stamps, utility) = (&mut self.stamps, self.utility);
+        for_each_cell_crossed(a, b, |(r, c)| {
+            let i = r * n + c;
+            if stamps[i] != stamp {
+                stamps[i] = stamp;
+                sum += f64::from(utility[i]);
+            }
+        });
+        sum
+    }
+
+    fn path_reward(&mut self, start: Cell, path: &[Cell]) -> f64 {
+        self.begin();
+        let mut at = start;
+        let mut total = 0.0;
+        for &w in path {
+            total += self.take(at, w);
+            at = w;
+        }
+        total
+    }
+}
+
+impl Orienteering {
+    pub fn new(params: &PlannerParams) -> Self {
+        Orienteering {
+            p: params.orienteering.clone(),
+            source: params.uncertainty_source,
+            seed: params.seed,
+            rng: SimRng::new(params.seed),
+            current: Vec::new(),
+            followed_cells: 0.0,
+            last_rewards: (0.0, 0.0),
+        }
+    }
+
+    /// (reward of the best greedy construction, reward after hill climbing) of the last new plan.
+    pub fn last_rewards(&self) -> (f64, f64) {
+        self.last_rewards
+    }
+
+    fn construct(
+        &mut self,
+        scorer: &mut Scorer,
+        start: Cell,
+        candidates: &[Cell],
+        horizon: f64,
+        randomised: bool,
+    ) -> Vec<Cell> {
+        scorer.begin();
+        let mut path = Vec::new();
+        let mut used = vec![false; candidates.len()];
+        let (mut at, mut cost) = (start, 0.0);
+        loop {
+            // The three best reward/cost ratios of the feasible candidates.
+            let mut top: [(f64, usize); 3] = [(f64::NEG_INFINITY, usize::MAX); 3];
+            for (k, &cand) in candidates.iter().enumerate() {
+                let d = distance(at, cand);
+                if used[k] || d <= 0.0 || cost + d > horizon + 1e-9 {
+                    continue;
+                }
+                let ratio = scorer.peek(at, cand) / d;
+                if ratio > top[2].0 {
+                    top[2] = (ratio, k);
+                    top.sort_by(|a, b| b.0.total_cmp(&a.0));
+                }
+            }
+            let feasible = top.iter().filter(|t| t.1 != usize::MAX).count();
+            if feasible == 0 || (top[0].0 <= 0.0 && !path.is_empty()) {
+                break;
+            }
+            let pick = if randomised {
+                let positive = top[..feasible].iter().filter(|t| t.0 > 0.0).count().max(1);
+                top[((self.rng.uniform() * positive as f64) as usize).min(positive - 1)].1
+            } else {
+                top[0].1
+            };
+            let cand = candidates[pick];
+            used[pick] = true;
+            scorer.take(at, cand);
+            cost += distance(at, cand);
+            path.push(cand);
+            at = cand;
+        }
+        path
+    }
+
+    fn improve(
+        &self,
+        scorer: &mut Scorer,
+        start: Cell,
+        candidates: &[Cell],
+        horizon: f64,
+        mut path: Vec<Cell>,
+    ) -> Vec<Cell> {
+        let mut reward = scorer.path_reward(start, &path);
+        let mut in_path: Vec<bool> = candidates.iter().map(|c| path.contains(c)).collect();
+        let mut iterations = 0;
+        'search: while iterations < self.p.max_iterations {
+            iterations += 1;
+            // Remove an interior waypoint if that raises the reward.
+            for i in 0..path.len().saturating_sub(1) {
+                let mut trial = path.clone();
+                trial.remove(i);
+                let r = scorer.path_reward(start, &trial);
+                if r > reward + 1e-12 {
+                    if let Some(k) = candidates.iter().position(|&c| c == path[i]) {
+                        in_path[k] = false;
+                    }
+                    path = trial;
+                    reward = r;
+                    continue 'search;
+                }
+            }
+            // Insert a candidate where it raises the reward within the horizon.
+            let cost = path_length(start, &path);
+            for (k, &cand) in candidates.iter().enumerate() {
+                if in_path[k] {
+                    continue;
+                }
+                for i in 0..=path.len() {
+                    let before = if i == 0 { start } else { path[i - 1] };
+                    let extra = match path.get(i) {
+                        Some(&after) => {
+                            distance(before, cand) + distance(cand, after) - distance(before, after)
+                        }
+                        None => distance(before, cand),
+                    };
+                    if cand == before || cost + extra > horizon + 1e-9 {
+                        continue;
+                    }
+                    let mut trial = path.clone();
+                    trial.insert(i, cand);
+                    let r = scorer.path_reward(start, &trial);
+                    if r > reward + 1e-12 {
+                        in_path[k] = true;
+                        path = trial;
+                        reward = r;
+                        continue 'search;
+                    }
+                }
+            }
+            break;
+        }
+        path
+    }
+
+    fn new_plan(&mut self, req: &PlanRequest) -> Vec<Cell> {
+        let n = req.maps.size;
+        let mut utility = req.utility(self.source);
+        for (u, &o) in utility.iter_mut().zip(req.observed) {
+            if o {
+                *u = 0.0;
+            }
+        }
+        let horizon = self.p.horizon_cells.min(req.budget_left);
+        let near = dilate3(req.observed, n);
+        let step = self.p.subgrid_step_cells as usize;
+        let candidates: Vec<Cell> = (0..n)
+            .step_by(step)
+            .flat_map(|r| (0..n).step_by(step).map(move |c| (r, c)))
+            .filter(|&(r, c)| {
+                let d = distance(req.position, (r, c));
+                !near[r * n + c] && d > 0.0 && d <= horizon + 1e-9
+            })
+            .collect();
+        let mut scorer = Scorer {
+            n,
+            utility: &utility,
+            stamps: vec![0; n * n],
+            stamp: 0,
+        };
+        let mut best: Option<(f64, Vec<Cell>)> = None;
+        for start in 0..self.p.starts {
+            let path = self.construct(&mut scorer, req.position, &candidates, horizon, start > 0);
+            let reward = scorer.path_reward(req.position, &path);
+            if best.as_ref().is_none_or(|(br, _)| reward > *br) {
+                best = Some((reward, path));
+            }
+        }
+        let (greedy_reward, path) = best.unwrap_or_default();
+        let path = self.improve(&mut scorer, req.position, &candidates, horizon, path);
+        let final_reward = scorer.path_reward(req.position, &path);
+        self.last_rewards = (greedy_reward, final_reward);
+        if path.is_empty() || final_reward <= 0.0 {
+            // Nothing worth collecting within the horizon: the global argmax of uncertainty.
+            let fallback = greedy_candidates(req, req.budget_left);
+            return argmax(&fallback, req.position, |(r, c)| utility[r * n + c])
+                .into_iter()
+                .collect();
+        }
+        path
+    }
+
+    /// The plan with a waypoint inserted where the vessel has travelled `actuation_cells` along it
+    /// (on a cell the segment crosses), so that executing the first waypoint follows the plan for
+    /// the actuation horizon at most.
+    fn split_at_actuation(
+        &self,
+        start: Cell,
+        mut path: Vec<Cell>,
+        left: f64,
+        budget: f64,
+    ) -> Vec<Cell> {
+        let Some(&first) = path.first() else {
+            return path;
+        };
+        if distance(start, first) <= left + 1e-9 {
+            return path;
+        }
+        let cut = cells_crossed(start, first)
+            .into_iter()
+            .take_while(|&c| distance(start, c) <= left + 1e-9)
+            .last();
+        if let Some(cut) = cut.filter(|&c| c != first) {
+            // The detour through a cell centre must still fit the budget.
+            let longer = distance(start, cut) + distance(cut, first) - distance(start, first);
+            if path_length(start, &path) + longer <= budget + 1e-9 {
+                path.insert(0, cut);
+            }
+        }
+        path
+    }
+}
+
+impl Planner for Orienteering {
+    fn name(&self) -> &'static str {
+        "orienteering"
+    }
+
+    fn plan(&mut self, req: &PlanRequest) -> Result<Plan, PlanError> {
+        req.validate()?;
+        if req.budget_left < 1.0 {
+            self.current.clear();
+            return Ok(Plan::default());
+        }
+        // The vessel executed the first waypoint returned last time (its length is already in
+        // `followed_cells`): drop it. Anywhere else, the old plan no longer applies.
+        if self.current.first() == Some(&req.position) {
+            self.current.remove(0);
+        } else {
+            self.current.clear();
+        }
+        let stale = self.current.is_empty()
+            || self.followed_cells >= self.p.actuation_cells - 1e-9
+            || path_length(req.position, &self.current) > req.budget_left + 1e-9;
+        if stale {
+            self.current = self.new_plan(req);
+            self.followed_cells = 0.0;
+        }
+        let left = (self.p.actuation_cells - self.followed_cells).max(1.0);
+        let current = std::mem::take(&mut self.current);
+        self.current = self.split_at_actuation(req.position, current, left, req.budget_left);
+        if let Some(&first) = self.current.first() {
+            self.followed_cells += distance(req.position, first);
+        }
+        Ok(Plan {
+            waypoints: self.current.clone(),
+        })
+    }
+
+    fn reset(&mut self) {
+        self.current.clear();
+        self.followed_cells = 0.0;
+        self.rng = SimRng::new(self.seed);
+    }
+}

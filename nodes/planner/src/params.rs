@@ -1,0 +1,282 @@
+//! Parameters of the `planner` node (`params/planner.yaml`): which algorithm, the mission budget,
+//! and each algorithm's settings (the paper's values by default, the authors' code as options).
+
+use asv_runtime::params::{InvalidParam, NodeParams, in_range, non_negative, positive};
+use serde::{Deserialize, Serialize};
+
+/// Names of the planners the node can run.
+pub const ALGORITHMS: [&str; 5] = [
+    "eps_greedy",
+    "value_greedy",
+    "uncertainty_greedy",
+    "mcts",
+    "orienteering",
+];
+
+/// Which uncertainty map the planners maximise.
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum UncertaintySource {
+    /// Epistemic variance (the paper).
+    #[default]
+    Epistemic,
+    /// Total standard deviation sqrt(epistemic + aleatoric) (the authors' code).
+    TotalStd,
+}
+
+/// Candidate selection shared by the greedy planners.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct GreedyParams {
+    /// Candidates lie within this distance of the vessel [cells].
+    pub radius_cells: f64,
+}
+
+impl Default for GreedyParams {
+    fn default() -> Self {
+        GreedyParams { radius_cells: 30.0 }
+    }
+}
+
+/// Epsilon-greedy: with probability epsilon a random candidate, otherwise the uncertainty-greedy one.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct EpsGreedyParams {
+    /// Epsilon at the first decision.
+    pub epsilon_start: f64,
+    /// Epsilon after `decay_steps` decisions (linear decay).
+    pub epsilon_end: f64,
+    /// Decisions over which epsilon decays.
+    pub decay_steps: u32,
+    /// The authors' code: random with probability 1 - epsilon (its branch is inverted).
+    pub inverted: bool,
+}
+
+impl Default for EpsGreedyParams {
+    fn default() -> Self {
+        EpsGreedyParams {
+            epsilon_start: 0.10,
+            epsilon_end: 0.01,
+            decay_steps: 100,
+            inverted: false,
+        }
+    }
+}
+
+/// Value greedy: argmax of the predicted mean.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct ValueGreedyParams {
+    /// The authors' code: argmax of mean x uncertainty instead of the mean alone.
+    pub times_uncertainty: bool,
+}
+
+/// How the adaptive branching radius reads the local uncertainty.
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum RadiusScale {
+    /// sigma divided by the map's mean sigma (so the radius shrinks where sigma is above average).
+    #[default]
+    MapMean,
+    /// sigma as it is (the equation read literally: with sigma < 1 the radius is always r_max).
+    Absolute,
+}
+
+/// Monte Carlo Tree Search with uncertainty-adaptive branching.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct MctsParams {
+    /// Simulations per planning call.
+    pub simulations: u32,
+    /// UCT exploration constant c.
+    pub exploration_c: f64,
+    /// Discount gamma per step.
+    pub discount: f64,
+    /// Smallest branching radius (step length) [cells].
+    pub radius_min_cells: f64,
+    /// Largest branching radius (step length) [cells].
+    pub radius_max_cells: f64,
+    /// Epsilon of the radius equation.
+    pub radius_epsilon: f64,
+    /// How sigma enters the radius equation.
+    pub radius_scale: RadiusScale,
+    /// Depth is the remaining budget, but a rollout stops where gamma^depth falls below this:
+    /// the rest is worth less than this fraction of one step's reward.
+    pub rollout_cutoff: f64,
+    /// Keep the subtree of the executed action for the next call.
+    pub tree_reuse: bool,
+    /// Rebuild the tree when the mean absolute change of the information map exceeds this.
+    pub rebuild_threshold: f64,
+}
+
+impl Default for MctsParams {
+    fn default() -> Self {
+        MctsParams {
+            simulations: 2000,
+            exploration_c: 1.414,
+            discount: 0.8,
+            radius_min_cells: 1.0,
+            radius_max_cells: 4.0,
+            radius_epsilon: 1e-3,
+            radius_scale: RadiusScale::MapMean,
+            rollout_cutoff: 0.01,
+            tree_reuse: true,
+            rebuild_threshold: 1e-4,
+        }
+    }
+}
+
+/// Receding-horizon orienteering: greedy construction then hill climbing.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct OrienteeringParams {
+    /// Path length of one plan [cells].
+    pub horizon_cells: f64,
+    /// Path length executed before replanning [cells].
+    pub actuation_cells: f64,
+    /// Spacing of the candidate sub-grid [cells].
+    pub subgrid_step_cells: u32,
+    /// Greedy constructions (the first purely greedy, the others randomised).
+    pub starts: u32,
+    /// Most hill-climbing moves per plan.
+    pub max_iterations: u32,
+}
+
+impl Default for OrienteeringParams {
+    fn default() -> Self {
+        OrienteeringParams {
+            horizon_cells: 30.0,
+            actuation_cells: 5.0,
+            subgrid_step_cells: 2,
+            starts: 5,
+            max_iterations: 200,
+        }
+    }
+}
+
+/// Parameters of the `planner` node.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlannerParams {
+    /// Planning algorithm, one of [`ALGORITHMS`].
+    pub algorithm: String,
+    /// Path-length budget of the mission [cells] (the paper: 300).
+    pub budget_cells: f64,
+    /// The map the planners maximise.
+    pub uncertainty_source: UncertaintySource,
+    /// Seed of the planners' random choices.
+    pub seed: u64,
+    pub greedy: GreedyParams,
+    pub eps_greedy: EpsGreedyParams,
+    pub value_greedy: ValueGreedyParams,
+    pub mcts: MctsParams,
+    pub orienteering: OrienteeringParams,
+}
+
+impl Default for PlannerParams {
+    fn default() -> Self {
+        PlannerParams {
+            algorithm: "mcts".into(),
+            budget_cells: 300.0,
+            uncertainty_source: UncertaintySource::Epistemic,
+            seed: 0,
+            greedy: GreedyParams::default(),
+            eps_greedy: EpsGreedyParams::default(),
+            value_greedy: ValueGreedyParams::default(),
+            mcts: MctsParams::default(),
+            orienteering: OrienteeringParams::default(),
+        }
+    }
+}
+
+impl NodeParams for PlannerParams {
+    const NODE: &'static str = "planner";
+
+    fn validate(&self) -> Result<(), InvalidParam> {
+        if !ALGORITHMS.contains(&self.algorithm.as_str()) {
+            return Err(InvalidParam::new(
+                "algorithm",
+                format!(
+                    "unknown planner `{}` (expected one of {})",
+                    self.algorithm,
+                    ALGORITHMS.join(", ")
+                ),
+            ));
+        }
+        non_negative("budget_cells", self.budget_cells)?;
+        positive("greedy.radius_cells", self.greedy.radius_cells)?;
+        let e = &self.eps_greedy;
+        in_range("eps_greedy.epsilon_start", e.epsilon_start, 0.0, 1.0)?;
+        in_range("eps_greedy.epsilon_end", e.epsilon_end, 0.0, 1.0)?;
+        let m = &self.mcts;
+        if m.simulations == 0 {
+            return Err(InvalidParam::new("mcts.simulations", "must be >= 1"));
+        }
+        non_negative("mcts.exploration_c", m.exploration_c)?;
+        in_range("mcts.discount", m.discount, 0.0, 1.0)?;
+        in_range("mcts.radius_min_cells", m.radius_min_cells, 1.0, 50.0)?;
+        in_range(
+            "mcts.radius_max_cells",
+            m.radius_max_cells,
+            m.radius_min_cells,
+            50.0,
+        )?;
+        positive("mcts.radius_epsilon", m.radius_epsilon)?;
+        in_range("mcts.rollout_cutoff", m.rollout_cutoff, 1e-9, 1.0)?;
+        non_negative("mcts.rebuild_threshold", m.rebuild_threshold)?;
+        let o = &self.orienteering;
+        positive("orienteering.horizon_cells", o.horizon_cells)?;
+        positive("orienteering.actuation_cells", o.actuation_cells)?;
+        if o.subgrid_step_cells == 0 {
+            return Err(InvalidParam::new(
+                "orienteering.subgrid_step_cells",
+                "must be >= 1",
+            ));
+        }
+        if o.starts == 0 {
+            return Err(InvalidParam::new("orienteering.starts", "must be >= 1"));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_planner_and_bad_numbers_are_refused_by_key() {
+        let p = PlannerParams {
+            algorithm: "astar".into(),
+            ..PlannerParams::default()
+        };
+        assert!(p.validate().unwrap_err().to_string().contains("astar"));
+        let p = PlannerParams {
+            budget_cells: -1.0,
+            ..PlannerParams::default()
+        };
+        assert!(
+            p.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("budget_cells")
+        );
+        let mut p = PlannerParams::default();
+        p.mcts.discount = 1.5;
+        assert!(
+            p.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("mcts.discount")
+        );
+        assert!(PlannerParams::default().validate().is_ok());
+    }
+
+    #[test]
+    fn the_shipped_parameter_file_gives_the_defaults() {
+        let file =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params/planner.yaml");
+        let p: PlannerParams = asv_runtime::params::load_file(&file).unwrap();
+        assert_eq!(p, PlannerParams::default());
+    }
+}

@@ -1,0 +1,295 @@
+//! The five planners as the mission loop sees them: invariants (on the map, within budget, never
+//! empty while budget remains, seeded), behaviour on simple maps, and bad input.
+#![allow(clippy::unwrap_used)]
+
+use planner::synthetic::{SyntheticMaps, epistemic_from, hot_spot, mid_mission};
+use planner::{
+    ALGORITHMS, Maps, Mission, PlanError, PlanRequest, PlannerParams, build, distance, path_length,
+};
+use proptest::prelude::*;
+
+/// Parameters with a light MCTS so that debug-build tests stay fast.
+fn params(algorithm: &str, seed: u64) -> PlannerParams {
+    let mut p = PlannerParams {
+        algorithm: algorithm.into(),
+        seed,
+        ..PlannerParams::default()
+    };
+    p.mcts.simulations = 150;
+    p
+}
+
+fn request<'a>(m: &'a SyntheticMaps, mission: &'a Mission, step: u32) -> PlanRequest<'a> {
+    PlanRequest {
+        maps: Maps {
+            size: m.size,
+            mean: &m.mean,
+            epistemic: &m.epistemic,
+            aleatoric: &m.aleatoric,
+        },
+        position: mission.position(),
+        observed: mission.observed(),
+        budget_left: mission.budget_left(),
+        step,
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(12))]
+
+    #[test]
+    fn plans_stay_on_the_map_within_budget_and_are_reproducible(
+        map_seed in 0u64..1000,
+        legs in 0usize..6,
+        budget in 0.0f64..60.0,
+        planner_seed in any::<u64>(),
+    ) {
+        let m = mid_mission(map_seed, legs).unwrap();
+        let req = PlanRequest { budget_left: budget, ..m.request(legs as u32) };
+        for name in ALGORITHMS {
+            let a = build(&params(name, planner_seed)).unwrap().plan(&req).unwrap();
+            let b = build(&params(name, planner_seed)).unwrap().plan(&req).unwrap();
+            prop_assert_eq!(&a, &b, "{} is not reproducible", name);
+            prop_assert!(a.waypoints.iter().all(|&(r, c)| r < 100 && c < 100), "{}", name);
+            let length = path_length(req.position, &a.waypoints);
+            prop_assert!(length <= budget + 1e-6, "{}: {} cells of plan for {} of budget", name, length, budget);
+            if budget >= 1.0 {
+                prop_assert!(!a.waypoints.is_empty(), "{} gave up with {} cells of budget", name, budget);
+                prop_assert!(a.waypoints[0] != req.position, "{} stays put", name);
+            } else {
+                prop_assert!(a.waypoints.is_empty(), "{}", name);
+            }
+        }
+    }
+}
+
+/// Runs a mission with `algorithm` on fixed maps (the model does not learn) and returns it.
+fn run_mission(p: &PlannerParams, m: &SyntheticMaps, budget: f64) -> Mission {
+    let mut planner = build(p).unwrap();
+    let mut mission = Mission::new(m.size, (50, 50), budget).unwrap();
+    let mut step = 0;
+    while !mission.finished() {
+        let plan = planner.plan(&request(m, &mission, step)).unwrap();
+        let next = *plan.waypoints.first().expect("a plan while budget remains");
+        mission.move_to(next).unwrap();
+        step += 1;
+        assert!(step < 1000);
+    }
+    mission
+}
+
+/// Uncertainty collected by a mission: the utility summed over the cells it observed.
+fn collected(m: &SyntheticMaps, mission: &Mission) -> f64 {
+    mission
+        .observed()
+        .iter()
+        .zip(&m.epistemic)
+        .filter(|(o, _)| **o)
+        .map(|(_, &e)| f64::from(e))
+        .sum()
+}
+
+fn one_hot_spot() -> SyntheticMaps {
+    let n = 100;
+    SyntheticMaps {
+        size: n,
+        mean: vec![0.0; n * n],
+        epistemic: hot_spot(n, (75, 70), 4.0),
+        aleatoric: vec![0.0; n * n],
+        mission: Mission::new(n, (50, 50), 300.0).unwrap(),
+    }
+}
+
+#[test]
+fn uncertainty_greedy_mcts_and_orienteering_head_to_the_hot_spot() {
+    let m = one_hot_spot();
+    let start = distance((50, 50), (75, 70));
+    for name in ["uncertainty_greedy", "mcts", "orienteering"] {
+        let mission = run_mission(&params(name, 1), &m, 25.0);
+        let end = distance(mission.position(), (75, 70));
+        assert!(
+            end < start - 15.0,
+            "{name}: from {start:.1} to {end:.1} cells of the hot spot"
+        );
+    }
+}
+
+#[test]
+fn value_greedy_goes_to_the_highest_mean() {
+    let mut m = one_hot_spot();
+    m.mean = hot_spot(100, (35, 30), 3.0);
+    let mut planner = build(&params("value_greedy", 0)).unwrap();
+    let plan = planner.plan(&m.request(0)).unwrap();
+    assert!(
+        distance(plan.waypoints[0], (35, 30)) < 2.0,
+        "{:?}",
+        plan.waypoints
+    );
+}
+
+#[test]
+fn epsilon_greedy_explores_at_the_rate_it_says() {
+    let m = mid_mission(3, 3).unwrap();
+    let exploit = build(&params("uncertainty_greedy", 0))
+        .unwrap()
+        .plan(&m.request(0))
+        .unwrap();
+    let count = |inverted: bool| {
+        let mut p = params("eps_greedy", 9);
+        p.eps_greedy.inverted = inverted;
+        let mut planner = build(&p).unwrap();
+        (0..400)
+            .filter(|_| planner.plan(&m.request(0)).unwrap() != exploit)
+            .count()
+    };
+    // Paper: random with probability 0.10 at step 0; the authors' inverted branch: 0.90.
+    let (paper, inverted) = (count(false), count(true));
+    assert!((20..=65).contains(&paper), "{paper} of 400 explored");
+    assert!(
+        (330..=385).contains(&inverted),
+        "{inverted} of 400 explored"
+    );
+}
+
+#[test]
+fn orienteering_improves_on_its_greedy_construction() {
+    for seed in 0..6 {
+        let m = mid_mission(seed, 4).unwrap();
+        let mut p = params("orienteering", seed);
+        p.orienteering.starts = 3;
+        let mut o = planner::orienteering::Orienteering::new(&p);
+        use planner::Planner;
+        o.plan(&m.request(4)).unwrap();
+        let (greedy, improved) = o.last_rewards();
+        assert!(
+            greedy > 0.0 && improved >= greedy,
+            "seed {seed}: {greedy} -> {improved}"
+        );
+    }
+}
+
+#[test]
+fn orienteering_follows_its_plan_for_the_actuation_horizon_then_replans() {
+    let m = mid_mission(5, 2).unwrap();
+    let p = params("orienteering", 0);
+    let mut o = build(&p).unwrap();
+    let mut mission = m.mission.clone();
+    let first = o.plan(&request(&m, &mission, 0)).unwrap();
+    assert!(distance(mission.position(), first.waypoints[0]) <= 5.0 + 1e-9);
+    mission.move_to(first.waypoints[0]).unwrap();
+    let second = o.plan(&request(&m, &mission, 1)).unwrap();
+    if distance(m.mission.position(), first.waypoints[0]) < 5.0 - 1e-9 {
+        // Less than the actuation horizon travelled: the rest of the same plan.
+        assert_eq!(
+            second.waypoints[..],
+            first.waypoints[1..second.waypoints.len() + 1]
+        );
+    }
+}
+
+#[test]
+fn mcts_with_more_simulations_collects_at_least_as_much_on_average() {
+    // 24 fixed maps, a 30-cell mission each, 30 vs 300 simulations per decision. The statistic
+    // is the paired difference of the uncertainty collected; the test fails if the mean difference
+    // is below -2 standard errors (a one-sided test at about the 2.5 % level).
+    let mut diffs = Vec::new();
+    for seed in 0..24 {
+        let mut m = mid_mission(seed, 2).unwrap();
+        m.epistemic = epistemic_from(&m.mean, m.mission.observed(), m.size);
+        let mut few = params("mcts", seed);
+        few.mcts.simulations = 30;
+        let mut many = few.clone();
+        many.mcts.simulations = 300;
+        let a = collected(&m, &run_mission(&few, &m, 30.0));
+        let b = collected(&m, &run_mission(&many, &m, 30.0));
+        diffs.push(b - a);
+    }
+    let n = diffs.len() as f64;
+    let mean = diffs.iter().sum::<f64>() / n;
+    let sd = (diffs.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    let se = sd / n.sqrt();
+    assert!(
+        mean >= -2.0 * se,
+        "more simulations did worse: mean {mean:.4}, se {se:.4}"
+    );
+}
+
+#[test]
+fn mcts_reuses_its_tree_only_when_the_map_barely_changed() {
+    let m = mid_mission(7, 1).unwrap();
+    for (threshold, expect_reuse) in [(1.0, true), (0.0, false)] {
+        let mut p = params("mcts", 0);
+        p.mcts.rebuild_threshold = threshold;
+        let mut mcts = planner::mcts::Mcts::new(&p);
+        use planner::Planner;
+        let mut mission = m.mission.clone();
+        let plan = mcts.plan(&request(&m, &mission, 0)).unwrap();
+        mission.move_to(plan.waypoints[0]).unwrap();
+        mcts.plan(&request(&m, &mission, 1)).unwrap();
+        assert_eq!(mcts.reused_tree(), expect_reuse, "threshold {threshold}");
+    }
+}
+
+#[test]
+fn bad_maps_positions_and_budgets_are_errors_or_no_ops() {
+    let m = mid_mission(1, 1).unwrap();
+    let mut nan = m.epistemic.clone();
+    nan[1234] = f32::NAN;
+    let mut negative = m.epistemic.clone();
+    negative[99] = -0.5;
+    let short = vec![0.0f32; 10];
+    for name in ALGORITHMS {
+        let mut planner = build(&params(name, 0)).unwrap();
+        let base = m.request(0);
+        let with = |epi| with_epistemic(base, epi);
+        let err = planner.plan(&with(&nan)).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                PlanError::InvalidValue {
+                    layer: "epistemic",
+                    cell: (12, 34),
+                    ..
+                }
+            ),
+            "{name}: {err}"
+        );
+        let err = planner.plan(&with(&negative)).unwrap_err();
+        assert!(err.to_string().contains("epistemic"), "{name}: {err}");
+        assert!(matches!(
+            planner.plan(&with(&short)),
+            Err(PlanError::LayerSize { .. })
+        ));
+        let outside = PlanRequest {
+            position: (100, 3),
+            ..base
+        };
+        assert!(matches!(
+            planner.plan(&outside),
+            Err(PlanError::OutsideMap { .. })
+        ));
+        let broke = PlanRequest {
+            budget_left: f64::NAN,
+            ..base
+        };
+        assert!(matches!(
+            planner.plan(&broke),
+            Err(PlanError::InvalidBudget(_))
+        ));
+        let zero = PlanRequest {
+            budget_left: 0.0,
+            ..base
+        };
+        assert!(planner.plan(&zero).unwrap().waypoints.is_empty(), "{name}");
+    }
+    assert!(matches!(
+        build(&params("astar", 0)),
+        Err(PlanError::UnknownPlanner(_))
+    ));
+}
+
+fn with_epistemic<'a>(base: PlanRequest<'a>, epistemic: &'a [f32]) -> PlanRequest<'a> {
+    let mut r = base;
+    r.maps.epistemic = epistemic;
+    r
+}

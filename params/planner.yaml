@@ -1,0 +1,35 @@
+# Parameters of the planner node. ROS 2 parameter-file form; nested keys are the dotted ROS
+# parameter names (mcts.simulations). Every key is optional; an unknown key is an error.
+# Paper values by default; the authors' code's choices are options (named in the comments).
+planner:
+  ros__parameters:
+    algorithm: mcts              # eps_greedy | value_greedy | uncertainty_greedy | mcts | orienteering
+    budget_cells: 300.0          # Euclidean path length of a mission [cells]
+    uncertainty_source: epistemic  # epistemic variance (paper) | total_std: sqrt(epi + ale) (code)
+    seed: 0                      # seed of the planners' random choices
+    greedy:
+      radius_cells: 30.0         # candidates within this distance (eps/value/uncertainty greedy)
+    eps_greedy:
+      epsilon_start: 0.10        # linear decay to epsilon_end over decay_steps decisions
+      epsilon_end: 0.01
+      decay_steps: 100
+      inverted: false            # true: the authors' code (random with probability 1 - epsilon)
+    value_greedy:
+      times_uncertainty: false   # true: the authors' code (argmax of mean x uncertainty)
+    mcts:
+      simulations: 2000
+      exploration_c: 1.414       # UCT constant
+      discount: 0.8
+      radius_min_cells: 1.0      # adaptive branching radius bounds (paper eq. adaptive_radius)
+      radius_max_cells: 4.0
+      radius_epsilon: 0.001
+      radius_scale: map_mean     # sigma / mean sigma | absolute (literal: r = r_max whenever sigma < 1)
+      rollout_cutoff: 0.01       # depth = budget left, cut where gamma^depth < this
+      tree_reuse: true
+      rebuild_threshold: 0.0001  # rebuild when mean |change| of the information map exceeds this
+    orienteering:
+      horizon_cells: 30.0
+      actuation_cells: 5.0       # path followed before replanning
+      subgrid_step_cells: 2      # candidate sub-grid
+      starts: 5                  # greedy constructions (authors' experiments: 1)
+      max_iterations: 200        # hill-climbing moves
