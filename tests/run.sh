@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The project's test command (README "Run the tests"; CI runs exactly this).
 # Installs what the tests need on a fresh machine - a Python venv with the pinned independent
-# peers (numpy, rosbags, mcap, mcap-ros2-support) - then checks formatting, lints and runs the
+# peers (numpy, rosbags, mcap, mcap-ros2-support, scikit-learn) - then checks formatting, lints and runs the
 # whole test suite. The peer checks are part of the suite and fail, never skip, without the venv.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -197,10 +197,11 @@ impl ser::Serializer for &mut Serializer {
     fn serialize_unit_variant(
         self,
         _name: &'static str,
-        variant_index: u32,
+        _variant_index: u32,
         _variant: &'static str,
     ) -> Result<(), CdrError> {
-        self.serialize_u32(variant_index)
+        // No message uses an enum; refusing both ways keeps encode and decode symmetric.
+        Err(CdrError::Unsupported("enum"))
     }
     fn serialize_newtype_struct<T: Serialize + ?Sized>(
         self,

@@ -1,7 +1,11 @@
 //! `field_estimator`: turns sparse observations into mean, epistemic and aleatoric maps.
 //!
-//! Today this crate holds the node's parameters; the `FieldModel` trait and its models (Deep
-//! Ensemble, Gaussian Process, kNN/IDW) land with the field-models issue.
+//! One trait, [`FieldModel`], for every model (one file each): the Gaussian Process and the
+//! kNN/IDW ("myopic") baselines today; the Deep Ensemble of U-Nets lands with the rest of the
+//! field-models issue. A pure core: no I/O, no clock.
+
+pub mod gp;
+pub mod myopic;
 
 use asv_runtime::params::{InvalidParam, NodeParams};
 use serde::{Deserialize, Serialize};
@@ -9,18 +13,91 @@ use serde::{Deserialize, Serialize};
 /// Names of the field models the node can run.
 pub const MODELS: [&str; 3] = ["ensemble", "gp", "myopic"];
 
+/// A grid cell as (row, col).
+pub type Cell = (usize, usize);
+
+/// One reading at a cell.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    pub cell: Cell,
+    pub value: f32,
+}
+
+/// A model's estimate on the `size x size` grid, row-major.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldMaps {
+    pub size: usize,
+    pub mean: Vec<f32>,
+    /// Variance from what the model does not know (shrinks with data).
+    pub epistemic: Vec<f32>,
+    /// Variance of the noise in the readings themselves.
+    pub aleatoric: Vec<f32>,
+    /// Samples left out because they were outside the grid or not finite.
+    pub rejected: usize,
+}
+
+/// Why a model could not produce maps.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    #[error("grid size must be at least 1, got {0}")]
+    EmptyGrid(usize),
+    #[error("unknown field model `{0}` (expected one of ensemble, gp, myopic)")]
+    UnknownModel(String),
+    #[error("the Deep Ensemble is not built yet (field-models issue); use `gp` or `myopic`")]
+    EnsembleNotBuilt,
+    #[error("the GP fit failed: {0}")]
+    GpFit(String),
+}
+
+/// A field model: all observations so far in, maps out.
+pub trait FieldModel: Send {
+    /// The name the `model` parameter selects it by.
+    fn name(&self) -> &'static str;
+
+    /// Estimates the field from every observation so far. Samples outside the grid or with a
+    /// non-finite value are left out and counted in `rejected`; with none left, the prior.
+    fn estimate(&mut self, samples: &[Sample], size: usize) -> Result<FieldMaps, ModelError>;
+}
+
+/// The samples a model can use, and how many were rejected.
+pub fn usable(samples: &[Sample], size: usize) -> (Vec<Sample>, usize) {
+    let good: Vec<Sample> = samples
+        .iter()
+        .copied()
+        .filter(|s| s.cell.0 < size && s.cell.1 < size && s.value.is_finite())
+        .collect();
+    let rejected = samples.len() - good.len();
+    (good, rejected)
+}
+
+/// Builds the model that `params.model` names.
+pub fn build(params: &FieldEstimatorParams) -> Result<Box<dyn FieldModel>, ModelError> {
+    match params.model.as_str() {
+        "gp" => Ok(Box::new(gp::GaussianProcess::new(params.gp.clone()))),
+        "myopic" => Ok(Box::new(myopic::Myopic::new(params.myopic.clone()))),
+        "ensemble" => Err(ModelError::EnsembleNotBuilt),
+        other => Err(ModelError::UnknownModel(other.to_owned())),
+    }
+}
+
 /// Parameters of the `field_estimator` node.
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct FieldEstimatorParams {
     /// Field model: `ensemble` (Deep Ensemble of U-Nets), `gp` or `myopic` (kNN + IDW).
     pub model: String,
+    /// The Gaussian Process baseline.
+    pub gp: gp::GpParams,
+    /// The kNN + IDW baseline.
+    pub myopic: myopic::MyopicParams,
 }
 
 impl Default for FieldEstimatorParams {
     fn default() -> Self {
         FieldEstimatorParams {
             model: "ensemble".into(),
+            gp: gp::GpParams::default(),
+            myopic: myopic::MyopicParams::default(),
         }
     }
 }
@@ -29,18 +106,18 @@ impl NodeParams for FieldEstimatorParams {
     const NODE: &'static str = "field_estimator";
 
     fn validate(&self) -> Result<(), InvalidParam> {
-        if MODELS.contains(&self.model.as_str()) {
-            Ok(())
-        } else {
-            Err(InvalidParam::new(
+        if !MODELS.contains(&self.model.as_str()) {
+            return Err(InvalidParam::new(
                 "model",
                 format!(
                     "unknown model `{}` (expected one of {})",
                     self.model,
                     MODELS.join(", ")
                 ),
-            ))
+            ));
         }
+        self.gp.validate()?;
+        self.myopic.validate()
     }
 }
 
@@ -52,9 +129,43 @@ mod tests {
     fn unknown_model_is_refused_by_name() {
         let p = FieldEstimatorParams {
             model: "kriging".into(),
+            ..FieldEstimatorParams::default()
         };
         let err = p.validate().unwrap_err().to_string();
         assert!(err.contains("kriging") && err.contains("`model`"), "{err}");
         assert!(FieldEstimatorParams::default().validate().is_ok());
+        assert!(matches!(build(&p), Err(ModelError::UnknownModel(_))));
+    }
+
+    #[test]
+    fn the_shipped_parameter_file_gives_the_defaults() {
+        let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../params/field_estimator.yaml");
+        let p: FieldEstimatorParams = asv_runtime::params::load_file(&file).unwrap();
+        assert_eq!(p, FieldEstimatorParams::default());
+    }
+
+    #[test]
+    fn bad_samples_are_counted_not_used() {
+        let s = [
+            Sample {
+                cell: (1, 1),
+                value: 0.5,
+            },
+            Sample {
+                cell: (100, 1),
+                value: 0.5,
+            },
+            Sample {
+                cell: (1, 2),
+                value: f32::NAN,
+            },
+            Sample {
+                cell: (1, 3),
+                value: f32::INFINITY,
+            },
+        ];
+        let (good, rejected) = usable(&s, 100);
+        assert_eq!((good.len(), rejected), (1, 3));
     }
 }

@@ -19,6 +19,11 @@ use sensor_sim::for_each_cell_crossed;
 use sensor_sim::rng::SimRng;
 
 const NONE: u32 = u32::MAX;
+/// Rollout goals: the uncertainty-greedy radius [cells], and the coarse grid they are kept on.
+const GOAL_RADIUS: usize = 30;
+const GOAL_STRIDE: usize = 4;
+/// Weight of one cell of progress towards the goal against one unit of information.
+const GOAL_PULL: f64 = 0.05;
 const DIRECTIONS: [(i32, i32); 8] = [
     (-1, -1),
     (-1, 0),
@@ -44,7 +49,7 @@ struct Node {
     /// Information of the cells the move into this node newly visits.
     reward: f32,
     /// Budget left after arriving [cells].
-    budget_left: f32,
+    budget_left: f64,
 }
 
 /// The MCTS planner and its tree, kept between calls for reuse.
@@ -59,7 +64,13 @@ pub struct Mcts {
     /// The cell the last plan asked the vessel to move to (where the next call's root should be).
     expected_next: Option<Cell>,
     info: Vec<f32>,
-    last_info: Vec<f32>,
+    /// The raw uncertainty map of this call and of the call that built the tree.
+    utility: Vec<f32>,
+    last_utility: Vec<f32>,
+    /// Cell the vessel came from into the root (excluded from the root's moves).
+    root_prev: u32,
+    /// Rollout goal per coarse cell.
+    goals: Vec<u32>,
     radius: Vec<u8>,
     stamps: Vec<u32>,
     stamp: u32,
@@ -80,7 +91,10 @@ impl Mcts {
             root: NONE,
             expected_next: None,
             info: Vec::new(),
-            last_info: Vec::new(),
+            utility: Vec::new(),
+            last_utility: Vec::new(),
+            root_prev: NONE,
+            goals: Vec::new(),
             radius: Vec::new(),
             stamps: Vec::new(),
             stamp: 0,
@@ -124,6 +138,7 @@ impl Mcts {
             info.iter_mut().for_each(|v| *v = 0.0);
         }
         self.info = info;
+        self.utility = utility.clone();
 
         // sigma: the std behind the utility (epistemic variance -> its square root).
         let sigma: Vec<f64> = utility
@@ -150,17 +165,18 @@ impl Mcts {
             .collect();
     }
 
+    /// Mean absolute change of the uncertainty since the tree was built (the authors' test).
     fn mean_abs_change(&self) -> f64 {
-        if self.last_info.len() != self.info.len() {
+        if self.last_utility.len() != self.utility.len() {
             return f64::INFINITY;
         }
         let total: f64 = self
-            .info
+            .utility
             .iter()
-            .zip(&self.last_info)
+            .zip(&self.last_utility)
             .map(|(a, b)| f64::from((a - b).abs()))
             .sum();
-        total / self.info.len().max(1) as f64
+        total / self.utility.len().max(1) as f64
     }
 
     fn next_stamp(&mut self) {
@@ -173,11 +189,17 @@ impl Mcts {
 
     /// The move from `at` in direction `d` with the step radius at `at`: target and length, if it
     /// stays on the map, avoids `prev` and fits `budget`.
-    fn action(&self, at: u32, prev: u32, d: (i32, i32), budget: f32) -> Option<(u32, f32)> {
+    fn action(&self, at: u32, prev: u32, d: (i32, i32), budget: f64) -> Option<(u32, f64)> {
         let n = self.n as i32;
         let (r, c) = (at as i32 / n, at as i32 % n);
-        // The adaptive radius, shortened where the budget left is less.
-        let s = i32::from(self.radius[at as usize]).min(budget.floor() as i32);
+        // The adaptive radius, shortened where the budget left is less (diagonals cost sqrt 2).
+        let diagonal = d.0 != 0 && d.1 != 0;
+        let unit = if diagonal {
+            std::f64::consts::SQRT_2
+        } else {
+            1.0
+        };
+        let s = i32::from(self.radius[at as usize]).min((budget / unit + 1e-9).floor() as i32);
         if s < 1 {
             return None;
         }
@@ -189,12 +211,17 @@ impl Mcts {
         if target == prev {
             return None;
         }
-        let length = if d.0 != 0 && d.1 != 0 {
-            s as f32 * std::f32::consts::SQRT_2
+        let length = f64::from(s) * unit;
+        (length <= budget + 1e-9).then_some((target, length))
+    }
+
+    /// The cell a node was entered from (for the root: where the vessel came from, if known).
+    fn prev_of(&self, node: &Node) -> u32 {
+        if node.parent == NONE || node.parent as usize >= self.nodes.len() {
+            self.root_prev
         } else {
-            s as f32
-        };
-        (length <= budget + 1e-4).then_some((target, length))
+            self.nodes[node.parent as usize].cell
+        }
     }
 
     /// Information of the cells between `from` and `to` not yet visited in this simulation.
@@ -222,11 +249,7 @@ impl Mcts {
 
     fn expand(&mut self, id: u32) {
         let node = self.nodes[id as usize].clone();
-        let prev = if node.parent == NONE {
-            NONE
-        } else {
-            self.nodes[node.parent as usize].cell
-        };
+        let prev = self.prev_of(&node);
         let first = self.nodes.len() as u32;
         let mut count = 0u8;
         for d in DIRECTIONS {
@@ -275,7 +298,7 @@ impl Mcts {
                 (l.min(q), h.max(q))
             });
         let spread = if hi > lo { hi - lo } else { 1.0 };
-        let log_n = f64::from(node.visits.max(1)).ln();
+        let log_n = libm::log(f64::from(node.visits.max(1)));
         let mut best = (f64::NEG_INFINITY, range.start);
         for c in range {
             let child = &self.nodes[c as usize];
@@ -292,27 +315,31 @@ impl Mcts {
     fn rollout(&mut self, id: u32) -> f64 {
         let node = &self.nodes[id as usize];
         let mut at = node.cell;
-        let mut prev = if node.parent == NONE {
-            NONE
-        } else {
-            self.nodes[node.parent as usize].cell
-        };
+        let mut prev = self.prev_of(node);
         let mut budget = node.budget_left;
-        let mut weight = self.p.discount;
+        // The uncertainty-greedy goal of this rollout: the most informative cell within the
+        // greedy radius of where it starts (looked up on the coarse goal grid).
+        let goal = self.goal_of(at);
+        // The value after a node counts the next move's reward in full (as the backup does).
+        let mut weight = 1.0;
         let mut total = 0.0;
         while weight >= self.p.rollout_cutoff {
             let offset = (self.rng.uniform() * 8.0) as usize;
-            let mut best: Option<(f32, u32, f32)> = None;
+            let here = self.cell_distance(at, goal);
+            let mut best: Option<(f64, f32, u32, f64)> = None;
             for k in 0..8 {
                 let d = DIRECTIONS[(offset + k) % 8];
                 if let Some((target, length)) = self.action(at, prev, d, budget) {
                     let g = self.gain(at, target);
-                    if best.is_none_or(|(bg, _, _)| g > bg) {
-                        best = Some((g, target, length));
+                    // Information now, plus a pull towards the goal across flat regions.
+                    let score =
+                        f64::from(g) + GOAL_PULL * (here - self.cell_distance(target, goal));
+                    if best.is_none_or(|(bs, _, _, _)| score > bs) {
+                        best = Some((score, g, target, length));
                     }
                 }
             }
-            let Some((g, target, length)) = best else {
+            let Some((_, g, target, length)) = best else {
                 break;
             };
             self.visit(at, target);
@@ -323,6 +350,45 @@ impl Mcts {
             at = target;
         }
         total
+    }
+
+    fn cell_distance(&self, a: u32, b: u32) -> f64 {
+        crate::distance(self.cell(a), self.cell(b))
+    }
+
+    /// The goal cell for a rollout starting at `at`.
+    fn goal_of(&self, at: u32) -> u32 {
+        let (r, c) = self.cell(at);
+        let cols = self.n.div_ceil(GOAL_STRIDE);
+        let k = (r / GOAL_STRIDE) * cols + c / GOAL_STRIDE;
+        self.goals.get(k).copied().unwrap_or(at)
+    }
+
+    /// For every cell of a coarse grid, the most informative cell within `GOAL_RADIUS`.
+    fn prepare_goals(&mut self) {
+        let n = self.n;
+        let cols = n.div_ceil(GOAL_STRIDE);
+        let reach = GOAL_RADIUS as isize;
+        self.goals.clear();
+        for gr in 0..cols {
+            for gc in 0..cols {
+                let (r0, c0) = ((gr * GOAL_STRIDE) as isize, (gc * GOAL_STRIDE) as isize);
+                let mut best = (f32::NEG_INFINITY, (r0 as usize * n + c0 as usize) as u32);
+                for r in (r0 - reach).max(0)..(r0 + reach + 1).min(n as isize) {
+                    for c in (c0 - reach).max(0)..(c0 + reach + 1).min(n as isize) {
+                        let (dr, dc) = (r - r0, c - c0);
+                        if dr * dr + dc * dc > reach * reach {
+                            continue;
+                        }
+                        let i = r as usize * n + c as usize;
+                        if self.info[i] > best.0 {
+                            best = (self.info[i], i as u32);
+                        }
+                    }
+                }
+                self.goals.push(best.1);
+            }
+        }
     }
 
     fn simulate(&mut self) {
@@ -386,10 +452,13 @@ impl Planner for Mcts {
             self.root = NONE;
         }
         self.prepare_maps(req);
+        self.prepare_goals();
         let position = (req.position.0 * n + req.position.1) as u32;
 
         // Re-root on the child the vessel executed, if the map barely moved.
         self.reused = false;
+        let came_from = (self.expected_next == Some(req.position) && self.root != NONE)
+            .then(|| self.nodes[self.root as usize].cell);
         if self.p.tree_reuse
             && self.root != NONE
             && self.expected_next == Some(req.position)
@@ -400,10 +469,11 @@ impl Planner for Mcts {
             let child = (root.first_child..root.first_child + u32::from(root.children))
                 .find(|&c| self.nodes[c as usize].cell == position);
             if let Some(c) = child
-                && (f64::from(self.nodes[c as usize].budget_left) - req.budget_left).abs() < 1e-3
+                && (self.nodes[c as usize].budget_left - req.budget_left).abs() < 1e-6
             {
                 self.root = c;
                 self.reused = true;
+                // Its parent link stays valid: the old root is still in the arena.
             }
         }
         if !self.reused {
@@ -417,11 +487,11 @@ impl Planner for Mcts {
                 visits: 0,
                 value_sum: 0.0,
                 reward: 0.0,
-                budget_left: req.budget_left as f32,
+                budget_left: req.budget_left,
             });
             self.root = 0;
+            self.root_prev = came_from.unwrap_or(NONE);
         }
-        // The root's parent (if re-rooted) is the previous position: keep it out of its actions.
         for _ in 0..self.p.simulations {
             self.simulate();
         }
@@ -433,7 +503,9 @@ impl Planner for Mcts {
             id = child;
         }
         self.expected_next = waypoints.first().copied();
-        self.last_info = std::mem::take(&mut self.info);
+        if !self.reused {
+            self.last_utility = std::mem::take(&mut self.utility);
+        }
         Ok(Plan { waypoints })
     }
 
@@ -441,7 +513,8 @@ impl Planner for Mcts {
         self.nodes.clear();
         self.root = NONE;
         self.expected_next = None;
-        self.last_info.clear();
+        self.last_utility.clear();
+        self.root_prev = NONE;
         self.rng = SimRng::new(self.seed);
     }
 }

@@ -270,10 +270,15 @@ impl Orienteering {
         if distance(start, first) <= left + 1e-9 {
             return path;
         }
-        let cut = cells_crossed(start, first)
-            .into_iter()
+        let crossed = cells_crossed(start, first);
+        // The last crossed cell within the allowance; if even the first is beyond it (less than
+        // a diagonal step left), the first one, so the overshoot stays under sqrt 2.
+        let cut = crossed
+            .iter()
+            .copied()
             .take_while(|&c| distance(start, c) <= left + 1e-9)
-            .last();
+            .last()
+            .or(crossed.first().copied());
         if let Some(cut) = cut.filter(|&c| c != first) {
             // The detour through a cell centre must still fit the budget.
             let longer = distance(start, cut) + distance(cut, first) - distance(start, first);

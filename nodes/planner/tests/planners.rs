@@ -104,12 +104,16 @@ fn one_hot_spot() -> SyntheticMaps {
 fn uncertainty_greedy_mcts_and_orienteering_head_to_the_hot_spot() {
     let m = one_hot_spot();
     let start = distance((50, 50), (75, 70));
+    // 40 cells of budget: the spot (32 cells away) is within reach of a lookahead.
     for name in ["uncertainty_greedy", "mcts", "orienteering"] {
-        let mission = run_mission(&params(name, 1), &m, 25.0);
+        let mission = run_mission(&params(name, 1), &m, 40.0);
         let end = distance(mission.position(), (75, 70));
+        let seen = (0..100 * 100)
+            .filter(|&i| mission.observed()[i] && distance((i / 100, i % 100), (75, 70)) <= 4.0)
+            .count();
         assert!(
-            end < start - 15.0,
-            "{name}: from {start:.1} to {end:.1} cells of the hot spot"
+            end < start - 20.0 && seen > 0,
+            "{name}: from {start:.1} to {end:.1} cells, {seen} hot cells seen"
         );
     }
 }
@@ -217,16 +221,17 @@ fn mcts_with_more_simulations_collects_at_least_as_much_on_average() {
 #[test]
 fn mcts_reuses_its_tree_only_when_the_map_barely_changed() {
     let m = mid_mission(7, 1).unwrap();
-    for (threshold, expect_reuse) in [(1.0, true), (0.0, false)] {
-        let mut p = params("mcts", 0);
-        p.mcts.rebuild_threshold = threshold;
-        let mut mcts = planner::mcts::Mcts::new(&p);
+    // Same map after the move: reuse. A map that moved (every variance halved): rebuild.
+    for (scale, expect_reuse) in [(1.0f32, true), (0.5, false)] {
+        let mut mcts = planner::mcts::Mcts::new(&params("mcts", 0));
         use planner::Planner;
         let mut mission = m.mission.clone();
         let plan = mcts.plan(&request(&m, &mission, 0)).unwrap();
         mission.move_to(plan.waypoints[0]).unwrap();
-        mcts.plan(&request(&m, &mission, 1)).unwrap();
-        assert_eq!(mcts.reused_tree(), expect_reuse, "threshold {threshold}");
+        let mut after = m.clone();
+        after.epistemic.iter_mut().for_each(|v| *v *= scale);
+        mcts.plan(&request(&after, &mission, 1)).unwrap();
+        assert_eq!(mcts.reused_tree(), expect_reuse, "scale {scale}");
     }
 }
 

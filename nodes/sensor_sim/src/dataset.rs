@@ -61,8 +61,9 @@ pub fn random_mask(
                 }
                 let angle = rng.uniform_in(0.0, 2.0 * std::f64::consts::PI);
                 let length = rng.uniform_in(1.0, leg_radius_cells.max(1.0));
-                let r = at.0 as f64 + length * libm::sin(angle);
-                let c = at.1 as f64 + length * libm::cos(angle);
+                // From the cell centre, so that flooring the end point is not biased to (0, 0).
+                let r = at.0 as f64 + 0.5 + length * libm::sin(angle);
+                let c = at.1 as f64 + 0.5 + length * libm::cos(angle);
                 if r < 0.0 || c < 0.0 || r >= n as f64 || c >= n as f64 {
                     continue;
                 }
@@ -156,8 +157,10 @@ pub enum NpyError {
 /// Decodes a C-order little-endian float32 `.npy` file into (shape, data).
 pub fn read_npy_f32(bytes: &[u8]) -> Result<(Vec<usize>, Vec<f32>), NpyError> {
     let (shape, body) = parse_npy(bytes, "<f4")?;
-    let count: usize = shape.iter().product();
-    let needed = count * 4;
+    let needed = shape
+        .iter()
+        .try_fold(4usize, |acc, &d| acc.checked_mul(d))
+        .ok_or_else(|| NpyError::Header(format!("shape {shape:?} is too large")))?;
     if body.len() < needed {
         return Err(NpyError::Truncated {
             needed,
@@ -261,6 +264,14 @@ mod tests {
             }
         );
         assert_eq!(read_npy_f32(b"garbage!!!!!").unwrap_err(), NpyError::Magic);
+        let mut huge = npy_bytes(&[4], &[1.0f32; 4]);
+        let text = String::from_utf8_lossy(&huge[10..]).replace("(4,)", "(4611686018427387904,)");
+        huge.truncate(10);
+        huge.extend_from_slice(text.as_bytes());
+        assert!(matches!(
+            read_npy_f32(&huge),
+            Err(NpyError::Header(_) | NpyError::Truncated { .. })
+        ));
         let u = npy_bytes(&[3], &[1u8, 2, 3]);
         assert!(matches!(read_npy_f32(&u), Err(NpyError::Dtype { .. })));
     }
