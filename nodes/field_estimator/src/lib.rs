@@ -4,6 +4,7 @@
 //! kNN/IDW ("myopic") baselines today; the Deep Ensemble of U-Nets lands with the rest of the
 //! field-models issue. A pure core: no I/O, no clock.
 
+pub mod ensemble;
 pub mod gp;
 pub mod myopic;
 
@@ -47,6 +48,8 @@ pub enum ModelError {
     EnsembleNotBuilt,
     #[error("the GP fit failed: {0}")]
     GpFit(String),
+    #[error("the ensemble's network failed: {0}")]
+    Network(String),
 }
 
 /// A field model: all observations so far in, maps out.

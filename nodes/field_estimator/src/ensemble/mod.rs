@@ -1,0 +1,286 @@
+//! The Deep Ensemble: M U-Net members trained from different seeds. Per the paper, the mean map
+//! is the mean of the members' means, epistemic = the variance of the members' means, aleatoric =
+//! the mean of the members' predicted variances.
+//!
+//! Weights live in safetensors files, one per member, next to `ensemble.json` (the shape of the
+//! members); initial weights are drawn from our own seeded generator, so a member seed gives the
+//! same network on every machine.
+
+pub mod train;
+pub mod unet;
+
+use crate::{FieldMaps, FieldModel, ModelError, Sample, usable};
+use candle_core::{DType, Device, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use sensor_sim::rng::SimRng;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+pub use unet::{UNet, UNetConfig};
+
+/// What a weights directory holds: the member shape and the member files.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct EnsembleManifest {
+    pub format: String,
+    pub unet: UNetConfig,
+    /// Member weight files, relative to the manifest.
+    pub members: Vec<String>,
+}
+
+/// The manifest's `format` value.
+pub const MANIFEST_FORMAT: &str = "asv-ensemble-1";
+
+/// Why an ensemble could not be built or loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum EnsembleError {
+    #[error("cannot read {path}: {reason}")]
+    Read { path: PathBuf, reason: String },
+    #[error("{path} is not a valid ensemble manifest: {reason}")]
+    Manifest { path: PathBuf, reason: String },
+    #[error("weights file {path} is missing tensor `{tensor}`")]
+    MissingTensor { path: PathBuf, tensor: String },
+    #[error(
+        "weights file {path}: tensor `{tensor}` has shape {found:?}, the network needs {expected:?}"
+    )]
+    ShapeMismatch {
+        path: PathBuf,
+        tensor: String,
+        found: Vec<usize>,
+        expected: Vec<usize>,
+    },
+    #[error("weights file {path}: tensor `{tensor}` is not finite")]
+    NotFinite { path: PathBuf, tensor: String },
+    #[error("network error: {0}")]
+    Candle(#[from] candle_core::Error),
+}
+
+/// Builds a member with seeded initial weights: Kaiming-normal convolutions, zero biases, unit
+/// BatchNorm, and zero-weight heads whose biases start at `mean_bias` and `log_var_bias` (the
+/// stable recipe: the variance head otherwise lags the mean).
+pub fn init_member(
+    cfg: &UNetConfig,
+    seed: u64,
+    mean_bias: f64,
+    log_var_bias: f64,
+    dtype: DType,
+) -> Result<(VarMap, UNet), EnsembleError> {
+    let varmap = VarMap::new();
+    let vb = VarBuilder::from_varmap(&varmap, dtype, &Device::Cpu);
+    let net = UNet::new(vb, cfg)?;
+    let mut rng = SimRng::new(seed);
+    let vars = varmap.data().lock().map_err(|_| {
+        EnsembleError::Candle(candle_core::Error::Msg("weights lock poisoned".into()))
+    })?;
+    let mut names: Vec<&String> = vars.keys().collect();
+    names.sort();
+    for name in names {
+        let var = &vars[name];
+        let shape = var.dims().to_vec();
+        let count: usize = shape.iter().product();
+        let values: Vec<f64> = if name.starts_with("head_") && name.ends_with(".weight") {
+            vec![0.0; count]
+        } else if name == "head_mean.bias" {
+            vec![mean_bias; count]
+        } else if name == "head_log_var.bias" {
+            vec![log_var_bias; count]
+        } else if name.ends_with(".weight") && shape.len() == 4 {
+            // Conv (out, in, k, k) and transposed conv (in, out, k, k): fan-in over dims 1..
+            let fan_in = (shape[1] * shape[2] * shape[3]) as f64;
+            let std = (2.0 / fan_in).sqrt();
+            (0..count).map(|_| std * rng.normal()).collect()
+        } else if name.ends_with("running_var")
+            || (name.contains("bn") && name.ends_with(".weight"))
+        {
+            vec![1.0; count]
+        } else {
+            vec![0.0; count]
+        };
+        var.set(&Tensor::from_vec(values, shape.as_slice(), &Device::Cpu)?.to_dtype(dtype)?)?;
+    }
+    drop(vars);
+    Ok((varmap, net))
+}
+
+/// Encodes observations as the network input (1, 2, P, P): channel 0 the mask, channel 1 the
+/// values, the `size x size` grid centred in the zero-padded P x P frame.
+pub fn encode(
+    samples: &[Sample],
+    size: usize,
+    padded: usize,
+) -> Result<Tensor, candle_core::Error> {
+    let offset = (padded - size) / 2;
+    let mut data = vec![0f32; 2 * padded * padded];
+    for s in samples {
+        let i = (s.cell.0 + offset) * padded + s.cell.1 + offset;
+        data[i] = 1.0;
+        data[padded * padded + i] = s.value;
+    }
+    Tensor::from_vec(data, (1, 2, padded, padded), &Device::Cpu)
+}
+
+/// The central `size x size` crop of a (B, 1, P, P) map.
+pub fn crop(t: &Tensor, size: usize) -> Result<Tensor, candle_core::Error> {
+    let padded = t.dim(3)?;
+    let offset = (padded - size) / 2;
+    t.narrow(2, offset, size)?.narrow(3, offset, size)
+}
+
+/// The Deep Ensemble field model.
+pub struct Ensemble {
+    cfg: UNetConfig,
+    members: Vec<UNet>,
+}
+
+impl Ensemble {
+    /// An ensemble of already built members.
+    pub fn from_members(cfg: UNetConfig, members: Vec<UNet>) -> Self {
+        Ensemble { cfg, members }
+    }
+
+    pub fn members(&self) -> usize {
+        self.members.len()
+    }
+
+    /// Loads `dir/ensemble.json` and every member file it names; any missing, truncated, corrupt
+    /// or mismatched file is an error naming the file (and the tensor).
+    pub fn load(dir: &Path) -> Result<Self, EnsembleError> {
+        let manifest_path = dir.join("ensemble.json");
+        let text = std::fs::read_to_string(&manifest_path).map_err(|e| EnsembleError::Read {
+            path: manifest_path.clone(),
+            reason: e.to_string(),
+        })?;
+        let manifest: EnsembleManifest =
+            serde_json::from_str(&text).map_err(|e| EnsembleError::Manifest {
+                path: manifest_path.clone(),
+                reason: e.to_string(),
+            })?;
+        if manifest.format != MANIFEST_FORMAT || manifest.members.is_empty() {
+            return Err(EnsembleError::Manifest {
+                path: manifest_path,
+                reason: format!(
+                    "format `{}` with {} members (expected `{MANIFEST_FORMAT}` and at least one)",
+                    manifest.format,
+                    manifest.members.len()
+                ),
+            });
+        }
+        let mut members = Vec::new();
+        for file in &manifest.members {
+            let path = dir.join(file);
+            let (varmap, net) = init_member(&manifest.unet, 0, 0.0, 0.0, DType::F32)?;
+            load_weights(&varmap, &path)?;
+            members.push(net);
+        }
+        Ok(Ensemble {
+            cfg: manifest.unet,
+            members,
+        })
+    }
+}
+
+/// Saves a member's weights as safetensors.
+pub fn save_weights(varmap: &VarMap, path: &Path) -> Result<(), EnsembleError> {
+    varmap.save(path).map_err(|e| EnsembleError::Read {
+        path: path.to_owned(),
+        reason: format!("cannot write: {e}"),
+    })
+}
+
+/// Loads a safetensors file into `varmap`, checking every tensor the network needs.
+pub fn load_weights(varmap: &VarMap, path: &Path) -> Result<(), EnsembleError> {
+    let tensors = candle_core::safetensors::load(path, &Device::Cpu).map_err(|e| {
+        let reason = if path.exists() {
+            format!("not a readable safetensors file ({e})")
+        } else {
+            "no such file".to_owned()
+        };
+        EnsembleError::Read {
+            path: path.to_owned(),
+            reason,
+        }
+    })?;
+    let vars = varmap.data().lock().map_err(|_| {
+        EnsembleError::Candle(candle_core::Error::Msg("weights lock poisoned".into()))
+    })?;
+    let mut names: Vec<&String> = vars.keys().collect();
+    names.sort();
+    for name in names {
+        let var = &vars[name];
+        let t = tensors
+            .get(name)
+            .ok_or_else(|| EnsembleError::MissingTensor {
+                path: path.to_owned(),
+                tensor: name.clone(),
+            })?;
+        if t.dims() != var.dims() {
+            return Err(EnsembleError::ShapeMismatch {
+                path: path.to_owned(),
+                tensor: name.clone(),
+                found: t.dims().to_vec(),
+                expected: var.dims().to_vec(),
+            });
+        }
+        let t = t.to_dtype(var.dtype())?;
+        let finite = t
+            .flatten_all()?
+            .to_dtype(DType::F32)?
+            .to_vec1::<f32>()?
+            .iter()
+            .all(|v| v.is_finite());
+        if !finite {
+            return Err(EnsembleError::NotFinite {
+                path: path.to_owned(),
+                tensor: name.clone(),
+            });
+        }
+        var.set(&t)?;
+    }
+    Ok(())
+}
+
+/// Ensemble statistics of the members' outputs (each (1, 1, n, n) after cropping).
+pub fn combine(
+    means: &[Tensor],
+    log_vars: &[Tensor],
+) -> Result<(Tensor, Tensor, Tensor), candle_core::Error> {
+    let m = Tensor::cat(means, 0)?;
+    let mean = m.mean_keepdim(0)?;
+    let epistemic = m.broadcast_sub(&mean)?.sqr()?.mean_keepdim(0)?;
+    let aleatoric = Tensor::cat(log_vars, 0)?.exp()?.mean_keepdim(0)?;
+    Ok((mean, epistemic, aleatoric))
+}
+
+impl FieldModel for Ensemble {
+    fn name(&self) -> &'static str {
+        "ensemble"
+    }
+
+    fn estimate(&mut self, samples: &[Sample], size: usize) -> Result<FieldMaps, ModelError> {
+        if size == 0 || size > self.cfg.padded_size {
+            return Err(ModelError::EmptyGrid(size));
+        }
+        let (good, rejected) = usable(samples, size);
+        let net_err = |e: candle_core::Error| ModelError::Network(e.to_string());
+        let x = encode(&good, size, self.cfg.padded_size).map_err(net_err)?;
+        let mut means = Vec::new();
+        let mut log_vars = Vec::new();
+        for member in &self.members {
+            let (mu, lv) = member.forward_t(&x, false).map_err(net_err)?;
+            means.push(crop(&mu, size).map_err(net_err)?);
+            log_vars.push(crop(&lv, size).map_err(net_err)?);
+        }
+        let (mean, epi, ale) = combine(&means, &log_vars).map_err(net_err)?;
+        let flat = |t: Tensor| -> Result<Vec<f32>, ModelError> {
+            t.flatten_all()
+                .and_then(|t| t.to_vec1::<f32>())
+                .map_err(net_err)
+        };
+        Ok(FieldMaps {
+            size,
+            mean: flat(mean)?,
+            epistemic: flat(epi)?,
+            aleatoric: flat(ale)?,
+            rejected,
+        })
+    }
+}

@@ -1,0 +1,169 @@
+//! One Deep Ensemble member: a U-Net from [mask, values] to a mean and a log-variance map.
+//!
+//! Encoder: `depth` levels of (conv3x3 - BatchNorm - ReLU) x 2 then a 2x2 max-pool, channels
+//! base, 2 base, ..., 2^(depth-1) base; a bottleneck block of 2^depth base channels; decoder:
+//! 2x2 stride-2 transposed convolutions halving the channels, concatenated with the encoder's skip,
+//! then a block; two 1x1 heads. The paper's network is base 32, depth 5 (bottleneck 1024); the
+//! default here is base 8, depth 5 (about 1.95 M parameters), which trains on a 2-core CPU.
+//!
+//! The max-pool is a reshape and two `max` reductions, not candle's `max_pool2d`: candle 0.11.1's
+//! max_pool2d backward scales a unique maximum's gradient by 1/4 (see the finite-difference test).
+
+use candle_core::{D, Module, ModuleT, Result, Tensor};
+use candle_nn::{
+    BatchNorm, BatchNormConfig, Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig,
+    VarBuilder,
+};
+use serde::{Deserialize, Serialize};
+
+/// Shape of a member network.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq, Eq)]
+#[serde(default, deny_unknown_fields)]
+pub struct UNetConfig {
+    /// Channels of the first level.
+    pub base_channels: usize,
+    /// Encoder levels (each halves the resolution).
+    pub depth: usize,
+    /// Input side after zero padding (a multiple of 2^depth; 100 -> 128 for depth 5).
+    pub padded_size: usize,
+}
+
+impl Default for UNetConfig {
+    fn default() -> Self {
+        UNetConfig {
+            base_channels: 8,
+            depth: 5,
+            padded_size: 128,
+        }
+    }
+}
+
+impl UNetConfig {
+    /// The paper's network: base 32, depth 5, bottleneck 1024 (about 31 M parameters).
+    pub fn paper() -> Self {
+        UNetConfig {
+            base_channels: 32,
+            depth: 5,
+            padded_size: 128,
+        }
+    }
+}
+
+/// Log-variance clamp of the heteroscedastic head.
+pub const LOG_VAR_MIN: f64 = -9.0;
+pub const LOG_VAR_MAX: f64 = 3.0;
+
+/// (conv3x3 - BN - ReLU) x 2.
+#[derive(Debug, Clone)]
+struct Block {
+    conv1: Conv2d,
+    bn1: BatchNorm,
+    conv2: Conv2d,
+    bn2: BatchNorm,
+}
+
+impl Block {
+    fn new(vb: VarBuilder, cin: usize, cout: usize) -> Result<Self> {
+        let cfg = Conv2dConfig {
+            padding: 1,
+            ..Default::default()
+        };
+        let bn = BatchNormConfig::default();
+        Ok(Block {
+            conv1: candle_nn::conv2d(cin, cout, 3, cfg, vb.pp("conv1"))?,
+            bn1: candle_nn::batch_norm(cout, bn, vb.pp("bn1"))?,
+            conv2: candle_nn::conv2d(cout, cout, 3, cfg, vb.pp("conv2"))?,
+            bn2: candle_nn::batch_norm(cout, bn, vb.pp("bn2"))?,
+        })
+    }
+
+    fn forward_t(&self, x: &Tensor, train: bool) -> Result<Tensor> {
+        let x = self.bn1.forward_t(&self.conv1.forward(x)?, train)?.relu()?;
+        self.bn2.forward_t(&self.conv2.forward(&x)?, train)?.relu()
+    }
+}
+
+/// 2x2 max-pool with stride 2 as reshape + max: its gradient goes to the maximum of each window
+/// (to every tied maximum), unlike candle 0.11.1's max_pool2d backward.
+pub fn max_pool_2x2(x: &Tensor) -> Result<Tensor> {
+    let (b, c, h, w) = x.dims4()?;
+    x.reshape((b, c, h / 2, 2, w / 2, 2))?
+        .max(D::Minus1)?
+        .max(3)
+}
+
+/// A U-Net member.
+#[derive(Debug, Clone)]
+pub struct UNet {
+    cfg: UNetConfig,
+    down: Vec<Block>,
+    bottleneck: Block,
+    up: Vec<(ConvTranspose2d, Block)>,
+    head_mean: Conv2d,
+    head_log_var: Conv2d,
+}
+
+impl UNet {
+    pub fn new(vb: VarBuilder, cfg: &UNetConfig) -> Result<Self> {
+        let b = cfg.base_channels;
+        let mut down = Vec::new();
+        let mut cin = 2;
+        for level in 0..cfg.depth {
+            let cout = b << level;
+            down.push(Block::new(vb.pp(format!("down.{level}")), cin, cout)?);
+            cin = cout;
+        }
+        let bottleneck = Block::new(vb.pp("bottleneck"), cin, b << cfg.depth)?;
+        let mut up = Vec::new();
+        for level in (0..cfg.depth).rev() {
+            let cout = b << level;
+            let tconv = candle_nn::conv_transpose2d(
+                cout * 2,
+                cout,
+                2,
+                ConvTranspose2dConfig {
+                    stride: 2,
+                    ..Default::default()
+                },
+                vb.pp(format!("up.{level}.tconv")),
+            )?;
+            let block = Block::new(vb.pp(format!("up.{level}.block")), cout * 2, cout)?;
+            up.push((tconv, block));
+        }
+        let one = Conv2dConfig::default();
+        Ok(UNet {
+            cfg: cfg.clone(),
+            down,
+            bottleneck,
+            up,
+            head_mean: candle_nn::conv2d(b, 1, 1, one, vb.pp("head_mean"))?,
+            head_log_var: candle_nn::conv2d(b, 1, 1, one, vb.pp("head_log_var"))?,
+        })
+    }
+
+    pub fn config(&self) -> &UNetConfig {
+        &self.cfg
+    }
+
+    /// (mean, log-variance), each (batch, 1, H, W), from input (batch, 2, H, W) at the padded size.
+    pub fn forward_t(&self, x: &Tensor, train: bool) -> Result<(Tensor, Tensor)> {
+        let mut skips = Vec::with_capacity(self.down.len());
+        let mut h = x.clone();
+        for block in &self.down {
+            h = block.forward_t(&h, train)?;
+            skips.push(h.clone());
+            h = max_pool_2x2(&h)?;
+        }
+        h = self.bottleneck.forward_t(&h, train)?;
+        for ((tconv, block), skip) in self.up.iter().zip(skips.iter().rev()) {
+            let upsampled = tconv.forward(&h)?;
+            h = block.forward_t(&Tensor::cat(&[&upsampled, skip], 1)?, train)?;
+        }
+        let mean = self.head_mean.forward(&h)?;
+        let log_var = self
+            .head_log_var
+            .forward(&h)?
+            .clamp(LOG_VAR_MIN, LOG_VAR_MAX)?;
+        Ok((mean, log_var))
+    }
+}

@@ -1,0 +1,314 @@
+//! The Deep Ensemble's member network and its plumbing: gradients against finite differences,
+//! the max-pool workaround, seeded initialisation, the ensemble statistics, weights files and a
+//! short training run that learns.
+#![allow(clippy::unwrap_used)]
+
+use candle_core::{DType, Device, Tensor, Var};
+use field_estimator::ensemble::train::{TrainConfig, TrainData, nll, train_member};
+use field_estimator::ensemble::unet::max_pool_2x2;
+use field_estimator::ensemble::{
+    Ensemble, EnsembleError, EnsembleManifest, MANIFEST_FORMAT, UNetConfig, combine, init_member,
+    save_weights,
+};
+use field_estimator::{FieldModel, Sample};
+use sensor_sim::rng::SimRng;
+
+fn small() -> UNetConfig {
+    UNetConfig {
+        base_channels: 2,
+        depth: 2,
+        padded_size: 8,
+    }
+}
+
+fn param_count(cfg: &UNetConfig) -> usize {
+    let (varmap, _) = init_member(cfg, 0, 0.0, 0.0, DType::F32).unwrap();
+    varmap.all_vars().iter().map(|v| v.elem_count()).sum()
+}
+
+#[test]
+fn candle_max_pool_backward_is_wrong_and_ours_is_right() {
+    // One 2x2 window with a unique maximum: d(sum of pooled)/dx is 1 at the maximum, 0 elsewhere.
+    let x = Var::from_vec(vec![1.0f32, 5.0, 2.0, 3.0], (1, 1, 2, 2), &Device::Cpu).unwrap();
+    let ours = max_pool_2x2(x.as_tensor())
+        .unwrap()
+        .sum_all()
+        .unwrap()
+        .backward()
+        .unwrap();
+    let g: Vec<f32> = ours
+        .get(&x)
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .to_vec1()
+        .unwrap();
+    assert_eq!(g, vec![0.0, 1.0, 0.0, 0.0]);
+    let stock = x
+        .as_tensor()
+        .max_pool2d(2)
+        .unwrap()
+        .sum_all()
+        .unwrap()
+        .backward()
+        .unwrap();
+    let g: Vec<f32> = stock
+        .get(&x)
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .to_vec1()
+        .unwrap();
+    // candle 0.11.1 gives 0.25 here. If this fails, candle fixed its max_pool2d backward.
+    assert_eq!(g[1], 0.25, "{g:?}");
+}
+
+#[test]
+fn a_whole_member_matches_finite_differences() {
+    let cfg = small();
+    let (varmap, net) = init_member(&cfg, 3, 0.2, -1.0, DType::F64).unwrap();
+    // Non-zero heads, so gradients reach every layer.
+    let mut rng = SimRng::new(9);
+    for var in varmap.all_vars() {
+        if var.dims().len() == 4 && var.dims()[0] == 1 {
+            let n = var.elem_count();
+            let w: Vec<f64> = (0..n).map(|_| 0.3 * rng.normal()).collect();
+            var.set(&Tensor::from_vec(w, var.dims(), &Device::Cpu).unwrap())
+                .unwrap();
+        }
+    }
+    let x: Vec<f64> = (0..2 * 2 * 64).map(|_| rng.uniform()).collect();
+    let x = Tensor::from_vec(x, (2, 2, 8, 8), &Device::Cpu).unwrap();
+    let y: Vec<f64> = (0..2 * 64).map(|_| rng.uniform()).collect();
+    let y = Tensor::from_vec(y, (2, 1, 8, 8), &Device::Cpu).unwrap();
+    let loss_of = || -> f64 {
+        let (mu, lv) = net.forward_t(&x, true).unwrap();
+        nll(&mu, &lv, &y).unwrap().to_scalar::<f64>().unwrap()
+    };
+    let (mu, lv) = net.forward_t(&x, true).unwrap();
+    let grads = nll(&mu, &lv, &y).unwrap().backward().unwrap();
+
+    let vars = varmap.data().lock().unwrap().clone();
+    let mut names: Vec<&String> = vars.keys().filter(|n| !n.contains("running")).collect();
+    names.sort();
+    let mut checked = 0;
+    let mut worst: f64 = 0.0;
+    for name in names {
+        let var = &vars[name];
+        let Some(g) = grads.get(var) else { continue };
+        let g: Vec<f64> = g.flatten_all().unwrap().to_vec1().unwrap();
+        let base: Vec<f64> = var.flatten_all().unwrap().to_vec1().unwrap();
+        // Up to three entries per tensor, spread over it.
+        for k in [0, base.len() / 2, base.len() - 1] {
+            let h = 1e-6;
+            let probe = |delta: f64| {
+                let mut w = base.clone();
+                w[k] += delta;
+                var.set(&Tensor::from_vec(w, var.dims(), &Device::Cpu).unwrap())
+                    .unwrap();
+                loss_of()
+            };
+            let fd = (probe(h) - probe(-h)) / (2.0 * h);
+            var.set(&Tensor::from_vec(base.clone(), var.dims(), &Device::Cpu).unwrap())
+                .unwrap();
+            let err = (fd - g[k]).abs() / (fd.abs().max(g[k].abs()).max(1e-4));
+            assert!(
+                err < 1e-3,
+                "{name}[{k}]: autograd {} vs finite difference {fd}",
+                g[k]
+            );
+            worst = worst.max(err);
+            checked += 1;
+        }
+    }
+    assert!(checked >= 60, "only {checked} gradient entries checked");
+    println!("{checked} gradient entries, worst relative error {worst:.2e}");
+}
+
+#[test]
+fn initial_weights_come_from_the_seed() {
+    let cfg = small();
+    let flat = |seed| {
+        let (varmap, _) = init_member(&cfg, seed, 0.1, -6.0, DType::F32).unwrap();
+        let data = varmap.data().lock().unwrap();
+        let mut names: Vec<&String> = data.keys().collect();
+        names.sort();
+        names
+            .iter()
+            .flat_map(|n| data[*n].flatten_all().unwrap().to_vec1::<f32>().unwrap())
+            .collect::<Vec<f32>>()
+    };
+    assert_eq!(flat(1), flat(1));
+    assert_ne!(flat(1), flat(2));
+}
+
+#[test]
+fn the_paper_and_default_networks_have_their_sizes() {
+    let default = param_count(&UNetConfig::default());
+    assert!((1_900_000..2_000_000).contains(&default), "{default}");
+    let paper = param_count(&UNetConfig::paper());
+    assert!((30_000_000..32_000_000).contains(&paper), "{paper}");
+}
+
+#[test]
+fn ensemble_statistics_are_the_papers() {
+    let t = |v: [f32; 2]| Tensor::from_vec(v.to_vec(), (1, 1, 1, 2), &Device::Cpu).unwrap();
+    let means = [t([0.0, 1.0]), t([0.2, 1.0]), t([0.4, 1.0])];
+    let log_vars = [t([0.0, -1.0]), t([0.0, -1.0]), t([(2.0f32).ln(), -1.0])];
+    let (mean, epi, ale) = combine(&means, &log_vars).unwrap();
+    let v = |x: Tensor| x.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    let m = v(mean);
+    assert!((m[0] - 0.2).abs() < 1e-6 && (m[1] - 1.0).abs() < 1e-6);
+    let e = v(epi);
+    // Population variance of 0, 0.2, 0.4: 0.08 / 3.
+    assert!((e[0] - 0.08 / 3.0).abs() < 1e-6 && e[1].abs() < 1e-7);
+    let a = v(ale);
+    assert!((a[0] - 4.0 / 3.0).abs() < 1e-5 && (a[1] - (-1.0f32).exp()).abs() < 1e-6);
+}
+
+fn write_ensemble(dir: &std::path::Path, cfg: &UNetConfig, members: usize) {
+    let mut files = Vec::new();
+    for k in 0..members {
+        let (varmap, _) = init_member(cfg, k as u64, 0.1, -3.0, DType::F32).unwrap();
+        let name = format!("member_{k}.safetensors");
+        save_weights(&varmap, &dir.join(&name)).unwrap();
+        files.push(name);
+    }
+    let manifest = EnsembleManifest {
+        format: MANIFEST_FORMAT.into(),
+        unet: cfg.clone(),
+        members: files,
+    };
+    std::fs::write(
+        dir.join("ensemble.json"),
+        serde_json::to_string(&manifest).unwrap(),
+    )
+    .unwrap();
+}
+
+#[test]
+fn weights_load_and_bad_files_are_named() {
+    let cfg = UNetConfig {
+        base_channels: 2,
+        depth: 2,
+        padded_size: 16,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_ensemble(d, &cfg, 3);
+    let mut ens = Ensemble::load(d).unwrap();
+    assert_eq!(ens.members(), 3);
+    let samples = [
+        Sample {
+            cell: (3, 4),
+            value: 0.7,
+        },
+        Sample {
+            cell: (5, 5),
+            value: f32::NAN,
+        },
+    ];
+    let maps = ens.estimate(&samples, 12).unwrap();
+    assert_eq!(maps.rejected, 1);
+    assert_eq!(maps.mean.len(), 144);
+    assert!(
+        maps.mean
+            .iter()
+            .chain(&maps.epistemic)
+            .chain(&maps.aleatoric)
+            .all(|v| v.is_finite())
+    );
+    assert!(
+        maps.epistemic.iter().any(|&v| v > 0.0),
+        "members from different seeds must disagree"
+    );
+
+    // Truncated member file.
+    let member = d.join("member_1.safetensors");
+    let bytes = std::fs::read(&member).unwrap();
+    std::fs::write(&member, &bytes[..bytes.len() / 2]).unwrap();
+    let err = Ensemble::load(d).err().unwrap().to_string();
+    assert!(err.contains("member_1.safetensors"), "{err}");
+    // Missing member file.
+    std::fs::remove_file(&member).unwrap();
+    let err = Ensemble::load(d).err().unwrap().to_string();
+    assert!(
+        err.contains("member_1.safetensors") && err.contains("no such file"),
+        "{err}"
+    );
+    // Weights of another shape.
+    let other = UNetConfig {
+        base_channels: 3,
+        ..cfg.clone()
+    };
+    let (varmap, _) = init_member(&other, 0, 0.0, 0.0, DType::F32).unwrap();
+    save_weights(&varmap, &member).unwrap();
+    let err = Ensemble::load(d).err().unwrap();
+    assert!(matches!(err, EnsembleError::ShapeMismatch { .. }), "{err}");
+    assert!(err.to_string().contains("member_1.safetensors") && err.to_string().contains('`'));
+    // A manifest that is not one.
+    std::fs::write(d.join("ensemble.json"), "{\"format\": 3}").unwrap();
+    let err = Ensemble::load(d).err().unwrap().to_string();
+    assert!(err.contains("ensemble.json"), "{err}");
+    let err = Ensemble::load(&d.join("nowhere"))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(err.contains("nowhere"), "{err}");
+}
+
+#[test]
+fn a_short_training_run_beats_predicting_the_mean() {
+    // 40 blob fields of 12x12 with 2 masks each, a tiny member, 6 epochs.
+    let n = 12;
+    let count = 40;
+    let mut rng = SimRng::new(4);
+    let mut fields = Vec::new();
+    let mut masks = Vec::new();
+    for _ in 0..count {
+        let (cr, cc) = (rng.uniform_in(2.0, 10.0), rng.uniform_in(2.0, 10.0));
+        for i in 0..n * n {
+            let (dr, dc) = ((i / n) as f64 - cr, (i % n) as f64 - cc);
+            fields.push((-(dr * dr + dc * dc) / 8.0).exp() as f32);
+        }
+        for _ in 0..2 {
+            masks.extend((0..n * n).map(|_| u8::from(rng.uniform() < 0.3)));
+        }
+    }
+    let data = TrainData {
+        size: n,
+        count,
+        masks_per_field: 2,
+        fields: &fields,
+        masks: &masks,
+    };
+    let cfg = UNetConfig {
+        base_channels: 4,
+        depth: 2,
+        padded_size: 16,
+    };
+    let tc = TrainConfig {
+        epochs: 6,
+        batch_size: 4,
+        learning_rate: 3e-3,
+        warmup_steps: 5,
+        noise_std: 0.01,
+        val_fraction: 0.2,
+        ..TrainConfig::default()
+    };
+    let mut steps = 0;
+    let (_, _, reports) =
+        train_member(&cfg, &tc, &data, 1, &mut |_| steps += 1, &mut |_, _| true).unwrap();
+    assert_eq!(reports.len(), 6);
+    assert_eq!(steps, 6 * (32 * 2usize).div_ceil(4));
+    let val: Vec<f32> = fields[32 * n * n..].to_vec();
+    let mean = val.iter().sum::<f32>() / val.len() as f32;
+    let baseline = (val.iter().map(|v| (v - mean).powi(2)).sum::<f32>() / val.len() as f32).sqrt();
+    let last = reports.last().unwrap();
+    assert!(
+        last.val_rmse < 0.8 * f64::from(baseline),
+        "validation RMSE {} vs {baseline} for the mean; curve {reports:?}",
+        last.val_rmse
+    );
+    assert!(last.val_rmse.is_finite() && last.val_nll.is_finite());
+}
