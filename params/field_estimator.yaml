@@ -2,7 +2,8 @@
 # ROS parameter names (gp.restarts). Every key is optional; an unknown key is an error.
 field_estimator:
   ros__parameters:
-    model: ensemble              # ensemble (Deep Ensemble; not built yet) | gp | myopic
+    model: ensemble              # ensemble (Deep Ensemble of U-Nets) | gp | myopic
+    weights_dir: models/ensemble # ensemble.json + one safetensors file per member
     gp:                          # scikit-learn's C x RBF + White, as the authors ran it
       constant_init: 1.0
       length_scale_init: 10.0    # in coordinates normalised to [0, 1]

@@ -24,6 +24,8 @@ enum Command {
     Scenario(cli::scenario::ScenarioArgs),
     /// Generate a dataset of scenarios plus observation masks for training (numpy-readable).
     Dataset(cli::dataset::DatasetArgs),
+    /// Train the Deep Ensemble's members on a dataset (resumable; members can run in parallel).
+    Train(cli::train::TrainArgs),
 }
 
 fn main() -> ExitCode {
@@ -38,6 +40,7 @@ fn main() -> ExitCode {
     let result = match args.command {
         Command::Scenario(a) => cli::scenario::run(a),
         Command::Dataset(a) => cli::dataset::run(a),
+        Command::Train(a) => cli::train::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -131,3 +131,63 @@ fn draw(pic: &MapPicture, path: &Path) -> Result<()> {
     root.present()?;
     Ok(())
 }
+
+/// Training curves: validation RMSE per epoch for each member.
+pub fn write_curves_png(
+    curves: &[(usize, Vec<field_estimator::ensemble::train::EpochReport>)],
+    path: &Path,
+) -> Result<()> {
+    draw_curves(curves, path).with_context(|| format!("cannot draw PNG {}", path.display()))
+}
+
+fn draw_curves(
+    curves: &[(usize, Vec<field_estimator::ensemble::train::EpochReport>)],
+    path: &Path,
+) -> Result<()> {
+    let root = BitMapBackend::new(path, (800, 500)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let epochs = curves
+        .iter()
+        .map(|(_, c)| c.len())
+        .max()
+        .unwrap_or(1)
+        .max(2);
+    let top = curves
+        .iter()
+        .flat_map(|(_, c)| c.iter().map(|r| r.val_rmse))
+        .filter(|v| v.is_finite())
+        .fold(0.0f64, f64::max)
+        .max(1e-3)
+        * 1.1;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "Ensemble training: validation RMSE per member",
+            ("sans-serif", 20),
+        )
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(1.0..epochs as f64, 0.0..top)?;
+    chart
+        .configure_mesh()
+        .x_desc("epoch")
+        .y_desc("validation RMSE")
+        .draw()?;
+    for (i, (m, curve)) in curves.iter().enumerate() {
+        let c = Palette99::pick(i).to_rgba();
+        chart
+            .draw_series(LineSeries::new(
+                curve.iter().map(|r| ((r.epoch + 1) as f64, r.val_rmse)),
+                c.stroke_width(2),
+            ))?
+            .label(format!("member {m}"))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}

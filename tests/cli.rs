@@ -181,3 +181,111 @@ fn the_shipped_parameter_file_is_valid_and_gives_the_defaults() {
         asv_runtime::params::load_file(&root.join("params/scenario.yaml")).unwrap();
     assert_eq!(p, sensor_sim::SensorSimParams::default());
 }
+
+#[test]
+fn train_writes_a_loadable_ensemble_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let data = d.join("data");
+    let out = asv()
+        .args([
+            "dataset",
+            "--split",
+            "train",
+            "--count",
+            "8",
+            "--masks-per-field",
+            "1",
+            "--out",
+        ])
+        .arg(&data)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let models = d.join("models");
+    let train = |extra: &[&str]| {
+        asv()
+            .args([
+                "train",
+                "--members",
+                "2",
+                "--epochs",
+                "1",
+                "--base-channels",
+                "2",
+                "--depth",
+                "2",
+            ])
+            .arg("--data")
+            .arg(&data)
+            .arg("--out")
+            .arg(&models)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let out = train(&[]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in [
+        "ensemble.json",
+        "member_0.safetensors",
+        "member_1.safetensors",
+        "report.json",
+    ] {
+        assert!(models.join(f).exists(), "{f}");
+    }
+    assert!(is_png(&models.join("training.png")));
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(models.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["members"].as_array().unwrap().len(), 2);
+    assert!(
+        report["members"][0]["curve"][0]["val_rmse"]
+            .as_f64()
+            .unwrap()
+            .is_finite()
+    );
+
+    // The field estimator loads it by its weights_dir parameter and produces finite maps.
+    let params = field_estimator::FieldEstimatorParams {
+        model: "ensemble".into(),
+        weights_dir: models.display().to_string(),
+        ..Default::default()
+    };
+    let mut model = field_estimator::build(&params).unwrap();
+    let maps = model
+        .estimate(
+            &[field_estimator::Sample {
+                cell: (50, 50),
+                value: 0.5,
+            }],
+            100,
+        )
+        .unwrap();
+    assert!(
+        maps.mean
+            .iter()
+            .chain(&maps.epistemic)
+            .all(|v| v.is_finite())
+    );
+
+    // A second run finds the members done and skips them.
+    let out = train(&[]);
+    assert!(String::from_utf8_lossy(&out.stdout).contains("already trained"));
+    // A missing dataset is named.
+    let out = asv()
+        .args(["train", "--data", "/nonexistent/data", "--out"])
+        .arg(&models)
+        .output()
+        .unwrap();
+    assert!(
+        !out.status.success() && String::from_utf8_lossy(&out.stderr).contains("/nonexistent/data")
+    );
+}

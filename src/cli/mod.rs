@@ -2,6 +2,7 @@
 
 pub mod dataset;
 pub mod scenario;
+pub mod train;
 
 use anyhow::{Context, Result};
 use sensor_sim::SensorSimParams;

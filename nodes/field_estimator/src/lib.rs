@@ -1,8 +1,8 @@
 //! `field_estimator`: turns sparse observations into mean, epistemic and aleatoric maps.
 //!
-//! One trait, [`FieldModel`], for every model (one file each): the Gaussian Process and the
-//! kNN/IDW ("myopic") baselines today; the Deep Ensemble of U-Nets lands with the rest of the
-//! field-models issue. A pure core: no I/O, no clock.
+//! One trait, [`FieldModel`], for every model (one file or folder each): the Deep Ensemble of
+//! U-Nets, the Gaussian Process and the kNN/IDW ("myopic") baselines. Pure cores: no clock; the
+//! ensemble reads its weights files when it is built.
 
 pub mod ensemble;
 pub mod gp;
@@ -44,8 +44,8 @@ pub enum ModelError {
     EmptyGrid(usize),
     #[error("unknown field model `{0}` (expected one of ensemble, gp, myopic)")]
     UnknownModel(String),
-    #[error("the Deep Ensemble is not built yet (field-models issue); use `gp` or `myopic`")]
-    EnsembleNotBuilt,
+    #[error("cannot load the ensemble: {0}")]
+    Weights(String),
     #[error("the GP fit failed: {0}")]
     GpFit(String),
     #[error("the ensemble's network failed: {0}")]
@@ -78,7 +78,10 @@ pub fn build(params: &FieldEstimatorParams) -> Result<Box<dyn FieldModel>, Model
     match params.model.as_str() {
         "gp" => Ok(Box::new(gp::GaussianProcess::new(params.gp.clone()))),
         "myopic" => Ok(Box::new(myopic::Myopic::new(params.myopic.clone()))),
-        "ensemble" => Err(ModelError::EnsembleNotBuilt),
+        "ensemble" => Ok(Box::new(
+            ensemble::Ensemble::load(std::path::Path::new(&params.weights_dir))
+                .map_err(|e| ModelError::Weights(e.to_string()))?,
+        )),
         other => Err(ModelError::UnknownModel(other.to_owned())),
     }
 }
@@ -89,6 +92,8 @@ pub fn build(params: &FieldEstimatorParams) -> Result<Box<dyn FieldModel>, Model
 pub struct FieldEstimatorParams {
     /// Field model: `ensemble` (Deep Ensemble of U-Nets), `gp` or `myopic` (kNN + IDW).
     pub model: String,
+    /// Directory of the ensemble's weights (`ensemble.json` and one safetensors file per member).
+    pub weights_dir: String,
     /// The Gaussian Process baseline.
     pub gp: gp::GpParams,
     /// The kNN + IDW baseline.
@@ -99,6 +104,7 @@ impl Default for FieldEstimatorParams {
     fn default() -> Self {
         FieldEstimatorParams {
             model: "ensemble".into(),
+            weights_dir: "models/ensemble".into(),
             gp: gp::GpParams::default(),
             myopic: myopic::MyopicParams::default(),
         }

@@ -174,6 +174,22 @@ pub fn read_npy_f32(bytes: &[u8]) -> Result<(Vec<usize>, Vec<f32>), NpyError> {
     Ok((shape, data))
 }
 
+/// Decodes a C-order uint8 `.npy` file into (shape, data).
+pub fn read_npy_u8(bytes: &[u8]) -> Result<(Vec<usize>, Vec<u8>), NpyError> {
+    let (shape, body) = parse_npy(bytes, "|u1")?;
+    let needed = shape
+        .iter()
+        .try_fold(1usize, |acc, &d| acc.checked_mul(d))
+        .ok_or_else(|| NpyError::Header(format!("shape {shape:?} is too large")))?;
+    if body.len() < needed {
+        return Err(NpyError::Truncated {
+            needed,
+            available: body.len(),
+        });
+    }
+    Ok((shape, body[..needed].to_vec()))
+}
+
 fn parse_npy<'a>(
     bytes: &'a [u8],
     expected: &'static str,
@@ -274,5 +290,6 @@ mod tests {
         ));
         let u = npy_bytes(&[3], &[1u8, 2, 3]);
         assert!(matches!(read_npy_f32(&u), Err(NpyError::Dtype { .. })));
+        assert_eq!(read_npy_u8(&u).unwrap(), (vec![3], vec![1, 2, 3]));
     }
 }
