@@ -28,7 +28,7 @@ pub struct DatasetArgs {
     /// Parameter file (ROS 2 form); default params/scenario.yaml if present.
     #[arg(long)]
     params: Option<PathBuf>,
-    /// Observation masks per scenario (even ones vessel-like paths, odd ones scattered cells).
+    /// Observation masks per scenario (vessel-like paths and scattered cells, alternating).
     #[arg(long, default_value_t = 5)]
     masks_per_field: usize,
     /// Smallest fraction of water cells a mask observes.
@@ -88,7 +88,8 @@ pub fn run(args: DatasetArgs) -> Result<()> {
             let mut rng = SimRng::new(seed ^ MASK_STREAM);
             let mut masks = Vec::with_capacity(k * n * n);
             for m in 0..k {
-                let kind = if m % 2 == 0 {
+                // Alternate the kinds over masks and fields: one mask per field still mixes them.
+                let kind = if (seed as usize + m).is_multiple_of(2) {
                     MaskKind::Path
                 } else {
                     MaskKind::Scatter
@@ -131,7 +132,7 @@ pub fn run(args: DatasetArgs) -> Result<()> {
         "first_seed": first,
         "grid_cells": n,
         "masks_per_field": k,
-        "mask_kinds": "even index: path, odd index: scatter",
+        "mask_kinds": "path when (seed + mask index) is even, scatter when odd",
         "coverage_min": args.coverage_min,
         "coverage_max": args.coverage_max,
         "leg_radius_cells": args.leg_radius_cells,

@@ -4,7 +4,7 @@ use super::write_file;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use field_estimator::ensemble::train::{EpochReport, TrainConfig, TrainData, train_member};
-use field_estimator::ensemble::{EnsembleManifest, MANIFEST_FORMAT, UNetConfig, save_weights};
+use field_estimator::ensemble::{EnsembleManifest, MANIFEST_FORMAT, UNetConfig, save_weights_as};
 use indicatif::{ProgressBar, ProgressStyle};
 use sensor_sim::dataset::{read_npy_f32, read_npy_u8};
 use std::path::{Path, PathBuf};
@@ -48,7 +48,21 @@ pub struct TrainArgs {
     /// Retrain members whose finished weights are already in --out (default: skip them, resume).
     #[arg(long)]
     restart: bool,
+    /// Store the weights in float16 (half the size, for shipped weights; trained in float32).
+    #[arg(long)]
+    half: bool,
+    /// Members trained at once, each in its own process (default: one per CPU core).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// One line per epoch instead of a progress bar (the member processes use it).
+    #[arg(long, hide = true)]
+    plain: bool,
 }
+
+/// glibc malloc settings for the member processes: keep freed memory instead of returning it to
+/// the kernel. candle allocates a fresh buffer for every tensor; with the defaults a training step
+/// spent about a third of its time in page faults and munmap (4.0 -> 6.2 samples/s, measured).
+const MALLOC_TUNABLES: &str = "glibc.malloc.mmap_threshold=1073741824:glibc.malloc.trim_threshold=4294967296:glibc.malloc.top_pad=268435456";
 
 fn read(path: &Path) -> Result<Vec<u8>> {
     std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))
@@ -104,7 +118,21 @@ pub fn run(args: TrainArgs) -> Result<()> {
     let which: Vec<usize> = match args.member {
         Some(m) if m < args.members => vec![m],
         Some(m) => bail!("--member {m} is outside 0..{}", args.members),
-        None => (0..args.members).collect(),
+        None => {
+            let todo: Vec<usize> = (0..args.members)
+                .filter(|&m| {
+                    let done = !args.restart
+                        && finished(&args.out.join(format!("member_{m}.json")), args.epochs)
+                        && args.out.join(member_file(m)).exists();
+                    if done {
+                        println!("member {m}: already trained, skipping");
+                    }
+                    !done
+                })
+                .collect();
+            run_members(&args, &todo)?;
+            return write_report(&args, &cfg, &tc, count, k);
+        }
     };
     let steps_per_epoch = (data.count - split_val(count, tc.val_fraction)) * k;
     let steps_per_epoch = steps_per_epoch.div_ceil(tc.batch_size.max(1));
@@ -120,7 +148,12 @@ pub fn run(args: TrainArgs) -> Result<()> {
             );
             continue;
         }
-        let bar = ProgressBar::new((steps_per_epoch * args.epochs) as u64).with_style(
+        let bar = if args.plain {
+            ProgressBar::hidden()
+        } else {
+            ProgressBar::new((steps_per_epoch * args.epochs) as u64)
+        };
+        let bar = bar.with_style(
             ProgressStyle::with_template(
                 "member {prefix} [{bar:30}] {pos}/{len} steps {msg} eta {eta}",
             )
@@ -148,9 +181,23 @@ pub fn run(args: TrainArgs) -> Result<()> {
             },
             &mut |report, varmap| {
                 last_val.set(report.val_rmse);
+                if args.plain {
+                    println!(
+                        "member {m} epoch {}: train NLL {:.4}, val RMSE {:.4}, val NLL {:.4}",
+                        report.epoch + 1,
+                        report.train_nll,
+                        report.val_rmse,
+                        report.val_nll
+                    );
+                }
                 curve.push(*report);
                 // Checkpoint every epoch: a killed run keeps its last finished epoch.
-                if let Err(e) = save_weights(varmap, &weights) {
+                let dtype = if args.half {
+                    candle_core::DType::F16
+                } else {
+                    candle_core::DType::F32
+                };
+                if let Err(e) = save_weights_as(varmap, &weights, dtype) {
                     save_error = Some(e);
                     return false;
                 }
@@ -185,7 +232,116 @@ pub fn run(args: TrainArgs) -> Result<()> {
             );
         }
     }
-    write_report(&args, &cfg, &tc, count, k)
+    Ok(())
+}
+
+/// Trains `members` in child processes (`asv train --member K`), `--jobs` at a time, each with one
+/// compute thread per core share and the allocator settings above; shows one progress bar over
+/// all of them, read from the per-member logs. A child's output goes to `member_K.log`.
+fn run_members(args: &TrainArgs, members: &[usize]) -> Result<()> {
+    if members.is_empty() {
+        return Ok(());
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let jobs = args.jobs.unwrap_or(cores).clamp(1, members.len());
+    let threads = (cores / jobs).max(1);
+    let exe = std::env::current_exe().context("cannot find the asv executable")?;
+    let bar = ProgressBar::new((members.len() * args.epochs) as u64).with_style(
+        ProgressStyle::with_template(
+            "training [{bar:30}] {pos}/{len} member-epochs {msg} elapsed {elapsed} eta {eta}",
+        )
+        .context("progress bar template")?,
+    );
+    bar.set_message(format!("({jobs} processes x {threads} threads)"));
+    let mut queue: std::collections::VecDeque<usize> = members.iter().copied().collect();
+    let mut running: Vec<(usize, std::process::Child)> = Vec::new();
+    loop {
+        while running.len() < jobs {
+            let Some(m) = queue.pop_front() else { break };
+            let log = std::fs::File::create(args.out.join(format!("member_{m}.log")))
+                .with_context(|| format!("cannot create the log of member {m}"))?;
+            let mut cmd = std::process::Command::new(&exe);
+            cmd.arg("train")
+                .arg("--data")
+                .arg(&args.data)
+                .arg("--out")
+                .arg(&args.out)
+                .args([
+                    "--members",
+                    &args.members.to_string(),
+                    "--member",
+                    &m.to_string(),
+                ])
+                .args(["--epochs", &args.epochs.to_string()])
+                .args(["--batch-size", &args.batch_size.to_string()])
+                .args(["--learning-rate", &args.learning_rate.to_string()])
+                .args(["--base-channels", &args.base_channels.to_string()])
+                .args(["--depth", &args.depth.to_string()])
+                .args(["--noise-std", &args.noise_std.to_string()])
+                .args(["--seed", &args.seed.to_string(), "--plain"]);
+            if let Some(n) = args.max_fields {
+                cmd.args(["--max-fields", &n.to_string()]);
+            }
+            if args.restart {
+                cmd.arg("--restart");
+            }
+            if args.half {
+                cmd.arg("--half");
+            }
+            let child = cmd
+                .env("RAYON_NUM_THREADS", threads.to_string())
+                .env("GLIBC_TUNABLES", MALLOC_TUNABLES)
+                .stdout(log.try_clone()?)
+                .stderr(log)
+                .spawn()
+                .with_context(|| format!("cannot start the process of member {m}"))?;
+            running.push((m, child));
+        }
+        if running.is_empty() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        let mut still = Vec::new();
+        for (m, mut child) in running {
+            match child.try_wait()? {
+                None => still.push((m, child)),
+                Some(status) if status.success() => {}
+                Some(status) => {
+                    for (_, mut c) in still {
+                        let _ = c.kill();
+                    }
+                    bail!(
+                        "member {m} failed ({status}); see {}",
+                        args.out.join(format!("member_{m}.log")).display()
+                    );
+                }
+            }
+        }
+        running = still;
+        let done: usize = members
+            .iter()
+            .map(|m| epochs_done(&args.out.join(format!("member_{m}.json"))))
+            .sum();
+        bar.set_position(done as u64);
+    }
+    bar.finish();
+    for &m in members {
+        let log = args.out.join(format!("member_{m}.log"));
+        if let Ok(text) = std::fs::read_to_string(&log)
+            && let Some(last) = text.lines().rev().find(|l| l.contains("samples/s"))
+        {
+            println!("{last}");
+        }
+    }
+    Ok(())
+}
+
+fn epochs_done(log: &Path) -> usize {
+    std::fs::read_to_string(log)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["epochs_done"].as_u64())
+        .map_or(0, |d| d as usize)
 }
 
 fn split_val(count: usize, val_fraction: f64) -> usize {
@@ -195,11 +351,7 @@ fn split_val(count: usize, val_fraction: f64) -> usize {
 }
 
 fn finished(log: &Path, epochs: usize) -> bool {
-    std::fs::read_to_string(log)
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
-        .and_then(|v| v["epochs_done"].as_u64())
-        .is_some_and(|done| done as usize >= epochs)
+    epochs_done(log) >= epochs
 }
 
 /// report.json (data, command, time, validation metrics) and training.png from the member logs.

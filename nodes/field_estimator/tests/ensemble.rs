@@ -3,9 +3,10 @@
 //! short training run that learns.
 #![allow(clippy::unwrap_used)]
 
+use candle_core::Module;
 use candle_core::{DType, Device, Tensor, Var};
 use field_estimator::ensemble::train::{TrainConfig, TrainData, nll, train_member};
-use field_estimator::ensemble::unet::max_pool_2x2;
+use field_estimator::ensemble::unet::{conv3x3, max_pool_2x2, tconv2x2};
 use field_estimator::ensemble::{
     Ensemble, EnsembleError, EnsembleManifest, MANIFEST_FORMAT, UNetConfig, combine, init_member,
     save_weights,
@@ -61,6 +62,73 @@ fn candle_max_pool_backward_is_wrong_and_ours_is_right() {
         .unwrap();
     // candle 0.11.1 gives 0.25 here. If this fails, candle fixed its max_pool2d backward.
     assert_eq!(g[1], 0.25, "{g:?}");
+}
+
+#[test]
+fn fast_convolutions_equal_candles_in_value_and_gradient() {
+    let vm = candle_nn::VarMap::new();
+    let vb = candle_nn::VarBuilder::from_varmap(&vm, DType::F64, &Device::Cpu);
+    let cfg = candle_nn::Conv2dConfig {
+        padding: 1,
+        ..Default::default()
+    };
+    let conv = candle_nn::conv2d(3, 5, 3, cfg, vb.pp("c")).unwrap();
+    let tcfg = candle_nn::ConvTranspose2dConfig {
+        stride: 2,
+        ..Default::default()
+    };
+    let tconv = candle_nn::conv_transpose2d(5, 4, 2, tcfg, vb.pp("t")).unwrap();
+    let mut rng = SimRng::new(1);
+    let xv: Vec<f64> = (0..2 * 3 * 6 * 7).map(|_| rng.normal()).collect();
+    let x = Var::from_vec(xv, (2, 3, 6, 7), &Device::Cpu).unwrap();
+    let ours = tconv2x2(&conv3x3(x.as_tensor(), &conv).unwrap(), &tconv).unwrap();
+    let stock = tconv
+        .forward(&conv.forward(x.as_tensor()).unwrap())
+        .unwrap();
+    assert_eq!(ours.dims(), &[2, 4, 12, 14]);
+    let diff = (&ours - &stock)
+        .unwrap()
+        .abs()
+        .unwrap()
+        .max_all()
+        .unwrap()
+        .to_scalar::<f64>()
+        .unwrap();
+    assert!(diff < 1e-12, "forward differs by {diff}");
+    // A loss that weights every output differently, so every gradient path is exercised.
+    let weights = Tensor::from_vec(
+        (0..ours.elem_count())
+            .map(|i| (i as f64 * 0.37).sin())
+            .collect::<Vec<_>>(),
+        ours.dims(),
+        &Device::Cpu,
+    )
+    .unwrap();
+    let go = (&ours * &weights)
+        .unwrap()
+        .sum_all()
+        .unwrap()
+        .backward()
+        .unwrap();
+    let gs = (&stock * &weights)
+        .unwrap()
+        .sum_all()
+        .unwrap()
+        .backward()
+        .unwrap();
+    for var in vm.all_vars().iter().chain(std::iter::once(&x)) {
+        let a = go.get(var).unwrap();
+        let b = gs.get(var).unwrap();
+        let d = (a - b)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .max_all()
+            .unwrap()
+            .to_scalar::<f64>()
+            .unwrap();
+        assert!(d < 1e-10, "gradient of {:?} differs by {d}", var.dims());
+    }
 }
 
 #[test]

@@ -178,9 +178,22 @@ impl Ensemble {
     }
 }
 
-/// Saves a member's weights as safetensors.
+/// Saves a member's weights as safetensors (float32).
 pub fn save_weights(varmap: &VarMap, path: &Path) -> Result<(), EnsembleError> {
-    varmap.save(path).map_err(|e| EnsembleError::Read {
+    save_weights_as(varmap, path, DType::F32)
+}
+
+/// Saves a member's weights as safetensors in `dtype` (float16 halves the size of shipped
+/// weights; loading converts back to float32).
+pub fn save_weights_as(varmap: &VarMap, path: &Path, dtype: DType) -> Result<(), EnsembleError> {
+    let vars = varmap.data().lock().map_err(|_| {
+        EnsembleError::Candle(candle_core::Error::Msg("weights lock poisoned".into()))
+    })?;
+    let tensors = vars
+        .iter()
+        .map(|(name, var)| Ok((name.clone(), var.as_tensor().to_dtype(dtype)?)))
+        .collect::<Result<std::collections::HashMap<String, Tensor>, candle_core::Error>>()?;
+    candle_core::safetensors::save(&tensors, path).map_err(|e| EnsembleError::Read {
         path: path.to_owned(),
         reason: format!("cannot write: {e}"),
     })

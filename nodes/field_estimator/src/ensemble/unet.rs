@@ -78,8 +78,57 @@ impl Block {
     }
 
     fn forward_t(&self, x: &Tensor, train: bool) -> Result<Tensor> {
-        let x = self.bn1.forward_t(&self.conv1.forward(x)?, train)?.relu()?;
-        self.bn2.forward_t(&self.conv2.forward(&x)?, train)?.relu()
+        let x = self
+            .bn1
+            .forward_t(&conv3x3(x, &self.conv1)?, train)?
+            .relu()?;
+        self.bn2
+            .forward_t(&conv3x3(&x, &self.conv2)?, train)?
+            .relu()
+    }
+}
+
+/// 3x3 convolution (padding 1, stride 1) with candle's `Conv2d` weights, as one matrix product:
+/// the nine shifted copies of the padded input stacked along the channels (im2col by `narrow` +
+/// `cat`), times the weights as an (out, 9 in) matrix. Its backward pass is two matrix products
+/// and the scatter of the shifts, which avoids candle 0.11.1's direct-loop transposed convolution
+/// for the input gradient (a quarter of the training time, measured).
+pub fn conv3x3(x: &Tensor, conv: &Conv2d) -> Result<Tensor> {
+    let (b, c, h, w) = x.dims4()?;
+    let weight = conv.weight();
+    let out = weight.dim(0)?;
+    let padded = x.pad_with_zeros(2, 1, 1)?.pad_with_zeros(3, 1, 1)?;
+    let mut shifts = Vec::with_capacity(9);
+    for dr in 0..3 {
+        for dc in 0..3 {
+            shifts.push(padded.narrow(2, dr, h)?.narrow(3, dc, w)?);
+        }
+    }
+    let cols = Tensor::cat(&shifts, 1)?.reshape((b, 9 * c, h * w))?;
+    // (out, in, 3, 3) -> (out, 3, 3, in) -> (out, 9 in), matching the (shift, channel) order.
+    let wm = weight.permute((0, 2, 3, 1))?.reshape((out, 9 * c))?;
+    let y = wm.broadcast_matmul(&cols)?.reshape((b, out, h, w))?;
+    match conv.bias() {
+        Some(bias) => y.broadcast_add(&bias.reshape((1, out, 1, 1))?),
+        None => Ok(y),
+    }
+}
+
+/// 2x2 transposed convolution with stride 2 (candle's `ConvTranspose2d` weights, (in, out, 2, 2))
+/// as a matrix product and a pixel shuffle: every input pixel becomes a 2x2 block of outputs.
+pub fn tconv2x2(x: &Tensor, tconv: &ConvTranspose2d) -> Result<Tensor> {
+    let (b, c, h, w) = x.dims4()?;
+    let weight = tconv.weight();
+    let out = weight.dim(1)?;
+    let wm = weight.reshape((c, out * 4))?.t()?;
+    let y = wm.broadcast_matmul(&x.reshape((b, c, h * w))?)?;
+    let y = y
+        .reshape((b, out, 2, 2, h, w))?
+        .permute((0, 1, 4, 2, 5, 3))?
+        .reshape((b, out, 2 * h, 2 * w))?;
+    match tconv.bias() {
+        Some(bias) => y.broadcast_add(&bias.reshape((1, out, 1, 1))?),
+        None => Ok(y),
     }
 }
 
@@ -156,7 +205,7 @@ impl UNet {
         }
         h = self.bottleneck.forward_t(&h, train)?;
         for ((tconv, block), skip) in self.up.iter().zip(skips.iter().rev()) {
-            let upsampled = tconv.forward(&h)?;
+            let upsampled = tconv2x2(&h, tconv)?;
             h = block.forward_t(&Tensor::cat(&[&upsampled, skip], 1)?, train)?;
         }
         let mean = self.head_mean.forward(&h)?;
