@@ -208,18 +208,22 @@ fn train_writes_a_loadable_ensemble_and_resumes() {
     );
     let models = d.join("models");
     let train = |extra: &[&str]| {
+        let epochs = if extra.contains(&"--epochs") {
+            &[][..]
+        } else {
+            &["--epochs", "1"][..]
+        };
         asv()
             .args([
                 "train",
                 "--members",
                 "2",
-                "--epochs",
-                "1",
                 "--base-channels",
                 "2",
                 "--depth",
                 "2",
             ])
+            .args(epochs)
             .arg("--data")
             .arg(&data)
             .arg("--out")
@@ -279,6 +283,19 @@ fn train_writes_a_loadable_ensemble_and_resumes() {
     // A second run finds the members done and skips them.
     let out = train(&[]);
     assert!(String::from_utf8_lossy(&out.stdout).contains("already trained"));
+    // Asking for more epochs resumes each member after its finished one.
+    let out = train(&["--epochs", "2", "--jobs", "1"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let log = std::fs::read_to_string(models.join("member_0.log")).unwrap();
+    assert!(log.contains("resuming after epoch 1"), "{log}");
+    let member: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(models.join("member_0.json")).unwrap()).unwrap();
+    assert_eq!(member["epochs_done"], 2);
+    assert_eq!(member["curve"].as_array().unwrap().len(), 2);
     // A missing dataset is named.
     let out = asv()
         .args(["train", "--data", "/nonexistent/data", "--out"])

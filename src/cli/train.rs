@@ -138,16 +138,31 @@ pub fn run(args: TrainArgs) -> Result<()> {
     let steps_per_epoch = steps_per_epoch.div_ceil(tc.batch_size.max(1));
     for m in which {
         let log_path = args.out.join(format!("member_{m}.json"));
-        if !args.restart
-            && finished(&log_path, args.epochs)
-            && args.out.join(member_file(m)).exists()
-        {
+        let weights = args.out.join(member_file(m));
+        if !args.restart && finished(&log_path, args.epochs) && weights.exists() {
             println!(
                 "member {m}: already trained ({}), skipping",
                 log_path.display()
             );
             continue;
         }
+        // An interrupted member resumes after its last finished epoch.
+        let done_before = if args.restart || !weights.exists() {
+            0
+        } else {
+            epochs_done(&log_path).min(args.epochs)
+        };
+        let saved = if done_before > 0 {
+            println!("member {m}: resuming after epoch {done_before}");
+            Some(field_estimator::ensemble::read_weights(&weights)?)
+        } else {
+            None
+        };
+        let mut curve: Vec<EpochReport> = if done_before > 0 {
+            read_curve(&log_path)
+        } else {
+            Vec::new()
+        };
         let bar = if args.plain {
             ProgressBar::hidden()
         } else {
@@ -161,8 +176,6 @@ pub fn run(args: TrainArgs) -> Result<()> {
         );
         bar.set_prefix(m.to_string());
         let started = Instant::now();
-        let weights = args.out.join(member_file(m));
-        let mut curve: Vec<EpochReport> = Vec::new();
         let last_val = std::cell::Cell::new(f64::NAN);
         let mut save_error = None;
         let result = train_member(
@@ -170,6 +183,12 @@ pub fn run(args: TrainArgs) -> Result<()> {
             &tc,
             &data,
             args.seed + m as u64,
+            saved
+                .as_ref()
+                .map(|w| field_estimator::ensemble::train::Resume {
+                    epochs_done: done_before,
+                    weights: w,
+                }),
             &mut |s| {
                 bar.inc(1);
                 bar.set_message(format!(
@@ -212,13 +231,14 @@ pub fn run(args: TrainArgs) -> Result<()> {
         if let Some(e) = save_error {
             return Err(e.into());
         }
-        let (_, _, reports) = result?;
+        let (_, _, new_reports) = result?;
         let secs = started.elapsed().as_secs_f64();
-        let samples = (steps_per_epoch * tc.batch_size * reports.len()) as f64;
+        let samples = (steps_per_epoch * tc.batch_size * new_reports.len()) as f64;
+        let reports = curve;
         let last = reports.last().copied();
         let log = serde_json::json!({
             "member": m, "seed": args.seed + m as u64, "epochs_done": reports.len(),
-            "epochs": args.epochs, "curve": reports, "seconds": secs,
+            "epochs": args.epochs, "curve": reports, "seconds_this_run": secs,
             "samples_per_second": samples / secs.max(1e-9),
         });
         write_file(&log_path, serde_json::to_string_pretty(&log)?.as_bytes())?;
@@ -348,6 +368,14 @@ fn split_val(count: usize, val_fraction: f64) -> usize {
     field_estimator::ensemble::train::split(count, val_fraction)
         .1
         .len()
+}
+
+fn read_curve(log: &Path) -> Vec<EpochReport> {
+    std::fs::read_to_string(log)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| serde_json::from_value(v["curve"].clone()).ok())
+        .unwrap_or_default()
 }
 
 fn finished(log: &Path, epochs: usize) -> bool {

@@ -365,8 +365,16 @@ fn a_short_training_run_beats_predicting_the_mean() {
         ..TrainConfig::default()
     };
     let mut steps = 0;
-    let (_, _, reports) =
-        train_member(&cfg, &tc, &data, 1, &mut |_| steps += 1, &mut |_, _| true).unwrap();
+    let (_, _, reports) = train_member(
+        &cfg,
+        &tc,
+        &data,
+        1,
+        None,
+        &mut |_| steps += 1,
+        &mut |_, _| true,
+    )
+    .unwrap();
     assert_eq!(reports.len(), 6);
     assert_eq!(steps, 6 * (32 * 2usize).div_ceil(4));
     let val: Vec<f32> = fields[32 * n * n..].to_vec();

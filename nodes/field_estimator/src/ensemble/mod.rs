@@ -201,7 +201,15 @@ pub fn save_weights_as(varmap: &VarMap, path: &Path, dtype: DType) -> Result<(),
 
 /// Loads a safetensors file into `varmap`, checking every tensor the network needs.
 pub fn load_weights(varmap: &VarMap, path: &Path) -> Result<(), EnsembleError> {
-    let tensors = candle_core::safetensors::load(path, &Device::Cpu).map_err(|e| {
+    let tensors = read_weights(path)?;
+    set_weights(varmap, &tensors, path)
+}
+
+/// Reads a safetensors file (any error names the file).
+pub fn read_weights(
+    path: &Path,
+) -> Result<std::collections::HashMap<String, Tensor>, EnsembleError> {
+    candle_core::safetensors::load(path, &Device::Cpu).map_err(|e| {
         let reason = if path.exists() {
             format!("not a readable safetensors file ({e})")
         } else {
@@ -211,7 +219,16 @@ pub fn load_weights(varmap: &VarMap, path: &Path) -> Result<(), EnsembleError> {
             path: path.to_owned(),
             reason,
         }
-    })?;
+    })
+}
+
+/// Copies `tensors` into `varmap`: every tensor the network needs must be there, with its shape
+/// and finite values; `path` names their source in errors.
+pub fn set_weights(
+    varmap: &VarMap,
+    tensors: &std::collections::HashMap<String, Tensor>,
+    path: &Path,
+) -> Result<(), EnsembleError> {
     let vars = varmap.data().lock().map_err(|_| {
         EnsembleError::Candle(candle_core::Error::Msg("weights lock poisoned".into()))
     })?;

@@ -125,6 +125,25 @@ fn batch(
     ))
 }
 
+/// Draws the random numbers `batch` would draw for `examples`, without building tensors: a resumed
+/// run replays its finished epochs this way, so later epochs see the same noise and order.
+fn replay_batch(data: &TrainData, examples: &[(usize, usize)], rng: &mut SimRng) {
+    let n = data.size;
+    for &(field, mask) in examples {
+        let m = &data.masks[(field * data.masks_per_field + mask) * n * n..][..n * n];
+        for _ in m.iter().filter(|&&v| v == 1) {
+            rng.normal();
+        }
+    }
+}
+
+/// Where an interrupted member picks up: its finished epochs and the weights saved after them.
+/// (The optimiser's moments are not saved: they restart, with the learning-rate schedule in place.)
+pub struct Resume<'a> {
+    pub epochs_done: usize,
+    pub weights: &'a std::collections::HashMap<String, Tensor>,
+}
+
 /// Validation RMSE and NLL of `net` over the held-back fields (first mask of each).
 pub fn validate(
     net: &UNet,
@@ -157,12 +176,14 @@ pub fn split(count: usize, val_fraction: f64) -> (Vec<usize>, Vec<usize>) {
 }
 
 /// Trains one member from `seed` (its weights, shuffle and noise); `on_step` sees every step and
-/// `on_epoch` every epoch's report (return false to stop early, e.g. on a signal).
+/// `on_epoch` every epoch's report (return false to stop early, e.g. on a signal). With `resume`,
+/// the finished epochs are replayed without training and their reports are not repeated.
 pub fn train_member(
     cfg: &UNetConfig,
     tc: &TrainConfig,
     data: &TrainData,
     seed: u64,
+    resume: Option<Resume>,
     on_step: &mut dyn FnMut(Step),
     on_epoch: &mut dyn FnMut(&EpochReport, &VarMap) -> bool,
 ) -> Result<(VarMap, UNet, Vec<EpochReport>), EnsembleError> {
@@ -173,6 +194,13 @@ pub fn train_member(
             .sum::<f32>(),
     ) / (data.count * data.size * data.size).max(1) as f64;
     let (varmap, net) = init_member(cfg, seed, mean_bias, tc.log_var_bias, DType::F32)?;
+    let epochs_done = match &resume {
+        Some(r) => {
+            super::set_weights(&varmap, r.weights, std::path::Path::new("resumed weights"))?;
+            r.epochs_done
+        }
+        None => 0,
+    };
     let mut opt = AdamW::new(
         varmap.all_vars(),
         ParamsAdamW {
@@ -196,6 +224,13 @@ pub fn train_member(
         for i in (1..examples.len()).rev() {
             let j = ((rng.uniform() * (i + 1) as f64) as usize).min(i);
             examples.swap(i, j);
+        }
+        if epoch < epochs_done {
+            for chunk in examples.chunks(batch_size) {
+                replay_batch(data, chunk, &mut rng);
+                step_index += 1;
+            }
+            continue;
         }
         let mut loss_sum = 0.0;
         for (step, chunk) in examples.chunks(batch_size).enumerate() {
