@@ -5,9 +5,9 @@
 //! vessel's cell whose Euclidean length fits the horizon; its reward is the uncertainty summed over
 //! the cells its segments cross, observed cells zeroed and each cell counted once. Construction:
 //! `starts` greedy builds on reward/cost (the first purely greedy, the others choosing at random
-//! among the three best ratios), the best kept; then hill climbing with remove and insert moves,
-//! taking the first move that improves the reward, restarting after each, until none improves or
-//! `max_iterations`. The vessel executes the plan for `actuation_cells` (5) of travel, then the
+//! among the three best ratios), the best kept; then hill climbing with remove, insert and
+//! replace (remove + insert at once) moves, taking the first move that improves the reward,
+//! restarting after each, until none improves or `max_iterations`. The vessel executes the plan for `actuation_cells` (5) of travel, then the
 //! planner plans again; with no candidate left it falls back to the global argmax of uncertainty.
 
 use crate::candidates::{argmax, dilate3, greedy_candidates};
@@ -195,6 +195,35 @@ impl Orienteering {
                     trial.insert(i, cand);
                     let r = scorer.path_reward(start, &trial);
                     if r > reward + 1e-12 {
+                        in_path[k] = true;
+                        path = trial;
+                        reward = r;
+                        continue 'search;
+                    }
+                }
+            }
+            // Replace a waypoint by a candidate (a remove and an insert in one move): once the
+            // construction has filled the horizon, a removal alone rarely raises the reward and an
+            // insertion rarely fits, so this is the move that still finds improvements.
+            for i in 0..path.len() {
+                let before = if i == 0 { start } else { path[i - 1] };
+                let after = path.get(i + 1).copied();
+                let old = distance(before, path[i]) + after.map_or(0.0, |a| distance(path[i], a));
+                for (k, &cand) in candidates.iter().enumerate() {
+                    if in_path[k] || cand == before || Some(cand) == after {
+                        continue;
+                    }
+                    let new = distance(before, cand) + after.map_or(0.0, |a| distance(cand, a));
+                    if cost - old + new > horizon + 1e-9 {
+                        continue;
+                    }
+                    let mut trial = path.clone();
+                    trial[i] = cand;
+                    let r = scorer.path_reward(start, &trial);
+                    if r > reward + 1e-12 {
+                        if let Some(j) = candidates.iter().position(|&c| c == path[i]) {
+                            in_path[j] = false;
+                        }
                         in_path[k] = true;
                         path = trial;
                         reward = r;

@@ -54,6 +54,23 @@ pub enum EnsembleError {
     Candle(#[from] candle_core::Error),
 }
 
+type Vars = std::collections::HashMap<String, candle_core::Var>;
+
+/// The varmap's variables, locked.
+fn lock(varmap: &VarMap) -> Result<std::sync::MutexGuard<'_, Vars>, EnsembleError> {
+    varmap
+        .data()
+        .lock()
+        .map_err(|_| EnsembleError::Candle(candle_core::Error::Msg("weights lock poisoned".into())))
+}
+
+/// The variables in name order (initialisation and checks must not depend on hash order).
+fn sorted(vars: &Vars) -> Vec<(&String, &candle_core::Var)> {
+    let mut v: Vec<_> = vars.iter().collect();
+    v.sort_by(|a, b| a.0.cmp(b.0));
+    v
+}
+
 /// Builds a member with seeded initial weights: Kaiming-normal convolutions, zero biases, unit
 /// BatchNorm, and zero-weight heads whose biases start at `mean_bias` and `log_var_bias` (the
 /// stable recipe: the variance head otherwise lags the mean).
@@ -68,13 +85,8 @@ pub fn init_member(
     let vb = VarBuilder::from_varmap(&varmap, dtype, &Device::Cpu);
     let net = UNet::new(vb, cfg)?;
     let mut rng = SimRng::new(seed);
-    let vars = varmap.data().lock().map_err(|_| {
-        EnsembleError::Candle(candle_core::Error::Msg("weights lock poisoned".into()))
-    })?;
-    let mut names: Vec<&String> = vars.keys().collect();
-    names.sort();
-    for name in names {
-        let var = &vars[name];
+    let vars = lock(&varmap)?;
+    for (name, var) in sorted(&vars) {
         let shape = var.dims().to_vec();
         let count: usize = shape.iter().product();
         let values: Vec<f64> = if name.starts_with("head_") && name.ends_with(".weight") {
@@ -186,9 +198,7 @@ pub fn save_weights(varmap: &VarMap, path: &Path) -> Result<(), EnsembleError> {
 /// Saves a member's weights as safetensors in `dtype` (float16 halves the size of shipped
 /// weights; loading converts back to float32).
 pub fn save_weights_as(varmap: &VarMap, path: &Path, dtype: DType) -> Result<(), EnsembleError> {
-    let vars = varmap.data().lock().map_err(|_| {
-        EnsembleError::Candle(candle_core::Error::Msg("weights lock poisoned".into()))
-    })?;
+    let vars = lock(varmap)?;
     let tensors = vars
         .iter()
         .map(|(name, var)| Ok((name.clone(), var.as_tensor().to_dtype(dtype)?)))
@@ -229,13 +239,8 @@ pub fn set_weights(
     tensors: &std::collections::HashMap<String, Tensor>,
     path: &Path,
 ) -> Result<(), EnsembleError> {
-    let vars = varmap.data().lock().map_err(|_| {
-        EnsembleError::Candle(candle_core::Error::Msg("weights lock poisoned".into()))
-    })?;
-    let mut names: Vec<&String> = vars.keys().collect();
-    names.sort();
-    for name in names {
-        let var = &vars[name];
+    let vars = lock(varmap)?;
+    for (name, var) in sorted(&vars) {
         let t = tensors
             .get(name)
             .ok_or_else(|| EnsembleError::MissingTensor {

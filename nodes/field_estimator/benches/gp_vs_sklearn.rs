@@ -1,0 +1,84 @@
+//! One GP step (fit with 2 restarts + mean and std on all 10,000 cells) for n = 50, 150, 300
+//! observations along vessel legs, ours against scikit-learn's on the same data in the same run;
+//! prints a table with the ratio. Needs the test venv (`tests/run.sh` creates it) or $ASV_PYTHON.
+
+use field_estimator::gp::{GpParams, fit, training};
+use field_estimator::{FieldModel, Sample, gp::GaussianProcess};
+use sensor_sim::{ScenarioParams, Sensor, Split, cells_crossed, generate};
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::Instant;
+
+fn samples(n: usize) -> Vec<Sample> {
+    let field = generate(&ScenarioParams::default(), Split::Test.seed(0).unwrap_or(0))
+        .map(|s| s.field)
+        .unwrap_or_else(|_| sensor_sim::Field::zeros(100));
+    let mut sensor = Sensor::new(0.1, 1);
+    let mut out = Vec::new();
+    let mut at = (50, 50);
+    let mut rng = sensor_sim::rng::SimRng::new(2);
+    while out.len() < n {
+        let target = (
+            (rng.uniform() * 100.0) as usize % 100,
+            (rng.uniform() * 100.0) as usize % 100,
+        );
+        for cell in cells_crossed(at, target) {
+            if out.len() < n {
+                let value = sensor.read(&field, cell.0, cell.1).unwrap_or(0.0);
+                out.push(Sample { cell, value });
+            }
+        }
+        at = target;
+    }
+    out
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let python = std::env::var_os("ASV_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root.join(".venv/bin/python"));
+    let repeats = 5;
+    println!(
+        "| n | ours (median of {repeats}) | scikit-learn (median of {repeats}) | speed-up | LML ours / sklearn |"
+    );
+    println!("|---|---|---|---|---|");
+    for n in [50, 150, 300] {
+        let s = samples(n);
+        let mut times = Vec::new();
+        for _ in 0..repeats {
+            let t0 = Instant::now();
+            let mut gp = GaussianProcess::new(GpParams::default());
+            let maps = gp.estimate(&s, 100).expect("GP step");
+            std::hint::black_box(maps);
+            times.push(t0.elapsed().as_secs_f64());
+        }
+        let ours = median(times);
+        let t = training(&s, 100);
+        let lml = fit(&t, &GpParams::default()).map_or(f64::NAN, |(_, l)| l);
+        let raw: Vec<f64> = t.y.iter().map(|v| v * t.y_std + t.y_mean).collect();
+        let data = serde_json::json!({"x": t.x, "y": raw, "size": 100, "repeats": repeats});
+        let file = std::env::temp_dir().join(format!("gp_bench_{n}.json"));
+        std::fs::write(&file, data.to_string()).expect("write bench data");
+        let out = Command::new(&python)
+            .arg(root.join("tests/peers/time_gp.py"))
+            .arg(&file)
+            .output()
+            .expect("run the scikit-learn timing (create the venv with tests/run.sh)");
+        let theirs: serde_json::Value = serde_json::from_slice(&out.stdout)
+            .unwrap_or_else(|_| panic!("{}", String::from_utf8_lossy(&out.stderr)));
+        let sk = theirs["median_s"].as_f64().unwrap_or(f64::NAN);
+        println!(
+            "| {n} | {:.1} ms | {:.1} ms | {:.1}x | {lml:.3} / {:.3} |",
+            ours * 1e3,
+            sk * 1e3,
+            sk / ours,
+            theirs["lml"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+}
