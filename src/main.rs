@@ -2,6 +2,7 @@
 //! node cores and the runtime).
 
 mod cli;
+mod episode;
 mod plot;
 
 use clap::{Parser, Subcommand};
@@ -24,6 +25,8 @@ enum Command {
     Scenario(cli::scenario::ScenarioArgs),
     /// Generate a dataset of scenarios plus observation masks for training (numpy-readable).
     Dataset(cli::dataset::DatasetArgs),
+    /// Run one mission in process (simulator, sensor, field model, planner) with metrics and PNGs.
+    Mission(cli::mission::MissionArgs),
     /// Train the Deep Ensemble's members on a dataset (resumable; members can run in parallel).
     Train(cli::train::TrainArgs),
 }
@@ -41,6 +44,7 @@ fn main() -> ExitCode {
         Command::Scenario(a) => cli::scenario::run(a),
         Command::Dataset(a) => cli::dataset::run(a),
         Command::Train(a) => cli::train::run(a),
+        Command::Mission(a) => cli::mission::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

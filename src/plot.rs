@@ -45,6 +45,8 @@ pub struct MapPicture<'a> {
     pub arrow: Option<(f64, f64)>,
     /// Observed cells to outline (row, col).
     pub observed: &'a [(usize, usize)],
+    /// The vessel's path (cells in order), drawn as a line through the cell centres.
+    pub path: &'a [(usize, usize)],
     pub colour_bar_label: String,
 }
 
@@ -91,6 +93,24 @@ fn draw(pic: &MapPicture, path: &Path) -> Result<()> {
             RED.stroke_width(1),
         )
     }))?;
+    if pic.path.len() > 1 {
+        let line: Vec<(f64, f64)> = pic
+            .path
+            .iter()
+            .map(|&(r, c)| (c as f64 + 0.5, r as f64 + 0.5))
+            .collect();
+        chart.draw_series(std::iter::once(PathElement::new(
+            line,
+            WHITE.stroke_width(2),
+        )))?;
+        if let Some(&(r, c)) = pic.path.last() {
+            chart.draw_series(std::iter::once(Circle::new(
+                (c as f64 + 0.5, r as f64 + 0.5),
+                5,
+                RED.filled(),
+            )))?;
+        }
+    }
     if let Some(((r, c), label)) = &pic.marker {
         let at = (*c as f64 + 0.5, *r as f64 + 0.5);
         if let Some((dx, dy)) = pic.arrow {

@@ -306,3 +306,49 @@ fn train_writes_a_loadable_ensemble_and_resumes() {
         !out.status.success() && String::from_utf8_lossy(&out.stderr).contains("/nonexistent/data")
     );
 }
+
+#[test]
+fn a_mission_in_process_writes_metrics_and_pictures() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for (model, planner, budget) in [("myopic", "uncertainty_greedy", "40"), ("gp", "mcts", "6")] {
+        let out = dir.path().join(format!("{model}_{planner}"));
+        let result = asv()
+            .args([
+                "mission",
+                "--model",
+                model,
+                "--planner",
+                planner,
+                "--budget",
+                budget,
+                "--params",
+            ])
+            .arg(root.join("params"))
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            result.status.success(),
+            "{}",
+            String::from_utf8_lossy(&result.stderr)
+        );
+        let summary: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+        assert_eq!(summary["model"], model);
+        assert!(
+            summary["distance_cells"].as_f64().unwrap() <= budget.parse::<f64>().unwrap() + 1e-9
+        );
+        let iou = summary["final_iou"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&iou));
+        let csv = std::fs::read_to_string(out.join("steps.csv")).unwrap();
+        let first = csv.lines().nth(1).unwrap();
+        assert_eq!(first.split(',').nth(8), Some("1.000000"), "{first}");
+        for png in ["mission.png", "estimate.png", "uncertainty.png"] {
+            assert!(is_png(&out.join(png)), "{png}");
+        }
+    }
+    let (ok, err) = stderr_of(&["mission", "--planner", "astar", "--out", "x"], root);
+    assert!(!ok && err.contains("astar"), "{err}");
+}

@@ -167,6 +167,7 @@ pub fn run(args: DatasetArgs) -> Result<()> {
             marker: None,
             arrow: None,
             observed: &observed,
+            path: &[],
             colour_bar_label: "normalised oil concentration".into(),
         },
         &dir.join("preview.png"),

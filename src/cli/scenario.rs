@@ -67,6 +67,7 @@ pub fn run(args: ScenarioArgs) -> Result<()> {
                     marker: Some((d.origin_cell, "source".into())),
                     arrow: Some((d.wind_mps.0 * drift, d.wind_mps.1 * drift)),
                     observed: &[],
+                    path: &[],
                     colour_bar_label: "normalised oil concentration".into(),
                 },
                 out,

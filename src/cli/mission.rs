@@ -1,0 +1,211 @@
+//! `asv mission`: one mission in process (no DDS), with its metrics and pictures.
+
+use super::{load_sensor_sim_params, write_file};
+use crate::episode;
+use crate::plot::{MapPicture, write_map_png};
+use anyhow::{Context, Result};
+use clap::Args;
+use field_estimator::FieldEstimatorParams;
+use indicatif::{ProgressBar, ProgressStyle};
+use planner::PlannerParams;
+use sensor_sim::{Sensor, Split};
+use std::path::{Path, PathBuf};
+
+#[derive(Args)]
+pub struct MissionArgs {
+    /// Scenario seed (default: the first scenario of the held-out test partition).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Field model: ensemble, gp or myopic (default: params/field_estimator.yaml).
+    #[arg(long)]
+    model: Option<String>,
+    /// Planner: eps_greedy, value_greedy, uncertainty_greedy, mcts, orienteering (default:
+    /// params/planner.yaml).
+    #[arg(long)]
+    planner: Option<String>,
+    /// Path budget [cells] (default: params/planner.yaml, the paper's 300).
+    #[arg(long)]
+    budget: Option<f64>,
+    /// Directory of the parameter files (scenario.yaml, field_estimator.yaml, planner.yaml).
+    #[arg(long, default_value = "params")]
+    params: PathBuf,
+    /// Output directory: summary.json, steps.csv, mission.png, estimate.png, uncertainty.png.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+fn load_or_default<P: asv_runtime::NodeParams>(path: &Path) -> Result<P> {
+    if path.exists() {
+        Ok(asv_runtime::params::load_file(path)?)
+    } else {
+        Ok(P::default())
+    }
+}
+
+pub fn run(args: MissionArgs) -> Result<()> {
+    let scenario_file = args.params.join("scenario.yaml");
+    let sim = load_sensor_sim_params(Some(scenario_file.as_path()).filter(|p| p.exists()))?;
+    let mut fe: FieldEstimatorParams = load_or_default(&args.params.join("field_estimator.yaml"))?;
+    let mut pp: PlannerParams = load_or_default(&args.params.join("planner.yaml"))?;
+    if let Some(m) = &args.model {
+        fe.model = m.clone();
+    }
+    if let Some(p) = &args.planner {
+        pp.algorithm = p.clone();
+    }
+    if let Some(b) = args.budget {
+        pp.budget_cells = b;
+    }
+    asv_runtime::NodeParams::validate(&fe).context("field estimator parameters")?;
+    asv_runtime::NodeParams::validate(&pp).context("planner parameters")?;
+    let seed = args.seed.unwrap_or(Split::Test.base());
+    let scenario = sensor_sim::generate(&sim.scenario, seed)?;
+    let mut sensor = Sensor::new(sim.sensor.noise_std, seed ^ 0x5e45_0000_0000_0001);
+    let mut model = field_estimator::build(&fe)?;
+    let mut planner = planner::build(&pp)?;
+    let n = scenario.field.size;
+    let start = (n / 2, n / 2);
+
+    let bar = ProgressBar::new(1000).with_style(
+        ProgressStyle::with_template("mission [{bar:40}] {percent}% of the budget {msg} eta {eta}")
+            .context("progress bar template")?,
+    );
+    let ep = episode::run(
+        &scenario.field,
+        &mut sensor,
+        model.as_mut(),
+        planner.as_mut(),
+        start,
+        pp.budget_cells,
+        &mut |rec, fraction| {
+            bar.set_position((fraction * 1000.0) as u64);
+            bar.set_message(format!(
+                "step {} nRMSE {:.3} IoU {:.3}",
+                rec.step, rec.nrmse, rec.iou
+            ));
+        },
+    )?;
+    bar.finish();
+
+    let last = ep
+        .steps
+        .last()
+        .context("a mission has at least one record")?;
+    let median = |f: &dyn Fn(&episode::StepRecord) -> f64| {
+        let mut v: Vec<f64> = ep.steps.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        v.get(v.len() / 2).copied().unwrap_or(0.0)
+    };
+    let summary = serde_json::json!({
+        "seed": seed,
+        "model": fe.model,
+        "planner": pp.algorithm,
+        "budget_cells": pp.budget_cells,
+        "decisions": ep.steps.len() - 1,
+        "observations": last.observations,
+        "distance_cells": last.distance_cells,
+        "final_nrmse": last.nrmse,
+        "final_rmse": last.rmse,
+        "final_iou": last.iou,
+        "plan_ms_median": median(&|s| s.plan_ms),
+        "model_ms_median": median(&|s| s.model_ms),
+    });
+    write_file(
+        &args.out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    let mut csv = String::from(
+        "step,row,col,waypoint_row,waypoint_col,distance_cells,observations,rmse,nrmse,iou,plan_ms,model_ms\n",
+    );
+    for s in &ep.steps {
+        csv.push_str(&format!(
+            "{},{},{},{},{},{:.4},{},{:.6},{:.6},{:.6},{:.3},{:.3}\n",
+            s.step,
+            s.position.0,
+            s.position.1,
+            s.waypoint.0,
+            s.waypoint.1,
+            s.distance_cells,
+            s.observations,
+            s.rmse,
+            s.nrmse,
+            s.iou,
+            s.plan_ms,
+            s.model_ms
+        ));
+    }
+    write_file(&args.out.join("steps.csv"), csv.as_bytes())?;
+
+    let observed: Vec<(usize, usize)> = (0..n * n)
+        .filter(|&i| ep.observed[i])
+        .map(|i| (i / n, i % n))
+        .collect();
+    let title = |what: &str| format!("{what}: {} + {}, scenario {seed}", fe.model, pp.algorithm);
+    write_map_png(
+        &MapPicture {
+            title: title("Ground truth and path"),
+            size: n,
+            values: &scenario.field.data,
+            water: Some(&scenario.land.water),
+            marker: Some((start, "start".into())),
+            arrow: None,
+            observed: &observed,
+            path: &ep.path,
+            colour_bar_label: "normalised oil concentration".into(),
+        },
+        &args.out.join("mission.png"),
+    )?;
+    write_map_png(
+        &MapPicture {
+            title: format!(
+                "{} (nRMSE {:.3}, IoU {:.3})",
+                title("Estimate"),
+                last.nrmse,
+                last.iou
+            ),
+            size: n,
+            values: &ep.maps.mean,
+            water: Some(&scenario.land.water),
+            marker: None,
+            arrow: None,
+            observed: &[],
+            path: &ep.path,
+            colour_bar_label: "estimated concentration".into(),
+        },
+        &args.out.join("estimate.png"),
+    )?;
+    let peak = ep
+        .maps
+        .epistemic
+        .iter()
+        .cloned()
+        .fold(0.0f32, f32::max)
+        .max(1e-12);
+    let scaled: Vec<f32> = ep.maps.epistemic.iter().map(|v| v / peak).collect();
+    write_map_png(
+        &MapPicture {
+            title: title("Epistemic uncertainty"),
+            size: n,
+            values: &scaled,
+            water: Some(&scenario.land.water),
+            marker: None,
+            arrow: None,
+            observed: &[],
+            path: &ep.path,
+            colour_bar_label: format!("epistemic variance / {peak:.3e}"),
+        },
+        &args.out.join("uncertainty.png"),
+    )?;
+    println!(
+        "mission {} + {} on scenario {seed}: {} decisions, {:.1} cells, {} readings, final nRMSE {:.4}, IoU {:.4}; wrote {}",
+        fe.model,
+        pp.algorithm,
+        ep.steps.len() - 1,
+        last.distance_cells,
+        last.observations,
+        last.nrmse,
+        last.iou,
+        args.out.display()
+    );
+    Ok(())
+}

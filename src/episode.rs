@@ -1,0 +1,182 @@
+//! One mission in process: simulator -> sensor -> field model -> planner -> vessel, in the
+//! receding-horizon loop of the paper, with the paper's metrics at every decision. Pure: the
+//! caller passes the models and the seeds; timings are the only wall-clock readings and are
+//! reported, never used to decide anything.
+
+use anyhow::{Context, Result};
+use field_estimator::{FieldMaps, FieldModel, Sample};
+use planner::{Cell, Maps, Mission, PlanRequest, Planner};
+use sensor_sim::{Field, Sensor};
+use serde::Serialize;
+use std::time::Instant;
+
+/// IoU threshold of the paper (tau) on both the truth and the prediction.
+pub const IOU_THRESHOLD: f32 = 0.05;
+
+/// What happened at one decision.
+#[derive(Debug, Clone, Serialize)]
+pub struct StepRecord {
+    pub step: u32,
+    pub position: Cell,
+    pub waypoint: Cell,
+    pub distance_cells: f64,
+    pub observations: usize,
+    pub rmse: f64,
+    /// RMSE over the unobserved cells divided by its value at the first decision.
+    pub nrmse: f64,
+    pub iou: f64,
+    pub plan_ms: f64,
+    pub model_ms: f64,
+}
+
+/// A finished mission.
+#[derive(Debug, Clone, Serialize)]
+pub struct Episode {
+    pub steps: Vec<StepRecord>,
+    /// Every position the vessel stopped at, the start first.
+    pub path: Vec<Cell>,
+    #[serde(skip)]
+    pub maps: FieldMaps,
+    #[serde(skip)]
+    pub observed: Vec<bool>,
+}
+
+/// RMSE of `mean` against `truth` over the cells not observed.
+pub fn rmse_unobserved(truth: &[f32], mean: &[f32], observed: &[bool]) -> f64 {
+    let (mut se, mut n) = (0.0, 0usize);
+    for ((t, m), o) in truth.iter().zip(mean).zip(observed) {
+        if !o {
+            se += f64::from(t - m).powi(2);
+            n += 1;
+        }
+    }
+    if n == 0 { 0.0 } else { (se / n as f64).sqrt() }
+}
+
+/// IoU of the cells above the threshold in truth and prediction (1 when both are empty).
+pub fn iou(truth: &[f32], mean: &[f32]) -> f64 {
+    let (mut inter, mut union) = (0usize, 0usize);
+    for (t, m) in truth.iter().zip(mean) {
+        let (a, b) = (*t > IOU_THRESHOLD, *m > IOU_THRESHOLD);
+        inter += usize::from(a && b);
+        union += usize::from(a || b);
+    }
+    if union == 0 {
+        1.0
+    } else {
+        inter as f64 / union as f64
+    }
+}
+
+/// Runs one mission on `truth` from `start` with `budget_cells` of path.
+pub fn run(
+    truth: &Field,
+    sensor: &mut Sensor,
+    model: &mut dyn FieldModel,
+    planner: &mut dyn Planner,
+    start: Cell,
+    budget_cells: f64,
+    on_step: &mut dyn FnMut(&StepRecord, f64),
+) -> Result<Episode> {
+    let n = truth.size;
+    let mut mission = Mission::new(n, start, budget_cells)?;
+    let mut samples: Vec<Sample> = Vec::new();
+    let t0 = Instant::now();
+    let mut maps = model
+        .estimate(&samples, n)
+        .context("the field model failed")?;
+    let mut model_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let first = rmse_unobserved(&truth.data, &maps.mean, mission.observed());
+    let normaliser = if first > 0.0 { first } else { 1.0 };
+    let mut steps = Vec::new();
+    let mut path = vec![start];
+    let mut step = 0u32;
+    while !mission.finished() {
+        let req = PlanRequest {
+            maps: Maps {
+                size: n,
+                mean: &maps.mean,
+                epistemic: &maps.epistemic,
+                aleatoric: &maps.aleatoric,
+            },
+            position: mission.position(),
+            observed: mission.observed(),
+            budget_left: mission.budget_left(),
+            step,
+        };
+        let rmse = rmse_unobserved(&truth.data, &maps.mean, mission.observed());
+        let t0 = Instant::now();
+        let plan = planner.plan(&req).context("the planner failed")?;
+        let plan_ms = t0.elapsed().as_secs_f64() * 1e3;
+        let Some(&waypoint) = plan.waypoints.first() else {
+            break;
+        };
+        let record = StepRecord {
+            step,
+            position: mission.position(),
+            waypoint,
+            distance_cells: mission.travelled(),
+            observations: samples.len(),
+            rmse,
+            nrmse: rmse / normaliser,
+            iou: iou(&truth.data, &maps.mean),
+            plan_ms,
+            model_ms,
+        };
+        on_step(&record, mission.travelled() / budget_cells.max(1e-9));
+        steps.push(record);
+        for (r, c) in mission.move_to(waypoint)? {
+            let value = sensor.read(truth, r, c)?;
+            samples.push(Sample {
+                cell: (r, c),
+                value,
+            });
+        }
+        path.push(waypoint);
+        let t0 = Instant::now();
+        maps = model
+            .estimate(&samples, n)
+            .context("the field model failed")?;
+        model_ms = t0.elapsed().as_secs_f64() * 1e3;
+        step += 1;
+    }
+    // The state after the last move, as a final record.
+    let rmse = rmse_unobserved(&truth.data, &maps.mean, mission.observed());
+    let record = StepRecord {
+        step,
+        position: mission.position(),
+        waypoint: mission.position(),
+        distance_cells: mission.travelled(),
+        observations: samples.len(),
+        rmse,
+        nrmse: rmse / normaliser,
+        iou: iou(&truth.data, &maps.mean),
+        plan_ms: 0.0,
+        model_ms,
+    };
+    on_step(&record, 1.0);
+    steps.push(record);
+    Ok(Episode {
+        steps,
+        path,
+        maps,
+        observed: mission.observed().to_vec(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn metrics_follow_the_paper() {
+        let truth = [0.0, 0.5, 0.2, 0.01];
+        let mean = [0.1, 0.5, 0.0, 0.0];
+        let observed = [false, true, false, false];
+        let expected = ((0.01f64 + 0.04 + 0.0001) / 3.0).sqrt();
+        assert!((rmse_unobserved(&truth, &mean, &observed) - expected).abs() < 1e-6);
+        // Above 0.05: truth {1, 2}, prediction {0, 1}: intersection 1, union 3.
+        assert!((iou(&truth, &mean) - 1.0 / 3.0).abs() < 1e-12);
+        assert_eq!(iou(&[0.0; 4], &[0.01; 4]), 1.0);
+    }
+}
