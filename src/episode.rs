@@ -25,6 +25,10 @@ pub struct StepRecord {
     /// RMSE over the unobserved cells divided by its value at the first decision.
     pub nrmse: f64,
     pub iou: f64,
+    /// Gaussian NLL of the truth under N(mean, epistemic + aleatoric), mean over unobserved cells.
+    pub nll: f64,
+    /// Fraction of unobserved cells whose error is within 2 predicted standard deviations.
+    pub within_2_sigma: f64,
     pub plan_ms: f64,
     pub model_ms: f64,
 }
@@ -68,6 +72,30 @@ pub fn iou(truth: &[f32], mean: &[f32]) -> f64 {
     }
 }
 
+/// Smallest predictive variance used in the calibration metrics (a model may claim certainty).
+const MIN_VARIANCE: f64 = 1e-6;
+
+/// (NLL, fraction within 2 sigma) of the truth under the model's predictive Gaussian, over the
+/// unobserved cells.
+pub fn calibration(truth: &[f32], maps: &FieldMaps, observed: &[bool]) -> (f64, f64) {
+    let (mut nll, mut inside, mut n) = (0.0, 0usize, 0usize);
+    for i in 0..truth.len() {
+        if observed[i] {
+            continue;
+        }
+        let var = (f64::from(maps.epistemic[i]) + f64::from(maps.aleatoric[i])).max(MIN_VARIANCE);
+        let err = f64::from(truth[i] - maps.mean[i]);
+        nll += 0.5 * ((2.0 * std::f64::consts::PI * var).ln() + err * err / var);
+        inside += usize::from(err.abs() <= 2.0 * var.sqrt());
+        n += 1;
+    }
+    if n == 0 {
+        (0.0, 1.0)
+    } else {
+        (nll / n as f64, inside as f64 / n as f64)
+    }
+}
+
 /// Runs one mission on `truth` from `start` with `budget_cells` of path.
 pub fn run(
     truth: &Field,
@@ -105,6 +133,7 @@ pub fn run(
             step,
         };
         let rmse = rmse_unobserved(&truth.data, &maps.mean, mission.observed());
+        let (nll, within_2_sigma) = calibration(&truth.data, &maps, mission.observed());
         let t0 = Instant::now();
         let plan = planner.plan(&req).context("the planner failed")?;
         let plan_ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -120,6 +149,8 @@ pub fn run(
             rmse,
             nrmse: rmse / normaliser,
             iou: iou(&truth.data, &maps.mean),
+            nll,
+            within_2_sigma,
             plan_ms,
             model_ms,
         };
@@ -142,6 +173,7 @@ pub fn run(
     }
     // The state after the last move, as a final record.
     let rmse = rmse_unobserved(&truth.data, &maps.mean, mission.observed());
+    let (nll, within_2_sigma) = calibration(&truth.data, &maps, mission.observed());
     let record = StepRecord {
         step,
         position: mission.position(),
@@ -151,6 +183,8 @@ pub fn run(
         rmse,
         nrmse: rmse / normaliser,
         iou: iou(&truth.data, &maps.mean),
+        nll,
+        within_2_sigma,
         plan_ms: 0.0,
         model_ms,
     };

@@ -27,6 +27,8 @@ enum Command {
     Dataset(cli::dataset::DatasetArgs),
     /// Run one mission in process (simulator, sensor, field model, planner) with metrics and PNGs.
     Mission(cli::mission::MissionArgs),
+    /// The paper's experiment: every (model, policy) pair over held-out scenarios, tables and figures.
+    Eval(cli::eval::EvalArgs),
     /// Train the Deep Ensemble's members on a dataset (resumable; members can run in parallel).
     Train(cli::train::TrainArgs),
 }
@@ -45,6 +47,7 @@ fn main() -> ExitCode {
         Command::Dataset(a) => cli::dataset::run(a),
         Command::Train(a) => cli::train::run(a),
         Command::Mission(a) => cli::mission::run(a),
+        Command::Eval(a) => cli::eval::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

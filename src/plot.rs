@@ -59,13 +59,18 @@ pub fn write_map_png(pic: &MapPicture, path: &Path) -> Result<()> {
     draw(pic, path).with_context(|| format!("cannot draw PNG {}", path.display()))
 }
 
-fn draw(pic: &MapPicture, path: &Path) -> Result<()> {
+/// Draws the map, its land, the observed cells, the path and the marker into `area`.
+fn draw_map_on<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    pic: &MapPicture,
+    caption_size: u32,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
     let n = pic.size;
-    let root = BitMapBackend::new(path, (820, 700)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let (map_area, bar_area) = root.split_horizontally(700);
-    let mut chart = ChartBuilder::on(&map_area)
-        .caption(&pic.title, ("sans-serif", 20))
+    let mut chart = ChartBuilder::on(area)
+        .caption(&pic.title, ("sans-serif", caption_size))
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(45)
@@ -129,6 +134,14 @@ fn draw(pic: &MapPicture, path: &Path) -> Result<()> {
         )))?;
     }
 
+    Ok(())
+}
+
+fn draw(pic: &MapPicture, path: &Path) -> Result<()> {
+    let root = BitMapBackend::new(path, (820, 700)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (map_area, bar_area) = root.split_horizontally(700);
+    draw_map_on(&map_area, pic, 20)?;
     let mut bar = ChartBuilder::on(&bar_area)
         .margin_top(40)
         .margin_bottom(50)
@@ -150,6 +163,23 @@ fn draw(pic: &MapPicture, path: &Path) -> Result<()> {
     }))?;
     root.present()?;
     Ok(())
+}
+
+/// Several maps side by side (the trajectories of each policy over one scenario).
+pub fn write_panels_png(pics: &[MapPicture], columns: usize, path: &Path) -> Result<()> {
+    let rows = pics.len().div_ceil(columns.max(1)).max(1);
+    let draw = || -> Result<()> {
+        let root =
+            BitMapBackend::new(path, (480 * columns as u32, 460 * rows as u32)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let cells = root.split_evenly((rows, columns.max(1)));
+        for (pic, area) in pics.iter().zip(cells.iter()) {
+            draw_map_on(area, pic, 16)?;
+        }
+        root.present()?;
+        Ok(())
+    };
+    draw().with_context(|| format!("cannot draw PNG {}", path.display()))
 }
 
 /// Training curves: validation RMSE per epoch for each member.

@@ -352,3 +352,83 @@ fn a_mission_in_process_writes_metrics_and_pictures() {
     let (ok, err) = stderr_of(&["mission", "--planner", "astar", "--out", "x"], root);
     assert!(!ok && err.contains("astar"), "{err}");
 }
+
+#[test]
+fn a_small_evaluation_has_its_files_schema_and_is_deterministic() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let run = |out: &Path| {
+        let result = asv()
+            .args([
+                "eval",
+                "--models",
+                "gp,myopic",
+                "--policies",
+                "uncertainty_greedy,eps_greedy",
+            ])
+            .args(["--episodes", "2", "--budget", "12", "--params"])
+            .arg(root.join("params"))
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap();
+        assert!(
+            result.status.success(),
+            "{}",
+            String::from_utf8_lossy(&result.stderr)
+        );
+    };
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    run(&a);
+    run(&b);
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["episodes"], 2);
+    assert_eq!(summary["budget"], 12.0);
+    assert!(summary["seed_base"].as_u64().is_some());
+    let results = summary["results"].as_array().unwrap();
+    assert_eq!(results.len(), 4);
+    for r in results {
+        for key in [
+            "nrmse_mean",
+            "nrmse_std",
+            "iou_mean",
+            "iou_std",
+            "plan_ms_median",
+            "model_ms_median",
+        ] {
+            assert!(r[key].as_f64().is_some_and(f64::is_finite), "{key} in {r}");
+        }
+        assert!(r["model"].is_string() && r["policy"].is_string() && r["n"] == 2);
+        let iou = r["iou_mean"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&iou));
+    }
+    // Every episode starts at nRMSE exactly 1; IoU stays in [0, 1]; the same numbers twice
+    // (timings excluded).
+    let rows = |dir: &Path| -> Vec<Vec<String>> {
+        std::fs::read_to_string(dir.join("episodes.csv"))
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').take(14).map(String::from).collect())
+            .collect()
+    };
+    let ra = rows(&a);
+    assert!(!ra.is_empty());
+    for r in &ra {
+        let iou: f64 = r[11].parse().unwrap();
+        assert!((0.0..=1.0).contains(&iou), "{r:?}");
+        if r[4] == "0" {
+            assert_eq!(r[10], "1.000000", "{r:?}");
+        }
+    }
+    assert_eq!(ra, rows(&b));
+    let table = std::fs::read_to_string(a.join("table.md")).unwrap();
+    assert!(
+        table.contains("Table I") && table.contains("0.9350 ± 0.5623"),
+        "{table}"
+    );
+    for png in ["boxplot.png", "curves.png", "trajectories.png"] {
+        assert!(is_png(&a.join(png)), "{png}");
+    }
+}

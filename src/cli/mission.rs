@@ -34,7 +34,8 @@ pub struct MissionArgs {
     out: PathBuf,
 }
 
-fn load_or_default<P: asv_runtime::NodeParams>(path: &Path) -> Result<P> {
+/// The node's parameters from `path`, or its defaults when the file is not there.
+pub fn load_or_default<P: asv_runtime::NodeParams>(path: &Path) -> Result<P> {
     if path.exists() {
         Ok(asv_runtime::params::load_file(path)?)
     } else {

@@ -1,6 +1,7 @@
 //! One module per `asv` subcommand.
 
 pub mod dataset;
+pub mod eval;
 pub mod mission;
 pub mod scenario;
 pub mod train;
