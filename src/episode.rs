@@ -140,6 +140,13 @@ pub fn run(
         let Some(&waypoint) = plan.waypoints.first() else {
             break;
         };
+        // A planner that stays put would spend no budget and never end the mission.
+        if waypoint == mission.position() {
+            anyhow::bail!(
+                "the planner chose the vessel's own cell {waypoint:?} at step {step} with {:.2} cells of budget left",
+                mission.budget_left()
+            );
+        }
         let record = StepRecord {
             step,
             position: mission.position(),

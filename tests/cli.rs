@@ -296,6 +296,10 @@ fn train_writes_a_loadable_ensemble_and_resumes() {
         serde_json::from_slice(&std::fs::read(models.join("member_0.json")).unwrap()).unwrap();
     assert_eq!(member["epochs_done"], 2);
     assert_eq!(member["curve"].as_array().unwrap().len(), 2);
+    // Other settings on the same directory: refused, not silently mixed.
+    let out = train(&["--epochs", "2", "--learning-rate", "0.01"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("other data or settings"));
     // A missing dataset is named.
     let out = asv()
         .args(["train", "--data", "/nonexistent/data", "--out"])

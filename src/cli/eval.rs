@@ -125,6 +125,9 @@ pub fn run(args: EvalArgs) -> Result<()> {
         .with_context(|| format!("policy `{p}`"))?;
     }
     let seed_base = args.seed_base.unwrap_or(Split::Test.base());
+    if Split::of_seed(seed_base) != Some(Split::Test) {
+        eprintln!("warning: seed base {seed_base} is not in the held-out test partition");
+    }
     let jobs: Vec<(String, String, u64)> = models
         .iter()
         .flat_map(|m| {
@@ -197,9 +200,13 @@ pub fn run(args: EvalArgs) -> Result<()> {
             };
             let (nm, ns) = mean_std(&last(&|s| s.nrmse));
             let (im, is) = mean_std(&last(&|s| s.iou));
+            // Decisions only: each episode's last record is the state after the last move.
             let all = |f: &dyn Fn(&episode::StepRecord) -> f64| -> Vec<f64> {
                 mine.iter()
-                    .flat_map(|r| r.result.steps.iter().map(f))
+                    .flat_map(|r| {
+                        let decisions = r.result.steps.len().saturating_sub(1);
+                        r.result.steps[..decisions].iter().map(f)
+                    })
                     .collect()
             };
             results.push(serde_json::json!({
@@ -299,6 +306,13 @@ pub fn run(args: EvalArgs) -> Result<()> {
             fmt(&finals(table_model, Some(p), &|s| s.iou))
         ));
     }
+    md.push_str(
+        "\nMeans ± population standard deviations (numpy's default) of each episode's final nRMSE \
+         (RMSE over unobserved cells divided by its value at the first decision) and IoU (tau = \
+         0.05). Table I pools all episodes of all policies. The paper's Table I ensemble value \
+         (0.1568) is not the mean of its own Table II (0.2932), so even a faithful reproduction \
+         cannot match both.\n",
+    );
     super::write_file(&args.out.join("table.md"), md.as_bytes())?;
 
     // Figures.

@@ -26,11 +26,14 @@ pub fn load_sensor_sim_params(path: Option<&Path>) -> Result<SensorSimParams> {
     }
 }
 
-/// Writes `bytes` to `path`, creating its directory.
+/// Writes `bytes` to `path` atomically, creating its directory.
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("cannot create directory {}", dir.display()))?;
     }
-    std::fs::write(path, bytes).with_context(|| format!("cannot write {}", path.display()))
+    // Through a temporary file and a rename, so a reader (or a crash) never sees half a file.
+    let tmp = path.with_extension("partial");
+    std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
 }

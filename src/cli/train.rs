@@ -105,32 +105,71 @@ pub fn run(args: TrainArgs) -> Result<()> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let member_file = |m: usize| format!("member_{m}.safetensors");
-    let manifest = EnsembleManifest {
-        format: MANIFEST_FORMAT.into(),
-        unet: cfg.clone(),
-        members: (0..args.members).map(member_file).collect(),
+    if count < 2 {
+        bail!("need at least 2 fields (one to train on, one to validate), got {count}");
+    }
+    // What a member's weights were trained from: skipping or resuming needs the same.
+    // (The epoch count is not part of it: asking for more epochs resumes.)
+    let identity = serde_json::json!({
+        "data": args.data.display().to_string(),
+        "fields": count,
+        "masks_per_field": k,
+        "train": TrainConfig { epochs: 0, ..tc.clone() },
+        "unet": cfg,
+        "seed": args.seed,
+    });
+    let same_training = |log: &Path| -> Result<bool> {
+        let Some(v) = read_json(log) else {
+            return Ok(false);
+        };
+        if v["identity"] != identity {
+            bail!(
+                "{} was trained with other data or settings ({}); use --restart to retrain it or                  another --out",
+                log.display(),
+                v["identity"]
+            );
+        }
+        Ok(true)
     };
-    write_file(
-        &args.out.join("ensemble.json"),
-        serde_json::to_string_pretty(&manifest)?.as_bytes(),
-    )?;
 
     let which: Vec<usize> = match args.member {
         Some(m) if m < args.members => vec![m],
         Some(m) => bail!("--member {m} is outside 0..{}", args.members),
         None => {
-            let todo: Vec<usize> = (0..args.members)
-                .filter(|&m| {
-                    let done = !args.restart
-                        && finished(&args.out.join(format!("member_{m}.json")), args.epochs)
-                        && args.out.join(member_file(m)).exists();
-                    if done {
-                        println!("member {m}: already trained, skipping");
-                    }
-                    !done
-                })
-                .collect();
+            let mut todo = Vec::new();
+            for m in 0..args.members {
+                let log = args.out.join(format!("member_{m}.json"));
+                let done = !args.restart
+                    && same_training(&log)?
+                    && finished(&log, args.epochs)
+                    && args.out.join(member_file(m)).exists();
+                if done {
+                    println!("member {m}: already trained, skipping");
+                } else {
+                    todo.push(m);
+                }
+            }
             run_members(&args, &todo)?;
+            for m in 0..args.members {
+                let log = args.out.join(format!("member_{m}.json"));
+                if !finished(&log, args.epochs) {
+                    bail!(
+                        "member {m} stopped before epoch {} (see {})",
+                        args.epochs,
+                        log.display()
+                    );
+                }
+            }
+            // The manifest last: a directory with one is a finished ensemble.
+            let manifest = EnsembleManifest {
+                format: MANIFEST_FORMAT.into(),
+                unet: cfg.clone(),
+                members: (0..args.members).map(member_file).collect(),
+            };
+            write_file(
+                &args.out.join("ensemble.json"),
+                serde_json::to_string_pretty(&manifest)?.as_bytes(),
+            )?;
             return write_report(&args, &cfg, &tc, count, k);
         }
     };
@@ -139,7 +178,8 @@ pub fn run(args: TrainArgs) -> Result<()> {
     for m in which {
         let log_path = args.out.join(format!("member_{m}.json"));
         let weights = args.out.join(member_file(m));
-        if !args.restart && finished(&log_path, args.epochs) && weights.exists() {
+        let same = !args.restart && same_training(&log_path)?;
+        if same && finished(&log_path, args.epochs) && weights.exists() {
             println!(
                 "member {m}: already trained ({}), skipping",
                 log_path.display()
@@ -147,7 +187,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
             continue;
         }
         // An interrupted member resumes after its last finished epoch.
-        let done_before = if args.restart || !weights.exists() {
+        let done_before = if !same || !weights.exists() {
             0
         } else {
             epochs_done(&log_path).min(args.epochs)
@@ -216,20 +256,28 @@ pub fn run(args: TrainArgs) -> Result<()> {
                 } else {
                     candle_core::DType::F32
                 };
-                if let Err(e) = save_weights_as(varmap, &weights, dtype) {
-                    save_error = Some(e);
-                    return false;
-                }
+                // Weights first (through a temporary file), then the log that vouches for them.
+                let tmp = weights.with_extension("partial");
+                let saved = save_weights_as(varmap, &tmp, dtype)
+                    .map_err(anyhow::Error::from)
+                    .and_then(|()| std::fs::rename(&tmp, &weights).map_err(anyhow::Error::from));
                 let log = serde_json::json!({
                     "member": m, "seed": args.seed + m as u64, "epochs_done": report.epoch + 1,
-                    "epochs": args.epochs, "curve": curve,
+                    "epochs": args.epochs, "curve": curve, "identity": identity,
                 });
-                std::fs::write(&log_path, log.to_string()).is_ok()
+                let logged = saved.and_then(|()| write_file(&log_path, log.to_string().as_bytes()));
+                match logged {
+                    Ok(()) => true,
+                    Err(e) => {
+                        save_error = Some(e);
+                        false
+                    }
+                }
             },
         );
         bar.finish();
         if let Some(e) = save_error {
-            return Err(e.into());
+            return Err(e.context(format!("cannot checkpoint member {m}")));
         }
         let (_, _, new_reports) = result?;
         let secs = started.elapsed().as_secs_f64();
@@ -238,7 +286,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
         let last = reports.last().copied();
         let log = serde_json::json!({
             "member": m, "seed": args.seed + m as u64, "epochs_done": reports.len(),
-            "epochs": args.epochs, "curve": reports, "seconds_this_run": secs,
+            "epochs": args.epochs, "curve": reports, "seconds_this_run": secs, "identity": identity,
             "samples_per_second": samples / secs.max(1e-9),
         });
         write_file(&log_path, serde_json::to_string_pretty(&log)?.as_bytes())?;
@@ -322,20 +370,22 @@ fn run_members(args: &TrainArgs, members: &[usize]) -> Result<()> {
         }
         std::thread::sleep(std::time::Duration::from_millis(500));
         let mut still = Vec::new();
+        let mut failure = None;
         for (m, mut child) in running {
-            match child.try_wait()? {
-                None => still.push((m, child)),
-                Some(status) if status.success() => {}
-                Some(status) => {
-                    for (_, mut c) in still {
-                        let _ = c.kill();
-                    }
-                    bail!(
-                        "member {m} failed ({status}); see {}",
-                        args.out.join(format!("member_{m}.log")).display()
-                    );
-                }
+            match child.try_wait() {
+                Ok(None) => still.push((m, child)),
+                Ok(Some(status)) if status.success() => {}
+                Ok(Some(status)) => failure = Some(format!("member {m} failed ({status})")),
+                Err(e) => failure = Some(format!("cannot watch member {m}: {e}")),
             }
+        }
+        if let Some(reason) = failure {
+            // Stop the others too: no member keeps writing after the run has failed.
+            for (_, mut c) in still {
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+            bail!("{reason}; see the member logs in {}", args.out.display());
         }
         running = still;
         let done: usize = members
@@ -356,10 +406,14 @@ fn run_members(args: &TrainArgs, members: &[usize]) -> Result<()> {
     Ok(())
 }
 
-fn epochs_done(log: &Path) -> usize {
-    std::fs::read_to_string(log)
+fn read_json(path: &Path) -> Option<serde_json::Value> {
+    std::fs::read_to_string(path)
         .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|t| serde_json::from_str(&t).ok())
+}
+
+fn epochs_done(log: &Path) -> usize {
+    read_json(log)
         .and_then(|v| v["epochs_done"].as_u64())
         .map_or(0, |d| d as usize)
 }

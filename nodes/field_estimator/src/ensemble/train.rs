@@ -165,7 +165,11 @@ pub fn validate(
         nll_sum += nll(&mu, &lv, &y)?.to_scalar::<f32>()? as f64 * count as f64;
         cells += count;
     }
-    let cells = cells.max(1) as f64;
+    if cells == 0 {
+        // No validation field: say so rather than report a perfect score.
+        return Ok((f64::NAN, f64::NAN));
+    }
+    let cells = cells as f64;
     Ok(((se / cells).sqrt(), nll_sum / cells))
 }
 
@@ -188,11 +192,14 @@ pub fn train_member(
     on_epoch: &mut dyn FnMut(&EpochReport, &VarMap) -> bool,
 ) -> Result<(VarMap, UNet, Vec<EpochReport>), EnsembleError> {
     let (train_fields, val_fields) = split(data.count, tc.val_fraction);
-    let mean_bias = f64::from(
-        data.fields[..data.count * data.size * data.size]
-            .iter()
-            .sum::<f32>(),
-    ) / (data.count * data.size * data.size).max(1) as f64;
+    // The mean head starts at the training fields' mean (summed in f64: 10^7 cells).
+    let cells = data.size * data.size;
+    let mean_bias = train_fields
+        .iter()
+        .flat_map(|&f| data.fields[f * cells..(f + 1) * cells].iter())
+        .map(|&v| f64::from(v))
+        .sum::<f64>()
+        / (train_fields.len() * cells).max(1) as f64;
     let (varmap, net) = init_member(cfg, seed, mean_bias, tc.log_var_bias, DType::F32)?;
     let epochs_done = match &resume {
         Some(r) => {
