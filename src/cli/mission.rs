@@ -64,7 +64,7 @@ pub fn run(args: MissionArgs) -> Result<()> {
     let mut sensor = Sensor::new(sim.sensor.noise_std, seed ^ 0x5e45_0000_0000_0001);
     let mut model = field_estimator::build(&fe)?;
     // The planner seed as `asv eval` gives it to the same test scenario, so the two agree.
-    let episode = seed.checked_sub(Split::Test.base()).unwrap_or(0);
+    let episode = seed.saturating_sub(Split::Test.base());
     let mut planner = planner::build(&PlannerParams {
         seed: pp.seed.wrapping_add(episode),
         ..pp.clone()
