@@ -257,6 +257,18 @@ struct Objective<'a> {
     t: &'a Training,
     bounds: [[f64; 2]; 3],
     scale: f64,
+    /// The last point evaluated and its (cost, gradient).
+    last: std::sync::Mutex<Option<(Vec<u64>, (f64, [f64; 3]))>>,
+}
+
+/// `theta` clamped into the log-space box.
+fn clamp_theta(theta: &[f64], bounds: &[[f64; 2]; 3]) -> [f64; 3] {
+    let mut out = [0.0; 3];
+    for k in 0..3 {
+        let [lo, hi] = bounds[k];
+        out[k] = theta[k].clamp(lo, hi);
+    }
+    out
 }
 
 /// Stiffness of the out-of-bounds penalty, per unit of scaled cost.
@@ -264,15 +276,27 @@ const PENALTY: f64 = 1e3;
 
 impl Objective<'_> {
     fn clamped(&self, theta: &[f64]) -> [f64; 3] {
-        let mut out = [0.0; 3];
-        for k in 0..3 {
-            let [lo, hi] = self.bounds[k];
-            out[k] = theta[k].clamp(lo, hi);
-        }
-        out
+        clamp_theta(theta, &self.bounds)
     }
 
     fn evaluate(&self, theta: &[f64]) -> Result<(f64, [f64; 3]), ArgminError> {
+        // L-BFGS asks for the cost and the gradient at the same point one after the other:
+        // one factorisation serves both.
+        let key: Vec<u64> = theta.iter().map(|v| v.to_bits()).collect();
+        if let Ok(cache) = self.last.lock()
+            && let Some((k, value)) = cache.as_ref()
+            && *k == key
+        {
+            return Ok(*value);
+        }
+        let value = self.compute(theta)?;
+        if let Ok(mut cache) = self.last.lock() {
+            *cache = Some((key, value));
+        }
+        Ok(value)
+    }
+
+    fn compute(&self, theta: &[f64]) -> Result<(f64, [f64; 3]), ArgminError> {
         let inside = self.clamped(theta);
         let (lml, g) = log_marginal_likelihood(self.t, &Hyper::from_theta(&inside))
             .map_err(|e| ArgminError::msg(e.to_string()))?;
@@ -336,6 +360,7 @@ pub fn fit(t: &Training, p: &GpParams) -> Result<(Hyper, f64), ModelError> {
             t,
             bounds,
             scale: norm.max(1.0),
+            last: Default::default(),
         };
         let run = Executor::new(objective, LBFGS::new(MoreThuenteLineSearch::new(), 7))
             .configure(|state| state.param(theta0.to_vec()).max_iters(p.max_iterations))
@@ -348,12 +373,7 @@ pub fn fit(t: &Training, p: &GpParams) -> Result<(Hyper, f64), ModelError> {
                 theta0.to_vec()
             }
         };
-        let inside = Objective {
-            t,
-            bounds,
-            scale: 1.0,
-        }
-        .clamped(&theta);
+        let inside = clamp_theta(&theta, &bounds);
         let h = Hyper::from_theta(&inside);
         let lml = log_marginal_likelihood(t, &h).map_or(lml0, |(l, _)| l);
         if best.is_none_or(|(_, b)| lml > b) {
