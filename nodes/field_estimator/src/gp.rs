@@ -257,9 +257,11 @@ struct Objective<'a> {
     t: &'a Training,
     bounds: [[f64; 2]; 3],
     scale: f64,
-    /// The last point evaluated and its (cost, gradient).
-    last: std::sync::Mutex<Option<(Vec<u64>, (f64, [f64; 3]))>>,
+    /// The last point evaluated (its bits) and its (cost, gradient).
+    last: std::sync::Mutex<Option<(Vec<u64>, CostAndGradient)>>,
 }
+
+type CostAndGradient = (f64, [f64; 3]);
 
 /// `theta` clamped into the log-space box.
 fn clamp_theta(theta: &[f64], bounds: &[[f64; 2]; 3]) -> [f64; 3] {
