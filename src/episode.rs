@@ -96,6 +96,37 @@ pub fn calibration(truth: &[f32], maps: &FieldMaps, observed: &[bool]) -> (f64, 
     }
 }
 
+/// The metrics of the current maps against the truth, at the vessel's state.
+#[allow(clippy::too_many_arguments)]
+fn record(
+    truth: &Field,
+    maps: &FieldMaps,
+    mission: &Mission,
+    step: u32,
+    waypoint: Cell,
+    observations: usize,
+    normaliser: f64,
+    plan_ms: f64,
+    model_ms: f64,
+) -> StepRecord {
+    let rmse = rmse_unobserved(&truth.data, &maps.mean, mission.observed());
+    let (nll, within_2_sigma) = calibration(&truth.data, maps, mission.observed());
+    StepRecord {
+        step,
+        position: mission.position(),
+        waypoint,
+        distance_cells: mission.travelled(),
+        observations,
+        rmse,
+        nrmse: rmse / normaliser,
+        iou: iou(&truth.data, &maps.mean),
+        nll,
+        within_2_sigma,
+        plan_ms,
+        model_ms,
+    }
+}
+
 /// Runs one mission on `truth` from `start` with `budget_cells` of path.
 pub fn run(
     truth: &Field,
@@ -132,8 +163,6 @@ pub fn run(
             budget_left: mission.budget_left(),
             step,
         };
-        let rmse = rmse_unobserved(&truth.data, &maps.mean, mission.observed());
-        let (nll, within_2_sigma) = calibration(&truth.data, &maps, mission.observed());
         let t0 = Instant::now();
         let plan = planner.plan(&req).context("the planner failed")?;
         let plan_ms = t0.elapsed().as_secs_f64() * 1e3;
@@ -147,20 +176,17 @@ pub fn run(
                 mission.budget_left()
             );
         }
-        let record = StepRecord {
+        let record = record(
+            truth,
+            &maps,
+            &mission,
             step,
-            position: mission.position(),
             waypoint,
-            distance_cells: mission.travelled(),
-            observations: samples.len(),
-            rmse,
-            nrmse: rmse / normaliser,
-            iou: iou(&truth.data, &maps.mean),
-            nll,
-            within_2_sigma,
+            samples.len(),
+            normaliser,
             plan_ms,
             model_ms,
-        };
+        );
         on_step(&record, mission.travelled() / budget_cells.max(1e-9));
         steps.push(record);
         for (r, c) in mission.move_to(waypoint)? {
@@ -179,22 +205,18 @@ pub fn run(
         step += 1;
     }
     // The state after the last move, as a final record.
-    let rmse = rmse_unobserved(&truth.data, &maps.mean, mission.observed());
-    let (nll, within_2_sigma) = calibration(&truth.data, &maps, mission.observed());
-    let record = StepRecord {
+    let here = mission.position();
+    let record = record(
+        truth,
+        &maps,
+        &mission,
         step,
-        position: mission.position(),
-        waypoint: mission.position(),
-        distance_cells: mission.travelled(),
-        observations: samples.len(),
-        rmse,
-        nrmse: rmse / normaliser,
-        iou: iou(&truth.data, &maps.mean),
-        nll,
-        within_2_sigma,
-        plan_ms: 0.0,
+        here,
+        samples.len(),
+        normaliser,
+        0.0,
         model_ms,
-    };
+    );
     on_step(&record, 1.0);
     steps.push(record);
     Ok(Episode {
