@@ -182,62 +182,113 @@ pub fn write_panels_png(pics: &[MapPicture], columns: usize, path: &Path) -> Res
     draw().with_context(|| format!("cannot draw PNG {}", path.display()))
 }
 
-/// Training curves: validation RMSE per epoch for each member.
-pub fn write_curves_png(
-    curves: &[(usize, Vec<field_estimator::ensemble::train::EpochReport>)],
-    path: &Path,
-) -> Result<()> {
-    draw_curves(curves, path).with_context(|| format!("cannot draw PNG {}", path.display()))
+/// A labelled line: points (x, mean, std); a std > 0 draws a +-1 std band.
+pub type Series = (String, Vec<(f64, f64, f64)>);
+
+/// One chart of lines.
+pub struct LinePanel {
+    pub title: String,
+    pub x_desc: String,
+    pub y_desc: String,
+    /// Top of the y axis; `None`: 10 % above the highest mean + std.
+    pub y_max: Option<f64>,
+    pub series: Vec<Series>,
 }
 
-fn draw_curves(
-    curves: &[(usize, Vec<field_estimator::ensemble::train::EpochReport>)],
+/// Line charts side by side (training curves, metrics over decisions).
+pub fn write_lines_png(panels: &[LinePanel], path: &Path) -> Result<()> {
+    let draw = || -> Result<()> {
+        let width = 800.max(550 * panels.len() as u32);
+        let root = BitMapBackend::new(path, (width, 500)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let areas = root.split_evenly((1, panels.len().max(1)));
+        for (panel, area) in panels.iter().zip(areas.iter()) {
+            let points = || panel.series.iter().flat_map(|(_, pts)| pts.iter());
+            let (x0, x1) = points().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                (lo.min(p.0), hi.max(p.0))
+            });
+            let (x0, x1) = if x0 < x1 { (x0, x1) } else { (0.0, 1.0) };
+            let top = panel.y_max.unwrap_or_else(|| {
+                points()
+                    .map(|p| p.1 + p.2)
+                    .filter(|v| v.is_finite())
+                    .fold(1e-3, f64::max)
+                    * 1.1
+            });
+            let mut chart = ChartBuilder::on(area)
+                .caption(&panel.title, ("sans-serif", 16))
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(55)
+                .build_cartesian_2d(x0..x1, 0.0..top)?;
+            chart
+                .configure_mesh()
+                .x_desc(panel.x_desc.as_str())
+                .y_desc(panel.y_desc.as_str())
+                .draw()?;
+            for (i, (label, pts)) in panel.series.iter().enumerate() {
+                let c = Palette99::pick(i).to_rgba();
+                if pts.iter().any(|p| p.2 > 0.0) {
+                    let mut band: Vec<(f64, f64)> = pts.iter().map(|p| (p.0, p.1 + p.2)).collect();
+                    band.extend(pts.iter().rev().map(|p| (p.0, (p.1 - p.2).max(0.0))));
+                    chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.15).filled())))?;
+                }
+                chart
+                    .draw_series(LineSeries::new(
+                        pts.iter().map(|p| (p.0, p.1)),
+                        c.stroke_width(2),
+                    ))?
+                    .label(label.clone())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()?;
+        }
+        root.present()?;
+        Ok(())
+    };
+    draw().with_context(|| format!("cannot draw PNG {}", path.display()))
+}
+
+/// Box plots of groups of values (label, values), empty groups left out.
+pub fn write_boxplot_png(
+    title: &str,
+    y_desc: &str,
+    groups: &[(String, Vec<f32>)],
     path: &Path,
 ) -> Result<()> {
-    let root = BitMapBackend::new(path, (800, 500)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let epochs = curves
-        .iter()
-        .map(|(_, c)| c.len())
-        .max()
-        .unwrap_or(1)
-        .max(2);
-    let top = curves
-        .iter()
-        .flat_map(|(_, c)| c.iter().map(|r| r.val_rmse))
-        .filter(|v| v.is_finite())
-        .fold(0.0f64, f64::max)
-        .max(1e-3)
-        * 1.1;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "Ensemble training: validation RMSE per member",
-            ("sans-serif", 20),
-        )
-        .margin(10)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(1.0..epochs as f64, 0.0..top)?;
-    chart
-        .configure_mesh()
-        .x_desc("epoch")
-        .y_desc("validation RMSE")
-        .draw()?;
-    for (i, (m, curve)) in curves.iter().enumerate() {
-        let c = Palette99::pick(i).to_rgba();
+    let draw = || -> Result<()> {
+        let root =
+            BitMapBackend::new(path, (160 * groups.len().max(3) as u32, 560)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let labels: Vec<String> = groups.iter().map(|(l, _)| l.clone()).collect();
+        let top = groups
+            .iter()
+            .flat_map(|(_, v)| v)
+            .cloned()
+            .fold(1.0f32, f32::max)
+            * 1.05;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(15)
+            .x_label_area_size(60)
+            .y_label_area_size(60)
+            .build_cartesian_2d(labels.as_slice().into_segmented(), 0.0f32..top)?;
         chart
-            .draw_series(LineSeries::new(
-                curve.iter().map(|r| ((r.epoch + 1) as f64, r.val_rmse)),
-                c.stroke_width(2),
-            ))?
-            .label(format!("member {m}"))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
-    root.present()?;
-    Ok(())
+            .configure_mesh()
+            .y_desc(y_desc)
+            .x_label_style(("sans-serif", 11))
+            .draw()?;
+        chart.draw_series(groups.iter().filter(|(_, v)| !v.is_empty()).map(|(l, v)| {
+            Boxplot::new_vertical(SegmentValue::CenterOf(l), &Quartiles::new(v)).width(30)
+        }))?;
+        root.present()?;
+        Ok(())
+    };
+    draw().with_context(|| format!("cannot draw PNG {}", path.display()))
 }

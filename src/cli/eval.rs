@@ -2,17 +2,17 @@
 //! scenarios, in process and in parallel, with Tables I and II and the figures.
 
 use crate::episode::{self, Episode};
-use crate::plot::{MapPicture, write_panels_png};
+use crate::plot::{
+    LinePanel, MapPicture, Series, write_boxplot_png, write_lines_png, write_panels_png,
+};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use field_estimator::FieldEstimatorParams;
 use indicatif::{ParallelProgressIterator, ProgressBar, ProgressStyle};
 use planner::PlannerParams;
-use plotters::prelude::*;
 use rayon::prelude::*;
-use sensor_sim::{Sensor, Split};
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use sensor_sim::Split;
+use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct EvalArgs {
@@ -90,11 +90,11 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
-    let scenario_file = args.params.join("scenario.yaml");
-    let sim = super::load_sensor_sim_params(Some(scenario_file.as_path()).filter(|p| p.exists()))?;
-    let fe: FieldEstimatorParams =
-        super::mission::load_or_default(&args.params.join("field_estimator.yaml"))?;
-    let mut pp: PlannerParams = super::mission::load_or_default(&args.params.join("planner.yaml"))?;
+    let super::MissionParams {
+        sim,
+        field_estimator: fe,
+        planner: mut pp,
+    } = super::load_mission_params(&args.params)?;
     if let Some(b) = args.budget {
         pp.budget_cells = b;
     }
@@ -150,14 +150,14 @@ pub fn run(args: EvalArgs) -> Result<()> {
         .map(|(model, policy, e)| -> Result<Run> {
             let seed = seed_base + e;
             let scenario = sensor_sim::generate(&sim.scenario, seed)?;
-            let mut sensor = Sensor::new(sim.sensor.noise_std, seed ^ 0x5e45_0000_0000_0001);
+            let mut sensor = episode::sensor_for(seed, sim.sensor.noise_std);
             let mut m = field_estimator::build(&FieldEstimatorParams {
                 model: model.clone(),
                 ..fe.clone()
             })?;
             let mut p = planner::build(&PlannerParams {
                 algorithm: policy.clone(),
-                seed: pp.seed.wrapping_add(e),
+                seed: episode::planner_seed(pp.seed, seed),
                 ..pp.clone()
             })?;
             let n = scenario.field.size;
@@ -166,7 +166,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
                 &mut sensor,
                 m.as_mut(),
                 p.as_mut(),
-                (n / 2, n / 2),
+                episode::start_cell(n),
                 pp.budget_cells,
                 &mut |_, _| {},
             )
@@ -316,8 +316,26 @@ pub fn run(args: EvalArgs) -> Result<()> {
     super::write_file(&args.out.join("table.md"), md.as_bytes())?;
 
     // Figures.
-    write_boxplot(&runs, &models, &policies, &args.out.join("boxplot.png"))?;
-    write_step_curves(&runs, table_model, &policies, &args.out.join("curves.png"))?;
+    write_boxplot_png(
+        "Final normalised RMSE per model / policy",
+        "final nRMSE",
+        &final_nrmse_groups(&runs, &models, &policies),
+        &args.out.join("boxplot.png"),
+    )?;
+    let panel = |name: &str, y_max, metric| LinePanel {
+        title: format!("{name} over decisions ({table_model}, mean ± 1 std)"),
+        x_desc: "decision step".into(),
+        y_desc: name.into(),
+        y_max,
+        series: step_curves(&runs, table_model, &policies, metric),
+    };
+    write_lines_png(
+        &[
+            panel("nRMSE", None, |s| s.nrmse),
+            panel("IoU", Some(1.0), |s| s.iou),
+        ],
+        &args.out.join("curves.png"),
+    )?;
     let scenario = sensor_sim::generate(&sim.scenario, seed_base)?;
     let pics: Vec<MapPicture> = policies
         .iter()
@@ -346,141 +364,50 @@ pub fn run(args: EvalArgs) -> Result<()> {
     Ok(())
 }
 
-fn write_boxplot(runs: &[Run], models: &[String], policies: &[String], path: &Path) -> Result<()> {
-    let draw = || -> Result<()> {
-        let root = BitMapBackend::new(
-            path,
-            (160 * (models.len() * policies.len()).max(3) as u32, 560),
-        )
-        .into_drawing_area();
-        root.fill(&WHITE)?;
-        let labels: Vec<String> = models
-            .iter()
-            .flat_map(|m| policies.iter().map(move |p| format!("{m}/{p}")))
-            .collect();
-        let values: BTreeMap<&str, Vec<f32>> = labels
-            .iter()
-            .map(|l| {
-                let v = runs
-                    .iter()
-                    .filter(|r| format!("{}/{}", r.model, r.policy) == *l)
-                    .filter_map(|r| r.result.steps.last().map(|s| s.nrmse as f32))
-                    .collect();
-                (l.as_str(), v)
-            })
-            .collect();
-        let top = values.values().flatten().cloned().fold(1.0f32, f32::max) * 1.05;
-        let mut chart = ChartBuilder::on(&root)
-            .caption(
-                "Final normalised RMSE per model / policy",
-                ("sans-serif", 20),
-            )
-            .margin(15)
-            .x_label_area_size(60)
-            .y_label_area_size(60)
-            .build_cartesian_2d(labels.as_slice().into_segmented(), 0.0f32..top)?;
-        chart
-            .configure_mesh()
-            .y_desc("final nRMSE")
-            .x_label_style(("sans-serif", 11))
-            .draw()?;
-        chart.draw_series(labels.iter().filter_map(|l| {
-            let v = values.get(l.as_str())?;
-            (!v.is_empty()).then(|| {
-                Boxplot::new_vertical(SegmentValue::CenterOf(l), &Quartiles::new(v)).width(30)
-            })
-        }))?;
-        root.present()?;
-        Ok(())
-    };
-    draw().with_context(|| format!("cannot draw PNG {}", path.display()))
+/// Final nRMSE of every episode, grouped by model / policy.
+fn final_nrmse_groups(
+    runs: &[Run],
+    models: &[String],
+    policies: &[String],
+) -> Vec<(String, Vec<f32>)> {
+    models
+        .iter()
+        .flat_map(|m| policies.iter().map(move |p| (m, p)))
+        .map(|(m, p)| {
+            let v = runs
+                .iter()
+                .filter(|r| &r.model == m && &r.policy == p)
+                .filter_map(|r| r.result.steps.last().map(|s| s.nrmse as f32))
+                .collect();
+            (format!("{m}/{p}"), v)
+        })
+        .collect()
 }
 
-fn write_step_curves(runs: &[Run], model: &str, policies: &[String], path: &Path) -> Result<()> {
-    let draw = || -> Result<()> {
-        let root = BitMapBackend::new(path, (1100, 480)).into_drawing_area();
-        root.fill(&WHITE)?;
-        let (left, right) = root.split_horizontally(550);
-        for (area, metric, name) in [(&left, 0usize, "nRMSE"), (&right, 1, "IoU")] {
-            // Per policy and step: mean and std over the episodes that reached that step.
-            let mut series = Vec::new();
-            let mut max_step = 1usize;
-            for p in policies {
-                let eps: Vec<Vec<f64>> = runs
-                    .iter()
-                    .filter(|r| r.model == model && &r.policy == p)
-                    .map(|r| {
-                        r.result
-                            .steps
-                            .iter()
-                            .map(|s| if metric == 0 { s.nrmse } else { s.iou })
-                            .collect()
-                    })
-                    .collect();
-                let len = eps.iter().map(Vec::len).max().unwrap_or(0);
-                let points: Vec<(usize, f64, f64)> = (0..len)
-                    .filter_map(|k| {
-                        let v: Vec<f64> = eps.iter().filter_map(|e| e.get(k).copied()).collect();
-                        (!v.is_empty()).then(|| {
-                            let (m, s) = mean_std(&v);
-                            (k, m, s)
-                        })
-                    })
-                    .collect();
-                max_step = max_step.max(len);
-                series.push((p.clone(), points));
-            }
-            let top = if metric == 0 {
-                series
-                    .iter()
-                    .flat_map(|(_, pts)| pts.iter().map(|(_, m, s)| m + s))
-                    .fold(1.0, f64::max)
-                    * 1.05
-            } else {
-                1.0
-            };
-            let mut chart = ChartBuilder::on(area)
-                .caption(
-                    format!("{name} over decisions ({model}, mean ± 1 std)"),
-                    ("sans-serif", 16),
-                )
-                .margin(10)
-                .x_label_area_size(35)
-                .y_label_area_size(50)
-                .build_cartesian_2d(0.0..max_step as f64, 0.0..top)?;
-            chart
-                .configure_mesh()
-                .x_desc("decision step")
-                .y_desc(name)
-                .draw()?;
-            for (i, (p, pts)) in series.iter().enumerate() {
-                let c = Palette99::pick(i).to_rgba();
-                let mut band: Vec<(f64, f64)> =
-                    pts.iter().map(|(k, m, s)| (*k as f64, m + s)).collect();
-                band.extend(
-                    pts.iter()
-                        .rev()
-                        .map(|(k, m, s)| (*k as f64, (m - s).max(0.0))),
-                );
-                chart.draw_series(std::iter::once(Polygon::new(band, c.mix(0.15).filled())))?;
-                chart
-                    .draw_series(LineSeries::new(
-                        pts.iter().map(|(k, m, _)| (*k as f64, *m)),
-                        c.stroke_width(2),
-                    ))?
-                    .label(p.clone())
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
-                    });
-            }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()?;
-        }
-        root.present()?;
-        Ok(())
-    };
-    draw().with_context(|| format!("cannot draw PNG {}", path.display()))
+/// Per policy and decision step: mean and std of a metric over the episodes that reached it.
+fn step_curves(
+    runs: &[Run],
+    model: &str,
+    policies: &[String],
+    metric: fn(&episode::StepRecord) -> f64,
+) -> Vec<Series> {
+    policies
+        .iter()
+        .map(|p| {
+            let eps: Vec<Vec<f64>> = runs
+                .iter()
+                .filter(|r| r.model == model && &r.policy == p)
+                .map(|r| r.result.steps.iter().map(metric).collect())
+                .collect();
+            let len = eps.iter().map(Vec::len).max().unwrap_or(0);
+            let points = (0..len)
+                .map(|k| {
+                    let v: Vec<f64> = eps.iter().filter_map(|e| e.get(k).copied()).collect();
+                    let (m, s) = mean_std(&v);
+                    (k as f64, m, s)
+                })
+                .collect();
+            (p.clone(), points)
+        })
+        .collect()
 }

@@ -1,15 +1,14 @@
 //! `asv mission`: one mission in process (no DDS), with its metrics and pictures.
 
-use super::{load_sensor_sim_params, write_file};
+use super::write_file;
 use crate::episode;
 use crate::plot::{MapPicture, write_map_png};
 use anyhow::{Context, Result};
 use clap::Args;
-use field_estimator::FieldEstimatorParams;
 use indicatif::{ProgressBar, ProgressStyle};
 use planner::PlannerParams;
-use sensor_sim::{Sensor, Split};
-use std::path::{Path, PathBuf};
+use sensor_sim::Split;
+use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct MissionArgs {
@@ -34,20 +33,12 @@ pub struct MissionArgs {
     out: PathBuf,
 }
 
-/// The node's parameters from `path`, or its defaults when the file is not there.
-pub fn load_or_default<P: asv_runtime::NodeParams>(path: &Path) -> Result<P> {
-    if path.exists() {
-        Ok(asv_runtime::params::load_file(path)?)
-    } else {
-        Ok(P::default())
-    }
-}
-
 pub fn run(args: MissionArgs) -> Result<()> {
-    let scenario_file = args.params.join("scenario.yaml");
-    let sim = load_sensor_sim_params(Some(scenario_file.as_path()).filter(|p| p.exists()))?;
-    let mut fe: FieldEstimatorParams = load_or_default(&args.params.join("field_estimator.yaml"))?;
-    let mut pp: PlannerParams = load_or_default(&args.params.join("planner.yaml"))?;
+    let super::MissionParams {
+        sim,
+        field_estimator: mut fe,
+        planner: mut pp,
+    } = super::load_mission_params(&args.params)?;
     if let Some(m) = &args.model {
         fe.model = m.clone();
     }
@@ -61,16 +52,14 @@ pub fn run(args: MissionArgs) -> Result<()> {
     asv_runtime::NodeParams::validate(&pp).context("planner parameters")?;
     let seed = args.seed.unwrap_or(Split::Test.base());
     let scenario = sensor_sim::generate(&sim.scenario, seed)?;
-    let mut sensor = Sensor::new(sim.sensor.noise_std, seed ^ 0x5e45_0000_0000_0001);
+    let mut sensor = episode::sensor_for(seed, sim.sensor.noise_std);
     let mut model = field_estimator::build(&fe)?;
-    // The planner seed as `asv eval` gives it to the same test scenario, so the two agree.
-    let episode = seed.saturating_sub(Split::Test.base());
     let mut planner = planner::build(&PlannerParams {
-        seed: pp.seed.wrapping_add(episode),
+        seed: episode::planner_seed(pp.seed, seed),
         ..pp.clone()
     })?;
     let n = scenario.field.size;
-    let start = (n / 2, n / 2);
+    let start = episode::start_cell(n);
 
     let bar = ProgressBar::new(1000).with_style(
         ProgressStyle::with_template("mission [{bar:40}] {percent}% of the budget {msg} eta {eta}")

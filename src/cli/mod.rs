@@ -8,22 +8,43 @@ pub mod train;
 
 use anyhow::{Context, Result};
 use sensor_sim::SensorSimParams;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The default parameter file of the simulator.
 pub const DEFAULT_SCENARIO_PARAMS: &str = "params/scenario.yaml";
 
-/// Loads the simulator's parameters from `path`, or the defaults when no file is named and
-/// `params/scenario.yaml` is not there.
+/// Loads the simulator's parameters from `path` (which must exist), or from
+/// `params/scenario.yaml` if there, else the defaults.
 pub fn load_sensor_sim_params(path: Option<&Path>) -> Result<SensorSimParams> {
-    let path: Option<PathBuf> = match path {
-        Some(p) => Some(p.to_owned()),
-        None => Some(PathBuf::from(DEFAULT_SCENARIO_PARAMS)).filter(|p| p.exists()),
-    };
     match path {
-        Some(p) => Ok(asv_runtime::params::load_file(&p)?),
-        None => Ok(SensorSimParams::default()),
+        Some(p) => Ok(asv_runtime::params::load_file(p)?),
+        None => load_or_default(Path::new(DEFAULT_SCENARIO_PARAMS)),
     }
+}
+
+/// A node's parameters from `path`, or its defaults when the file is not there.
+pub fn load_or_default<P: asv_runtime::NodeParams>(path: &Path) -> Result<P> {
+    if path.exists() {
+        Ok(asv_runtime::params::load_file(path)?)
+    } else {
+        Ok(P::default())
+    }
+}
+
+/// The parameters an in-process mission needs, from a directory of parameter files
+/// (`scenario.yaml`, `field_estimator.yaml`, `planner.yaml`; a missing file means defaults).
+pub struct MissionParams {
+    pub sim: SensorSimParams,
+    pub field_estimator: field_estimator::FieldEstimatorParams,
+    pub planner: planner::PlannerParams,
+}
+
+pub fn load_mission_params(dir: &Path) -> Result<MissionParams> {
+    Ok(MissionParams {
+        sim: load_or_default(&dir.join("scenario.yaml"))?,
+        field_estimator: load_or_default(&dir.join("field_estimator.yaml"))?,
+        planner: load_or_default(&dir.join("planner.yaml"))?,
+    })
 }
 
 /// Writes `bytes` to `path` atomically, creating its directory.

@@ -471,7 +471,23 @@ fn write_report(
         &args.out.join("report.json"),
         serde_json::to_string_pretty(&report)?.as_bytes(),
     )?;
-    crate::plot::write_curves_png(&curves, &args.out.join("training.png"))?;
+    let panel = crate::plot::LinePanel {
+        title: "Ensemble training: validation RMSE per member".into(),
+        x_desc: "epoch".into(),
+        y_desc: "validation RMSE".into(),
+        y_max: None,
+        series: curves
+            .iter()
+            .map(|(m, curve)| {
+                let pts = curve
+                    .iter()
+                    .map(|r| ((r.epoch + 1) as f64, r.val_rmse, 0.0))
+                    .collect();
+                (format!("member {m}"), pts)
+            })
+            .collect(),
+    };
+    crate::plot::write_lines_png(&[panel], &args.out.join("training.png"))?;
     println!("wrote {}", args.out.join("report.json").display());
     Ok(())
 }
