@@ -6,7 +6,6 @@
 //! The mean map is the posterior mean; epistemic = the latent posterior variance, aleatoric = the
 //! fitted white-noise level (their sum is scikit-learn's predictive variance).
 
-use crate::myopic::average_per_cell;
 use crate::{FieldMaps, FieldModel, ModelError, Sample, usable};
 use argmin::core::{CostFunction, Error as ArgminError, Executor, Gradient};
 use argmin::solver::linesearch::MoreThuenteLineSearch;
@@ -133,7 +132,7 @@ pub struct Training {
 
 /// Normalises one reading per cell (several readings of a cell averaged) for the GP.
 pub fn training(samples: &[Sample], size: usize) -> Training {
-    let points = average_per_cell(samples, size);
+    let points = crate::average_per_cell(samples, size);
     let scale = if size > 1 {
         1.0 / (size - 1) as f64
     } else {

@@ -62,7 +62,8 @@ pub trait FieldModel: Send {
     fn estimate(&mut self, samples: &[Sample], size: usize) -> Result<FieldMaps, ModelError>;
 }
 
-/// The samples a model can use, and how many were rejected.
+/// The samples a model can use, one per cell (several readings of a cell enter as their mean),
+/// and how many were rejected (off the grid or not finite).
 pub fn usable(samples: &[Sample], size: usize) -> (Vec<Sample>, usize) {
     let good: Vec<Sample> = samples
         .iter()
@@ -70,7 +71,23 @@ pub fn usable(samples: &[Sample], size: usize) -> (Vec<Sample>, usize) {
         .filter(|s| s.cell.0 < size && s.cell.1 < size && s.value.is_finite())
         .collect();
     let rejected = samples.len() - good.len();
-    (good, rejected)
+    (average_per_cell(&good, size), rejected)
+}
+
+/// One value per observed cell: the mean of its readings, in cell order.
+pub fn average_per_cell(samples: &[Sample], size: usize) -> Vec<Sample> {
+    let mut sums: std::collections::BTreeMap<usize, (f64, u32)> = Default::default();
+    for s in samples {
+        let e = sums.entry(s.cell.0 * size + s.cell.1).or_default();
+        e.0 += f64::from(s.value);
+        e.1 += 1;
+    }
+    sums.into_iter()
+        .map(|(i, (sum, count))| Sample {
+            cell: (i / size, i % size),
+            value: (sum / f64::from(count)) as f32,
+        })
+        .collect()
 }
 
 /// Builds the model that `params.model` names.
@@ -176,5 +193,11 @@ mod tests {
         ];
         let (good, rejected) = usable(&s, 100);
         assert_eq!((good.len(), rejected), (1, 3));
+        // Two readings of one cell become one sample, their mean.
+        let twice = [s[0], Sample { value: 0.7, ..s[0] }];
+        let (good, rejected) = usable(&twice, 100);
+        assert_eq!(rejected, 0);
+        assert_eq!(good.len(), 1);
+        assert!((good[0].value - 0.6).abs() < 1e-6);
     }
 }

@@ -47,22 +47,6 @@ impl Myopic {
     }
 }
 
-/// One value per observed cell: the mean of its readings, in cell order.
-pub(crate) fn average_per_cell(samples: &[Sample], size: usize) -> Vec<Sample> {
-    let mut sums: std::collections::BTreeMap<usize, (f64, u32)> = Default::default();
-    for s in samples {
-        let e = sums.entry(s.cell.0 * size + s.cell.1).or_default();
-        e.0 += f64::from(s.value);
-        e.1 += 1;
-    }
-    sums.into_iter()
-        .map(|(i, (sum, count))| Sample {
-            cell: (i / size, i % size),
-            value: (sum / f64::from(count)) as f32,
-        })
-        .collect()
-}
-
 impl FieldModel for Myopic {
     fn name(&self) -> &'static str {
         "myopic"
@@ -74,7 +58,7 @@ impl FieldModel for Myopic {
         }
         let (good, rejected) = usable(samples, size);
         let cells = size * size;
-        let points = average_per_cell(&good, size);
+        let points = good;
         if points.is_empty() {
             return Ok(FieldMaps {
                 size,

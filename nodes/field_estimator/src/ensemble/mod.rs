@@ -295,8 +295,6 @@ impl FieldModel for Ensemble {
             return Err(ModelError::EmptyGrid(size));
         }
         let (good, rejected) = usable(samples, size);
-        // Several readings of one cell enter as their mean (as the GP and myopic models do).
-        let good = crate::myopic::average_per_cell(&good, size);
         let net_err = |e: candle_core::Error| ModelError::Network(e.to_string());
         let x = encode(&good, size, self.cfg.padded_size).map_err(net_err)?;
         let mut means = Vec::new();
