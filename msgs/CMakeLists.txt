@@ -11,6 +11,7 @@ find_package(geometry_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Observation.msg"
   "msg/MissionStatus.msg"
+  "msg/MapInfo.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

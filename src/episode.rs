@@ -10,22 +10,8 @@ use sensor_sim::{Field, Sensor};
 use serde::Serialize;
 use std::time::Instant;
 
-/// The vessel's start: the map centre (the authors' cell (50, 50)).
-pub fn start_cell(size: usize) -> Cell {
-    (size / 2, size / 2)
-}
-
-/// The sensor of a scenario's mission. Its noise stream comes from the scenario seed, so every
-/// (model, policy) pair reads the same noise in the same cells.
-pub fn sensor_for(scenario_seed: u64, noise_std: f64) -> Sensor {
-    Sensor::new(noise_std, scenario_seed ^ 0x5e45_0000_0000_0001)
-}
-
-/// The planner seed of a scenario's mission: the configured seed plus the scenario's index in the
-/// held-out test partition, so `asv mission --seed S` replays `asv eval`'s episode of S.
-pub fn planner_seed(configured: u64, scenario_seed: u64) -> u64 {
-    configured.wrapping_add(scenario_seed.saturating_sub(sensor_sim::Split::Test.base()))
-}
+pub use planner::mission::{planner_seed, start_cell};
+pub use sensor_sim::sensor::sensor_for;
 
 /// IoU threshold of the paper (tau) on both the truth and the prediction.
 pub const IOU_THRESHOLD: f32 = 0.05;

@@ -29,18 +29,14 @@ enum Command {
     Mission(cli::mission::MissionArgs),
     /// The paper's experiment: every (model, policy) pair over held-out scenarios, tables and figures.
     Eval(cli::eval::EvalArgs),
+    /// Run one mission through the four node processes over DDS (ROS 2), with metrics and latencies.
+    Launch(cli::launch::LaunchArgs),
     /// Train the Deep Ensemble's members on a dataset (resumable; members can run in parallel).
     Train(cli::train::TrainArgs),
 }
 
 fn main() -> ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
-        )
-        .with_writer(std::io::stderr)
-        .init();
+    asv_runtime::init_logging();
     let args = Args::parse();
     let result = match args.command {
         Command::Scenario(a) => cli::scenario::run(a),
@@ -48,6 +44,7 @@ fn main() -> ExitCode {
         Command::Train(a) => cli::train::run(a),
         Command::Mission(a) => cli::mission::run(a),
         Command::Eval(a) => cli::eval::run(a),
+        Command::Launch(a) => cli::launch::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -8,7 +8,7 @@ use asv_msgs::RosMessage;
 use asv_msgs::builtin_interfaces::Time;
 use asv_msgs::geometry_msgs::*;
 use asv_msgs::grid_map_msgs::{GridMap, GridMapInfo};
-use asv_msgs::msg::{MissionStatus, Observation};
+use asv_msgs::msg::{MapInfo, MissionStatus, Observation};
 use asv_msgs::nav_msgs::{Odometry, Path};
 use asv_msgs::rosgraph_msgs::Clock;
 use asv_msgs::std_msgs::*;
@@ -242,6 +242,16 @@ fn rosbags_and_mcap_ros2_agree_with_our_bytes_for_every_type() {
                 active_model: "ensemble".into(),
                 observation_count: 57,
                 finished: true,
+            },
+        ),
+        sample(
+            "map info",
+            &MapInfo {
+                header: header("map"),
+                observation_count: 57,
+                rejected_count: 2,
+                model: "ensemble".into(),
+                model_ms: 155.25,
             },
         ),
     ];

@@ -19,7 +19,7 @@ pub use cdr::CdrError;
 pub use message::{RosMessage, TypeInfo};
 
 /// Every message type the stack defines or uses, for tools that walk them all.
-pub fn all_types() -> [&'static TypeInfo; 20] {
+pub fn all_types() -> [&'static TypeInfo; 21] {
     [
         &builtin_interfaces::TIME,
         &rosgraph_msgs::CLOCK,
@@ -41,5 +41,6 @@ pub fn all_types() -> [&'static TypeInfo; 20] {
         &grid_map_msgs::GRID_MAP,
         &msg::OBSERVATION,
         &msg::MISSION_STATUS,
+        &msg::MAP_INFO,
     ]
 }

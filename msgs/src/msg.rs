@@ -1,4 +1,4 @@
-//! asv_msgs: the two custom messages of the stack (no standard type fits them).
+//! asv_msgs: the custom messages of the stack (no standard type fits them).
 
 use crate::geometry_msgs::{POINT, Point};
 use crate::message::ros_message;
@@ -28,6 +28,23 @@ pub struct MissionStatus {
     pub finished: bool,
 }
 
+/// `asv_msgs/msg/MapInfo`: what went into a field estimate (see `msg/MapInfo.msg`).
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq, Default)]
+pub struct MapInfo {
+    pub header: Header,
+    pub observation_count: u64,
+    pub rejected_count: u64,
+    pub model: String,
+    pub model_ms: f64,
+}
+
+ros_message!(
+    MapInfo,
+    MAP_INFO,
+    "asv_msgs",
+    "../msg/MapInfo.msg",
+    [HEADER]
+);
 ros_message!(
     Observation,
     OBSERVATION,

@@ -4,7 +4,7 @@
 use crate::geometry_msgs::PoseStamped;
 use crate::grid_map_msgs::GridMap;
 use crate::message::{RosMessage, TypeInfo};
-use crate::msg::{MissionStatus, Observation};
+use crate::msg::{MapInfo, MissionStatus, Observation};
 use crate::nav_msgs::{Odometry, Path};
 use crate::rosgraph_msgs::Clock;
 use std::marker::PhantomData;
@@ -107,6 +107,8 @@ pub const OBSERVATIONS: Topic<Observation> = Topic::new("observations", Qos::rel
 pub const GROUND_TRUTH: Topic<GridMap> = Topic::new("ground_truth", Qos::latched());
 /// The latest estimate: layers `mean`, `epistemic`, `aleatoric` (`field_estimator` -> `planner`).
 pub const MAP: Topic<GridMap> = Topic::new("map", Qos::latched());
+/// What went into the latest map: observation count, model, model time (`field_estimator`).
+pub const MAP_INFO: Topic<MapInfo> = Topic::new("map_info", Qos::latched());
 /// The vessel's pose and velocity (`waypoint_follower` -> `sensor_sim`, `planner`).
 pub const ODOMETRY: Topic<Odometry> = Topic::new("odom", Qos::reliable(10));
 /// The next cell to go to (`planner` -> `waypoint_follower`).
@@ -114,19 +116,23 @@ pub const WAYPOINT: Topic<PoseStamped> = Topic::new("waypoint", Qos::reliable(10
 /// The planner's whole candidate trajectory, of which only the first step is executed.
 pub const PLAN: Topic<Path> = Topic::new("plan", Qos::reliable(10));
 /// Mission progress after each decision (`planner`).
-pub const STATUS: Topic<MissionStatus> = Topic::new("status", Qos::reliable(10));
+pub const STATUS: Topic<MissionStatus> = Topic::new("status", Qos::reliable(100));
+/// The waypoint just reached (`waypoint_follower` -> `planner`).
+pub const ARRIVAL: Topic<PoseStamped> = Topic::new("arrival", Qos::reliable(10));
 
 /// Every topic of the system.
-pub fn all() -> [TopicInfo; 8] {
+pub fn all() -> [TopicInfo; 10] {
     [
         CLOCK.info(),
         OBSERVATIONS.info(),
         GROUND_TRUTH.info(),
         MAP.info(),
+        MAP_INFO.info(),
         ODOMETRY.info(),
         WAYPOINT.info(),
         PLAN.info(),
         STATUS.info(),
+        ARRIVAL.info(),
     ]
 }
 

@@ -2,6 +2,7 @@
 
 pub mod dataset;
 pub mod eval;
+pub mod launch;
 pub mod mission;
 pub mod scenario;
 pub mod train;

@@ -25,6 +25,7 @@ CUSTOM = {
     "grid_map_msgs/msg/GridMap": ROOT / "msgs/interfaces/grid_map_msgs/msg/GridMap.msg",
     "asv_msgs/msg/Observation": ROOT / "msgs/msg/Observation.msg",
     "asv_msgs/msg/MissionStatus": ROOT / "msgs/msg/MissionStatus.msg",
+    "asv_msgs/msg/MapInfo": ROOT / "msgs/msg/MapInfo.msg",
 }
 
 

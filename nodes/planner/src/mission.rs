@@ -5,6 +5,18 @@
 use crate::{Cell, PlanError, distance};
 use sensor_sim::cells_crossed;
 
+/// The vessel's start: the map centre (the authors' cell (50, 50)).
+pub fn start_cell(size: usize) -> Cell {
+    (size / 2, size / 2)
+}
+
+/// The planner seed of a scenario's mission: the configured seed plus the scenario's index in the
+/// held-out test partition, so `asv mission --seed S` replays `asv eval`'s episode of S and
+/// `asv launch --seed S` gives the planner node the same seed.
+pub fn planner_seed(configured: u64, scenario_seed: u64) -> u64 {
+    configured.wrapping_add(scenario_seed.saturating_sub(sensor_sim::Split::Test.base()))
+}
+
 /// The state of one mission: where the vessel is, what it has observed, what budget is left.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mission {

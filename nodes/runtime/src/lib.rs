@@ -1,44 +1,143 @@
-//! Shared runtime of the ASV nodes. Today: parameter files and validation. The node-set issue adds
-//! the DDS participant (domain from `ROS_DOMAIN_ID`, discovery range), the spinner, sim time,
-//! shutdown and recording here, so that nodes never repeat that code.
+//! Shared runtime of the ASV nodes: parameter files and their validation ([`params`]), the params
+//! struct as live ROS 2 parameters ([`live`]), the DDS participant on the environment's domain
+//! and discovery range with typed publishers and subscriptions ([`dds`]), the map frame and its
+//! grid_map encoding ([`grid`]), and [`node_main`], the one entry point of every node process
+//! (arguments, logging, the spinner, sim time, SIGINT/SIGTERM).
 
+pub mod dds;
+pub mod grid;
+pub mod live;
 pub mod params;
 
+pub use ros2_client;
+
+pub use dds::{DdsError, DiscoveryRange, Pub, Sub};
+pub use live::{ChangeGuard, LiveParams};
 pub use params::{InvalidParam, NodeParams, ParamsError};
 
+use asv_msgs::builtin_interfaces::Time;
+use asv_msgs::topics;
+use std::future::Future;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::{Arc, Mutex};
 
-/// Entry point shared by the node executables: `NODE [--ros-args] [--params-file FILE]
-/// [--print-params]`. It loads and validates the node's parameters (defaults when no file is
-/// given) and, with `--print-params`, prints them as a ROS 2 parameter file. Until the node set
-/// is wired to DDS, running a node without `--print-params` says so and exits with status 2.
-pub fn node_main<P: NodeParams>() -> ExitCode {
-    let mut params_file: Option<PathBuf> = None;
-    let mut print = false;
-    let mut args = std::env::args().skip(1);
+/// What a node's work gets from the runtime.
+pub struct NodeContext<P: NodeParams> {
+    /// The ROS 2 node (publishers and subscriptions are made on it with [`Pub::new`], [`Sub::new`]).
+    pub node: ros2_client::Node,
+    /// The namespace of the node set (default `/asv`).
+    pub namespace: String,
+    /// The node's parameters, changed live through the parameter services.
+    pub params: LiveParams<P>,
+}
+
+impl<P: NodeParams> NodeContext<P> {
+    /// A publisher of `topic` under this node's namespace.
+    pub fn publisher<M: asv_msgs::RosMessage>(
+        &mut self,
+        topic: topics::Topic<M>,
+    ) -> Result<Pub<M>, DdsError> {
+        Pub::new(&mut self.node, &self.namespace, topic)
+    }
+
+    /// A subscription of `topic` under this node's namespace.
+    pub fn subscription<M: asv_msgs::RosMessage>(
+        &mut self,
+        topic: topics::Topic<M>,
+    ) -> Result<Sub<M>, DdsError> {
+        Sub::new(&mut self.node, &self.namespace, topic)
+    }
+
+    /// Sim time as `/clock` last said it (zero until the first tick), kept up to date by a task.
+    pub fn sim_clock(&mut self) -> Result<SimClock, DdsError> {
+        let sub = self.subscription(topics::CLOCK)?;
+        let now = Arc::new(Mutex::new(Time::default()));
+        let writer = now.clone();
+        tokio::spawn(async move {
+            loop {
+                let tick = sub.next().await;
+                *writer
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner) = tick.clock;
+            }
+        });
+        Ok(SimClock { now })
+    }
+}
+
+/// The latest `/clock` reading.
+#[derive(Clone)]
+pub struct SimClock {
+    now: Arc<Mutex<Time>>,
+}
+
+impl SimClock {
+    pub fn now(&self) -> Time {
+        *self
+            .now
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+}
+
+/// The command line every node understands.
+#[derive(Debug, Default)]
+struct NodeArgs {
+    params_file: Option<PathBuf>,
+    namespace: Option<String>,
+    print: bool,
+}
+
+fn parse_args(node: &str, args: impl Iterator<Item = String>) -> Result<NodeArgs, String> {
+    let mut out = NodeArgs::default();
+    let mut args = args.peekable();
+    let usage =
+        format!("usage: {node} [--params-file FILE] [--print-params] [--ros-args -r __ns:=/NS]");
     while let Some(arg) = args.next() {
         match arg.as_str() {
-            "--ros-args" => {}
-            "--params-file" => match args.next() {
-                Some(file) => params_file = Some(file.into()),
-                None => {
-                    eprintln!("{}: --params-file needs a file", P::NODE);
-                    return ExitCode::from(2);
-                }
-            },
-            "--print-params" => print = true,
-            other => {
-                eprintln!(
-                    "{}: unknown argument `{other}` (usage: {} [--params-file FILE] [--print-params])",
-                    P::NODE,
-                    P::NODE
-                );
-                return ExitCode::from(2);
+            "--ros-args" | "--" => {}
+            "--params-file" => {
+                out.params_file = Some(args.next().ok_or("--params-file needs a file")?.into());
             }
+            "--print-params" => out.print = true,
+            "-r" | "--remap" => {
+                let remap = args.next().ok_or("-r needs a remapping")?;
+                match remap.strip_prefix("__ns:=") {
+                    Some(ns) if ns.starts_with('/') => out.namespace = Some(ns.to_owned()),
+                    _ => {
+                        return Err(format!(
+                            "unsupported remapping `{remap}` (only __ns:=/NS); {usage}"
+                        ));
+                    }
+                }
+            }
+            other => return Err(format!("unknown argument `{other}`; {usage}")),
         }
     }
-    let params = match &params_file {
+    Ok(out)
+}
+
+/// Entry point of a node executable: `NODE [--params-file FILE] [--print-params] [--ros-args -r
+/// __ns:=/NS]`. Loads and validates the node's parameters (defaults without a file); with
+/// `--print-params` prints them as a ROS 2 parameter file and exits. Otherwise joins DDS on
+/// `ROS_DOMAIN_ID` / `ROS_AUTOMATIC_DISCOVERY_RANGE`, declares the parameters (checked by
+/// `guard` and the struct's `validate` on every change), spins the node and runs `work` until it
+/// returns or SIGINT/SIGTERM arrives. Errors are printed naming the node; exit status 1.
+pub fn node_main<P, F, Fut>(guard: Option<ChangeGuard<P>>, work: F) -> ExitCode
+where
+    P: NodeParams + Send + 'static,
+    F: FnOnce(NodeContext<P>) -> Fut,
+    Fut: Future<Output = Result<(), String>>,
+{
+    let args = match parse_args(P::NODE, std::env::args().skip(1)) {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("{}: {e}", P::NODE);
+            return ExitCode::from(2);
+        }
+    };
+    let params = match &args.params_file {
         Some(path) => params::load_file::<P>(path),
         None => P::default()
             .validate()
@@ -55,8 +154,8 @@ pub fn node_main<P: NodeParams>() -> ExitCode {
             return ExitCode::FAILURE;
         }
     };
-    if print {
-        match params::to_yaml(&params) {
+    if args.print {
+        return match params::to_yaml(&params) {
             Ok(text) => {
                 print!("{text}");
                 ExitCode::SUCCESS
@@ -65,13 +164,124 @@ pub fn node_main<P: NodeParams>() -> ExitCode {
                 eprintln!("{}: cannot render parameters: {err}", P::NODE);
                 ExitCode::FAILURE
             }
+        };
+    }
+    init_logging();
+    let runtime = match tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+    {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("{}: cannot start the async runtime: {e}", P::NODE);
+            return ExitCode::FAILURE;
         }
-    } else {
-        eprintln!(
-            "{}: parameters are valid; this node is not wired to DDS yet (the node-set issue), \
-             so it has nothing to run. Use --print-params to check a parameter file.",
-            P::NODE
+    };
+    let namespace = args
+        .namespace
+        .unwrap_or_else(|| dds::DEFAULT_NAMESPACE.to_owned());
+    let result = runtime.block_on(async move {
+        let context = dds::context_from_env().map_err(|e| e.to_string())?;
+        let (live, options) = LiveParams::declare(
+            params,
+            ros2_client::NodeOptions::new().enable_rosout(false),
+            guard,
+        )?;
+        let mut node =
+            dds::new_node(&context, &namespace, P::NODE, options).map_err(|e| e.to_string())?;
+        let spinner = node
+            .spinner()
+            .map_err(|e| format!("cannot start the spinner: {e:?}"))?;
+        tokio::spawn(async move {
+            if let Err(e) = spinner.spin().await {
+                tracing::error!("the spinner stopped: {e:?}");
+            }
+        });
+        tracing::info!(
+            "{}/{} on ROS domain {} ({:?})",
+            namespace,
+            P::NODE,
+            context.domain_id(),
+            DiscoveryRange::from_env().unwrap_or(DiscoveryRange::Subnet)
         );
-        ExitCode::from(2)
+        let ctx = NodeContext {
+            node,
+            namespace,
+            params: live,
+        };
+        tokio::select! {
+            r = work(ctx) => r,
+            s = shutdown_signal() => {
+                tracing::info!("{s}: shutting down");
+                Ok(())
+            }
+        }
+    });
+    runtime.shutdown_timeout(std::time::Duration::from_millis(500));
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{}: {e}", P::NODE);
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// The log filter unless `RUST_LOG` says otherwise: our `info`, the DDS libraries' errors only
+/// (`RUST_LOG=info,rustdds=info` shows discovery).
+pub const DEFAULT_LOG_FILTER: &str = "info,rustdds=off,ros2_client=error";
+
+/// Logs to stderr, filtered by `RUST_LOG` (default [`DEFAULT_LOG_FILTER`]).
+pub fn init_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(DEFAULT_LOG_FILTER));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}
+
+/// Resolves on SIGINT or SIGTERM with the signal's name.
+pub async fn shutdown_signal() -> &'static str {
+    use tokio::signal::unix::{SignalKind, signal};
+    match (
+        signal(SignalKind::interrupt()),
+        signal(SignalKind::terminate()),
+    ) {
+        (Ok(mut int), Ok(mut term)) => tokio::select! {
+            _ = int.recv() => "SIGINT",
+            _ = term.recv() => "SIGTERM",
+        },
+        _ => std::future::pending().await,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    #[test]
+    fn node_arguments_follow_ros2() {
+        let a = parse_args(
+            "planner",
+            [
+                "--params-file",
+                "p.yaml",
+                "--ros-args",
+                "-r",
+                "__ns:=/boat1",
+            ]
+            .into_iter()
+            .map(String::from),
+        )
+        .unwrap();
+        assert_eq!(a.params_file.unwrap(), PathBuf::from("p.yaml"));
+        assert_eq!(a.namespace.unwrap(), "/boat1");
+        let err = parse_args("planner", ["--speed"].into_iter().map(String::from)).unwrap_err();
+        assert!(err.contains("--speed"), "{err}");
+        let err = parse_args("planner", ["-r", "a:=b"].into_iter().map(String::from)).unwrap_err();
+        assert!(err.contains("a:=b"), "{err}");
     }
 }

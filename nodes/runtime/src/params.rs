@@ -8,7 +8,7 @@ use serde_yaml::{Mapping, Value};
 use std::path::Path;
 
 /// A node's parameters: one `#[serde(default, deny_unknown_fields)]` struct per node.
-pub trait NodeParams: Serialize + DeserializeOwned + Default + Clone {
+pub trait NodeParams: Serialize + DeserializeOwned + Default + Clone + PartialEq {
     /// The node name its section is looked up under (`sensor_sim`, `/asv/sensor_sim` or `/**`).
     const NODE: &'static str;
 

@@ -11,6 +11,7 @@ pub mod rng;
 pub mod sensor;
 pub mod spill;
 pub mod split;
+pub mod survey;
 pub mod tide;
 
 pub use field::{Field, LandMask};

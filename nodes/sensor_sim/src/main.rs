@@ -1,4 +1,123 @@
-//! The `sensor_sim` node executable: one OS process per node, named after it.
+//! The `sensor_sim` node: owns the scenario (the ground truth, published once, transient-local),
+//! reads the point sensor in every cell the vessel crosses (from its waypoints and odometry) and
+//! publishes `/clock` at `time_scale` sim seconds per wall second.
+
+use asv_msgs::builtin_interfaces::Time;
+use asv_msgs::geometry_msgs::Point;
+use asv_msgs::msg::Observation;
+use asv_msgs::rosgraph_msgs::Clock;
+use asv_msgs::std_msgs::Header;
+use asv_msgs::topics;
+use asv_runtime::grid::{FRAME, GridFrame};
+use asv_runtime::{ChangeGuard, NodeContext};
+use sensor_sim::SensorSimParams;
+use sensor_sim::survey::Survey;
+use std::sync::Arc;
+
 fn main() -> std::process::ExitCode {
-    asv_runtime::node_main::<sensor_sim::SensorSimParams>()
+    // The scenario, its seed and the sensor are the mission: they cannot change under it.
+    let guard: ChangeGuard<SensorSimParams> = Arc::new(|_, name: &str| {
+        if name == "time_scale" || name == "clock_rate_hz" {
+            Ok(())
+        } else {
+            Err(format!(
+                "`{name}` is fixed while the node runs (it defines the mission); restart sensor_sim to change it"
+            ))
+        }
+    });
+    asv_runtime::node_main(Some(guard), run)
+}
+
+async fn run(mut ctx: NodeContext<SensorSimParams>) -> Result<(), String> {
+    let p = ctx.params.get();
+    let scenario = sensor_sim::generate(&p.scenario, p.seed).map_err(|e| e.to_string())?;
+    let truth = scenario.field;
+    let frame = GridFrame {
+        size: truth.size,
+        resolution: p.scenario.cell_size_m,
+    };
+    let truth_pub = ctx
+        .publisher(topics::GROUND_TRUTH)
+        .map_err(|e| e.to_string())?;
+    let clock_pub = ctx.publisher(topics::CLOCK).map_err(|e| e.to_string())?;
+    let obs_pub = ctx
+        .publisher(topics::OBSERVATIONS)
+        .map_err(|e| e.to_string())?;
+    let odom = ctx
+        .subscription(topics::ODOMETRY)
+        .map_err(|e| e.to_string())?;
+    let waypoints = ctx
+        .subscription(topics::WAYPOINT)
+        .map_err(|e| e.to_string())?;
+    truth_pub
+        .publish(frame.to_grid_map(Time::default(), &[("ground_truth", &truth.data)]))
+        .map_err(|e| e.to_string())?;
+    tracing::info!(
+        "scenario {} ({}x{} cells of {} m, {} particles)",
+        p.seed,
+        frame.size,
+        frame.size,
+        frame.resolution,
+        scenario.particles
+    );
+
+    let mut sensor = sensor_sim::sensor::sensor_for(p.seed, p.sensor.noise_std);
+    let mut survey = Survey::new(frame);
+    let mut sequence = 0u64;
+    let mut sim_s = 0.0f64;
+    let mut rate = p.clock_rate_hz;
+    let mut ticker = tokio::time::interval(std::time::Duration::from_secs_f64(1.0 / rate));
+    ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+    loop {
+        let cells = tokio::select! {
+            _ = ticker.tick() => {
+                let now = ctx.params.get();
+                if now.clock_rate_hz != rate {
+                    rate = now.clock_rate_hz;
+                    ticker = tokio::time::interval(std::time::Duration::from_secs_f64(1.0 / rate));
+                }
+                sim_s += now.time_scale / rate;
+                if let Err(e) = clock_pub.publish(Clock { clock: Time::from_secs_f64(sim_s) }) {
+                    tracing::warn!("{e}");
+                }
+                continue;
+            }
+            w = waypoints.next() => {
+                let at = w.pose.position;
+                match frame.cell(at.x, at.y) {
+                    Some(cell) => survey.on_waypoint(cell),
+                    None => {
+                        tracing::warn!("ignored a waypoint off the map: ({}, {})", at.x, at.y);
+                        continue;
+                    }
+                }
+            }
+            o = odom.next() => {
+                let at = o.pose.pose.position;
+                survey.on_position(at.x, at.y)
+            }
+        };
+        for (r, c) in cells {
+            let value = match sensor.read(&truth, r, c) {
+                Ok(v) => v,
+                Err(e) => {
+                    tracing::warn!("no reading: {e}");
+                    continue;
+                }
+            };
+            let (x, y) = frame.centre((r, c));
+            let obs = Observation {
+                header: Header {
+                    stamp: Time::from_secs_f64(sim_s),
+                    frame_id: FRAME.into(),
+                },
+                sequence,
+                position: Point { x, y, z: 0.0 },
+                value,
+                noise_std: p.sensor.noise_std as f32,
+            };
+            obs_pub.publish(obs).map_err(|e| e.to_string())?;
+            sequence += 1;
+        }
+    }
 }

@@ -193,13 +193,31 @@ impl Default for SensorParams {
 }
 
 /// All parameters of the `sensor_sim` node.
-#[derive(Serialize, Deserialize, Debug, Clone, PartialEq, Default)]
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct SensorSimParams {
     /// The spill scenario.
     pub scenario: ScenarioParams,
     /// The point sensor.
     pub sensor: SensorParams,
+    /// Scenario seed of the node's mission (default: the first held-out test scenario).
+    pub seed: u64,
+    /// Sim seconds per wall second of `/clock`.
+    pub time_scale: f64,
+    /// `/clock` ticks per wall second.
+    pub clock_rate_hz: f64,
+}
+
+impl Default for SensorSimParams {
+    fn default() -> Self {
+        SensorSimParams {
+            scenario: ScenarioParams::default(),
+            sensor: SensorParams::default(),
+            seed: crate::Split::Test.base(),
+            time_scale: 100.0,
+            clock_rate_hz: 50.0,
+        }
+    }
 }
 
 impl NodeParams for SensorSimParams {
@@ -207,6 +225,8 @@ impl NodeParams for SensorSimParams {
 
     fn validate(&self) -> Result<(), InvalidParam> {
         self.scenario.validate()?;
-        in_range("sensor.noise_std", self.sensor.noise_std, 0.0, 1.0)
+        in_range("sensor.noise_std", self.sensor.noise_std, 0.0, 1.0)?;
+        in_range("time_scale", self.time_scale, 1e-3, 1e5)?;
+        in_range("clock_rate_hz", self.clock_rate_hz, 0.1, 1000.0)
     }
 }

@@ -46,6 +46,12 @@ impl Sensor {
     }
 }
 
+/// The sensor of a scenario's mission. Its noise stream comes from the scenario seed, so every
+/// (model, policy) pair, in process or through the nodes, reads the same noise in the same cells.
+pub fn sensor_for(scenario_seed: u64, noise_std: f64) -> Sensor {
+    Sensor::new(noise_std, scenario_seed ^ 0x5e45_0000_0000_0001)
+}
+
 /// The cells, as (row, col), that the straight segment between the centres of `from` and `to`
 /// passes through, in order, `from` excluded and `to` included. Where the segment goes exactly
 /// through a cell corner it steps diagonally. Exact integer arithmetic: no rounding ties.

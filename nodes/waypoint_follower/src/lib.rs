@@ -13,6 +13,10 @@ pub struct WaypointFollowerParams {
     pub speed_mps: f64,
     /// Distance at which a waypoint counts as reached [m].
     pub arrival_tolerance_m: f64,
+    /// Where the vessel starts in the map frame [m] (default: the centre of cell (50, 50) of the
+    /// 100 x 100 grid of 25 m cells, the authors' start).
+    pub start_x_m: f64,
+    pub start_y_m: f64,
 }
 
 impl Default for WaypointFollowerParams {
@@ -20,6 +24,8 @@ impl Default for WaypointFollowerParams {
         WaypointFollowerParams {
             speed_mps: 2.0,
             arrival_tolerance_m: 0.01,
+            start_x_m: 1262.5,
+            start_y_m: 1262.5,
         }
     }
 }
@@ -29,7 +35,13 @@ impl NodeParams for WaypointFollowerParams {
 
     fn validate(&self) -> Result<(), InvalidParam> {
         positive("speed_mps", self.speed_mps)?;
-        positive("arrival_tolerance_m", self.arrival_tolerance_m)
+        positive("arrival_tolerance_m", self.arrival_tolerance_m)?;
+        for (key, v) in [("start_x_m", self.start_x_m), ("start_y_m", self.start_y_m)] {
+            if !v.is_finite() {
+                return Err(InvalidParam::new(key, format!("must be finite, got {v}")));
+            }
+        }
+        Ok(())
     }
 }
 

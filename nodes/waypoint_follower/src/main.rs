@@ -1,4 +1,112 @@
-//! The `waypoint_follower` node executable: one OS process per node, named after it.
+//! The `waypoint_follower` node: drives the vessel towards the latest waypoint at `speed_mps`
+//! in sim time (one kinematic step per `/clock` tick), publishes its odometry on every tick and
+//! the waypoint on `arrival` once it is reached.
+
+use asv_msgs::builtin_interfaces::Time;
+use asv_msgs::geometry_msgs::{
+    Point, Pose, PoseStamped, PoseWithCovariance, Quaternion, Twist, TwistWithCovariance, Vector3,
+};
+use asv_msgs::nav_msgs::Odometry;
+use asv_msgs::std_msgs::Header;
+use asv_msgs::topics;
+use asv_runtime::NodeContext;
+use asv_runtime::grid::FRAME;
+use waypoint_follower::{Vessel, WaypointFollowerParams};
+
 fn main() -> std::process::ExitCode {
-    asv_runtime::node_main::<waypoint_follower::WaypointFollowerParams>()
+    asv_runtime::node_main(None, run)
+}
+
+fn header(stamp: Time) -> Header {
+    Header {
+        stamp,
+        frame_id: FRAME.into(),
+    }
+}
+
+async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> Result<(), String> {
+    let p = ctx.params.get();
+    let clock = ctx.subscription(topics::CLOCK).map_err(|e| e.to_string())?;
+    let waypoints = ctx
+        .subscription(topics::WAYPOINT)
+        .map_err(|e| e.to_string())?;
+    let odom_pub = ctx.publisher(topics::ODOMETRY).map_err(|e| e.to_string())?;
+    let arrival_pub = ctx.publisher(topics::ARRIVAL).map_err(|e| e.to_string())?;
+    let mut vessel = Vessel {
+        x_m: p.start_x_m,
+        y_m: p.start_y_m,
+        heading_rad: 0.0,
+    };
+    let mut target: Option<(f64, f64)> = None;
+    let mut last: Option<f64> = None;
+    loop {
+        tokio::select! {
+            w = waypoints.next() => {
+                let at = w.pose.position;
+                if at.x.is_finite() && at.y.is_finite() {
+                    target = Some((at.x, at.y));
+                } else {
+                    tracing::warn!("ignored a non-finite waypoint ({}, {})", at.x, at.y);
+                }
+            }
+            tick = clock.next() => {
+                let now = tick.clock.as_secs_f64();
+                let dt = last.map_or(0.0, |l| (now - l).max(0.0));
+                last = Some(now);
+                let p = ctx.params.get();
+                let mut speed = 0.0;
+                if let Some(t) = target {
+                    let (x0, y0) = (vessel.x_m, vessel.y_m);
+                    let arrived = vessel.advance(t, p.speed_mps, dt, p.arrival_tolerance_m);
+                    if dt > 0.0 {
+                        speed = (vessel.x_m - x0).hypot(vessel.y_m - y0) / dt;
+                    }
+                    if arrived {
+                        target = None;
+                        let reached = PoseStamped {
+                            header: header(tick.clock),
+                            pose: Pose {
+                                position: Point { x: t.0, y: t.1, z: 0.0 },
+                                orientation: Quaternion::from_yaw(vessel.heading_rad),
+                            },
+                        };
+                        // Odometry first, so the sensor has read the last cell before the planner hears.
+                        odom_pub.publish(odometry(&vessel, tick.clock, speed)).map_err(|e| e.to_string())?;
+                        arrival_pub.publish(reached).map_err(|e| e.to_string())?;
+                        continue;
+                    }
+                }
+                odom_pub.publish(odometry(&vessel, tick.clock, speed)).map_err(|e| e.to_string())?;
+            }
+        }
+    }
+}
+
+fn odometry(v: &Vessel, stamp: Time, speed_mps: f64) -> Odometry {
+    Odometry {
+        header: header(stamp),
+        child_frame_id: "base_link".into(),
+        pose: PoseWithCovariance {
+            pose: Pose {
+                position: Point {
+                    x: v.x_m,
+                    y: v.y_m,
+                    z: 0.0,
+                },
+                orientation: Quaternion::from_yaw(v.heading_rad),
+            },
+            ..Default::default()
+        },
+        twist: TwistWithCovariance {
+            twist: Twist {
+                linear: Vector3 {
+                    x: speed_mps,
+                    y: 0.0,
+                    z: 0.0,
+                },
+                angular: Vector3::default(),
+            },
+            ..Default::default()
+        },
+    }
 }

@@ -1,0 +1,180 @@
+//! The map frame and the grid_map encoding of the stack's row-major cell layers.
+//!
+//! Frame `map`: x east along columns, y north along rows, origin at the outer corner of cell
+//! (0, 0); cell (r, c) has its centre at ((c + 0.5) res, (r + 0.5) res). grid_map stores a layer
+//! column-major with index (0, 0) at the (+x, +y) corner, so its flat data is the row-major layer
+//! reversed; the layout's dimensions say so (`column_index`, `row_index`), as grid_map_ros writes.
+
+use asv_msgs::builtin_interfaces::Time;
+use asv_msgs::geometry_msgs::{Point, Pose, Quaternion};
+use asv_msgs::grid_map_msgs::{GridMap, GridMapInfo};
+use asv_msgs::std_msgs::{Float32MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
+
+/// The frame id of every map, pose and observation.
+pub const FRAME: &str = "map";
+
+/// Why a GridMap could not be read as the stack's square grid.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GridError {
+    #[error("the grid map has no layer `{0}` (it has: {1})")]
+    MissingLayer(String, String),
+    #[error("layer `{layer}` has {got} values, expected {expected}")]
+    WrongLength {
+        layer: String,
+        got: usize,
+        expected: usize,
+    },
+    #[error("the grid map is not a square grid of positive resolution ({0})")]
+    Geometry(String),
+}
+
+/// A square grid of `size` x `size` cells of `resolution` metres.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridFrame {
+    pub size: usize,
+    pub resolution: f64,
+}
+
+impl GridFrame {
+    /// The centre of `cell` = (row, col) in the map frame [m].
+    pub fn centre(&self, cell: (usize, usize)) -> (f64, f64) {
+        (
+            (cell.1 as f64 + 0.5) * self.resolution,
+            (cell.0 as f64 + 0.5) * self.resolution,
+        )
+    }
+
+    /// The cell that contains (x, y), or `None` outside the grid or for non-finite input.
+    pub fn cell(&self, x: f64, y: f64) -> Option<(usize, usize)> {
+        if !x.is_finite() || !y.is_finite() || x < 0.0 || y < 0.0 {
+            return None;
+        }
+        let (c, r) = ((x / self.resolution).floor(), (y / self.resolution).floor());
+        let n = self.size as f64;
+        (c < n && r < n).then_some((r as usize, c as usize))
+    }
+
+    /// A GridMap of the named row-major layers.
+    pub fn to_grid_map(&self, stamp: Time, layers: &[(&str, &[f32])]) -> GridMap {
+        let n = self.size as u32;
+        let length = self.size as f64 * self.resolution;
+        let layout = MultiArrayLayout {
+            dim: vec![
+                MultiArrayDimension {
+                    label: "column_index".into(),
+                    size: n,
+                    stride: n * n,
+                },
+                MultiArrayDimension {
+                    label: "row_index".into(),
+                    size: n,
+                    stride: n,
+                },
+            ],
+            data_offset: 0,
+        };
+        GridMap {
+            header: Header {
+                stamp,
+                frame_id: FRAME.into(),
+            },
+            info: GridMapInfo {
+                resolution: self.resolution,
+                length_x: length,
+                length_y: length,
+                pose: Pose {
+                    position: Point {
+                        x: length / 2.0,
+                        y: length / 2.0,
+                        z: 0.0,
+                    },
+                    orientation: Quaternion::from_yaw(0.0),
+                },
+            },
+            layers: layers.iter().map(|(name, _)| (*name).to_owned()).collect(),
+            basic_layers: Vec::new(),
+            data: layers
+                .iter()
+                .map(|(_, values)| Float32MultiArray {
+                    layout: layout.clone(),
+                    data: values.iter().rev().copied().collect(),
+                })
+                .collect(),
+            outer_start_index: 0,
+            inner_start_index: 0,
+        }
+    }
+
+    /// The frame of a received GridMap.
+    pub fn of(map: &GridMap) -> Result<GridFrame, GridError> {
+        let res = map.info.resolution;
+        let cells = map.info.length_x / res;
+        let size = cells.round();
+        if !(res.is_finite() && res > 0.0)
+            || (cells - size).abs() > 1e-6
+            || size < 1.0
+            || size > 65_535.0
+            || (map.info.length_y - map.info.length_x).abs() > 1e-9 * map.info.length_x.abs()
+        {
+            return Err(GridError::Geometry(format!(
+                "resolution {res}, length {} x {}",
+                map.info.length_x, map.info.length_y
+            )));
+        }
+        Ok(GridFrame {
+            size: size as usize,
+            resolution: res,
+        })
+    }
+
+    /// Layer `name` of `map`, row-major.
+    pub fn layer(&self, map: &GridMap, name: &str) -> Result<Vec<f32>, GridError> {
+        let i = map
+            .layers
+            .iter()
+            .position(|l| l == name)
+            .ok_or_else(|| GridError::MissingLayer(name.to_owned(), map.layers.join(", ")))?;
+        let data = &map
+            .data
+            .get(i)
+            .ok_or_else(|| GridError::MissingLayer(name.to_owned(), map.layers.join(", ")))?
+            .data;
+        let expected = self.size * self.size;
+        if data.len() != expected {
+            return Err(GridError::WrongLength {
+                layer: name.to_owned(),
+                got: data.len(),
+                expected,
+            });
+        }
+        Ok(data.iter().rev().copied().collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    #[test]
+    fn cells_and_layers_round_trip() {
+        let f = GridFrame {
+            size: 4,
+            resolution: 25.0,
+        };
+        assert_eq!(f.centre((1, 2)), (62.5, 37.5));
+        assert_eq!(f.cell(62.5, 37.5), Some((1, 2)));
+        assert_eq!(f.cell(100.0, 1.0), None);
+        assert_eq!(f.cell(f64::NAN, 1.0), None);
+        let layer: Vec<f32> = (0..16).map(|i| i as f32).collect();
+        let m = f.to_grid_map(Time::default(), &[("mean", &layer)]);
+        // grid_map's index (0, 0) is the (+x, +y) corner: the last row-major cell.
+        assert_eq!(m.data[0].data[0], 15.0);
+        assert_eq!(GridFrame::of(&m).unwrap(), f);
+        assert_eq!(f.layer(&m, "mean").unwrap(), layer);
+        assert!(matches!(
+            f.layer(&m, "epistemic"),
+            Err(GridError::MissingLayer(..))
+        ));
+    }
+}

@@ -1,0 +1,171 @@
+//! Which cells the vessel has crossed, from its waypoints and its odometry: the sensor node reads
+//! each cell of a straight segment as the vessel passes the cell's centre, in the same order as
+//! the in-process mission (`cells_crossed` of the segment), so both read the same noise stream.
+//! Pure: positions in, cells out.
+
+use crate::sensor::cells_crossed;
+use asv_runtime::grid::GridFrame;
+use std::collections::VecDeque;
+
+type Cell = (usize, usize);
+
+/// Slack on the along-track distance at which a cell counts as passed [m].
+const SLACK_M: f64 = 1e-6;
+
+/// The segment being driven and the cells of it not read yet.
+#[derive(Debug, Clone)]
+pub struct Survey {
+    frame: GridFrame,
+    /// The cell the current segment starts from (the last waypoint, or the start).
+    anchor: Option<Cell>,
+    /// A waypoint received before the first position.
+    waiting: VecDeque<Cell>,
+    from_xy: (f64, f64),
+    direction: (f64, f64),
+    /// Cells still to read, with the along-track distance of their centre [m].
+    pending: VecDeque<(Cell, f64)>,
+}
+
+impl Survey {
+    pub fn new(frame: GridFrame) -> Self {
+        Survey {
+            frame,
+            anchor: None,
+            waiting: VecDeque::new(),
+            from_xy: (0.0, 0.0),
+            direction: (0.0, 0.0),
+            pending: VecDeque::new(),
+        }
+    }
+
+    /// A new waypoint: the rest of the current segment counts as crossed (the vessel turned
+    /// early), then the segment to `target` begins. Returns the cells read now.
+    pub fn on_waypoint(&mut self, target: Cell) -> Vec<Cell> {
+        if self.anchor.is_none() {
+            self.waiting.push_back(target);
+            return Vec::new();
+        }
+        let mut read: Vec<Cell> = self.pending.drain(..).map(|(c, _)| c).collect();
+        self.begin(target);
+        read.extend(self.take_passed(None));
+        read
+    }
+
+    /// The vessel is at (x, y) [m]; returns the cells it has passed since the last call. The first
+    /// position anchors the survey (the start cell is not read, as in the mission semantics).
+    pub fn on_position(&mut self, x: f64, y: f64) -> Vec<Cell> {
+        if self.anchor.is_none() {
+            let Some(cell) = self.frame.cell(x, y) else {
+                return Vec::new();
+            };
+            self.anchor = Some(cell);
+            let mut read = Vec::new();
+            while let Some(t) = self.waiting.pop_front() {
+                read.extend(self.pending.drain(..).map(|(c, _)| c));
+                self.begin(t);
+            }
+            read.extend(self.take_passed(Some((x, y))));
+            return read;
+        }
+        self.take_passed(Some((x, y)))
+    }
+
+    /// Cells of the current segment not read yet.
+    pub fn pending(&self) -> usize {
+        self.pending.len()
+    }
+
+    fn begin(&mut self, target: Cell) {
+        let Some(from) = self.anchor else { return };
+        let (fx, fy) = self.frame.centre(from);
+        let (tx, ty) = self.frame.centre(target);
+        let len = (tx - fx).hypot(ty - fy);
+        self.from_xy = (fx, fy);
+        self.direction = if len > 0.0 {
+            ((tx - fx) / len, (ty - fy) / len)
+        } else {
+            (0.0, 0.0)
+        };
+        self.pending = cells_crossed(from, target)
+            .into_iter()
+            .map(|c| (c, self.along(self.frame.centre(c))))
+            .collect();
+        self.anchor = Some(target);
+    }
+
+    fn along(&self, (x, y): (f64, f64)) -> f64 {
+        (x - self.from_xy.0) * self.direction.0 + (y - self.from_xy.1) * self.direction.1
+    }
+
+    fn take_passed(&mut self, at: Option<(f64, f64)>) -> Vec<Cell> {
+        let Some(at) = at else { return Vec::new() };
+        if !(at.0.is_finite() && at.1.is_finite()) {
+            return Vec::new();
+        }
+        let s = self.along(at);
+        let mut read = Vec::new();
+        while let Some(&(cell, s_cell)) = self.pending.front() {
+            if s_cell > s + SLACK_M {
+                break;
+            }
+            read.push(cell);
+            self.pending.pop_front();
+        }
+        read
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const F: GridFrame = GridFrame {
+        size: 100,
+        resolution: 25.0,
+    };
+
+    #[test]
+    fn cells_are_read_in_segment_order_as_the_vessel_passes_them() {
+        let mut s = Survey::new(F);
+        let start = F.centre((50, 50));
+        assert!(s.on_position(start.0, start.1).is_empty());
+        assert!(s.on_waypoint((50, 50 + 10)).is_empty());
+        // Halfway: cells 51..=55 passed (their centres are at 25, 50, ..., 125 m).
+        let read = s.on_position(start.0 + 125.0, start.1);
+        assert_eq!(read, (51..=55).map(|c| (50, c)).collect::<Vec<_>>());
+        let end = F.centre((50, 60));
+        let read = s.on_position(end.0, end.1);
+        assert_eq!(read, (56..=60).map(|c| (50, c)).collect::<Vec<_>>());
+        assert_eq!(s.pending(), 0);
+    }
+
+    #[test]
+    fn any_split_of_a_segment_reads_what_the_mission_reads() {
+        for (from, to) in [((50, 50), (57, 41)), ((10, 3), (10, 3)), ((0, 0), (99, 98))] {
+            let mut s = Survey::new(F);
+            let a = F.centre(from);
+            s.on_position(a.0, a.1);
+            let mut read = s.on_waypoint(to);
+            let b = F.centre(to);
+            for k in 1..=37 {
+                let t = f64::from(k) / 37.0;
+                read.extend(s.on_position(a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1)));
+            }
+            assert_eq!(read, cells_crossed(from, to), "{from:?} -> {to:?}");
+        }
+    }
+
+    #[test]
+    fn an_early_turn_and_a_waypoint_before_the_first_position_lose_nothing() {
+        let mut s = Survey::new(F);
+        assert!(s.on_waypoint((50, 53)).is_empty());
+        let a = F.centre((50, 50));
+        assert!(s.on_position(a.0, a.1).is_empty());
+        let mut read = s.on_waypoint((53, 53));
+        read.extend(s.on_position(F.centre((53, 53)).0, F.centre((53, 53)).1));
+        let mut want = cells_crossed((50, 50), (50, 53));
+        want.extend(cells_crossed((50, 53), (53, 53)));
+        assert_eq!(read, want);
+        assert!(s.on_position(f64::NAN, 0.0).is_empty());
+    }
+}

@@ -1,0 +1,600 @@
+//! `asv launch`: the four nodes as separate OS processes over DDS, one mission to the end of its
+//! budget, watched by a monitor node that measures it against the ground truth (as `asv mission`
+//! does in process) and times every stage.
+
+use super::write_file;
+use crate::episode;
+use crate::plot::{MapPicture, write_map_png};
+use anyhow::{Context, Result, bail};
+use asv_msgs::topics;
+use asv_runtime::grid::GridFrame;
+use asv_runtime::{NodeParams, Sub};
+use clap::Args;
+use field_estimator::FieldEstimatorParams;
+use indicatif::{ProgressBar, ProgressStyle};
+use planner::PlannerParams;
+use sensor_sim::{SensorSimParams, Split};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use waypoint_follower::WaypointFollowerParams;
+
+/// The node executables, started in this order.
+pub const NODES: [&str; 4] = [
+    "sensor_sim",
+    "waypoint_follower",
+    "field_estimator",
+    "planner",
+];
+
+#[derive(Args)]
+pub struct LaunchArgs {
+    /// Parameters: a directory of parameter files (scenario.yaml, field_estimator.yaml,
+    /// planner.yaml, waypoint_follower.yaml; a missing file means defaults) or one ROS 2
+    /// parameter file with a section per node.
+    #[arg(default_value = "params")]
+    params: PathBuf,
+    /// Output directory: summary.json, mission.png, the resolved params/ and each node's log.
+    #[arg(long, default_value = "out/launch")]
+    out: PathBuf,
+    /// Scenario seed (default: the first scenario of the held-out test partition).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Field model: ensemble, gp or myopic.
+    #[arg(long)]
+    model: Option<String>,
+    /// Planner: eps_greedy, value_greedy, uncertainty_greedy, mcts, orienteering.
+    #[arg(long)]
+    planner: Option<String>,
+    /// Path budget [cells].
+    #[arg(long)]
+    budget: Option<f64>,
+    /// Sim seconds per wall second.
+    #[arg(long)]
+    time_scale: Option<f64>,
+    /// ROS namespace of the node set.
+    #[arg(long, default_value = asv_runtime::dds::DEFAULT_NAMESPACE)]
+    namespace: String,
+    /// Give up (and stop the nodes) after this many wall seconds.
+    #[arg(long, default_value_t = 600.0)]
+    timeout_s: f64,
+    /// Where the node executables are (default: next to this `asv`).
+    #[arg(long)]
+    bin_dir: Option<PathBuf>,
+}
+
+/// Every node's resolved parameters for one mission.
+pub struct NodeSet {
+    pub sim: SensorSimParams,
+    pub field_estimator: FieldEstimatorParams,
+    pub planner: PlannerParams,
+    pub follower: WaypointFollowerParams,
+}
+
+fn load<P: NodeParams>(source: &Path, file: &str) -> Result<P> {
+    if source.is_dir() {
+        super::load_or_default(&source.join(file))
+    } else {
+        // One file for all nodes: a node without a section keeps its defaults.
+        let text = std::fs::read_to_string(source)
+            .with_context(|| format!("cannot read parameter file {}", source.display()))?;
+        match asv_runtime::params::from_yaml_str::<P>(&text, &source.display().to_string()) {
+            Err(asv_runtime::ParamsError::Layout { reason, .. })
+                if reason.starts_with("no section") =>
+            {
+                Ok(P::default())
+            }
+            other => Ok(other?),
+        }
+    }
+}
+
+impl NodeSet {
+    /// Loads the parameters and applies the command line, so that the node set runs the same
+    /// mission as `asv mission` with the same options (seeds, start, budget).
+    pub fn resolve(args: &LaunchArgs) -> Result<NodeSet> {
+        let mut sim: SensorSimParams = load(&args.params, "scenario.yaml")?;
+        let mut fe: FieldEstimatorParams = load(&args.params, "field_estimator.yaml")?;
+        let mut pp: PlannerParams = load(&args.params, "planner.yaml")?;
+        let mut wf: WaypointFollowerParams = load(&args.params, "waypoint_follower.yaml")?;
+        let seed = args.seed.unwrap_or(Split::Test.base());
+        sim.seed = seed;
+        if let Some(t) = args.time_scale {
+            sim.time_scale = t;
+        }
+        if let Some(m) = &args.model {
+            fe.model.clone_from(m);
+        }
+        if let Some(p) = &args.planner {
+            pp.algorithm.clone_from(p);
+        }
+        if let Some(b) = args.budget {
+            pp.budget_cells = b;
+        }
+        pp.seed = episode::planner_seed(pp.seed, seed);
+        let frame = GridFrame {
+            size: sim.scenario.grid_cells as usize,
+            resolution: sim.scenario.cell_size_m,
+        };
+        let (x, y) = frame.centre(episode::start_cell(frame.size));
+        wf.start_x_m = x;
+        wf.start_y_m = y;
+        sim.validate().context("sensor_sim parameters")?;
+        fe.validate().context("field_estimator parameters")?;
+        pp.validate().context("planner parameters")?;
+        wf.validate().context("waypoint_follower parameters")?;
+        Ok(NodeSet {
+            sim,
+            field_estimator: fe,
+            planner: pp,
+            follower: wf,
+        })
+    }
+
+    /// Writes one ROS 2 parameter file per node into `dir`.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        let files = [
+            ("sensor_sim", asv_runtime::params::to_yaml(&self.sim)?),
+            (
+                "field_estimator",
+                asv_runtime::params::to_yaml(&self.field_estimator)?,
+            ),
+            ("planner", asv_runtime::params::to_yaml(&self.planner)?),
+            (
+                "waypoint_follower",
+                asv_runtime::params::to_yaml(&self.follower)?,
+            ),
+        ];
+        for (node, text) in files {
+            write_file(&dir.join(format!("{node}.yaml")), text.as_bytes())?;
+        }
+        Ok(())
+    }
+}
+
+/// The node processes; dropping it stops them (SIGINT, then SIGKILL after 3 s).
+pub struct Processes {
+    children: Vec<(&'static str, Child)>,
+    logs: PathBuf,
+}
+
+/// `dir/name`, or a clear error saying how to build it.
+pub fn node_binary(dir: &Path, name: &str) -> Result<PathBuf> {
+    let path = dir.join(name);
+    if path.is_file() {
+        Ok(path)
+    } else {
+        bail!(
+            "node executable {} not found (build the node set with `cargo build --release --bins`, or pass --bin-dir)",
+            path.display()
+        )
+    }
+}
+
+/// The directory of this executable (where cargo puts the node executables too).
+pub fn own_dir() -> Result<PathBuf> {
+    let exe = std::env::current_exe().context("cannot locate the asv executable")?;
+    Ok(exe
+        .parent()
+        .context("the asv executable has no directory")?
+        .to_path_buf())
+}
+
+impl Processes {
+    /// Starts `nodes` from `bin_dir` with their parameter files from `params` and logs in `logs`.
+    pub fn start(
+        bin_dir: &Path,
+        nodes: &[&'static str],
+        params: &Path,
+        logs: &Path,
+        namespace: &str,
+    ) -> Result<Self> {
+        std::fs::create_dir_all(logs)
+            .with_context(|| format!("cannot create {}", logs.display()))?;
+        let mut set = Processes {
+            children: Vec::new(),
+            logs: logs.to_path_buf(),
+        };
+        for &node in nodes {
+            let child = spawn_node(bin_dir, node, params, logs, namespace)?;
+            set.children.push((node, child));
+        }
+        Ok(set)
+    }
+
+    /// Restarts `node` (kill, then a new process with the same parameters).
+    pub fn restart(
+        &mut self,
+        bin_dir: &Path,
+        node: &'static str,
+        params: &Path,
+        namespace: &str,
+    ) -> Result<()> {
+        if let Some(i) = self.children.iter().position(|(n, _)| *n == node) {
+            let (_, mut old) = self.children.remove(i);
+            let _ = old.kill();
+            let _ = old.wait();
+        }
+        let child = spawn_node(bin_dir, node, params, &self.logs, namespace)?;
+        self.children.push((node, child));
+        Ok(())
+    }
+
+    /// An error naming a node that has exited, with the end of its log.
+    pub fn check(&mut self) -> Result<()> {
+        for (node, child) in &mut self.children {
+            if let Some(status) = child.try_wait().context("cannot poll a node process")? {
+                let log = std::fs::read_to_string(self.logs.join(format!("{node}.log")))
+                    .unwrap_or_default();
+                let tail: Vec<&str> = log.lines().rev().take(8).collect();
+                bail!(
+                    "node {node} exited ({status}); the end of its log:\n{}",
+                    tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// SIGINT to every node, SIGKILL to those still running after `grace`.
+    pub fn stop(&mut self, grace: Duration) {
+        for (_, child) in &self.children {
+            // SIGINT, as ros2 launch does; the nodes shut down cleanly on it.
+            let _ = Command::new("kill")
+                .args(["-INT", &child.id().to_string()])
+                .status();
+        }
+        let until = Instant::now() + grace;
+        for (_, child) in &mut self.children {
+            while Instant::now() < until {
+                if matches!(child.try_wait(), Ok(Some(_))) {
+                    break;
+                }
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+        self.children.clear();
+    }
+}
+
+impl Drop for Processes {
+    fn drop(&mut self) {
+        self.stop(Duration::from_secs(3));
+    }
+}
+
+fn spawn_node(
+    bin_dir: &Path,
+    node: &str,
+    params: &Path,
+    logs: &Path,
+    namespace: &str,
+) -> Result<Child> {
+    let exe = node_binary(bin_dir, node)?;
+    let log_path = logs.join(format!("{node}.log"));
+    let log = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&log_path)
+        .with_context(|| format!("cannot open {}", log_path.display()))?;
+    let err = log.try_clone().context("cannot share a log file")?;
+    let (_, range) = discovery_range()?;
+    Command::new(&exe)
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", range)
+        .arg("--params-file")
+        .arg(params.join(format!("{node}.yaml")))
+        .args(["--ros-args", "-r", &format!("__ns:={namespace}")])
+        .stdin(Stdio::null())
+        .stdout(log)
+        .stderr(err)
+        .spawn()
+        .with_context(|| format!("cannot start {}", exe.display()))
+}
+
+/// The discovery range of the `asv` commands and the nodes they start: the environment's
+/// `ROS_AUTOMATIC_DISCOVERY_RANGE` if set, else LOCALHOST (this computer only; ROS 2's own
+/// default, SUBNET, would reach the networks around, which a single-computer run must not).
+pub fn discovery_range() -> Result<(asv_runtime::DiscoveryRange, &'static str)> {
+    match std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE") {
+        Ok(v) if !v.trim().is_empty() => {
+            let range = asv_runtime::DiscoveryRange::parse(Some(&v))?;
+            Ok((
+                range,
+                match range {
+                    asv_runtime::DiscoveryRange::Localhost => "LOCALHOST",
+                    asv_runtime::DiscoveryRange::Subnet => "SUBNET",
+                },
+            ))
+        }
+        _ => Ok((asv_runtime::DiscoveryRange::Localhost, "LOCALHOST")),
+    }
+}
+
+/// A ROS 2 context for an `asv` command (see [`discovery_range`]).
+pub fn cli_context() -> Result<asv_runtime::ros2_client::Context> {
+    let (range, _) = discovery_range()?;
+    Ok(asv_runtime::dds::context(
+        asv_runtime::dds::domain_id_from_env()?,
+        range,
+    )?)
+}
+
+/// Percentiles (p50, p90, p99, max) of `values` [ms].
+fn percentiles(values: &[f64]) -> serde_json::Value {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| {
+        if v.is_empty() {
+            serde_json::Value::Null
+        } else {
+            let i = ((v.len() - 1) as f64 * q).round() as usize;
+            serde_json::json!(v[i])
+        }
+    };
+    serde_json::json!({"n": v.len(), "p50": at(0.5), "p90": at(0.9), "p99": at(0.99), "max": at(1.0)})
+}
+
+/// What the monitor saw of a mission.
+struct Watch {
+    truth: Vec<f32>,
+    frame: GridFrame,
+    observed: Vec<bool>,
+    observations: u64,
+    normaliser: Option<f64>,
+    mean: Vec<f32>,
+    map_count: u64,
+    decisions: Vec<serde_json::Value>,
+    history: Vec<serde_json::Value>,
+    path: Vec<(usize, usize)>,
+    model_ms: Vec<f64>,
+    obs_to_map_ms: Vec<f64>,
+    map_to_waypoint_ms: Vec<f64>,
+    obs_to_waypoint_ms: Vec<f64>,
+    finished: Option<asv_msgs::msg::MissionStatus>,
+}
+
+pub fn run(args: LaunchArgs) -> Result<()> {
+    let set = NodeSet::resolve(&args)?;
+    let params_dir = args.out.join("params");
+    set.write(&params_dir)?;
+    let bin_dir = match &args.bin_dir {
+        Some(d) => d.clone(),
+        None => own_dir()?,
+    };
+    for node in NODES {
+        node_binary(&bin_dir, node)?;
+    }
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("cannot start the async runtime")?;
+    let summary = runtime.block_on(mission(&args, &set, &bin_dir, &params_dir))?;
+    write_file(
+        &args.out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    println!(
+        "launch {} + {} on scenario {}: {} decisions, final nRMSE {:.4}, IoU {:.4}, obs->waypoint p50 {} ms; wrote {}",
+        set.field_estimator.model,
+        summary["planner_history"][0]["planner"]
+            .as_str()
+            .unwrap_or("?"),
+        set.sim.seed,
+        summary["decisions"],
+        summary["final_nrmse"].as_f64().unwrap_or(f64::NAN),
+        summary["final_iou"].as_f64().unwrap_or(f64::NAN),
+        summary["latency_ms"]["observation_to_waypoint"]["p50"],
+        args.out.display()
+    );
+    Ok(())
+}
+
+async fn mission(
+    args: &LaunchArgs,
+    set: &NodeSet,
+    bin_dir: &Path,
+    params_dir: &Path,
+) -> Result<serde_json::Value> {
+    let ns = args.namespace.as_str();
+    let context = cli_context()?;
+    let mut node = asv_runtime::dds::new_node(
+        &context,
+        ns,
+        "asv_launch",
+        asv_runtime::ros2_client::NodeOptions::new()
+            .enable_rosout(false)
+            .start_parameter_services(false),
+    )?;
+    let truth_sub = Sub::new(&mut node, ns, topics::GROUND_TRUTH)?;
+    let obs_sub = Sub::new(&mut node, ns, topics::OBSERVATIONS)?;
+    let map_sub = Sub::new(&mut node, ns, topics::MAP)?;
+    let info_sub = Sub::new(&mut node, ns, topics::MAP_INFO)?;
+    let wp_sub = Sub::new(&mut node, ns, topics::WAYPOINT)?;
+    let status_sub = Sub::new(&mut node, ns, topics::STATUS)?;
+    let spinner = node
+        .spinner()
+        .map_err(|e| anyhow::anyhow!("cannot start the spinner: {e:?}"))?;
+    tokio::spawn(spinner.spin());
+
+    let started = Instant::now();
+    let mut procs = Processes::start(bin_dir, &NODES, params_dir, &args.out.join("logs"), ns)?;
+    let bar = ProgressBar::new(1000).with_style(
+        ProgressStyle::with_template(
+            "launch [{bar:40}] {percent}% of the budget {msg} [{elapsed_precise}]",
+        )
+        .context("progress bar template")?,
+    );
+    bar.set_message("starting the nodes");
+    let budget_m = set.planner.budget_cells * set.sim.scenario.cell_size_m;
+
+    let truth_map = loop {
+        tokio::select! {
+            m = truth_sub.next() => break m,
+            () = tokio::time::sleep(Duration::from_millis(200)) => {
+                procs.check()?;
+                if started.elapsed() > Duration::from_secs(60) {
+                    bail!("no ground truth from sensor_sim within 60 s (logs in {})", args.out.join("logs").display());
+                }
+            }
+        }
+    };
+    let frame = GridFrame::of(&truth_map)?;
+    let n = frame.size;
+    let mut w = Watch {
+        truth: frame.layer(&truth_map, "ground_truth")?,
+        frame,
+        observed: vec![false; n * n],
+        observations: 0,
+        normaliser: None,
+        mean: vec![0.0; n * n],
+        map_count: 0,
+        decisions: Vec::new(),
+        history: Vec::new(),
+        path: vec![episode::start_cell(n)],
+        model_ms: Vec::new(),
+        obs_to_map_ms: Vec::new(),
+        map_to_waypoint_ms: Vec::new(),
+        obs_to_waypoint_ms: Vec::new(),
+        finished: None,
+    };
+    let mut last_obs: Option<Instant> = None;
+    let mut last_map: Option<Instant> = None;
+    let mut segment_done: Option<Instant> = None;
+    let deadline = started + Duration::from_secs_f64(args.timeout_s);
+    let mut poll = tokio::time::interval(Duration::from_millis(200));
+    loop {
+        if let Some(done) = &w.finished {
+            if w.map_count >= done.observation_count {
+                break;
+            }
+        }
+        tokio::select! {
+            o = obs_sub.next() => {
+                if let Some(c) = w.frame.cell(o.position.x, o.position.y) {
+                    w.observed[c.0 * n + c.1] = true;
+                }
+                w.observations += 1;
+                last_obs = Some(Instant::now());
+            }
+            m = map_sub.next() => {
+                let counts = w.frame.layer(&m, "observations")?;
+                let count = counts.iter().map(|c| f64::from(*c)).sum::<f64>().round() as u64;
+                w.mean = w.frame.layer(&m, "mean")?;
+                w.map_count = count;
+                let rmse = episode::rmse_unobserved(&w.truth, &w.mean, &w.observed);
+                if w.normaliser.is_none() {
+                    if count != 0 {
+                        bail!("the monitor missed the field estimator's prior map (first map seen has {count} observations)");
+                    }
+                    w.normaliser = Some(if rmse > 0.0 { rmse } else { 1.0 });
+                }
+                if count == w.observations && count > 0 {
+                    if let Some(t) = last_obs {
+                        w.obs_to_map_ms.push(t.elapsed().as_secs_f64() * 1e3);
+                    }
+                    segment_done = last_obs;
+                    last_map = Some(Instant::now());
+                }
+                let nrmse = rmse / w.normaliser.unwrap_or(1.0);
+                bar.set_message(format!("{} observations, nRMSE {nrmse:.3}", count));
+            }
+            i = info_sub.next() => w.model_ms.push(i.model_ms),
+            p = wp_sub.next() => {
+                if let Some(c) = w.frame.cell(p.pose.position.x, p.pose.position.y) {
+                    w.path.push(c);
+                }
+                if let Some(t) = segment_done.take() {
+                    w.obs_to_waypoint_ms.push(t.elapsed().as_secs_f64() * 1e3);
+                }
+                if let Some(t) = last_map.take() {
+                    w.map_to_waypoint_ms.push(t.elapsed().as_secs_f64() * 1e3);
+                }
+            }
+            s = status_sub.next() => {
+                bar.set_position(((1.0 - s.budget_left_m / budget_m.max(1e-9)) * 1000.0).clamp(0.0, 1000.0) as u64);
+                if w.history.last().and_then(|h| h["planner"].as_str()) != Some(s.active_planner.as_str()) {
+                    w.history.push(serde_json::json!({"step": s.step, "planner": s.active_planner}));
+                }
+                w.decisions.push(serde_json::json!({
+                    "step": s.step,
+                    "planner": s.active_planner,
+                    "model": s.active_model,
+                    "observations": s.observation_count,
+                    "distance_m": s.distance_travelled_m,
+                    "finished": s.finished,
+                }));
+                if s.finished {
+                    w.finished = Some(s);
+                }
+            }
+            _ = poll.tick() => {
+                procs.check()?;
+                if Instant::now() > deadline {
+                    bail!("the mission did not finish within {} s (logs in {})", args.timeout_s, args.out.join("logs").display());
+                }
+            }
+        }
+    }
+    bar.finish();
+    procs.stop(Duration::from_secs(3));
+    let wall_s = started.elapsed().as_secs_f64();
+    let Some(done) = w.finished.clone() else {
+        bail!("the mission ended without a final status");
+    };
+    let rmse = episode::rmse_unobserved(&w.truth, &w.mean, &w.observed);
+    let normaliser = w.normaliser.unwrap_or(1.0);
+    let final_nrmse = rmse / normaliser;
+    let final_iou = episode::iou(&w.truth, &w.mean);
+
+    // The picture: the path over the ground truth.
+    let scenario = sensor_sim::generate(&set.sim.scenario, set.sim.seed)?;
+    let observed: Vec<(usize, usize)> = (0..n * n)
+        .filter(|&i| w.observed[i])
+        .map(|i| (i / n, i % n))
+        .collect();
+    write_map_png(
+        &MapPicture {
+            title: format!(
+                "Launch: {} + {}, scenario {} (nRMSE {final_nrmse:.3}, IoU {final_iou:.3})",
+                set.field_estimator.model, set.planner.algorithm, set.sim.seed
+            ),
+            size: n,
+            values: &w.truth,
+            water: Some(&scenario.land.water),
+            marker: Some((episode::start_cell(n), "start".into())),
+            arrow: None,
+            observed: &observed,
+            path: &w.path,
+            colour_bar_label: "normalised oil concentration".into(),
+        },
+        &args.out.join("mission.png"),
+    )?;
+    Ok(serde_json::json!({
+        "seed": set.sim.seed,
+        "model": set.field_estimator.model,
+        "planner": set.planner.algorithm,
+        "budget_cells": set.planner.budget_cells,
+        "time_scale": set.sim.time_scale,
+        "namespace": args.namespace,
+        "ros_domain_id": context.domain_id(),
+        "decisions": done.step,
+        "observations": w.map_count,
+        "distance_cells": done.distance_travelled_m / w.frame.resolution,
+        "final_rmse": rmse,
+        "final_nrmse": final_nrmse,
+        "final_iou": final_iou,
+        "wall_s": wall_s,
+        "planner_history": w.history,
+        "statuses": w.decisions,
+        "path": w.path,
+        "latency_ms": {
+            "model": percentiles(&w.model_ms),
+            "observation_to_map": percentiles(&w.obs_to_map_ms),
+            "map_to_waypoint": percentiles(&w.map_to_waypoint_ms),
+            "observation_to_waypoint": percentiles(&w.obs_to_waypoint_ms),
+        },
+    }))
+}

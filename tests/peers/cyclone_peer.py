@@ -1,0 +1,388 @@
+#!/usr/bin/env python3
+"""Independent DDS interop peer built on Eclipse Cyclone DDS (PyPI ``cyclonedds``).
+
+It speaks the ROS 2 DDS conventions that the Rust stack (rustdds) uses: topics
+``rt/<namespace>/<name>``, type names ``<pkg>::msg::dds_::<Type>_``, classic CDR
+(XCDR1, little endian), RELIABLE.  Cyclone is pinned to the loopback: interface
+``lo``, no multicast, unicast discovery to 127.0.0.1 only.
+
+Subcommands:
+
+  listen  --namespace /asv --seconds S [--min-observations N --min-maps M --min-waypoints W]
+      Subscribe observations, map and waypoint; stop after S seconds or when all
+      minimums are met; print one JSON object on stdout:
+      {"observations": [[seq, x, y, value], ...],
+       "maps": [{"layers": [...], "stamp": [sec, nanosec], "resolution": r,
+                 "length_x": lx, "sums": {layer: sum}, "len": {layer: n}}, ...],
+       "waypoints": [[x, y], ...]}
+
+  publish --namespace /asv --count K --seconds S [--maps M --waypoints W]
+      Write K observations (sequence 0..K-1, cell centres of row 50, columns
+      51..51+K-1 on a 25 m grid, value 0.5, noise_std 0.1, frame "map") once a
+      subscriber has matched (waits up to S seconds), keep the participant
+      alive 2 s, print {"published": K, "matched": bool}.  --maps/--waypoints
+      (default 0) additionally publish test GridMaps / PoseStamped waypoints;
+      they exist only for self-testing ``listen``.
+
+Only the JSON result goes to stdout; all logging goes to stderr.
+"""
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+
+# --- Cyclone configuration: must be in the environment before the library ---
+# --- creates its first domain (set before importing cyclonedds to be safe). ---
+# Loopback only, no multicast, unicast SPDP to 127.0.0.1 participant indices 0..50.
+_CYCLONE_XML = (
+    '<CycloneDDS xmlns="https://cdds.io/config">'
+    '<Domain id="any">'
+    '<General>'
+    '<Interfaces><NetworkInterface name="lo"/></Interfaces>'
+    '<AllowMulticast>false</AllowMulticast>'
+    '</General>'
+    '<Discovery>'
+    '<Peers><Peer address="127.0.0.1"/></Peers>'
+    '<ParticipantIndex>auto</ParticipantIndex>'
+    '<MaxAutoParticipantIndex>50</MaxAutoParticipantIndex>'
+    '</Discovery>'
+    '</Domain>'
+    '</CycloneDDS>'
+)
+# Always override: never fall back to Cyclone's default (all-interface, multicast) config.
+os.environ["CYCLONEDDS_URI"] = _CYCLONE_XML
+
+from dataclasses import dataclass, field  # noqa: E402
+
+from cyclonedds.core import Policy, Qos  # noqa: E402
+from cyclonedds.domain import DomainParticipant  # noqa: E402
+from cyclonedds.idl import IdlStruct  # noqa: E402
+import cyclonedds.idl.types as t  # noqa: E402
+from cyclonedds.pub import DataWriter  # noqa: E402
+from cyclonedds.sub import DataReader  # noqa: E402
+from cyclonedds.topic import Topic  # noqa: E402
+from cyclonedds.util import duration  # noqa: E402
+
+
+def log(*args):
+    print("[cyclone_peer]", *args, file=sys.stderr, flush=True)
+
+
+# ----------------------------------------------------------------- IDL types --
+# Field order must follow the .msg definitions exactly (CDR is positional).
+
+@dataclass
+class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    sec: t.int32 = 0
+    nanosec: t.uint32 = 0
+
+
+@dataclass
+class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    stamp: Time = field(default_factory=Time)
+    frame_id: str = ""
+
+
+@dataclass
+class Point(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
+    x: t.float64 = 0.0
+    y: t.float64 = 0.0
+    z: t.float64 = 0.0
+
+
+@dataclass
+class Quaternion(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
+    x: t.float64 = 0.0
+    y: t.float64 = 0.0
+    z: t.float64 = 0.0
+    w: t.float64 = 1.0
+
+
+@dataclass
+class Pose(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
+    position: Point = field(default_factory=Point)
+    orientation: Quaternion = field(default_factory=Quaternion)
+
+
+@dataclass
+class PoseStamped(IdlStruct, typename="geometry_msgs::msg::dds_::PoseStamped_"):
+    header: Header = field(default_factory=Header)
+    pose: Pose = field(default_factory=Pose)
+
+
+@dataclass
+class Observation(IdlStruct, typename="asv_msgs::msg::dds_::Observation_"):
+    header: Header = field(default_factory=Header)
+    sequence: t.uint64 = 0
+    position: Point = field(default_factory=Point)
+    value: t.float32 = 0.0
+    noise_std: t.float32 = 0.0
+
+
+@dataclass
+class MultiArrayDimension(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayDimension_"):
+    label: str = ""
+    size: t.uint32 = 0
+    stride: t.uint32 = 0
+
+
+@dataclass
+class MultiArrayLayout(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayLayout_"):
+    dim: t.sequence[MultiArrayDimension] = field(default_factory=list)
+    data_offset: t.uint32 = 0
+
+
+@dataclass
+class Float32MultiArray(IdlStruct, typename="std_msgs::msg::dds_::Float32MultiArray_"):
+    layout: MultiArrayLayout = field(default_factory=MultiArrayLayout)
+    data: t.sequence[t.float32] = field(default_factory=list)
+
+
+@dataclass
+class GridMapInfo(IdlStruct, typename="grid_map_msgs::msg::dds_::GridMapInfo_"):
+    resolution: t.float64 = 0.0
+    length_x: t.float64 = 0.0
+    length_y: t.float64 = 0.0
+    pose: Pose = field(default_factory=Pose)
+
+
+@dataclass
+class GridMap(IdlStruct, typename="grid_map_msgs::msg::dds_::GridMap_"):
+    header: Header = field(default_factory=Header)
+    info: GridMapInfo = field(default_factory=GridMapInfo)
+    layers: t.sequence[str] = field(default_factory=list)
+    basic_layers: t.sequence[str] = field(default_factory=list)
+    data: t.sequence[Float32MultiArray] = field(default_factory=list)
+    outer_start_index: t.uint16 = 0
+    inner_start_index: t.uint16 = 0
+
+
+# ---------------------------------------------------------------------- QoS --
+
+def _qos(durability, depth):
+    return Qos(
+        Policy.Reliability.Reliable(duration(seconds=1)),
+        durability,
+        Policy.History.KeepLast(depth),
+        # XCDR1 / classic CDR, as rustdds writes and expects.
+        Policy.DataRepresentation(use_cdrv0_representation=True),
+    )
+
+
+def qos_observations():
+    return _qos(Policy.Durability.Volatile, 1000)
+
+
+def qos_map():
+    return _qos(Policy.Durability.TransientLocal, 1)
+
+
+def qos_waypoint():
+    return _qos(Policy.Durability.Volatile, 10)
+
+
+# ------------------------------------------------------------------ helpers --
+
+def topic_name(namespace, name):
+    ns = (namespace or "").strip("/")
+    return "rt/" + (ns + "/" if ns else "") + name
+
+
+def domain_id():
+    raw = os.environ.get("ROS_DOMAIN_ID", "").strip()
+    return int(raw) if raw else 0
+
+
+def make_participant():
+    did = domain_id()
+    log(f"domain {did}, loopback-only Cyclone config")
+    return DomainParticipant(did)
+
+
+def _valid(samples):
+    # take() yields InvalidSample objects for state changes (no data); skip them.
+    return [s for s in samples if isinstance(s, IdlStruct)]
+
+
+# ------------------------------------------------------------------- listen --
+
+def cmd_listen(args):
+    dp = make_participant()
+    t_obs = Topic(dp, topic_name(args.namespace, "observations"), Observation)
+    t_map = Topic(dp, topic_name(args.namespace, "map"), GridMap)
+    t_wp = Topic(dp, topic_name(args.namespace, "waypoint"), PoseStamped)
+    r_obs = DataReader(dp, t_obs, qos=qos_observations())
+    r_map = DataReader(dp, t_map, qos=qos_map())
+    r_wp = DataReader(dp, t_wp, qos=qos_waypoint())
+    log(f"listening on {t_obs.name}, {t_map.name}, {t_wp.name} for up to {args.seconds}s")
+
+    observations, maps, waypoints = [], [], []
+    start = time.monotonic()
+    deadline = start + args.seconds
+    first_at = None
+
+    def done():
+        return (len(observations) >= args.min_observations
+                and len(maps) >= args.min_maps
+                and len(waypoints) >= args.min_waypoints)
+
+    while True:
+        got = False
+        for o in _valid(r_obs.take(N=1000)):
+            got = True
+            observations.append([int(o.sequence), float(o.position.x),
+                                 float(o.position.y), float(o.value)])
+        for m in _valid(r_map.take(N=100)):
+            got = True
+            sums, lens = {}, {}
+            for i, layer in enumerate(m.layers):
+                d = list(m.data[i].data) if i < len(m.data) else []
+                sums[layer] = float(math.fsum(d))
+                lens[layer] = len(d)
+            maps.append({
+                "layers": list(m.layers),
+                "stamp": [int(m.header.stamp.sec), int(m.header.stamp.nanosec)],
+                "resolution": float(m.info.resolution),
+                "length_x": float(m.info.length_x),
+                "sums": sums,
+                "len": lens,
+            })
+        for w in _valid(r_wp.take(N=100)):
+            got = True
+            waypoints.append([float(w.pose.position.x), float(w.pose.position.y)])
+        if got and first_at is None:
+            first_at = time.monotonic() - start
+            log(f"first sample after {first_at:.2f}s")
+        # Minimums all zero means "run for the full --seconds".
+        any_min = args.min_observations or args.min_maps or args.min_waypoints
+        if any_min and done():
+            log("all minimums reached")
+            break
+        if time.monotonic() >= deadline:
+            log("time limit reached")
+            break
+        if not got:
+            time.sleep(0.01)
+
+    log(f"received {len(observations)} observations, {len(maps)} maps, {len(waypoints)} waypoints")
+    print(json.dumps({"observations": observations, "maps": maps, "waypoints": waypoints}),
+          flush=True)
+    return 0
+
+
+# ------------------------------------------------------------------ publish --
+
+CELL = 25.0
+
+
+def cell_centre(row, col):
+    return (col + 0.5) * CELL, (row + 0.5) * CELL
+
+
+def now_stamp():
+    ns = time.time_ns()
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def wait_matched(writer, deadline):
+    while time.monotonic() < deadline:
+        if writer.get_matched_subscriptions():
+            return True
+        time.sleep(0.02)
+    return bool(writer.get_matched_subscriptions())
+
+
+def cmd_publish(args):
+    dp = make_participant()
+    t_obs = Topic(dp, topic_name(args.namespace, "observations"), Observation)
+    w_obs = DataWriter(dp, t_obs, qos=qos_observations())
+    writers = [w_obs]
+    w_map = w_wp = None
+    if args.maps > 0:
+        w_map = DataWriter(dp, Topic(dp, topic_name(args.namespace, "map"), GridMap), qos=qos_map())
+        writers.append(w_map)
+    if args.waypoints > 0:
+        w_wp = DataWriter(dp, Topic(dp, topic_name(args.namespace, "waypoint"), PoseStamped),
+                          qos=qos_waypoint())
+        writers.append(w_wp)
+
+    start = time.monotonic()
+    deadline = start + args.seconds
+    log(f"waiting up to {args.seconds}s for a subscriber on {t_obs.name}")
+    matched = wait_matched(w_obs, deadline)
+    if matched:
+        log(f"matched after {time.monotonic() - start:.2f}s")
+        for w in writers[1:]:
+            wait_matched(w, deadline)
+    else:
+        log("no subscriber matched; publishing anyway")
+
+    for i in range(args.count):
+        x, y = cell_centre(50, 51 + i)
+        w_obs.write(Observation(
+            header=Header(stamp=now_stamp(), frame_id="map"),
+            sequence=i,
+            position=Point(x=x, y=y, z=0.0),
+            value=0.5,
+            noise_std=0.1,
+        ))
+    for k in range(args.maps):
+        n = 4 * 4
+        layers = ["mean", "variance"]
+        data = [Float32MultiArray(
+            layout=MultiArrayLayout(dim=[
+                MultiArrayDimension(label="column_index", size=4, stride=n),
+                MultiArrayDimension(label="row_index", size=4, stride=4)]),
+            data=[float(j + k) * (li + 1) * 0.25 for j in range(n)])
+            for li, _ in enumerate(layers)]
+        w_map.write(GridMap(
+            header=Header(stamp=Time(sec=100 + k, nanosec=5), frame_id="map"),
+            info=GridMapInfo(resolution=CELL, length_x=4 * CELL, length_y=4 * CELL),
+            layers=layers, basic_layers=[], data=data))
+    for k in range(args.waypoints):
+        x, y = cell_centre(10 + k, 20 + k)
+        w_wp.write(PoseStamped(header=Header(stamp=now_stamp(), frame_id="map"),
+                               pose=Pose(position=Point(x=x, y=y))))
+    log(f"wrote {args.count} observations, {args.maps} maps, {args.waypoints} waypoints")
+
+    if matched:
+        for w in writers:
+            if not w.wait_for_acks(duration(seconds=5)):
+                log("warning: not all samples acknowledged within 5s")
+    # Keep the participant (and writer history) alive so reliable delivery completes.
+    time.sleep(2.0)
+    print(json.dumps({"published": args.count, "matched": bool(matched)}), flush=True)
+    return 0
+
+
+# --------------------------------------------------------------------- main --
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+
+    lp = sub.add_parser("listen")
+    lp.add_argument("--namespace", default="/asv")
+    lp.add_argument("--seconds", type=float, required=True)
+    lp.add_argument("--min-observations", type=int, default=0)
+    lp.add_argument("--min-maps", type=int, default=0)
+    lp.add_argument("--min-waypoints", type=int, default=0)
+
+    pp = sub.add_parser("publish")
+    pp.add_argument("--namespace", default="/asv")
+    pp.add_argument("--count", type=int, required=True)
+    pp.add_argument("--seconds", type=float, required=True)
+    pp.add_argument("--maps", type=int, default=0, help=argparse.SUPPRESS)
+    pp.add_argument("--waypoints", type=int, default=0, help=argparse.SUPPRESS)
+
+    args = ap.parse_args(argv)
+    if args.cmd == "listen":
+        return cmd_listen(args)
+    return cmd_publish(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
