@@ -31,6 +31,10 @@ enum Command {
     Eval(cli::eval::EvalArgs),
     /// Run one mission through the four node processes over DDS (ROS 2), with metrics and latencies.
     Launch(cli::launch::LaunchArgs),
+    /// Set, get or list a running node's ROS 2 parameters (rcl_interfaces services, like `ros2 param`).
+    Param(cli::param::ParamArgs),
+    /// List, echo or time the topics of a running node set (like `ros2 topic`).
+    Topic(cli::topic::TopicArgs),
     /// Train the Deep Ensemble's members on a dataset (resumable; members can run in parallel).
     Train(cli::train::TrainArgs),
 }
@@ -45,6 +49,8 @@ fn main() -> ExitCode {
         Command::Mission(a) => cli::mission::run(a),
         Command::Eval(a) => cli::eval::run(a),
         Command::Launch(a) => cli::launch::run(a),
+        Command::Param(a) => cli::param::run(a),
+        Command::Topic(a) => cli::topic::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # The project's test command (README "Run the tests"; CI runs exactly this).
 # Installs what the tests need on a fresh machine - a Python venv with the pinned independent
-# peers (numpy, rosbags, mcap, mcap-ros2-support, scikit-learn) - then checks formatting, lints and runs the
-# whole test suite. The peer checks are part of the suite and fail, never skip, without the venv.
+# peers (numpy, rosbags, mcap, mcap-ros2-support, scikit-learn, cyclonedds) - then checks
+# formatting and lints, builds the node executables (the DDS tests start them as separate
+# processes) and runs the whole test suite. The peer checks are part of the suite and fail,
+# never skip, without the venv.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -14,4 +16,5 @@ export ASV_PYTHON="$PWD/.venv/bin/python"
 
 cargo fmt --all --check
 cargo clippy --workspace --all-targets -- -D warnings
+cargo build --workspace --bins
 cargo test --workspace

@@ -202,24 +202,6 @@ impl Processes {
         Ok(set)
     }
 
-    /// Restarts `node` (kill, then a new process with the same parameters).
-    pub fn restart(
-        &mut self,
-        bin_dir: &Path,
-        node: &'static str,
-        params: &Path,
-        namespace: &str,
-    ) -> Result<()> {
-        if let Some(i) = self.children.iter().position(|(n, _)| *n == node) {
-            let (_, mut old) = self.children.remove(i);
-            let _ = old.kill();
-            let _ = old.wait();
-        }
-        let child = spawn_node(bin_dir, node, params, &self.logs, namespace)?;
-        self.children.push((node, child));
-        Ok(())
-    }
-
     /// An error naming a node that has exited, with the end of its log.
     pub fn check(&mut self) -> Result<()> {
         for (node, child) in &mut self.children {
@@ -283,6 +265,10 @@ fn spawn_node(
     let (_, range) = discovery_range()?;
     Command::new(&exe)
         .env("ROS_AUTOMATIC_DISCOVERY_RANGE", range)
+        .env(
+            asv_runtime::LAUNCHER_PID_ENV,
+            std::process::id().to_string(),
+        )
         .arg("--params-file")
         .arg(params.join(format!("{node}.yaml")))
         .args(["--ros-args", "-r", &format!("__ns:={namespace}")])
@@ -345,6 +331,8 @@ struct Watch {
     normaliser: Option<f64>,
     mean: Vec<f32>,
     map_count: u64,
+    /// Sum of each layer of the latest map (a fingerprint peers can check).
+    map_sums: serde_json::Map<String, serde_json::Value>,
     decisions: Vec<serde_json::Value>,
     history: Vec<serde_json::Value>,
     path: Vec<(usize, usize)>,
@@ -409,11 +397,12 @@ async fn mission(
             .start_parameter_services(false),
     )?;
     let truth_sub = Sub::new(&mut node, ns, topics::GROUND_TRUTH)?;
-    let obs_sub = Sub::new(&mut node, ns, topics::OBSERVATIONS)?;
-    let map_sub = Sub::new(&mut node, ns, topics::MAP)?;
-    let info_sub = Sub::new(&mut node, ns, topics::MAP_INFO)?;
-    let wp_sub = Sub::new(&mut node, ns, topics::WAYPOINT)?;
-    let status_sub = Sub::new(&mut node, ns, topics::STATUS)?;
+    let obs_sub = Sub::keeping(&mut node, ns, topics::OBSERVATIONS, Some(100_000))?;
+    // Every map, not only the latest: the first one (no observations) is the nRMSE normaliser.
+    let map_sub = Sub::keeping(&mut node, ns, topics::MAP, Some(1000))?;
+    let info_sub = Sub::keeping(&mut node, ns, topics::MAP_INFO, Some(1000))?;
+    let wp_sub = Sub::keeping(&mut node, ns, topics::WAYPOINT, Some(10_000))?;
+    let status_sub = Sub::keeping(&mut node, ns, topics::STATUS, Some(10_000))?;
     let spinner = node
         .spinner()
         .map_err(|e| anyhow::anyhow!("cannot start the spinner: {e:?}"))?;
@@ -451,6 +440,7 @@ async fn mission(
         normaliser: None,
         mean: vec![0.0; n * n],
         map_count: 0,
+        map_sums: serde_json::Map::new(),
         decisions: Vec::new(),
         history: Vec::new(),
         path: vec![episode::start_cell(n)],
@@ -466,10 +456,11 @@ async fn mission(
     let deadline = started + Duration::from_secs_f64(args.timeout_s);
     let mut poll = tokio::time::interval(Duration::from_millis(200));
     loop {
-        if let Some(done) = &w.finished {
-            if w.map_count >= done.observation_count {
-                break;
-            }
+        if w.finished
+            .as_ref()
+            .is_some_and(|done| w.map_count >= done.observation_count)
+        {
+            break;
         }
         tokio::select! {
             o = obs_sub.next() => {
@@ -484,6 +475,12 @@ async fn mission(
                 let count = counts.iter().map(|c| f64::from(*c)).sum::<f64>().round() as u64;
                 w.mean = w.frame.layer(&m, "mean")?;
                 w.map_count = count;
+                w.map_sums = m
+                    .layers
+                    .iter()
+                    .zip(&m.data)
+                    .map(|(l, d)| (l.clone(), serde_json::json!(d.data.iter().map(|v| f64::from(*v)).sum::<f64>())))
+                    .collect();
                 let rmse = episode::rmse_unobserved(&w.truth, &w.mean, &w.observed);
                 if w.normaliser.is_none() {
                     if count != 0 {
@@ -587,6 +584,7 @@ async fn mission(
         "final_nrmse": final_nrmse,
         "final_iou": final_iou,
         "wall_s": wall_s,
+        "final_map_layer_sums": w.map_sums,
         "planner_history": w.history,
         "statuses": w.decisions,
         "path": w.path,

@@ -4,7 +4,9 @@ pub mod dataset;
 pub mod eval;
 pub mod launch;
 pub mod mission;
+pub mod param;
 pub mod scenario;
+pub mod topic;
 pub mod train;
 
 use anyhow::{Context, Result};

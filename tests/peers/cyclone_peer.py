@@ -31,6 +31,7 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
 import time
 
@@ -220,6 +221,10 @@ def cmd_listen(args):
     log(f"listening on {t_obs.name}, {t_map.name}, {t_wp.name} for up to {args.seconds}s")
 
     observations, maps, waypoints = [], [], []
+    # SIGINT / SIGTERM end the listening (the caller stops us when its mission is over).
+    stop = []
+    signal.signal(signal.SIGINT, lambda *_: stop.append(True))
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(True))
     start = time.monotonic()
     deadline = start + args.seconds
     first_at = None
@@ -263,6 +268,9 @@ def cmd_listen(args):
             break
         if time.monotonic() >= deadline:
             log("time limit reached")
+            break
+        if stop and not got:
+            log("stopped by a signal")
             break
         if not got:
             time.sleep(0.01)

@@ -224,9 +224,26 @@ pub struct Sub<M: RosMessage> {
 
 impl<M: RosMessage> Sub<M> {
     pub fn new(node: &mut Node, namespace: &str, topic: Topic<M>) -> Result<Self, DdsError> {
+        Self::keeping(node, namespace, topic, None)
+    }
+
+    /// Like [`Sub::new`], keeping up to `depth` unread samples instead of the table's depth (a
+    /// monitor that must see every map, not only the latest).
+    pub fn keeping(
+        node: &mut Node,
+        namespace: &str,
+        topic: Topic<M>,
+        depth: Option<u32>,
+    ) -> Result<Self, DdsError> {
         let (t, name) = ros_topic(node, namespace, &topic)?;
+        let qos = depth.map(|d| {
+            qos_profile(Qos {
+                depth: d,
+                ..topic.qos
+            })
+        });
         let inner = node
-            .create_subscription(&t, None)
+            .create_subscription(&t, qos)
             .map_err(|e| DdsError::Entity {
                 what: "a subscription",
                 topic: name.clone(),

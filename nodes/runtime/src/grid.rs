@@ -112,8 +112,7 @@ impl GridFrame {
         let size = cells.round();
         if !(res.is_finite() && res > 0.0)
             || (cells - size).abs() > 1e-6
-            || size < 1.0
-            || size > 65_535.0
+            || !(1.0..=65_535.0).contains(&size)
             || (map.info.length_y - map.info.length_x).abs() > 1e-9 * map.info.length_x.abs()
         {
             return Err(GridError::Geometry(format!(

@@ -216,6 +216,10 @@ where
                 tracing::info!("{s}: shutting down");
                 Ok(())
             }
+            () = launcher_gone() => {
+                tracing::warn!("the launching process is gone: shutting down");
+                Ok(())
+            }
         }
     });
     runtime.shutdown_timeout(std::time::Duration::from_millis(500));
@@ -240,6 +244,27 @@ pub fn init_logging() {
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .try_init();
+}
+
+/// The environment variable through which `asv launch` gives its nodes its process id.
+pub const LAUNCHER_PID_ENV: &str = "ASV_LAUNCHER_PID";
+
+/// Resolves once the process named by `ASV_LAUNCHER_PID` has exited (never without it), so that
+/// nodes do not outlive a launcher that was killed before it could stop them.
+async fn launcher_gone() {
+    let Some(pid) = std::env::var(LAUNCHER_PID_ENV)
+        .ok()
+        .and_then(|p| p.parse::<u32>().ok())
+    else {
+        return std::future::pending().await;
+    };
+    let proc_dir = PathBuf::from(format!("/proc/{pid}"));
+    loop {
+        tokio::time::sleep(std::time::Duration::from_millis(500)).await;
+        if !proc_dir.exists() {
+            return;
+        }
+    }
 }
 
 /// Resolves on SIGINT or SIGTERM with the signal's name.

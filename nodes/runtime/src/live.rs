@@ -47,7 +47,8 @@ fn walk(
     }
 }
 
-fn to_parameter(v: &Value) -> Result<ParameterValue, String> {
+/// A YAML value as a ROS 2 parameter value (what `ros2 param set` does with its argument).
+pub fn to_parameter(v: &Value) -> Result<ParameterValue, String> {
     Ok(match v {
         Value::Bool(b) => ParameterValue::Boolean(*b),
         Value::Number(n) if n.is_f64() => ParameterValue::Double(n.as_f64().unwrap_or(f64::NAN)),

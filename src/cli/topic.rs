@@ -1,0 +1,247 @@
+//! `asv topic list|echo|hz`: minimal introspection of a running node set (`ros2 topic` is not
+//! installed here). `echo` and `hz` know the stack's topics from the one topic table.
+
+use anyhow::{Context, Result, anyhow, bail};
+use asv_msgs::RosMessage;
+use asv_msgs::topics::{self, Topic};
+use asv_runtime::Sub;
+use asv_runtime::ros2_client::{Node, NodeOptions};
+use clap::{Args, Subcommand};
+use std::time::{Duration, Instant};
+
+#[derive(Args)]
+pub struct TopicArgs {
+    #[command(subcommand)]
+    command: TopicCommand,
+}
+
+#[derive(Subcommand)]
+enum TopicCommand {
+    /// Topics seen on the domain, with their types.
+    List {
+        /// Seconds to listen for discovery.
+        #[arg(long, default_value_t = 2.0)]
+        wait_s: f64,
+    },
+    /// Print a topic's messages as JSON, one per line (long arrays summarised as len/min/max/sum).
+    Echo {
+        /// Topic name, e.g. /asv/status.
+        name: String,
+        /// Stop after this many messages.
+        #[arg(long)]
+        count: Option<u64>,
+        /// Stop after this many seconds.
+        #[arg(long)]
+        timeout_s: Option<f64>,
+        /// Print long arrays in full.
+        #[arg(long)]
+        full: bool,
+    },
+    /// Message rate of a topic over a window.
+    Hz {
+        name: String,
+        #[arg(long, default_value_t = 5.0)]
+        window_s: f64,
+    },
+}
+
+/// (namespace, relative name) of a full topic name that the table knows.
+fn split(name: &str) -> Result<(String, String)> {
+    if name == "/clock" {
+        return Ok((asv_runtime::dds::DEFAULT_NAMESPACE.into(), name.into()));
+    }
+    let (ns, rel) = name
+        .rsplit_once('/')
+        .filter(|(ns, _)| !ns.is_empty())
+        .ok_or_else(|| anyhow!("give the full topic name, e.g. /asv/status (got `{name}`)"))?;
+    if !topics::all().iter().any(|t| t.name == rel) {
+        let known: Vec<&str> = topics::all().iter().map(|t| t.name).collect();
+        bail!(
+            "`{name}` is not a topic of the stack (known: {})",
+            known.join(", ")
+        );
+    }
+    Ok((ns.into(), rel.into()))
+}
+
+/// Arrays longer than 32 values become {len, min, max, sum}.
+fn summarise(v: serde_json::Value) -> serde_json::Value {
+    use serde_json::Value;
+    match v {
+        Value::Array(items) if items.len() > 32 && items.iter().all(Value::is_number) => {
+            let xs: Vec<f64> = items.iter().filter_map(Value::as_f64).collect();
+            serde_json::json!({
+                "len": xs.len(),
+                "min": xs.iter().copied().fold(f64::INFINITY, f64::min),
+                "max": xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                "sum": xs.iter().sum::<f64>(),
+            })
+        }
+        Value::Array(items) => Value::Array(items.into_iter().map(summarise).collect()),
+        Value::Object(m) => Value::Object(m.into_iter().map(|(k, v)| (k, summarise(v))).collect()),
+        other => other,
+    }
+}
+
+pub fn run(args: TopicArgs) -> Result<()> {
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("cannot start the async runtime")?;
+    runtime.block_on(topic(args))
+}
+
+fn client_node(context: &asv_runtime::ros2_client::Context) -> Result<Node> {
+    let mut node = asv_runtime::dds::new_node(
+        context,
+        "/",
+        "asv_topic_client",
+        NodeOptions::new()
+            .enable_rosout(false)
+            .start_parameter_services(false),
+    )?;
+    let spinner = node
+        .spinner()
+        .map_err(|e| anyhow!("cannot start the spinner: {e:?}"))?;
+    tokio::spawn(spinner.spin());
+    Ok(node)
+}
+
+async fn topic(args: TopicArgs) -> Result<()> {
+    let context = super::launch::cli_context()?;
+    match args.command {
+        TopicCommand::List { wait_s } => {
+            let _node = client_node(&context)?;
+            tokio::time::sleep(Duration::from_secs_f64(wait_s)).await;
+            let mut seen: Vec<(String, String)> = context
+                .discovered_topics()
+                .into_iter()
+                .filter_map(|t| {
+                    let name = t.name.strip_prefix("rt")?.to_owned();
+                    let ty = t.type_name.replace("::msg::dds_::", "/msg/");
+                    Some((name, ty.trim_end_matches('_').to_owned()))
+                })
+                .collect();
+            seen.sort();
+            seen.dedup();
+            for (name, ty) in seen {
+                println!("{name} [{ty}]");
+            }
+            Ok(())
+        }
+        TopicCommand::Echo {
+            name,
+            count,
+            timeout_s,
+            full,
+        } => {
+            let (ns, rel) = split(&name)?;
+            let mut node = client_node(&context)?;
+            let limits = Limits {
+                count,
+                until: timeout_s.map(|s| Instant::now() + Duration::from_secs_f64(s)),
+                full,
+            };
+            macro_rules! go {
+                ($t:expr) => {
+                    echo(&mut node, &ns, $t, &limits).await
+                };
+            }
+            match rel.as_str() {
+                "/clock" => go!(topics::CLOCK),
+                "observations" => go!(topics::OBSERVATIONS),
+                "ground_truth" => go!(topics::GROUND_TRUTH),
+                "map" => go!(topics::MAP),
+                "map_info" => go!(topics::MAP_INFO),
+                "odom" => go!(topics::ODOMETRY),
+                "waypoint" => go!(topics::WAYPOINT),
+                "plan" => go!(topics::PLAN),
+                "status" => go!(topics::STATUS),
+                "arrival" => go!(topics::ARRIVAL),
+                other => bail!("no echo for `{other}`"),
+            }
+        }
+        TopicCommand::Hz { name, window_s } => {
+            let (ns, rel) = split(&name)?;
+            let mut node = client_node(&context)?;
+            macro_rules! go {
+                ($t:expr) => {
+                    hz(&mut node, &ns, $t, window_s).await
+                };
+            }
+            match rel.as_str() {
+                "/clock" => go!(topics::CLOCK),
+                "observations" => go!(topics::OBSERVATIONS),
+                "ground_truth" => go!(topics::GROUND_TRUTH),
+                "map" => go!(topics::MAP),
+                "map_info" => go!(topics::MAP_INFO),
+                "odom" => go!(topics::ODOMETRY),
+                "waypoint" => go!(topics::WAYPOINT),
+                "plan" => go!(topics::PLAN),
+                "status" => go!(topics::STATUS),
+                "arrival" => go!(topics::ARRIVAL),
+                other => bail!("no hz for `{other}`"),
+            }
+        }
+    }
+}
+
+struct Limits {
+    count: Option<u64>,
+    until: Option<Instant>,
+    full: bool,
+}
+
+async fn echo<M: RosMessage>(
+    node: &mut Node,
+    ns: &str,
+    topic: Topic<M>,
+    limits: &Limits,
+) -> Result<()> {
+    let sub = Sub::new(node, ns, topic)?;
+    let mut seen = 0u64;
+    while limits.count.is_none_or(|c| seen < c) {
+        let wait = limits.until.map_or(Duration::from_secs(3600 * 24), |u| {
+            u.saturating_duration_since(Instant::now())
+        });
+        let Ok(m) = tokio::time::timeout(wait, sub.next()).await else {
+            break;
+        };
+        let v = serde_json::to_value(&m)?;
+        println!("{}", if limits.full { v } else { summarise(v) });
+        seen += 1;
+    }
+    Ok(())
+}
+
+async fn hz<M: RosMessage>(
+    node: &mut Node,
+    ns: &str,
+    topic: Topic<M>,
+    window_s: f64,
+) -> Result<()> {
+    let sub = Sub::new(node, ns, topic)?;
+    let start = Instant::now();
+    let end = start + Duration::from_secs_f64(window_s);
+    let mut n = 0u64;
+    let mut first: Option<Instant> = None;
+    while let Ok(_m) =
+        tokio::time::timeout(end.saturating_duration_since(Instant::now()), sub.next()).await
+    {
+        first.get_or_insert_with(Instant::now);
+        n += 1;
+    }
+    match first {
+        Some(f) if n > 1 => {
+            let span = f.elapsed().as_secs_f64();
+            println!(
+                "{}: {:.2} Hz ({n} messages in {span:.2} s)",
+                topic.name,
+                (n - 1) as f64 / span.max(1e-9)
+            );
+        }
+        _ => println!("{}: {n} messages in {window_s} s", topic.name),
+    }
+    Ok(())
+}

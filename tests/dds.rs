@@ -1,0 +1,408 @@
+//! The node set over real DDS: the four node processes started by `asv launch`, parameters set
+//! through the rcl_interfaces services by `asv param`, and an independent DDS implementation
+//! (Eclipse Cyclone DDS, Python) on both ends of our topics.
+//!
+//! Every test stays on this computer (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST: every locator is
+//! 127.0.0.1) on a ROS domain of its own, and has hard timeouts.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// `asv` with the environment of a private domain.
+fn asv(domain: u16) -> Command {
+    let mut c = common::asv();
+    c.env("ROS_DOMAIN_ID", domain.to_string())
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env("RUST_LOG", "warn,rustdds=off,ros2_client=error");
+    c
+}
+
+/// The node executables next to `asv` (tests/run.sh builds them with `cargo build --workspace --bins`).
+fn bin_dir() -> PathBuf {
+    let dir = Path::new(env!("CARGO_BIN_EXE_asv"))
+        .parent()
+        .unwrap()
+        .to_path_buf();
+    for node in [
+        "sensor_sim",
+        "waypoint_follower",
+        "field_estimator",
+        "planner",
+    ] {
+        assert!(
+            dir.join(node).is_file(),
+            "node executable {node} missing in {}: build with `cargo build --workspace --bins` (tests/run.sh does)",
+            dir.display()
+        );
+    }
+    dir
+}
+
+/// Waits for `child` at most `limit`; kills it and fails the test past that.
+fn wait_with_timeout(mut child: Child, limit: Duration, what: &str) -> Output {
+    let until = Instant::now() + limit;
+    loop {
+        if child.try_wait().unwrap().is_some() {
+            return child.wait_with_output().unwrap();
+        }
+        if Instant::now() > until {
+            let _ = child.kill();
+            let out = child.wait_with_output().unwrap();
+            panic!(
+                "{what} ran past {limit:?}:\n{}\n{}",
+                String::from_utf8_lossy(&out.stdout),
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn launch(domain: u16, out: &Path, extra: &[&str]) -> Child {
+    asv(domain)
+        .args(["launch", "--model", "myopic", "--timeout-s", "150", "--out"])
+        .arg(out)
+        .arg("--bin-dir")
+        .arg(bin_dir())
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn summary(dir: &Path) -> Value {
+    serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+fn ok(out: &Output, what: &str) {
+    assert!(
+        out.status.success(),
+        "{what} failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+#[test]
+fn a_mission_through_the_nodes_is_the_in_process_mission() {
+    let tmp = tempfile::tempdir().unwrap();
+    let seed = (1u64 << 33) + 3;
+    let args = [
+        "--planner",
+        "value_greedy",
+        "--budget",
+        "40",
+        "--seed",
+        &seed.to_string(),
+    ];
+    let child = launch(121, &tmp.path().join("launch"), &args);
+    let out = wait_with_timeout(child, Duration::from_secs(180), "asv launch");
+    ok(&out, "asv launch");
+    let inproc = common::asv()
+        .args(["mission", "--model", "myopic"])
+        .args(args)
+        .arg("--out")
+        .arg(tmp.path().join("mission"))
+        .output()
+        .unwrap();
+    ok(&inproc, "asv mission");
+    let (l, m) = (
+        summary(&tmp.path().join("launch")),
+        summary(&tmp.path().join("mission")),
+    );
+    // Same decisions, same readings, same maps: the metrics agree to float round-off.
+    assert_eq!(l["decisions"], m["decisions"]);
+    assert_eq!(l["observations"], m["observations"]);
+    for key in ["final_nrmse", "final_iou", "final_rmse", "distance_cells"] {
+        let (a, b) = (l[key].as_f64().unwrap(), m[key].as_f64().unwrap());
+        assert!(
+            (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+            "{key}: launch {a} vs in process {b}"
+        );
+    }
+    // Every decision reported once, in order, the last one finishing the mission.
+    let steps: Vec<u64> = l["statuses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["step"].as_u64().unwrap())
+        .collect();
+    assert_eq!(
+        steps,
+        (0..=l["decisions"].as_u64().unwrap()).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        l["statuses"].as_array().unwrap().last().unwrap()["finished"],
+        true
+    );
+    assert!(
+        l["latency_ms"]["observation_to_waypoint"]["n"]
+            .as_u64()
+            .unwrap()
+            > 0
+    );
+    assert!(tmp.path().join("launch/mission.png").is_file());
+    assert!(tmp.path().join("launch/params/planner.yaml").is_file());
+}
+
+/// `asv param` with a deadline; returns (success, stdout, stderr).
+fn param(domain: u16, args: &[&str]) -> (bool, String, String) {
+    let child = asv(domain)
+        .arg("param")
+        .args(args)
+        .args(["--timeout-s", "20"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let out = wait_with_timeout(child, Duration::from_secs(40), "asv param");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Reads /asv/status with `asv topic echo` until a decision by `planner` shows up (60 s at most).
+fn wait_for_status(domain: u16, planner: &str) {
+    use std::io::BufRead;
+    let mut echo = asv(domain)
+        .args(["topic", "echo", "/asv/status", "--timeout-s", "60"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let lines = std::io::BufReader::new(echo.stdout.take().unwrap()).lines();
+    let mut seen = Vec::new();
+    for line in lines.map_while(Result::ok) {
+        let v: Value = serde_json::from_str(&line).unwrap();
+        seen.push(v["active_planner"].as_str().unwrap_or("").to_owned());
+        if seen.last().is_some_and(|p| p == planner) {
+            break;
+        }
+    }
+    let _ = echo.kill();
+    let _ = echo.wait();
+    assert_eq!(
+        seen.last().map(String::as_str),
+        Some(planner),
+        "statuses seen: {seen:?}"
+    );
+}
+
+#[test]
+fn the_planner_is_swapped_live_and_bad_values_are_refused() {
+    let domain = 122;
+    let tmp = tempfile::tempdir().unwrap();
+    let out_dir = tmp.path().join("launch");
+    let child = launch(
+        domain,
+        &out_dir,
+        &["--planner", "uncertainty_greedy", "--budget", "150"],
+    );
+    // Once the planner answers, it is mid-mission.
+    let (good, value, err) = param(domain, &["get", "/asv/planner", "algorithm"]);
+    assert!(
+        good && value.trim() == "uncertainty_greedy",
+        "{value:?} {err}"
+    );
+
+    let (good, text, err) = param(domain, &["set", "/asv/planner", "algorithm", "mcts"]);
+    assert!(good, "{text} {err}");
+    for (name, value, reason) in [
+        ("algorithm", "astar", "unknown planner `astar`"),
+        ("mcts.discount", "2.0", "mcts.discount"),
+        ("mcts.simulations", "many", "mcts.simulations"),
+        ("budget_cells", "10", "fixed once the mission runs"),
+    ] {
+        let (good, text, err) = param(domain, &["set", "/asv/planner", name, value]);
+        assert!(
+            !good && err.contains(reason),
+            "{name} = {value}: {text} {err}"
+        );
+    }
+    // The node kept its value and keeps running.
+    let (good, value, err) = param(domain, &["get", "/asv/planner", "algorithm"]);
+    assert!(good && value.trim() == "mcts", "{value:?} {err}");
+    // Swap again once a decision has been taken with mcts.
+    wait_for_status(domain, "mcts");
+    let (good, text, err) = param(
+        domain,
+        &["set", "/asv/planner", "algorithm", "orienteering"],
+    );
+    assert!(good, "{text} {err}");
+
+    let out = wait_with_timeout(child, Duration::from_secs(180), "asv launch");
+    ok(&out, "asv launch");
+    let s = summary(&out_dir);
+    let history: Vec<&str> = s["planner_history"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|h| h["planner"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        history,
+        ["uncertainty_greedy", "mcts", "orienteering"],
+        "{}",
+        s["planner_history"]
+    );
+    // No decision lost: every step once, in order, to the end of the budget.
+    let steps: Vec<u64> = s["statuses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["step"].as_u64().unwrap())
+        .collect();
+    assert_eq!(
+        steps,
+        (0..=s["decisions"].as_u64().unwrap()).collect::<Vec<_>>()
+    );
+    assert!(
+        s["distance_cells"].as_f64().unwrap() > 149.0,
+        "{}",
+        s["distance_cells"]
+    );
+}
+
+#[test]
+fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
+    let domain = 123;
+    let tmp = tempfile::tempdir().unwrap();
+    let peer = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/peers/cyclone_peer.py");
+
+    // 1. A Cyclone subscriber beside a running mission gets its observations, maps and waypoints.
+    let listener = Command::new(common::python())
+        .arg(&peer)
+        .args(["listen", "--namespace", "/asv", "--seconds", "90"])
+        .args(["--min-observations", "1000000"]) // listen to the end
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(2));
+    let out_dir = tmp.path().join("launch");
+    let child = launch(
+        domain,
+        &out_dir,
+        &["--planner", "value_greedy", "--budget", "40"],
+    );
+    ok(
+        &wait_with_timeout(child, Duration::from_secs(180), "asv launch"),
+        "asv launch",
+    );
+    let _ = Command::new("kill")
+        .args(["-INT", &listener.id().to_string()])
+        .status();
+    let heard = wait_with_timeout(listener, Duration::from_secs(30), "cyclone listener");
+    ok(&heard, "cyclone listener");
+    let heard: Value = serde_json::from_slice(&heard.stdout).unwrap();
+    let s = summary(&out_dir);
+
+    let obs = heard["observations"].as_array().unwrap();
+    assert_eq!(obs.len() as u64, s["observations"].as_u64().unwrap());
+    for (i, o) in obs.iter().enumerate() {
+        assert_eq!(o[0].as_u64().unwrap(), i as u64, "sequence");
+        let (x, y, v) = (
+            o[1].as_f64().unwrap(),
+            o[2].as_f64().unwrap(),
+            o[3].as_f64().unwrap(),
+        );
+        // Cell centres of a 25 m grid, values clipped to [0, 1].
+        assert!(
+            ((x / 25.0).fract() - 0.5).abs() < 1e-9 && ((y / 25.0).fract() - 0.5).abs() < 1e-9,
+            "{o}"
+        );
+        assert!((0.0..=1.0).contains(&v), "{o}");
+    }
+    let waypoints: Vec<(f64, f64)> = heard["waypoints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| (w[0].as_f64().unwrap(), w[1].as_f64().unwrap()))
+        .collect();
+    let path: Vec<(f64, f64)> = s["path"].as_array().unwrap()[1..]
+        .iter()
+        .map(|c| {
+            (
+                (c[1].as_f64().unwrap() + 0.5) * 25.0,
+                (c[0].as_f64().unwrap() + 0.5) * 25.0,
+            )
+        })
+        .collect();
+    assert_eq!(waypoints, path);
+    let last = heard["maps"].as_array().unwrap().last().unwrap();
+    assert_eq!(
+        last["layers"],
+        serde_json::json!(["mean", "epistemic", "aleatoric", "observations"])
+    );
+    assert_eq!(last["len"]["mean"], 10_000);
+    for (layer, sum) in s["final_map_layer_sums"].as_object().unwrap() {
+        let theirs = last["sums"][layer].as_f64().unwrap();
+        assert!(
+            (theirs - sum.as_f64().unwrap()).abs() < 1e-6 * theirs.abs().max(1.0),
+            "{layer}: {theirs} vs {sum}"
+        );
+    }
+
+    // 2. Observations written by Cyclone reach our field_estimator, which maps them.
+    let nodes = tmp.path().join("nodes");
+    std::fs::create_dir_all(&nodes).unwrap();
+    let spawn = |node: &str| {
+        Command::new(bin_dir().join(node))
+            .env("ROS_DOMAIN_ID", (domain + 1).to_string())
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+            .args(["--params-file"])
+            .arg(out_dir.join(format!("params/{node}.yaml")))
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    let mut sim = spawn("sensor_sim");
+    let mut fe = spawn("field_estimator");
+    let echo = asv(domain + 1)
+        .args(["topic", "echo", "/asv/map_info", "--timeout-s", "60"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let published = Command::new(common::python())
+        .arg(&peer)
+        .args([
+            "publish",
+            "--namespace",
+            "/asv",
+            "--count",
+            "7",
+            "--seconds",
+            "30",
+        ])
+        .env("ROS_DOMAIN_ID", (domain + 1).to_string())
+        .output()
+        .unwrap();
+    ok(&published, "cyclone publisher");
+    let p: Value = serde_json::from_slice(&published.stdout).unwrap();
+    assert_eq!(p["matched"], true, "{p}");
+    std::thread::sleep(Duration::from_secs(2));
+    let _ = Command::new("kill")
+        .args(["-INT", &echo.id().to_string()])
+        .status();
+    let infos = wait_with_timeout(echo, Duration::from_secs(70), "asv topic echo");
+    let _ = sim.kill();
+    let _ = fe.kill();
+    let _ = (sim.wait(), fe.wait());
+    let counts: Vec<u64> = String::from_utf8_lossy(&infos.stdout)
+        .lines()
+        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+        .filter_map(|v| v["observation_count"].as_u64())
+        .collect();
+    assert_eq!(counts.last(), Some(&7), "map_info counts: {counts:?}");
+}
