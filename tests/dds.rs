@@ -406,3 +406,146 @@ fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
         .collect();
     assert_eq!(counts.last(), Some(&7), "map_info counts: {counts:?}");
 }
+
+/// Two network namespaces joined by a veth pair, both made (and removed) by the test, so nothing
+/// touches this computer's own interfaces: a vessel computer and a shore station.
+struct TwoHosts {
+    a: String,
+    b: String,
+}
+
+fn ip(args: &[&str]) {
+    let out = Command::new("ip").args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "ip {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+impl TwoHosts {
+    fn new(tag: &str) -> Self {
+        let id = std::process::id() % 100_000;
+        let hosts = TwoHosts {
+            a: format!("asv{tag}a{id}"),
+            b: format!("asv{tag}b{id}"),
+        };
+        let (va, vb) = (format!("v{tag}a{id}"), format!("v{tag}b{id}"));
+        ip(&["netns", "add", &hosts.a]);
+        ip(&["netns", "add", &hosts.b]);
+        ip(&["link", "add", &va, "type", "veth", "peer", "name", &vb]);
+        ip(&["link", "set", &va, "netns", &hosts.a]);
+        ip(&["link", "set", &vb, "netns", &hosts.b]);
+        for (ns, dev, addr) in [
+            (&hosts.a, &va, "10.231.7.1/24"),
+            (&hosts.b, &vb, "10.231.7.2/24"),
+        ] {
+            ip(&["-n", ns, "addr", "add", addr, "dev", dev]);
+            ip(&["-n", ns, "link", "set", dev, "up", "multicast", "on"]);
+            ip(&["-n", ns, "link", "set", "lo", "up"]);
+            ip(&["-n", ns, "route", "add", "224.0.0.0/4", "dev", dev]);
+        }
+        hosts
+    }
+
+    /// `program args` inside namespace `ns`, on domain 124 with discovery range SUBNET.
+    fn command(ns: &str, program: &Path) -> Command {
+        let mut c = Command::new("ip");
+        c.args(["netns", "exec", ns])
+            .arg(program)
+            .env("ROS_DOMAIN_ID", "124")
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
+            .env("RUST_LOG", "warn,rustdds=off,ros2_client=error");
+        c
+    }
+}
+
+impl Drop for TwoHosts {
+    fn drop(&mut self) {
+        // Deleting a namespace removes its end of the veth pair and with it the pair.
+        for ns in [&self.a, &self.b] {
+            let _ = Command::new("ip").args(["netns", "del", ns]).status();
+        }
+    }
+}
+
+#[test]
+fn the_planner_on_a_second_host_reaches_the_same_result() {
+    let tmp = tempfile::tempdir().unwrap();
+    let hosts = TwoHosts::new("p");
+    // The shore station's planner: the parameters `asv launch` would give it (first test
+    // scenario: planner seed 0).
+    let planner_params = tmp.path().join("planner.yaml");
+    std::fs::write(
+        &planner_params,
+        "planner:\n  ros__parameters:\n    algorithm: value_greedy\n    budget_cells: 40.0\n    seed: 0\n",
+    )
+    .unwrap();
+    let mut planner = TwoHosts::command(&hosts.b, &bin_dir().join("planner"))
+        .arg("--params-file")
+        .arg(&planner_params)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let out_dir = tmp.path().join("launch");
+    let child = TwoHosts::command(&hosts.a, Path::new(env!("CARGO_BIN_EXE_asv")))
+        .args([
+            "launch",
+            "--model",
+            "myopic",
+            "--planner",
+            "value_greedy",
+            "--budget",
+            "40",
+        ])
+        .args([
+            "--nodes",
+            "sensor_sim,waypoint_follower,field_estimator",
+            "--timeout-s",
+            "150",
+        ])
+        .arg("--bin-dir")
+        .arg(bin_dir())
+        .arg("--out")
+        .arg(&out_dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let out = wait_with_timeout(child, Duration::from_secs(180), "asv launch on host a");
+    let _ = planner.kill();
+    let planner_log = planner.wait_with_output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}\n{}\nplanner on host b:\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+        String::from_utf8_lossy(&planner_log.stderr)
+    );
+    let inproc = common::asv()
+        .args([
+            "mission",
+            "--model",
+            "myopic",
+            "--planner",
+            "value_greedy",
+            "--budget",
+            "40",
+            "--out",
+        ])
+        .arg(tmp.path().join("mission"))
+        .output()
+        .unwrap();
+    ok(&inproc, "asv mission");
+    let (l, m) = (summary(&out_dir), summary(&tmp.path().join("mission")));
+    assert_eq!(l["decisions"], m["decisions"]);
+    assert_eq!(l["observations"], m["observations"]);
+    for key in ["final_nrmse", "final_iou"] {
+        let (a, b) = (l[key].as_f64().unwrap(), m[key].as_f64().unwrap());
+        assert!(
+            (a - b).abs() <= 1e-9,
+            "{key}: two hosts {a} vs in process {b}"
+        );
+    }
+}

@@ -61,6 +61,15 @@ pub struct LaunchArgs {
     /// Where the node executables are (default: next to this `asv`).
     #[arg(long)]
     bin_dir: Option<PathBuf>,
+    /// The nodes to start here, comma-separated (default: all four). Leave one out to run it on
+    /// another computer of the network (with ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET and the
+    /// parameter file this command writes to DIR/params/).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "sensor_sim,waypoint_follower,field_estimator,planner"
+    )]
+    nodes: Vec<String>,
 }
 
 /// Every node's resolved parameters for one mission.
@@ -351,7 +360,16 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         Some(d) => d.clone(),
         None => own_dir()?,
     };
-    for node in NODES {
+    let nodes: Vec<&'static str> = args
+        .nodes
+        .iter()
+        .map(|n| {
+            NODES.iter().copied().find(|k| k == n).with_context(|| {
+                format!("unknown node `{n}` (expected some of {})", NODES.join(", "))
+            })
+        })
+        .collect::<Result<_>>()?;
+    for node in &nodes {
         node_binary(&bin_dir, node)?;
     }
     let runtime = tokio::runtime::Builder::new_multi_thread()
@@ -359,7 +377,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         .enable_all()
         .build()
         .context("cannot start the async runtime")?;
-    let summary = runtime.block_on(mission(&args, &set, &bin_dir, &params_dir))?;
+    let summary = runtime.block_on(mission(&args, &set, &bin_dir, &params_dir, &nodes))?;
     write_file(
         &args.out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
@@ -385,6 +403,7 @@ async fn mission(
     set: &NodeSet,
     bin_dir: &Path,
     params_dir: &Path,
+    nodes: &[&'static str],
 ) -> Result<serde_json::Value> {
     let ns = args.namespace.as_str();
     let context = cli_context()?;
@@ -409,7 +428,7 @@ async fn mission(
     tokio::spawn(spinner.spin());
 
     let started = Instant::now();
-    let mut procs = Processes::start(bin_dir, &NODES, params_dir, &args.out.join("logs"), ns)?;
+    let mut procs = Processes::start(bin_dir, nodes, params_dir, &args.out.join("logs"), ns)?;
     let bar = ProgressBar::new(1000).with_style(
         ProgressStyle::with_template(
             "launch [{bar:40}] {percent}% of the budget {msg} [{elapsed_precise}]",

@@ -1,4 +1,5 @@
-//! The `sensor_sim` executable loads, validates and dumps its parameter file.
+//! The `sensor_sim` executable loads, validates and dumps its parameter file, and names a bad
+//! environment before it joins DDS.
 #![allow(clippy::unwrap_used)]
 
 use std::path::Path;
@@ -28,6 +29,8 @@ fn prints_the_resolved_parameters_of_the_shipped_file() {
         "{dumped}"
     );
     assert!(dumped.contains("diffusivity_m2_per_s: 7.5"), "{dumped}");
+    let shipped: sensor_sim::SensorSimParams = asv_runtime::params::load_file(&file).unwrap();
+    assert_eq!(shipped, sensor_sim::SensorSimParams::default());
 }
 
 #[test]
@@ -48,9 +51,17 @@ fn a_bad_file_or_argument_fails_with_a_reason() {
     );
     let out = node().arg("--frobnicate").output().unwrap();
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--frobnicate"));
-    // Valid parameters but no DDS yet: it says so instead of pretending to run.
-    let out = node().output().unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("not wired to DDS"));
+    // A bad environment is named before any network is touched.
+    let out = node()
+        .env("ROS_DOMAIN_ID", "seven")
+        .arg("--params-file")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../params/scenario.yaml"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("ROS_DOMAIN_ID `seven`"),
+        "{err}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

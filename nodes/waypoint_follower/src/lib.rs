@@ -90,6 +90,24 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_shipped_parameter_file_gives_the_defaults() {
+        let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../params/waypoint_follower.yaml");
+        let p: WaypointFollowerParams = asv_runtime::params::load_file(&file).unwrap();
+        assert_eq!(p, WaypointFollowerParams::default());
+        let bad = WaypointFollowerParams {
+            start_x_m: f64::NAN,
+            ..p
+        };
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("start_x_m")
+        );
+    }
+
+    #[test]
     fn reaches_the_waypoint_in_distance_over_speed() {
         let mut v = Vessel {
             x_m: 0.0,
