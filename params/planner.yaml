@@ -7,6 +7,7 @@ planner:
     budget_cells: 300.0          # Euclidean path length of a mission [cells]
     uncertainty_source: epistemic  # epistemic variance (paper) | total_std: sqrt(epi + ale) (code)
     seed: 0                      # seed of the planners' random choices
+    state_file: ""               # node: mission checkpoint, resumed after a restart ("": none)
     greedy:
       radius_cells: 30.0         # candidates within this distance (eps/value/uncertainty greedy)
     eps_greedy:

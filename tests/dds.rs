@@ -549,3 +549,77 @@ fn the_planner_on_a_second_host_reaches_the_same_result() {
         );
     }
 }
+
+#[test]
+fn a_killed_planner_is_respawned_and_the_mission_completes_unchanged() {
+    let domain = 126;
+    let tmp = tempfile::tempdir().unwrap();
+    let out_dir = tmp.path().join("launch");
+    let args = ["--planner", "uncertainty_greedy", "--budget", "120"];
+    let mut extra = args.to_vec();
+    extra.push("--respawn");
+    let child = launch(domain, &out_dir, &extra);
+    // Mid-mission (a decision or two taken), SIGKILL the planner: no chance to clean up.
+    wait_for_step(domain, 2);
+    let planner_file = out_dir.join("params/planner.yaml");
+    let killed = Command::new("pkill")
+        .args(["-KILL", "-f"])
+        .arg(planner_file.to_str().unwrap())
+        .status()
+        .unwrap();
+    assert!(killed.success(), "no planner process to kill");
+    let out = wait_with_timeout(child, Duration::from_secs(180), "asv launch");
+    ok(&out, "asv launch");
+    let s = summary(&out_dir);
+    assert_eq!(
+        s["respawned"].as_array().unwrap().len(),
+        1,
+        "{}",
+        s["respawned"]
+    );
+    assert_eq!(s["respawned"][0]["node"], "planner");
+    // The resumed planner (same map from the estimator's latched topic, the same mission from its
+    // checkpoint) makes the mission of an uninterrupted run: uncertainty greedy is deterministic.
+    let inproc = common::asv()
+        .args(["mission", "--model", "myopic"])
+        .args(args)
+        .arg("--out")
+        .arg(tmp.path().join("mission"))
+        .output()
+        .unwrap();
+    ok(&inproc, "asv mission");
+    let m = summary(&tmp.path().join("mission"));
+    assert_eq!(s["decisions"], m["decisions"]);
+    assert_eq!(s["observations"], m["observations"]);
+    let (a, b) = (
+        s["final_nrmse"].as_f64().unwrap(),
+        m["final_nrmse"].as_f64().unwrap(),
+    );
+    assert!(
+        (a - b).abs() <= 1e-9,
+        "final nRMSE: respawned {a} vs in process {b}"
+    );
+}
+
+/// Reads /asv/status until a decision with step >= `step` shows up (60 s at most).
+fn wait_for_step(domain: u16, step: u64) {
+    use std::io::BufRead;
+    let mut echo = asv(domain)
+        .args(["topic", "echo", "/asv/status", "--timeout-s", "60"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let lines = std::io::BufReader::new(echo.stdout.take().unwrap()).lines();
+    let mut last = None;
+    for line in lines.map_while(Result::ok) {
+        let v: Value = serde_json::from_str(&line).unwrap();
+        last = v["step"].as_u64();
+        if last.is_some_and(|s| s >= step) {
+            break;
+        }
+    }
+    let _ = echo.kill();
+    let _ = echo.wait();
+    assert!(last.is_some_and(|s| s >= step), "last step seen: {last:?}");
+}

@@ -70,6 +70,10 @@ pub struct LaunchArgs {
         default_value = "sensor_sim,waypoint_follower,field_estimator,planner"
     )]
     nodes: Vec<String>,
+    /// Start a node again when it exits before the mission ends (as ros2 launch's respawn): the
+    /// planner resumes its mission from its checkpoint, the others rejoin through DDS.
+    #[arg(long)]
+    respawn: bool,
 }
 
 /// Every node's resolved parameters for one mission.
@@ -164,7 +168,12 @@ impl NodeSet {
 /// The node processes; dropping it stops them (SIGINT, then SIGKILL after 3 s).
 pub struct Processes {
     children: Vec<(&'static str, Child)>,
+    bin_dir: PathBuf,
+    params: PathBuf,
     logs: PathBuf,
+    namespace: String,
+    /// Nodes started again after they exited, with the exit status.
+    pub respawned: Vec<(&'static str, String)>,
 }
 
 /// `dir/name`, or a clear error saying how to build it.
@@ -202,7 +211,11 @@ impl Processes {
             .with_context(|| format!("cannot create {}", logs.display()))?;
         let mut set = Processes {
             children: Vec::new(),
+            bin_dir: bin_dir.to_path_buf(),
+            params: params.to_path_buf(),
             logs: logs.to_path_buf(),
+            namespace: namespace.to_owned(),
+            respawned: Vec::new(),
         };
         for &node in nodes {
             let child = spawn_node(bin_dir, node, params, logs, namespace)?;
@@ -211,10 +224,23 @@ impl Processes {
         Ok(set)
     }
 
-    /// An error naming a node that has exited, with the end of its log.
-    pub fn check(&mut self) -> Result<()> {
+    /// An error naming a node that has exited, with the end of its log; with `respawn`, the node
+    /// is started again instead.
+    pub fn check(&mut self, respawn: bool) -> Result<()> {
         for (node, child) in &mut self.children {
             if let Some(status) = child.try_wait().context("cannot poll a node process")? {
+                if respawn {
+                    tracing::warn!("node {node} exited ({status}): starting it again");
+                    *child = spawn_node(
+                        &self.bin_dir,
+                        node,
+                        &self.params,
+                        &self.logs,
+                        &self.namespace,
+                    )?;
+                    self.respawned.push((node, status.to_string()));
+                    continue;
+                }
                 let log = std::fs::read_to_string(self.logs.join(format!("{node}.log")))
                     .unwrap_or_default();
                 let tail: Vec<&str> = log.lines().rev().take(8).collect();
@@ -353,7 +379,14 @@ struct Watch {
 }
 
 pub fn run(args: LaunchArgs) -> Result<()> {
-    let set = NodeSet::resolve(&args)?;
+    let mut set = NodeSet::resolve(&args)?;
+    // The planner's mission checkpoint, new for every run.
+    let state = args.out.join("planner_state.json");
+    if state.exists() {
+        std::fs::remove_file(&state)
+            .with_context(|| format!("cannot remove {}", state.display()))?;
+    }
+    set.planner.state_file = state.display().to_string();
     let params_dir = args.out.join("params");
     set.write(&params_dir)?;
     let bin_dir = match &args.bin_dir {
@@ -442,7 +475,7 @@ async fn mission(
         tokio::select! {
             m = truth_sub.next() => break m,
             () = tokio::time::sleep(Duration::from_millis(200)) => {
-                procs.check()?;
+                procs.check(args.respawn)?;
                 if started.elapsed() > Duration::from_secs(60) {
                     bail!("no ground truth from sensor_sim within 60 s (logs in {})", args.out.join("logs").display());
                 }
@@ -547,7 +580,7 @@ async fn mission(
                 }
             }
             _ = poll.tick() => {
-                procs.check()?;
+                procs.check(args.respawn)?;
                 if Instant::now() > deadline {
                     bail!("the mission did not finish within {} s (logs in {})", args.timeout_s, args.out.join("logs").display());
                 }
@@ -605,6 +638,7 @@ async fn mission(
         "wall_s": wall_s,
         "final_map_layer_sums": w.map_sums,
         "planner_history": w.history,
+        "respawned": procs.respawned.iter().map(|(n, s)| serde_json::json!({"node": n, "exit": s})).collect::<Vec<_>>(),
         "statuses": w.decisions,
         "path": w.path,
         "latency_ms": {

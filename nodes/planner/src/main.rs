@@ -14,6 +14,7 @@ use asv_msgs::std_msgs::Header;
 use asv_msgs::topics;
 use asv_runtime::grid::{FRAME, GridFrame};
 use asv_runtime::{ChangeGuard, NodeContext};
+use planner::mission::MissionLog;
 use planner::{Cell, Maps, Mission, PlanRequest, Planner, PlannerParams};
 use std::sync::Arc;
 use std::time::Duration;
@@ -53,6 +54,45 @@ fn decode(map: &GridMap) -> Result<Estimate, String> {
         aleatoric: frame.layer(map, "aleatoric").map_err(|e| e.to_string())?,
         observations: counts.iter().map(|c| f64::from(*c)).sum::<f64>().round() as u64,
     })
+}
+
+/// Within 1 cm of the centre of `cell`.
+fn at(frame: &GridFrame, cell: Cell, xy: (f64, f64)) -> bool {
+    let (x, y) = frame.centre(cell);
+    (x - xy.0).hypot(y - xy.1) < 0.01
+}
+
+/// The mission of a checkpoint, if there is one.
+fn resume(path: &std::path::Path) -> Result<Option<(Mission, MissionLog, usize)>, String> {
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => {
+            return Err(format!(
+                "cannot read the checkpoint {}: {e}",
+                path.display()
+            ));
+        }
+    };
+    let log: MissionLog = serde_json::from_str(&text).map_err(|e| {
+        format!(
+            "the checkpoint {} is not a mission log: {e}",
+            path.display()
+        )
+    })?;
+    let (m, readings) = log
+        .replay()
+        .map_err(|e| format!("the checkpoint {} does not replay: {e}", path.display()))?;
+    Ok(Some((m, log, readings)))
+}
+
+/// Writes the checkpoint through a temporary file and a rename (never half a file).
+fn save(path: &std::path::Path, log: &MissionLog) -> Result<(), String> {
+    let tmp = path.with_extension("partial");
+    let text = serde_json::to_vec(log).map_err(|e| e.to_string())?;
+    std::fs::write(&tmp, text)
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .map_err(|e| format!("cannot write the checkpoint {}: {e}", path.display()))
 }
 
 fn pose(frame: &GridFrame, cell: Cell, stamp: Time) -> PoseStamped {
@@ -101,18 +141,59 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
         .cell(start_xy.0, start_xy.1)
         .ok_or_else(|| format!("the vessel starts off the map at {start_xy:?}"))?;
     let mut params = ctx.params.get();
-    let mut mission =
-        Mission::new(frame.size, start, params.budget_cells).map_err(|e| e.to_string())?;
     let mut planner: Box<dyn Planner> = planner::build(&params).map_err(|e| e.to_string())?;
+    let checkpoint =
+        (!params.state_file.is_empty()).then(|| std::path::PathBuf::from(&params.state_file));
+    // A restarted planner resumes the mission of its checkpoint; otherwise a new one starts here.
+    let (mut mission, mut log, mut expected) = match checkpoint.as_deref().map(resume) {
+        Some(Ok(Some((m, log, readings)))) => {
+            tracing::info!(
+                "resumed the mission of {} at decision {} ({:.1} cells travelled)",
+                params.state_file,
+                log.moves.len(),
+                m.travelled()
+            );
+            (m, log, readings as u64)
+        }
+        Some(Err(e)) => return Err(e),
+        Some(Ok(None)) | None => {
+            let m =
+                Mission::new(frame.size, start, params.budget_cells).map_err(|e| e.to_string())?;
+            let log = MissionLog::new(&m, params.budget_cells);
+            (m, log, 0)
+        }
+    };
+    if log.size != frame.size {
+        return Err(format!(
+            "the checkpoint is for a {}-cell grid, the map has {}",
+            log.size, frame.size
+        ));
+    }
+    let mut target: Option<Cell> = log.moves.last().copied();
+    let mut step = log.moves.len() as u32;
+    if let Some(t) = target {
+        // The waypoint may not have gone out before the old process died: send it (again), once
+        // the follower has matched this new publisher.
+        for _ in 0..50 {
+            if waypoint_pub.subscription_count(&ctx.node) > 0 {
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+        waypoint_pub
+            .publish(pose(&frame, t, clock.now()))
+            .map_err(|e| e.to_string())?;
+        if at(&frame, t, start_xy) {
+            target = None;
+        }
+    }
     tracing::info!(
-        "mission from cell {start:?}, budget {} cells, planner {}",
+        "mission from cell {:?}, budget {} cells, planner {}",
+        log.start,
         params.budget_cells,
         planner.name()
     );
     let mut model = String::new();
-    let mut expected = 0u64;
-    let mut target: Option<Cell> = None;
-    let mut step = 0u32;
     let mut rebuild = false;
     loop {
         // Wait until the vessel is at its waypoint and the map holds the segment's observations.
@@ -127,6 +208,13 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
                 a = arrivals.next() => {
                     let p = a.pose.position;
                     if target.is_some() && frame.cell(p.x, p.y) == target {
+                        target = None;
+                    }
+                }
+                o = odom.next() => {
+                    // An arrival missed (a restart) shows in the odometry.
+                    let p = o.pose.pose.position;
+                    if target.is_some_and(|t| at(&frame, t, (p.x, p.y))) {
                         target = None;
                     }
                 }
@@ -233,6 +321,10 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
         let crossed = mission.move_to(waypoint).map_err(|e| e.to_string())?;
         expected += crossed.len() as u64;
         target = Some(waypoint);
+        log.moves.push(waypoint);
+        if let Some(path) = &checkpoint {
+            save(path, &log)?;
+        }
         waypoint_pub
             .publish(pose(&frame, waypoint, stamp))
             .map_err(|e| e.to_string())?;

@@ -102,9 +102,57 @@ impl Mission {
     }
 }
 
+/// What a mission did, enough to rebuild its state: where it started and every move decided so
+/// far, in order (the last one may still be under way). The planner node checkpoints it, so that
+/// a restarted planner resumes the mission instead of starting a new one.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct MissionLog {
+    pub size: usize,
+    pub budget_cells: f64,
+    pub start: Cell,
+    pub moves: Vec<Cell>,
+}
+
+impl MissionLog {
+    pub fn new(mission: &Mission, budget_cells: f64) -> Self {
+        MissionLog {
+            size: mission.size(),
+            budget_cells,
+            start: mission.position(),
+            moves: Vec::new(),
+        }
+    }
+
+    /// The mission after every logged move, and the readings those moves produce.
+    pub fn replay(&self) -> Result<(Mission, usize), PlanError> {
+        let mut m = Mission::new(self.size, self.start, self.budget_cells)?;
+        let mut readings = 0;
+        for &c in &self.moves {
+            readings += m.move_to(c)?.len();
+        }
+        Ok((m, readings))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_replayed_log_is_the_mission() {
+        let mut m = Mission::new(100, (50, 50), 30.0).unwrap();
+        let mut log = MissionLog::new(&m, 30.0);
+        let mut readings = 0;
+        for t in [(50, 57), (44, 60), (44, 61)] {
+            readings += m.move_to(t).unwrap().len();
+            log.moves.push(t);
+        }
+        let text = serde_json::to_string(&log).unwrap();
+        let back: MissionLog = serde_json::from_str(&text).unwrap();
+        assert_eq!(back.replay().unwrap(), (m, readings));
+        log.moves.push((0, 0));
+        assert!(matches!(log.replay(), Err(PlanError::OverBudget { .. })));
+    }
 
     #[test]
     fn moves_measure_crossed_cells_and_spend_the_budget() {

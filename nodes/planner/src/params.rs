@@ -166,6 +166,9 @@ pub struct PlannerParams {
     pub uncertainty_source: UncertaintySource,
     /// Seed of the planners' random choices.
     pub seed: u64,
+    /// The planner node checkpoints its mission here after every decision and resumes from it
+    /// when restarted (empty: no checkpoint). `asv launch` sets it in the run's directory.
+    pub state_file: String,
     pub greedy: GreedyParams,
     pub eps_greedy: EpsGreedyParams,
     pub value_greedy: ValueGreedyParams,
@@ -180,6 +183,7 @@ impl Default for PlannerParams {
             budget_cells: 300.0,
             uncertainty_source: UncertaintySource::Epistemic,
             seed: 0,
+            state_file: String::new(),
             greedy: GreedyParams::default(),
             eps_greedy: EpsGreedyParams::default(),
             value_greedy: ValueGreedyParams::default(),

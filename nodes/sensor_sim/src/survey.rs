@@ -45,6 +45,10 @@ impl Survey {
             self.waiting.push_back(target);
             return Vec::new();
         }
+        // The waypoint being driven to, sent again (a restarted planner does): nothing changes.
+        if self.anchor == Some(target) {
+            return Vec::new();
+        }
         let mut read: Vec<Cell> = self.pending.drain(..).map(|(c, _)| c).collect();
         self.begin(target);
         read.extend(self.take_passed(None));
@@ -167,5 +171,17 @@ mod tests {
         want.extend(cells_crossed((50, 53), (53, 53)));
         assert_eq!(read, want);
         assert!(s.on_position(f64::NAN, 0.0).is_empty());
+    }
+
+    #[test]
+    fn a_repeated_waypoint_changes_nothing() {
+        let mut s = Survey::new(F);
+        let a = F.centre((50, 50));
+        s.on_position(a.0, a.1);
+        s.on_waypoint((50, 56));
+        let mut read = s.on_position(a.0 + 60.0, a.1);
+        assert!(s.on_waypoint((50, 56)).is_empty());
+        read.extend(s.on_position(F.centre((50, 56)).0, a.1));
+        assert_eq!(read, cells_crossed((50, 50), (50, 56)));
     }
 }
