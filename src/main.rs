@@ -35,6 +35,10 @@ enum Command {
     Param(cli::param::ParamArgs),
     /// List, echo or time the topics of a running node set (like `ros2 topic`).
     Topic(cli::topic::TopicArgs),
+    /// What a recorded bag holds, or rebuild one whose writer died (like `ros2 bag info`).
+    Bag(cli::bag::BagArgs),
+    /// Record every topic of a running node set into a bag until SIGINT (like `ros2 bag record`).
+    Record(cli::bag::RecordArgs),
     /// Train the Deep Ensemble's members on a dataset (resumable; members can run in parallel).
     Train(cli::train::TrainArgs),
 }
@@ -51,6 +55,8 @@ fn main() -> ExitCode {
         Command::Launch(a) => cli::launch::run(a),
         Command::Param(a) => cli::param::run(a),
         Command::Topic(a) => cli::topic::run(a),
+        Command::Bag(a) => cli::bag::run(a),
+        Command::Record(a) => cli::bag::record(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -149,6 +149,122 @@ fn a_mission_through_the_nodes_is_the_in_process_mission() {
     );
     assert!(tmp.path().join("launch/mission.png").is_file());
     assert!(tmp.path().join("launch/params/planner.yaml").is_file());
+    check_bag(&tmp.path().join("launch"), &l);
+}
+
+/// The bag of a launch, read by the independent readers: every message decodes, the three
+/// readers agree, and nothing the mission published is missing (observation sequence numbers
+/// without gaps, every decision's status and waypoint, a map_info per map).
+fn check_bag(dir: &Path, summary: &Value) {
+    let out = common::run_peer("check_bag.py", &[dir.as_os_str()]);
+    let peers: Value = serde_json::from_str(&out).unwrap();
+    let m = &peers["mcap_ros2"];
+    let n = summary["observations"].as_u64().unwrap();
+    let seqs: Vec<u64> = m["observations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| o[0].as_u64().unwrap())
+        .collect();
+    assert_eq!(
+        seqs,
+        (0..n).collect::<Vec<_>>(),
+        "observation sequence numbers in the bag"
+    );
+    let steps: Vec<u64> = m["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s.as_u64().unwrap())
+        .collect();
+    assert_eq!(
+        steps,
+        (0..=summary["decisions"].as_u64().unwrap()).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        m["waypoints"].as_array().unwrap().len() as u64,
+        summary["decisions"].as_u64().unwrap()
+    );
+    let counts = &m["counts"];
+    assert_eq!(counts["/asv/map"], counts["/asv/map_info"]);
+    assert_eq!(counts["/asv/ground_truth"], 1);
+    assert!(counts["/clock"].as_u64().unwrap() > 0 && counts["/asv/odom"].as_u64().unwrap() > 0);
+    assert_eq!(counts, &peers["rosbags_dir_counts"]);
+    assert_eq!(
+        counts, &summary["bag"]["messages"],
+        "the readers' counts against the recorder's"
+    );
+    let run = &peers["metadata"]["asv_run"];
+    assert_eq!(run["seed"], summary["seed"].to_string());
+    assert!(
+        peers["metadata"]["asv_params"]["planner"]
+            .as_str()
+            .unwrap()
+            .contains("algorithm")
+    );
+    assert!(
+        peers["metadata"]["rosbag2"]["serialized_metadata"]
+            .as_str()
+            .unwrap()
+            .contains("storage_identifier: mcap")
+    );
+}
+
+#[test]
+fn a_recorder_killed_with_sigkill_loses_at_most_a_second() {
+    let domain = 127;
+    let tmp = tempfile::tempdir().unwrap();
+    let out_dir = tmp.path().join("run");
+    let mut child = launch(
+        domain,
+        &out_dir,
+        &["--planner", "value_greedy", "--budget", "200"],
+    );
+    wait_for_step(domain, 3);
+    std::thread::sleep(Duration::from_millis(1700));
+    let killed_at = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    child.kill().unwrap(); // SIGKILL: no footer, no metadata.yaml
+    child.wait().unwrap();
+    let info = common::asv()
+        .args(["bag", "info", "--json"])
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    ok(&info, "asv bag info");
+    let info: Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(info["complete"], false);
+    let lost_s = (killed_at as f64 - info["end_ns"].as_f64().unwrap()) * 1e-9;
+    assert!(
+        lost_s <= 1.25,
+        "the last {lost_s:.2} s before the kill are lost"
+    );
+    let fixed = tmp.path().join("fixed");
+    let rec = common::asv()
+        .args(["bag", "recover"])
+        .arg(&out_dir)
+        .arg("--out")
+        .arg(&fixed)
+        .output()
+        .unwrap();
+    ok(&rec, "asv bag recover");
+    // The recovered bag opens in rosbags and the mcap readers; every message decodes.
+    let out = common::run_peer("check_bag.py", &[fixed.as_os_str()]);
+    let peers: Value = serde_json::from_str(&out).unwrap();
+    let seqs: Vec<u64> = peers["mcap_ros2"]["observations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| o[0].as_u64().unwrap())
+        .collect();
+    assert!(!seqs.is_empty());
+    assert_eq!(
+        seqs,
+        (0..seqs.len() as u64).collect::<Vec<_>>(),
+        "a gap in the recovered observations"
+    );
 }
 
 /// `asv param` with a deadline; returns (success, stdout, stderr).

@@ -136,6 +136,26 @@ pub fn all() -> [TopicInfo; 10] {
     ]
 }
 
+/// Something done with each topic of the table at its message type (subscribe it, record it,
+/// echo it): the typed way to walk [`all`].
+pub trait TopicVisitor {
+    fn visit<M: RosMessage>(&mut self, topic: Topic<M>);
+}
+
+/// Calls `v` on every topic of the table, in the order of [`all`].
+pub fn visit_all(v: &mut impl TopicVisitor) {
+    v.visit(CLOCK);
+    v.visit(OBSERVATIONS);
+    v.visit(GROUND_TRUTH);
+    v.visit(MAP);
+    v.visit(MAP_INFO);
+    v.visit(ODOMETRY);
+    v.visit(WAYPOINT);
+    v.visit(PLAN);
+    v.visit(STATUS);
+    v.visit(ARRIVAL);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -158,6 +178,19 @@ mod tests {
                 t.name
             );
         }
+    }
+
+    #[test]
+    fn the_visitor_walks_the_whole_table() {
+        struct Names(Vec<&'static str>);
+        impl TopicVisitor for Names {
+            fn visit<M: RosMessage>(&mut self, topic: Topic<M>) {
+                self.0.push(topic.name);
+            }
+        }
+        let mut n = Names(Vec::new());
+        visit_all(&mut n);
+        assert_eq!(n.0, all().map(|t| t.name).to_vec());
     }
 
     #[test]

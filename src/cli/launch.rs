@@ -34,9 +34,10 @@ pub struct LaunchArgs {
     /// parameter file with a section per node.
     #[arg(default_value = "params")]
     params: PathBuf,
-    /// Output directory: summary.json, mission.png, the resolved params/ and each node's log.
-    #[arg(long, default_value = "out/launch")]
-    out: PathBuf,
+    /// Run directory, which is also the rosbag2 bag directory (default `bags/<run-id>`): the
+    /// MCAP recording and metadata.yaml, summary.json, mission.png, params/ and logs/.
+    #[arg(long)]
+    out: Option<PathBuf>,
     /// Scenario seed (default: the first scenario of the held-out test partition).
     #[arg(long)]
     seed: Option<u64>,
@@ -378,16 +379,89 @@ struct Watch {
     finished: Option<asv_msgs::msg::MissionStatus>,
 }
 
+/// `bags/<UTC date>_<time>_<seed>`: where a run goes by default.
+fn default_run_dir(seed: u64) -> PathBuf {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    let (days, rest) = (secs / 86_400, secs % 86_400);
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    PathBuf::from("bags").join(format!(
+        "{year:04}{month:02}{day:02}_{:02}{:02}{:02}_{seed}",
+        rest / 3600,
+        rest / 60 % 60,
+        rest % 60
+    ))
+}
+
+/// The git revision of the working tree, if it is a git checkout.
+fn git_revision() -> String {
+    std::process::Command::new("git")
+        .args(["rev-parse", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map_or_else(
+            || "unknown".into(),
+            |o| String::from_utf8_lossy(&o.stdout).trim().to_owned(),
+        )
+}
+
+/// FNV-1a (64 bit) over the files of `dir` in name order: which weights a run used.
+fn weights_hash(dir: &Path) -> String {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return "none".into();
+    };
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_file())
+        .collect();
+    files.sort();
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for f in files {
+        for b in f
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default()
+            .bytes()
+            .chain(std::fs::read(&f).unwrap_or_default())
+        {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0100_0000_01b3);
+        }
+    }
+    format!("fnv1a64:{h:016x}")
+}
+
 pub fn run(args: LaunchArgs) -> Result<()> {
     let mut set = NodeSet::resolve(&args)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| default_run_dir(set.sim.seed));
+    if out.join("metadata.yaml").exists() {
+        bail!(
+            "{} already holds a recorded run; choose another --out",
+            out.display()
+        );
+    }
     // The planner's mission checkpoint, new for every run.
-    let state = args.out.join("planner_state.json");
+    let state = out.join("planner_state.json");
     if state.exists() {
         std::fs::remove_file(&state)
             .with_context(|| format!("cannot remove {}", state.display()))?;
     }
     set.planner.state_file = state.display().to_string();
-    let params_dir = args.out.join("params");
+    let params_dir = out.join("params");
     set.write(&params_dir)?;
     let bin_dir = match &args.bin_dir {
         Some(d) => d.clone(),
@@ -410,9 +484,9 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         .enable_all()
         .build()
         .context("cannot start the async runtime")?;
-    let summary = runtime.block_on(mission(&args, &set, &bin_dir, &params_dir, &nodes))?;
+    let summary = runtime.block_on(mission(&args, &out, &set, &bin_dir, &params_dir, &nodes))?;
     write_file(
-        &args.out.join("summary.json"),
+        &out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
     println!(
@@ -426,13 +500,14 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         summary["final_nrmse"].as_f64().unwrap_or(f64::NAN),
         summary["final_iou"].as_f64().unwrap_or(f64::NAN),
         summary["latency_ms"]["observation_to_waypoint"]["p50"],
-        args.out.display()
+        out.display()
     );
     Ok(())
 }
 
 async fn mission(
     args: &LaunchArgs,
+    out: &Path,
     set: &NodeSet,
     bin_dir: &Path,
     params_dir: &Path,
@@ -455,13 +530,95 @@ async fn mission(
     let info_sub = Sub::keeping(&mut node, ns, topics::MAP_INFO, Some(1000))?;
     let wp_sub = Sub::keeping(&mut node, ns, topics::WAYPOINT, Some(10_000))?;
     let status_sub = Sub::keeping(&mut node, ns, topics::STATUS, Some(10_000))?;
+    // The recording: every topic, from before the first node starts.
+    let mut run_meta = std::collections::BTreeMap::new();
+    run_meta.insert("git_revision".to_owned(), git_revision());
+    run_meta.insert("seed".to_owned(), set.sim.seed.to_string());
+    run_meta.insert("namespace".to_owned(), ns.to_owned());
+    run_meta.insert(
+        "command".to_owned(),
+        std::env::args().collect::<Vec<_>>().join(" "),
+    );
+    run_meta.insert(
+        "weights_hash".to_owned(),
+        weights_hash(Path::new(&set.field_estimator.weights_dir)),
+    );
+    let mut node_params = std::collections::BTreeMap::new();
+    for node_name in NODES {
+        let file = params_dir.join(format!("{node_name}.yaml"));
+        let text = std::fs::read_to_string(&file)
+            .with_context(|| format!("cannot read {}", file.display()))?;
+        node_params.insert(node_name.to_owned(), text);
+    }
+    let metadata = std::collections::BTreeMap::from([
+        ("asv_run".to_owned(), run_meta),
+        ("asv_params".to_owned(), node_params),
+    ]);
+    let recorder = asv_runtime::record::Recorder::start(&mut node, ns, out, metadata)?;
     let spinner = node
         .spinner()
         .map_err(|e| anyhow::anyhow!("cannot start the spinner: {e:?}"))?;
     tokio::spawn(spinner.spin());
+    // Whatever happens to the mission, the bag is completed.
+    let result = watch(
+        args,
+        out,
+        set,
+        bin_dir,
+        params_dir,
+        nodes,
+        &context,
+        Subs {
+            truth_sub,
+            obs_sub,
+            map_sub,
+            info_sub,
+            wp_sub,
+            status_sub,
+        },
+    )
+    .await;
+    let topics = recorder.finish(Duration::from_millis(500)).await?;
+    let mut summary = result?;
+    summary["bag"] = serde_json::json!({
+        "dir": out.display().to_string(),
+        "messages": topics.iter().map(|t| (t.name.clone(), serde_json::json!(t.count))).collect::<serde_json::Map<_, _>>(),
+    });
+    Ok(summary)
+}
 
+/// The monitor's subscriptions.
+struct Subs {
+    truth_sub: Sub<asv_msgs::grid_map_msgs::GridMap>,
+    obs_sub: Sub<asv_msgs::msg::Observation>,
+    map_sub: Sub<asv_msgs::grid_map_msgs::GridMap>,
+    info_sub: Sub<asv_msgs::msg::MapInfo>,
+    wp_sub: Sub<asv_msgs::geometry_msgs::PoseStamped>,
+    status_sub: Sub<asv_msgs::msg::MissionStatus>,
+}
+
+#[allow(clippy::too_many_arguments)]
+async fn watch(
+    args: &LaunchArgs,
+    out: &Path,
+    set: &NodeSet,
+    bin_dir: &Path,
+    params_dir: &Path,
+    nodes: &[&'static str],
+    context: &asv_runtime::ros2_client::Context,
+    subs: Subs,
+) -> Result<serde_json::Value> {
+    let Subs {
+        truth_sub,
+        obs_sub,
+        map_sub,
+        info_sub,
+        wp_sub,
+        status_sub,
+    } = subs;
+    let ns = args.namespace.as_str();
     let started = Instant::now();
-    let mut procs = Processes::start(bin_dir, nodes, params_dir, &args.out.join("logs"), ns)?;
+    let mut procs = Processes::start(bin_dir, nodes, params_dir, &out.join("logs"), ns)?;
     let bar = ProgressBar::new(1000).with_style(
         ProgressStyle::with_template(
             "launch [{bar:40}] {percent}% of the budget {msg} [{elapsed_precise}]",
@@ -477,7 +634,7 @@ async fn mission(
             () = tokio::time::sleep(Duration::from_millis(200)) => {
                 procs.check(args.respawn)?;
                 if started.elapsed() > Duration::from_secs(60) {
-                    bail!("no ground truth from sensor_sim within 60 s (logs in {})", args.out.join("logs").display());
+                    bail!("no ground truth from sensor_sim within 60 s (logs in {})", out.join("logs").display());
                 }
             }
         }
@@ -507,6 +664,7 @@ async fn mission(
     let mut segment_done: Option<Instant> = None;
     let deadline = started + Duration::from_secs_f64(args.timeout_s);
     let mut poll = tokio::time::interval(Duration::from_millis(200));
+    let mut interrupted = std::pin::pin!(asv_runtime::shutdown_signal());
     loop {
         if w.finished
             .as_ref()
@@ -579,10 +737,11 @@ async fn mission(
                     w.finished = Some(s);
                 }
             }
+            s = &mut interrupted => bail!("{s}: the mission was interrupted (the bag keeps what was recorded)"),
             _ = poll.tick() => {
                 procs.check(args.respawn)?;
                 if Instant::now() > deadline {
-                    bail!("the mission did not finish within {} s (logs in {})", args.timeout_s, args.out.join("logs").display());
+                    bail!("the mission did not finish within {} s (logs in {})", args.timeout_s, out.join("logs").display());
                 }
             }
         }
@@ -619,7 +778,7 @@ async fn mission(
             path: &w.path,
             colour_bar_label: "normalised oil concentration".into(),
         },
-        &args.out.join("mission.png"),
+        &out.join("mission.png"),
     )?;
     Ok(serde_json::json!({
         "seed": set.sim.seed,

@@ -1,5 +1,6 @@
 //! One module per `asv` subcommand.
 
+pub mod bag;
 pub mod dataset;
 pub mod eval;
 pub mod launch;

@@ -264,6 +264,24 @@ impl<M: RosMessage> Sub<M> {
         }
     }
 
+    /// The next sample with its publisher's source timestamp [ns since the epoch] (0 if the
+    /// publisher sent none), for recorders.
+    pub async fn next_stamped(&self) -> (M, u64) {
+        loop {
+            match self.inner.async_take().await {
+                Ok((message, info)) => {
+                    let sent = info
+                        .source_timestamp()
+                        .map_or(0, |t| u64::try_from(t.to_nanos()).unwrap_or(0));
+                    return (message, sent);
+                }
+                Err(e) => {
+                    tracing::warn!(topic = %self.name, "dropped an undecodable sample: {e:?}")
+                }
+            }
+        }
+    }
+
     /// A sample if one is waiting.
     pub fn try_next(&self) -> Option<M> {
         loop {

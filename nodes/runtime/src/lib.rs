@@ -4,10 +4,12 @@
 //! grid_map encoding ([`grid`]), and [`node_main`], the one entry point of every node process
 //! (arguments, logging, the spinner, sim time, SIGINT/SIGTERM).
 
+pub mod bag;
 pub mod dds;
 pub mod grid;
 pub mod live;
 pub mod params;
+pub mod record;
 
 pub use ros2_client;
 

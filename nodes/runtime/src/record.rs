@@ -1,0 +1,178 @@
+//! The recorder: subscribes every topic of the table under a namespace, like `ros2 bag record`,
+//! and writes what arrives to a bag. A chunk is closed every second, so a recorder killed without
+//! warning loses at most the last second; [`Recorder::finish`] completes the file.
+
+use crate::bag::{BagError, BagWriter, TopicCount};
+use crate::dds::{DdsError, Sub, topic_name};
+use asv_msgs::RosMessage;
+use asv_msgs::topics::{self, Topic, TopicVisitor};
+use ros2_client::Node;
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Duration;
+use tokio::sync::{mpsc, oneshot};
+
+/// Longest time a message waits in memory before its chunk is written out.
+pub const CHUNK_PERIOD: Duration = Duration::from_secs(1);
+
+/// Unread samples each recording subscription keeps (far above any burst of the mission).
+const DEPTH: u32 = 100_000;
+
+struct Sample {
+    channel: u16,
+    log_ns: u64,
+    publish_ns: u64,
+    data: Vec<u8>,
+}
+
+/// Wall time [ns since the epoch].
+pub fn now_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+}
+
+/// A recording in progress.
+pub struct Recorder {
+    stop: Option<oneshot::Sender<()>>,
+    done: tokio::task::JoinHandle<Result<Vec<TopicCount>, BagError>>,
+    pub path: std::path::PathBuf,
+}
+
+/// Why recording could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error(transparent)]
+    Bag(#[from] BagError),
+    #[error(transparent)]
+    Dds(#[from] DdsError),
+}
+
+struct Subscribe<'a> {
+    node: &'a mut Node,
+    namespace: &'a str,
+    bag: &'a mut BagWriter,
+    tx: mpsc::UnboundedSender<Sample>,
+    error: Option<RecordError>,
+}
+
+impl TopicVisitor for Subscribe<'_> {
+    fn visit<M: RosMessage>(&mut self, topic: Topic<M>) {
+        if self.error.is_some() {
+            return;
+        }
+        let name = topic_name(self.namespace, topic.name);
+        let channel = match self.bag.add_topic(&name, M::INFO, topic.qos) {
+            Ok(c) => c,
+            Err(e) => {
+                self.error = Some(e.into());
+                return;
+            }
+        };
+        let sub = match Sub::keeping(self.node, self.namespace, topic, Some(DEPTH)) {
+            Ok(s) => s,
+            Err(e) => {
+                self.error = Some(e.into());
+                return;
+            }
+        };
+        let tx = self.tx.clone();
+        tokio::spawn(async move {
+            loop {
+                let (message, publish_ns) = sub.next_stamped().await;
+                let log_ns = now_ns();
+                match message.to_cdr() {
+                    Ok(data) => {
+                        let sample = Sample {
+                            channel,
+                            log_ns,
+                            publish_ns: if publish_ns == 0 { log_ns } else { publish_ns },
+                            data,
+                        };
+                        if tx.send(sample).is_err() {
+                            return;
+                        }
+                    }
+                    Err(e) => tracing::error!("cannot encode a sample of {}: {e}", sub.name()),
+                }
+            }
+        });
+    }
+}
+
+impl Recorder {
+    /// Starts recording every topic under `namespace` into the bag directory `dir`, with
+    /// `metadata` (name -> entries) written as metadata records first.
+    pub fn start(
+        node: &mut Node,
+        namespace: &str,
+        dir: &Path,
+        metadata: BTreeMap<String, BTreeMap<String, String>>,
+    ) -> Result<Recorder, RecordError> {
+        let mut bag = BagWriter::create(dir)?;
+        for (name, entries) in metadata {
+            bag.metadata(&name, entries)?;
+        }
+        let (tx, mut rx) = mpsc::unbounded_channel::<Sample>();
+        let mut visitor = Subscribe {
+            node,
+            namespace,
+            bag: &mut bag,
+            tx,
+            error: None,
+        };
+        topics::visit_all(&mut visitor);
+        if let Some(e) = visitor.error {
+            return Err(e);
+        }
+        let path = bag.path().to_path_buf();
+        let (stop_tx, mut stop_rx) = oneshot::channel::<()>();
+        let done = tokio::spawn(async move {
+            let mut tick = tokio::time::interval(CHUNK_PERIOD);
+            let mut dirty = false;
+            loop {
+                tokio::select! {
+                    s = rx.recv() => match s {
+                        Some(s) => {
+                            bag.write(s.channel, s.log_ns, s.publish_ns, &s.data)?;
+                            dirty = true;
+                        }
+                        None => break,
+                    },
+                    _ = tick.tick() => {
+                        if std::mem::take(&mut dirty) {
+                            bag.close_chunk()?;
+                        }
+                    }
+                    _ = &mut stop_rx => break,
+                }
+            }
+            // What has arrived until now goes in too.
+            while let Ok(s) = rx.try_recv() {
+                bag.write(s.channel, s.log_ns, s.publish_ns, &s.data)?;
+            }
+            bag.finish()
+        });
+        Ok(Recorder {
+            stop: Some(stop_tx),
+            done,
+            path,
+        })
+    }
+
+    /// Stops after `grace` (for samples still in flight) and completes the bag; returns the
+    /// message count per topic.
+    pub async fn finish(mut self, grace: Duration) -> Result<Vec<TopicCount>, BagError> {
+        tokio::time::sleep(grace).await;
+        if let Some(stop) = self.stop.take() {
+            let _ = stop.send(());
+        }
+        match self.done.await {
+            Ok(r) => r,
+            Err(e) => Err(BagError::Mcap {
+                path: self.path.display().to_string(),
+                reason: format!("the recorder task failed: {e}"),
+            }),
+        }
+    }
+}
