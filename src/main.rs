@@ -39,6 +39,11 @@ enum Command {
     Bag(cli::bag::BagArgs),
     /// Record every topic of a running node set into a bag until SIGINT (like `ros2 bag record`).
     Record(cli::bag::RecordArgs),
+    /// Publish a bag's messages onto DDS with their recorded timing (like `ros2 bag play`).
+    Replay(cli::bag::ReplayArgs),
+    /// Re-run the field estimator and the planner in process on a recorded run (reproduce it, or
+    /// what if another model or planner had been used).
+    Reevaluate(cli::reevaluate::ReevaluateArgs),
     /// Train the Deep Ensemble's members on a dataset (resumable; members can run in parallel).
     Train(cli::train::TrainArgs),
 }
@@ -56,6 +61,8 @@ fn main() -> ExitCode {
         Command::Param(a) => cli::param::run(a),
         Command::Topic(a) => cli::topic::run(a),
         Command::Bag(a) => cli::bag::run(a),
+        Command::Replay(a) => cli::bag::replay(a),
+        Command::Reevaluate(a) => cli::reevaluate::run(a),
         Command::Record(a) => cli::bag::record(a),
     };
     match result {

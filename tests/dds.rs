@@ -739,3 +739,43 @@ fn wait_for_step(domain: u16, step: u64) {
     let _ = echo.wait();
     assert!(last.is_some_and(|s| s >= step), "last step seen: {last:?}");
 }
+
+#[test]
+fn a_replayed_bag_reaches_a_live_subscriber_with_its_recorded_values() {
+    let domain = 128;
+    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("bags/fixture_short");
+    let summary = summary(&fixture);
+    let n = summary["observations"].as_u64().unwrap();
+    let echo = asv(domain)
+        .args(["topic", "echo", "/asv/observations", "--timeout-s", "40"])
+        .args(["--count", &n.to_string()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(1));
+    let play = asv(domain)
+        .args(["replay", "--rate", "4", "--delay-s", "2"])
+        .arg(&fixture)
+        .output()
+        .unwrap();
+    ok(&play, "asv replay");
+    let heard = wait_with_timeout(echo, Duration::from_secs(60), "asv topic echo");
+    let got: Vec<Value> = String::from_utf8_lossy(&heard.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    // The recorded values, read by an independent reader.
+    let peers: Value =
+        serde_json::from_str(&common::run_peer("check_bag.py", &[fixture.as_os_str()])).unwrap();
+    let recorded = peers["mcap_ros2"]["observations"].as_array().unwrap();
+    assert_eq!(got.len(), recorded.len(), "replayed observations received");
+    for (g, r) in got.iter().zip(recorded) {
+        assert_eq!(g["sequence"], r[0]);
+        assert_eq!(g["position"]["x"].as_f64(), r[1].as_f64());
+        assert!(
+            (g["value"].as_f64().unwrap() - r[3].as_f64().unwrap()).abs() < 1e-6,
+            "{g} vs {r}"
+        );
+    }
+}

@@ -171,3 +171,174 @@ pub fn record(args: RecordArgs) -> Result<()> {
         Ok(())
     })
 }
+
+#[derive(Args)]
+pub struct ReplayArgs {
+    /// The bag (directory or .mcap).
+    bag: PathBuf,
+    /// Playback rate (2: twice as fast as recorded).
+    #[arg(long, default_value_t = 1.0)]
+    rate: f64,
+    /// Only these topics (full names, comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    topics: Vec<String>,
+    /// Start again from the beginning at the end.
+    #[arg(long = "loop")]
+    repeat: bool,
+    /// Seconds to wait before the first message, for subscribers to discover the publishers.
+    #[arg(long, default_value_t = 1.0)]
+    delay_s: f64,
+}
+
+type Publish = Box<dyn Fn(&[u8]) -> Result<()> + Send>;
+
+/// Makes the publisher of one bag topic, if the topic table knows it.
+struct MakePublisher<'a> {
+    node: &'a mut asv_runtime::ros2_client::Node,
+    full_name: &'a str,
+    found: Option<Result<Publish>>,
+}
+
+impl asv_msgs::topics::TopicVisitor for MakePublisher<'_> {
+    fn visit<M: asv_msgs::RosMessage>(&mut self, topic: asv_msgs::topics::Topic<M>) {
+        if self.found.is_some() {
+            return;
+        }
+        let namespace = if topic.name.starts_with('/') {
+            Some(asv_runtime::dds::DEFAULT_NAMESPACE.to_owned())
+        } else {
+            self.full_name
+                .strip_suffix(topic.name)
+                .and_then(|ns| ns.strip_suffix('/'))
+                .filter(|ns| ns.starts_with('/'))
+                .map(str::to_owned)
+        };
+        let Some(ns) =
+            namespace.filter(|ns| asv_runtime::dds::topic_name(ns, topic.name) == self.full_name)
+        else {
+            return;
+        };
+        self.found = Some(
+            asv_runtime::Pub::new(self.node, &ns, topic)
+                .map(|p| -> Publish {
+                    Box::new(move |data: &[u8]| {
+                        let m = M::from_cdr(data).map_err(|e| {
+                            anyhow::anyhow!(
+                                "a recorded {} does not decode: {e}",
+                                M::INFO.ros_name()
+                            )
+                        })?;
+                        Ok(p.publish(m)?)
+                    })
+                })
+                .map_err(anyhow::Error::from),
+        );
+    }
+}
+
+/// `asv replay`: the bag's messages onto DDS with their recorded timing (like `ros2 bag play`).
+pub fn replay(args: ReplayArgs) -> Result<()> {
+    if !(args.rate.is_finite() && args.rate > 0.0) {
+        bail!("--rate must be a positive number, got {}", args.rate);
+    }
+    let mut messages = Vec::new();
+    let report = bag::read(&args.bag, |m| {
+        if args.topics.is_empty() || args.topics.contains(&m.topic) {
+            messages.push(m.clone());
+        }
+    })?;
+    if !report.complete {
+        eprintln!(
+            "warning: {} is truncated; replaying its {} readable messages",
+            report.file,
+            report.messages()
+        );
+    }
+    if messages.is_empty() {
+        bail!(
+            "nothing to replay in {} (topics: {})",
+            report.file,
+            report
+                .topics
+                .iter()
+                .map(|t| t.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("cannot start the async runtime")?;
+    runtime.block_on(async {
+        let context = super::launch::cli_context()?;
+        let mut node = asv_runtime::dds::new_node(
+            &context,
+            "/",
+            "asv_replay",
+            asv_runtime::ros2_client::NodeOptions::new()
+                .enable_rosout(false)
+                .start_parameter_services(false),
+        )?;
+        let mut publishers: std::collections::BTreeMap<String, Publish> = Default::default();
+        for t in &report.topics {
+            if !messages.iter().any(|m| m.topic == t.name) {
+                continue;
+            }
+            let mut v = MakePublisher {
+                node: &mut node,
+                full_name: &t.name,
+                found: None,
+            };
+            asv_msgs::topics::visit_all(&mut v);
+            match v.found {
+                Some(p) => {
+                    publishers.insert(t.name.clone(), p?);
+                }
+                None => eprintln!(
+                    "warning: topic {} ({}) is not a topic of the stack: not replayed",
+                    t.name, t.type_name
+                ),
+            }
+        }
+        let spinner = node
+            .spinner()
+            .map_err(|e| anyhow::anyhow!("cannot start the spinner: {e:?}"))?;
+        tokio::spawn(spinner.spin());
+        tokio::time::sleep(Duration::from_secs_f64(args.delay_s.max(0.0))).await;
+        let t0 = messages.first().map_or(0, |m| m.log_ns);
+        let mut interrupted = std::pin::pin!(asv_runtime::shutdown_signal());
+        loop {
+            let start = tokio::time::Instant::now();
+            let mut sent = 0u64;
+            for m in &messages {
+                let at = start
+                    + Duration::from_secs_f64(
+                        m.log_ns.saturating_sub(t0) as f64 * 1e-9 / args.rate,
+                    );
+                tokio::select! {
+                    () = tokio::time::sleep_until(at) => {}
+                    s = &mut interrupted => {
+                        eprintln!("{s}: stopped after {sent} messages");
+                        return Ok(());
+                    }
+                }
+                if let Some(p) = publishers.get(&m.topic) {
+                    p(&m.data)?;
+                    sent += 1;
+                }
+            }
+            println!(
+                "replayed {sent} messages of {} at {}x",
+                report.file, args.rate
+            );
+            if !args.repeat {
+                break;
+            }
+        }
+        // Reliable samples still in flight reach their readers.
+        tokio::time::sleep(Duration::from_millis(500)).await;
+        Ok(())
+    })
+}

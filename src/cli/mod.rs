@@ -6,6 +6,7 @@ pub mod eval;
 pub mod launch;
 pub mod mission;
 pub mod param;
+pub mod reevaluate;
 pub mod scenario;
 pub mod topic;
 pub mod train;

@@ -368,11 +368,19 @@ pub fn read(bag: &Path, mut each: impl FnMut(&BagMessage)) -> Result<BagReport, 
             data: m.data.into_owned(),
         });
     }
+    // Metadata records are top-level records: a linear pass finds them even in a cut file.
     let mut metadata = BTreeMap::new();
-    if complete && let Ok(Some(summary)) = mcap::Summary::read(&bytes) {
-        for idx in &summary.metadata_indexes {
-            if let Ok(md) = mcap::read::metadata(&bytes, idx) {
-                metadata.insert(md.name.clone(), md.metadata.clone());
+    if let Ok(records) = mcap::read::LinearReader::new_with_options(
+        &bytes,
+        enumset::EnumSet::only(mcap::read::Options::IgnoreEndMagic),
+    ) {
+        for r in records {
+            match r {
+                Ok(mcap::records::Record::Metadata(md)) => {
+                    metadata.insert(md.name, md.metadata);
+                }
+                Ok(_) => {}
+                Err(_) => break,
             }
         }
     }

@@ -1,0 +1,322 @@
+//! `asv reevaluate BAG`: the field estimator and the planner re-run in process on a recorded
+//! run's observations, decision by decision along the recorded path. With the recorded
+//! parameters it reproduces the recorded maps and waypoints (a determinism check of the node
+//! set); with another model or planner it says how the maps and decisions would have differed.
+
+use super::write_file;
+use crate::episode;
+use crate::plot::{LinePanel, write_lines_png};
+use anyhow::{Context, Result, bail};
+use asv_msgs::RosMessage;
+use asv_msgs::grid_map_msgs::GridMap;
+use asv_msgs::msg::{MissionStatus, Observation};
+use asv_runtime::bag;
+use asv_runtime::grid::GridFrame;
+use clap::Args;
+use field_estimator::{FieldEstimatorParams, Sample};
+use planner::{Maps, Mission, PlanRequest, Planner, PlannerParams};
+use std::path::PathBuf;
+use waypoint_follower::WaypointFollowerParams;
+
+#[derive(Args)]
+pub struct ReevaluateArgs {
+    /// The bag of an `asv launch` run (directory or .mcap).
+    bag: PathBuf,
+    /// Field model to use instead of the recorded one.
+    #[arg(long)]
+    model: Option<String>,
+    /// Planner to use instead of the recorded one(s).
+    #[arg(long)]
+    planner: Option<String>,
+    /// Weights directory for the ensemble (default: the recorded one).
+    #[arg(long)]
+    weights_dir: Option<String>,
+    /// Output directory: reevaluation.json, steps.csv, reevaluation.png.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// A recorded map: its observation count and layers.
+struct RecordedMap {
+    count: u64,
+    mean: Vec<f32>,
+}
+
+#[derive(Default)]
+struct Recorded {
+    truth: Option<GridMap>,
+    observations: Vec<Observation>,
+    maps: Vec<GridMap>,
+    waypoints: Vec<(f64, f64)>,
+    statuses: Vec<MissionStatus>,
+    undecodable: usize,
+}
+
+impl Recorded {
+    fn take(&mut self, m: &bag::BagMessage) {
+        let ok = match m.topic.rsplit('/').next().unwrap_or("") {
+            "ground_truth" => GridMap::from_cdr(&m.data)
+                .map(|g| self.truth = Some(g))
+                .is_ok(),
+            "observations" => Observation::from_cdr(&m.data)
+                .map(|o| self.observations.push(o))
+                .is_ok(),
+            "map" => GridMap::from_cdr(&m.data)
+                .map(|g| self.maps.push(g))
+                .is_ok(),
+            "waypoint" => asv_msgs::geometry_msgs::PoseStamped::from_cdr(&m.data)
+                .map(|p| self.waypoints.push((p.pose.position.x, p.pose.position.y)))
+                .is_ok(),
+            "status" => MissionStatus::from_cdr(&m.data)
+                .map(|s| self.statuses.push(s))
+                .is_ok(),
+            _ => true,
+        };
+        self.undecodable += usize::from(!ok);
+    }
+}
+
+fn layer_sum(frame: &GridFrame, m: &GridMap, name: &str) -> Result<Vec<f32>> {
+    Ok(frame.layer(m, name)?)
+}
+
+pub fn run(args: ReevaluateArgs) -> Result<()> {
+    let mut rec = Recorded::default();
+    let report = bag::read(&args.bag, |m| rec.take(m))?;
+    if !report.complete {
+        eprintln!(
+            "warning: {} is truncated (no footer); using its {} readable messages (`asv bag recover` makes it whole)",
+            report.file,
+            report.messages()
+        );
+    }
+    if rec.undecodable > 0 {
+        bail!(
+            "{} messages of {} do not decode as their types",
+            rec.undecodable,
+            report.file
+        );
+    }
+    let params = report.metadata.get("asv_params").with_context(|| {
+        format!(
+            "{} has no `asv_params` metadata record: it was not recorded by asv launch",
+            report.file
+        )
+    })?;
+    let text = |node: &str| {
+        params
+            .get(node)
+            .with_context(|| format!("the bag records no parameters for {node}"))
+    };
+    let source = format!("{} (asv_params)", report.file);
+    let mut fe: FieldEstimatorParams =
+        asv_runtime::params::from_yaml_str(text("field_estimator")?, &source)?;
+    let pp: PlannerParams = asv_runtime::params::from_yaml_str(text("planner")?, &source)?;
+    let wf: WaypointFollowerParams =
+        asv_runtime::params::from_yaml_str(text("waypoint_follower")?, &source)?;
+    let recorded_model = fe.model.clone();
+    if let Some(m) = &args.model {
+        fe.model.clone_from(m);
+    }
+    if let Some(w) = &args.weights_dir {
+        fe.weights_dir.clone_from(w);
+    }
+    asv_runtime::NodeParams::validate(&fe).context("--model")?;
+
+    let truth_map = rec.truth.as_ref().context("the bag has no ground truth")?;
+    let frame = GridFrame::of(truth_map)?;
+    let n = frame.size;
+    let truth = frame.layer(truth_map, "ground_truth")?;
+    rec.observations.sort_by_key(|o| o.sequence);
+    if let Some((i, o)) = rec
+        .observations
+        .iter()
+        .enumerate()
+        .find(|(i, o)| o.sequence != *i as u64)
+    {
+        bail!(
+            "the bag misses observation {i} (next recorded: {})",
+            o.sequence
+        );
+    }
+    let samples: Vec<Sample> = rec
+        .observations
+        .iter()
+        .map(|o| {
+            let cell = frame.cell(o.position.x, o.position.y).unwrap_or((n, n));
+            Sample {
+                cell,
+                value: o.value,
+            }
+        })
+        .collect();
+    let mut recorded_maps: Vec<RecordedMap> = Vec::new();
+    for m in &rec.maps {
+        let counts = layer_sum(&frame, m, "observations")?;
+        recorded_maps.push(RecordedMap {
+            count: counts.iter().map(|c| f64::from(*c)).sum::<f64>().round() as u64,
+            mean: frame.layer(m, "mean")?,
+        });
+    }
+    let start = frame
+        .cell(wf.start_x_m, wf.start_y_m)
+        .context("the recorded start is off the map")?;
+    let decisions: Vec<&MissionStatus> = rec.statuses.iter().filter(|s| !s.finished).collect();
+    if decisions.len() > rec.waypoints.len() {
+        bail!(
+            "the bag has {} decisions but {} waypoints",
+            decisions.len(),
+            rec.waypoints.len()
+        );
+    }
+
+    let mut model = field_estimator::build(&fe)?;
+    let mut mission = Mission::new(n, start, pp.budget_cells)?;
+    let mut planner: Option<(String, Box<dyn Planner>)> = None;
+    let prior = model.estimate(&[], n)?;
+    let first = episode::rmse_unobserved(&truth, &prior.mean, mission.observed());
+    let normaliser = if first > 0.0 { first } else { 1.0 };
+    let mut rows = Vec::new();
+    let (mut agree, mut max_diff) = (0usize, 0.0f32);
+    for (k, status) in decisions.iter().enumerate() {
+        let count = usize::try_from(status.observation_count)
+            .unwrap_or(usize::MAX)
+            .min(samples.len());
+        let maps = model.estimate(&samples[..count], n)?;
+        let algorithm = args
+            .planner
+            .clone()
+            .unwrap_or_else(|| status.active_planner.clone());
+        if planner.as_ref().is_none_or(|(a, _)| *a != algorithm) {
+            let p = PlannerParams {
+                algorithm: algorithm.clone(),
+                ..pp.clone()
+            };
+            planner = Some((algorithm.clone(), planner::build(&p)?));
+        }
+        let Some((_, p)) = planner.as_mut() else {
+            unreachable!()
+        };
+        let req = PlanRequest {
+            maps: Maps {
+                size: n,
+                mean: &maps.mean,
+                epistemic: &maps.epistemic,
+                aleatoric: &maps.aleatoric,
+            },
+            position: mission.position(),
+            observed: mission.observed(),
+            budget_left: mission.budget_left(),
+            step: k as u32,
+        };
+        let ours = p.plan(&req)?.waypoints.first().copied();
+        let (wx, wy) = rec.waypoints[k];
+        let recorded = frame
+            .cell(wx, wy)
+            .context("a recorded waypoint is off the map")?;
+        agree += usize::from(ours == Some(recorded));
+        let rec_map = recorded_maps.iter().rev().find(|m| m.count == count as u64);
+        let diff = rec_map.map(|m| {
+            m.mean
+                .iter()
+                .zip(&maps.mean)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0f32, f32::max)
+        });
+        if let Some(d) = diff {
+            max_diff = max_diff.max(d);
+        }
+        let nrmse = episode::rmse_unobserved(&truth, &maps.mean, mission.observed()) / normaliser;
+        let rec_nrmse = rec_map
+            .map(|m| episode::rmse_unobserved(&truth, &m.mean, mission.observed()) / normaliser);
+        rows.push(serde_json::json!({
+            "step": k,
+            "observations": count,
+            "recorded_planner": status.active_planner,
+            "planner": algorithm,
+            "recorded_waypoint": recorded,
+            "waypoint": ours,
+            "same_waypoint": ours == Some(recorded),
+            "max_mean_difference": diff,
+            "nrmse": nrmse,
+            "recorded_nrmse": rec_nrmse,
+        }));
+        // Along the recorded path, so that every later decision is compared on the same state.
+        mission.move_to(recorded)?;
+    }
+    let total = decisions.len();
+    let same = args.model.is_none() && args.planner.is_none();
+    let summary = serde_json::json!({
+        "bag": report.file,
+        "recorded_model": recorded_model,
+        "model": fe.model,
+        "planner": args.planner.clone().unwrap_or_else(|| "as recorded".into()),
+        "decisions": total,
+        "same_waypoint": agree,
+        "max_mean_difference": max_diff,
+        "reproduces_the_recording": same && agree == total && max_diff <= 1e-5,
+        "steps": rows,
+    });
+    write_file(
+        &args.out.join("reevaluation.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    let mut csv = String::from(
+        "step,observations,recorded_planner,planner,same_waypoint,max_mean_difference,nrmse,recorded_nrmse\n",
+    );
+    for r in &rows {
+        csv.push_str(&format!(
+            "{},{},{},{},{},{},{},{}\n",
+            r["step"],
+            r["observations"],
+            r["recorded_planner"].as_str().unwrap_or(""),
+            r["planner"].as_str().unwrap_or(""),
+            r["same_waypoint"],
+            r["max_mean_difference"],
+            r["nrmse"],
+            r["recorded_nrmse"]
+        ));
+    }
+    write_file(&args.out.join("steps.csv"), csv.as_bytes())?;
+    let line = |key: &str| -> Vec<(f64, f64, f64)> {
+        rows.iter()
+            .filter_map(|r| Some((r["step"].as_f64()?, r[key].as_f64()?, 0.0)))
+            .collect()
+    };
+    write_lines_png(
+        &[LinePanel {
+            title: format!("Re-evaluation of {}", args.bag.display()),
+            x_desc: "decision step".into(),
+            y_desc: "nRMSE over unobserved cells".into(),
+            y_max: None,
+            series: vec![
+                (
+                    format!("recorded ({recorded_model})"),
+                    line("recorded_nrmse"),
+                ),
+                (format!("re-evaluated ({})", fe.model), line("nrmse")),
+            ],
+        }],
+        &args.out.join("reevaluation.png"),
+    )?;
+    if same {
+        println!(
+            "{}: {agree}/{total} waypoints identical, largest map difference {max_diff:.2e} -> {}",
+            report.file,
+            if agree == total && max_diff <= 1e-5 {
+                "the recording is reproduced"
+            } else {
+                "NOT reproduced"
+            }
+        );
+    } else {
+        println!(
+            "{}: model {} / planner {} would have chosen the recorded waypoint at {agree} of {total} decisions (largest difference of the mean maps {max_diff:.3}); wrote {}",
+            report.file,
+            fe.model,
+            args.planner.as_deref().unwrap_or("as recorded"),
+            args.out.display()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,186 @@
+//! Recorded bags offline: `asv reevaluate` reproduces the committed fixture's run exactly and
+//! answers what-if questions; `asv bag info` and `asv reevaluate` meet truncated, corrupt and
+//! foreign files with a clear error or what can be read, never a panic.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+fn fixture() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("bags/fixture_short")
+}
+
+fn json(path: &Path) -> Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+#[test]
+fn the_fixture_is_reproduced_and_what_ifs_are_answered() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = common::asv()
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["reevaluate"])
+        .arg(fixture())
+        .arg("--out")
+        .arg(tmp.path().join("same"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let r = json(&tmp.path().join("same/reevaluation.json"));
+    let summary = json(&fixture().join("summary.json"));
+    assert_eq!(r["decisions"], summary["decisions"]);
+    assert_eq!(r["same_waypoint"], summary["decisions"], "{r}");
+    assert_eq!(r["max_mean_difference"], 0.0);
+    assert_eq!(r["reproduces_the_recording"], true);
+    assert!(tmp.path().join("same/reevaluation.png").is_file());
+
+    let out = common::asv()
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args([
+            "reevaluate",
+            "--model",
+            "gp",
+            "--planner",
+            "uncertainty_greedy",
+        ])
+        .arg(fixture())
+        .arg("--out")
+        .arg(tmp.path().join("whatif"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let w = json(&tmp.path().join("whatif/reevaluation.json"));
+    assert_eq!(w["model"], "gp");
+    assert_eq!(w["reproduces_the_recording"], false);
+    let steps = w["steps"].as_array().unwrap();
+    assert_eq!(steps.len() as u64, summary["decisions"].as_u64().unwrap());
+    assert!(
+        steps
+            .iter()
+            .all(|s| s["planner"] == "uncertainty_greedy" && s["nrmse"].is_number())
+    );
+
+    let out = common::asv()
+        .args(["reevaluate", "--model", "kriging"])
+        .arg(fixture())
+        .arg("--out")
+        .arg(tmp.path().join("bad"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("kriging"), "{err}");
+}
+
+#[test]
+fn damaged_and_foreign_files_get_clear_answers() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mcap = std::fs::read_dir(fixture())
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .unwrap();
+    let bytes = std::fs::read(&mcap).unwrap();
+    let info = |path: &Path| {
+        let out = common::asv()
+            .args(["bag", "info", "--json"])
+            .arg(path)
+            .output()
+            .unwrap();
+        (
+            out.status.success(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (good, text, _) = info(&fixture());
+    assert!(good);
+    let full: Value = serde_json::from_str(&text).unwrap();
+    let total: u64 = full["topics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["count"].as_u64().unwrap())
+        .sum();
+    assert!(full["complete"].as_bool().unwrap() && total > 0);
+
+    // Cut in half: what is readable, and said so.
+    let cut = tmp.path().join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let (good, text, err) = info(&cut);
+    assert!(good, "{err}");
+    let half: Value = serde_json::from_str(&text).unwrap();
+    let got: u64 = half["topics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["count"].as_u64().unwrap())
+        .sum();
+    assert!(
+        !half["complete"].as_bool().unwrap() && got < total,
+        "{half}"
+    );
+    let fixed = tmp.path().join("fixed");
+    let out = common::asv()
+        .args(["bag", "recover"])
+        .arg(&cut)
+        .arg("--out")
+        .arg(&fixed)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    // A corrupt chunk: bytes flipped in the middle.
+    let mut bad = bytes.clone();
+    let mid = bad.len() / 2;
+    for b in &mut bad[mid..mid + 64] {
+        *b ^= 0x5a;
+    }
+    let corrupt = tmp.path().join("corrupt.mcap");
+    std::fs::write(&corrupt, &bad).unwrap();
+    let (good, text, err) = info(&corrupt);
+    assert!(good || err.contains("corrupt.mcap"), "{err}");
+    if good {
+        let v: Value = serde_json::from_str(&text).unwrap();
+        let got: u64 = v["topics"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| t["count"].as_u64().unwrap())
+            .sum();
+        assert!(got <= total);
+    }
+
+    // Not a bag at all, and a missing one.
+    let junk = tmp.path().join("notes.mcap");
+    std::fs::write(&junk, b"these are not the bytes you are looking for").unwrap();
+    let (good, _, err) = info(&junk);
+    assert!(
+        !good && err.contains("not an MCAP file") && err.contains("notes.mcap"),
+        "{err}"
+    );
+    let (good, _, err) = info(&tmp.path().join("nothing"));
+    assert!(!good && err.contains("nothing"), "{err}");
+    let out = common::asv()
+        .arg("reevaluate")
+        .arg(&junk)
+        .arg("--out")
+        .arg(tmp.path().join("r"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("notes.mcap"), "{err}");
+}
