@@ -190,8 +190,17 @@ fn check_bag(dir: &Path, summary: &Value) {
     assert_eq!(counts["/asv/ground_truth"], 1);
     assert!(counts["/clock"].as_u64().unwrap() > 0 && counts["/asv/odom"].as_u64().unwrap() > 0);
     assert_eq!(counts, &peers["rosbags_dir_counts"]);
+    // Topics that carried nothing have no channel in the readers' eyes.
+    let recorded: serde_json::Map<String, Value> = summary["bag"]["messages"]
+        .as_object()
+        .unwrap()
+        .iter()
+        .filter(|(_, c)| c.as_u64() != Some(0))
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
     assert_eq!(
-        counts, &summary["bag"]["messages"],
+        counts,
+        &Value::Object(recorded),
         "the readers' counts against the recorder's"
     );
     let run = &peers["metadata"]["asv_run"];
@@ -384,6 +393,12 @@ fn the_planner_is_swapped_live_and_bad_values_are_refused() {
         s["distance_cells"].as_f64().unwrap() > 149.0,
         "{}",
         s["distance_cells"]
+    );
+    // The bag holds the two accepted changes as parameter events.
+    assert!(
+        s["bag"]["messages"]["/parameter_events"].as_u64().unwrap() >= 2,
+        "{}",
+        s["bag"]
     );
 }
 

@@ -23,6 +23,7 @@ fn sample<M: RosMessage>(label: &str, m: &M) -> Value {
         "schema": M::INFO.schema_text(),
         "value": serde_json::to_value(m).unwrap(),
         "cdr_hex": hex,
+        "type_hash": asv_msgs::hash::rihs01(M::INFO).unwrap(),
     })
 }
 
@@ -242,6 +243,50 @@ fn rosbags_and_mcap_ros2_agree_with_our_bytes_for_every_type() {
                 active_model: "ensemble".into(),
                 observation_count: 57,
                 finished: true,
+            },
+        ),
+        sample(
+            "parameter value",
+            &asv_msgs::rcl_interfaces::ParameterValue {
+                type_: 9,
+                bool_array_value: vec![true, false, true],
+                integer_array_value: vec![-1, i64::MAX],
+                string_array_value: vec!["mcts".into()],
+                ..Default::default()
+            },
+        ),
+        sample(
+            "parameter",
+            &asv_msgs::rcl_interfaces::Parameter {
+                name: "mcts.simulations".into(),
+                value: asv_msgs::rcl_interfaces::ParameterValue {
+                    type_: 2,
+                    integer_value: 2000,
+                    ..Default::default()
+                },
+            },
+        ),
+        sample(
+            "parameter event",
+            &asv_msgs::rcl_interfaces::ParameterEvent {
+                stamp: Time {
+                    sec: 12,
+                    nanosec: 5,
+                },
+                node: "/asv/planner".into(),
+                new_parameters: vec![],
+                changed_parameters: vec![asv_msgs::rcl_interfaces::Parameter {
+                    name: "algorithm".into(),
+                    value: asv_msgs::rcl_interfaces::ParameterValue {
+                        type_: 4,
+                        string_value: "mcts".into(),
+                        byte_array_value: vec![1, 2, 255],
+                        double_array_value: vec![0.5, -1e300],
+                        string_array_value: vec!["a".into(), "".into()],
+                        ..Default::default()
+                    },
+                }],
+                deleted_parameters: vec![],
             },
         ),
         sample(

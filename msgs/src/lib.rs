@@ -8,9 +8,11 @@ pub mod builtin_interfaces;
 pub mod cdr;
 pub mod geometry_msgs;
 pub mod grid_map_msgs;
+pub mod hash;
 mod message;
 pub mod msg;
 pub mod nav_msgs;
+pub mod rcl_interfaces;
 pub mod rosgraph_msgs;
 pub mod std_msgs;
 pub mod topics;
@@ -19,7 +21,7 @@ pub use cdr::CdrError;
 pub use message::{RosMessage, TypeInfo};
 
 /// Every message type the stack defines or uses, for tools that walk them all.
-pub fn all_types() -> [&'static TypeInfo; 21] {
+pub fn all_types() -> [&'static TypeInfo; 24] {
     [
         &builtin_interfaces::TIME,
         &rosgraph_msgs::CLOCK,
@@ -42,5 +44,8 @@ pub fn all_types() -> [&'static TypeInfo; 21] {
         &msg::OBSERVATION,
         &msg::MISSION_STATUS,
         &msg::MAP_INFO,
+        &rcl_interfaces::PARAMETER_VALUE,
+        &rcl_interfaces::PARAMETER,
+        &rcl_interfaces::PARAMETER_EVENT,
     ]
 }

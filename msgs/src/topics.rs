@@ -6,6 +6,7 @@ use crate::grid_map_msgs::GridMap;
 use crate::message::{RosMessage, TypeInfo};
 use crate::msg::{MapInfo, MissionStatus, Observation};
 use crate::nav_msgs::{Odometry, Path};
+use crate::rcl_interfaces::ParameterEvent;
 use crate::rosgraph_msgs::Clock;
 use std::marker::PhantomData;
 
@@ -120,8 +121,13 @@ pub const STATUS: Topic<MissionStatus> = Topic::new("status", Qos::reliable(100)
 /// The waypoint just reached (`waypoint_follower` -> `planner`).
 pub const ARRIVAL: Topic<PoseStamped> = Topic::new("arrival", Qos::reliable(10));
 
+/// Parameter declarations and changes of every node (published by the ROS 2 client library;
+/// recorded, so a bag shows each live change).
+pub const PARAMETER_EVENTS: Topic<ParameterEvent> =
+    Topic::new("/parameter_events", Qos::reliable(1000));
+
 /// Every topic of the system.
-pub fn all() -> [TopicInfo; 10] {
+pub fn all() -> [TopicInfo; 11] {
     [
         CLOCK.info(),
         OBSERVATIONS.info(),
@@ -133,6 +139,7 @@ pub fn all() -> [TopicInfo; 10] {
         PLAN.info(),
         STATUS.info(),
         ARRIVAL.info(),
+        PARAMETER_EVENTS.info(),
     ]
 }
 
@@ -154,6 +161,7 @@ pub fn visit_all(v: &mut impl TopicVisitor) {
     v.visit(PLAN);
     v.visit(STATUS);
     v.visit(ARRIVAL);
+    v.visit(PARAMETER_EVENTS);
 }
 
 #[cfg(test)]

@@ -204,18 +204,7 @@ impl asv_msgs::topics::TopicVisitor for MakePublisher<'_> {
         if self.found.is_some() {
             return;
         }
-        let namespace = if topic.name.starts_with('/') {
-            Some(asv_runtime::dds::DEFAULT_NAMESPACE.to_owned())
-        } else {
-            self.full_name
-                .strip_suffix(topic.name)
-                .and_then(|ns| ns.strip_suffix('/'))
-                .filter(|ns| ns.starts_with('/'))
-                .map(str::to_owned)
-        };
-        let Some(ns) =
-            namespace.filter(|ns| asv_runtime::dds::topic_name(ns, topic.name) == self.full_name)
-        else {
+        let Some(ns) = asv_runtime::dds::namespace_of(self.full_name, topic.name) else {
             return;
         };
         self.found = Some(

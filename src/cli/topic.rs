@@ -3,7 +3,7 @@
 
 use anyhow::{Context, Result, anyhow, bail};
 use asv_msgs::RosMessage;
-use asv_msgs::topics::{self, Topic};
+use asv_msgs::topics::{self, Topic, TopicVisitor};
 use asv_runtime::Sub;
 use asv_runtime::ros2_client::{Node, NodeOptions};
 use clap::{Args, Subcommand};
@@ -45,23 +45,77 @@ enum TopicCommand {
     },
 }
 
-/// (namespace, relative name) of a full topic name that the table knows.
-fn split(name: &str) -> Result<(String, String)> {
-    if name == "/clock" {
-        return Ok((asv_runtime::dds::DEFAULT_NAMESPACE.into(), name.into()));
-    }
-    let (ns, rel) = name
-        .rsplit_once('/')
-        .filter(|(ns, _)| !ns.is_empty())
-        .ok_or_else(|| anyhow!("give the full topic name, e.g. /asv/status (got `{name}`)"))?;
-    if !topics::all().iter().any(|t| t.name == rel) {
-        let known: Vec<&str> = topics::all().iter().map(|t| t.name).collect();
-        bail!(
-            "`{name}` is not a topic of the stack (known: {})",
-            known.join(", ")
+/// Subscribes the table's topic whose full name is `full` and makes the future that runs the
+/// command on it.
+struct Subscribe<'a> {
+    node: &'a mut Node,
+    full: &'a str,
+    mode: &'a Mode,
+    work: Option<Result<Work>>,
+}
+
+type Work = std::pin::Pin<Box<dyn std::future::Future<Output = Result<()>>>>;
+
+enum Mode {
+    Echo(Limits),
+    Hz(f64),
+}
+
+impl TopicVisitor for Subscribe<'_> {
+    fn visit<M: RosMessage>(&mut self, topic: Topic<M>) {
+        if self.work.is_some() {
+            return;
+        }
+        let Some(ns) = asv_runtime::dds::namespace_of(self.full, topic.name) else {
+            return;
+        };
+        self.work = Some(
+            Sub::new(self.node, &ns, topic)
+                .map_err(anyhow::Error::from)
+                .map(|sub| -> Work {
+                    match self.mode {
+                        Mode::Echo(l) => {
+                            let limits = Limits { ..*l };
+                            Box::pin(async move { echo(sub, &limits).await })
+                        }
+                        Mode::Hz(w) => {
+                            let window = *w;
+                            let name = topic.name;
+                            Box::pin(async move { hz(sub, name, window).await })
+                        }
+                    }
+                }),
         );
     }
-    Ok((ns.into(), rel.into()))
+}
+
+/// Runs `mode` on the topic `full`, which must be one of the table's.
+async fn on_topic(
+    context: &asv_runtime::ros2_client::Context,
+    full: &str,
+    mode: Mode,
+) -> Result<()> {
+    let mut node = client_node(context)?;
+    let mut v = Subscribe {
+        node: &mut node,
+        full,
+        mode: &mode,
+        work: None,
+    };
+    topics::visit_all(&mut v);
+    match v.work {
+        Some(w) => w?.await,
+        None => {
+            let known: Vec<String> = topics::all()
+                .iter()
+                .map(|t| asv_runtime::dds::topic_name(asv_runtime::dds::DEFAULT_NAMESPACE, t.name))
+                .collect();
+            bail!(
+                "`{full}` is not a topic of the stack (with the default namespace: {})",
+                known.join(", ")
+            )
+        }
+    }
 }
 
 /// Arrays longer than 32 values become {len, min, max, sum}.
@@ -136,70 +190,25 @@ async fn topic(args: TopicArgs) -> Result<()> {
             timeout_s,
             full,
         } => {
-            let (ns, rel) = split(&name)?;
-            let mut node = client_node(&context)?;
             let limits = Limits {
                 count,
                 until: timeout_s.map(|s| Instant::now() + Duration::from_secs_f64(s)),
                 full,
             };
-            macro_rules! go {
-                ($t:expr) => {
-                    echo(&mut node, &ns, $t, &limits).await
-                };
-            }
-            match rel.as_str() {
-                "/clock" => go!(topics::CLOCK),
-                "observations" => go!(topics::OBSERVATIONS),
-                "ground_truth" => go!(topics::GROUND_TRUTH),
-                "map" => go!(topics::MAP),
-                "map_info" => go!(topics::MAP_INFO),
-                "odom" => go!(topics::ODOMETRY),
-                "waypoint" => go!(topics::WAYPOINT),
-                "plan" => go!(topics::PLAN),
-                "status" => go!(topics::STATUS),
-                "arrival" => go!(topics::ARRIVAL),
-                other => bail!("no echo for `{other}`"),
-            }
+            on_topic(&context, &name, Mode::Echo(limits)).await
         }
-        TopicCommand::Hz { name, window_s } => {
-            let (ns, rel) = split(&name)?;
-            let mut node = client_node(&context)?;
-            macro_rules! go {
-                ($t:expr) => {
-                    hz(&mut node, &ns, $t, window_s).await
-                };
-            }
-            match rel.as_str() {
-                "/clock" => go!(topics::CLOCK),
-                "observations" => go!(topics::OBSERVATIONS),
-                "ground_truth" => go!(topics::GROUND_TRUTH),
-                "map" => go!(topics::MAP),
-                "map_info" => go!(topics::MAP_INFO),
-                "odom" => go!(topics::ODOMETRY),
-                "waypoint" => go!(topics::WAYPOINT),
-                "plan" => go!(topics::PLAN),
-                "status" => go!(topics::STATUS),
-                "arrival" => go!(topics::ARRIVAL),
-                other => bail!("no hz for `{other}`"),
-            }
-        }
+        TopicCommand::Hz { name, window_s } => on_topic(&context, &name, Mode::Hz(window_s)).await,
     }
 }
 
+#[derive(Clone, Copy)]
 struct Limits {
     count: Option<u64>,
     until: Option<Instant>,
     full: bool,
 }
 
-async fn echo<M: RosMessage>(
-    node: &mut Node,
-    ns: &str,
-    topic: Topic<M>,
-    limits: &Limits,
-) -> Result<()> {
-    let sub = Sub::new(node, ns, topic)?;
+async fn echo<M: RosMessage>(sub: Sub<M>, limits: &Limits) -> Result<()> {
     let mut seen = 0u64;
     while limits.count.is_none_or(|c| seen < c) {
         let wait = limits.until.map_or(Duration::from_secs(3600 * 24), |u| {
@@ -215,13 +224,7 @@ async fn echo<M: RosMessage>(
     Ok(())
 }
 
-async fn hz<M: RosMessage>(
-    node: &mut Node,
-    ns: &str,
-    topic: Topic<M>,
-    window_s: f64,
-) -> Result<()> {
-    let sub = Sub::new(node, ns, topic)?;
+async fn hz<M: RosMessage>(sub: Sub<M>, name: &str, window_s: f64) -> Result<()> {
     let start = Instant::now();
     let end = start + Duration::from_secs_f64(window_s);
     let mut n = 0u64;
@@ -237,11 +240,11 @@ async fn hz<M: RosMessage>(
             let span = f.elapsed().as_secs_f64();
             println!(
                 "{}: {:.2} Hz ({n} messages in {span:.2} s)",
-                topic.name,
+                name,
                 (n - 1) as f64 / span.max(1e-9)
             );
         }
-        _ => println!("{}: {n} messages in {window_s} s", topic.name),
+        _ => println!("{}: {n} messages in {window_s} s", name),
     }
     Ok(())
 }

@@ -32,7 +32,11 @@ CUSTOM = {
 def same(ours, theirs, path, errors):
     """Compares our JSON value with a decoded message, exactly (float32 compared as float32)."""
     if isinstance(theirs, np.ndarray):
-        want = np.asarray(ours, dtype=theirs.dtype)
+        try:
+            want = np.asarray(ours, dtype=theirs.dtype)
+        except OverflowError:
+            # `byte` is an octet; a reader may hand it out as int8: compare the bits.
+            want = np.asarray(ours, dtype=np.uint8).view(theirs.dtype)
         if want.shape != theirs.shape or not np.array_equal(want, theirs):
             errors.append(f"{path}: array differs ({want.shape} vs {theirs.shape})")
         return
@@ -112,6 +116,8 @@ def main():
         again = store.serialize_cdr(msg, name)
         if bytes(again) != ours:
             errors.append(f"rosbags re-encodes to different bytes ({len(again)} vs {len(ours)})")
+        if store.hash_rihs01(name) != sample["type_hash"]:
+            errors.append(f"RIHS01 type hash differs: ours {sample['type_hash']}, rosbags {store.hash_rihs01(name)}")
         theirs_def, _ = store.generate_msgdef(name, ros_version=2)
         if fields_of(theirs_def, name) != fields_of(schema, name):
             errors.append(

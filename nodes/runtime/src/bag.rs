@@ -49,6 +49,8 @@ pub struct TopicCount {
     /// rosbag2's `offered_qos_profiles` (YAML text).
     #[serde(skip)]
     pub qos_yaml: String,
+    /// `RIHS01_...` type hash (empty if the bag has none).
+    pub type_hash: String,
 }
 
 /// The QoS profile as rosbag2 (Jazzy) writes it in `offered_qos_profiles`: integer enums.
@@ -127,12 +129,17 @@ impl BagWriter {
     pub fn add_topic(&mut self, name: &str, info: &TypeInfo, qos: Qos) -> Result<u16, BagError> {
         let file = self.file.clone();
         let qos_text = qos_yaml(qos);
+        let type_hash = asv_msgs::hash::rihs01(info).map_err(|e| BagError::Mcap {
+            path: file.display().to_string(),
+            reason: e.to_string(),
+        })?;
         let w = self.writer()?;
         let schema = w
             .add_schema(&info.ros_name(), "ros2msg", info.schema_text().as_bytes())
             .map_err(mcap_err(&file))?;
         let mut metadata = BTreeMap::new();
         metadata.insert("offered_qos_profiles".to_owned(), qos_text.clone());
+        metadata.insert("topic_type_hash".to_owned(), type_hash.clone());
         let channel = w
             .add_channel(schema, name, "cdr", &metadata)
             .map_err(mcap_err(&file))?;
@@ -143,6 +150,7 @@ impl BagWriter {
                 type_name: info.ros_name(),
                 count: 0,
                 qos_yaml: qos_text,
+                type_hash,
             },
         ));
         Ok(channel)
@@ -247,10 +255,11 @@ pub fn metadata_yaml(file_name: &str, start_ns: u64, end_ns: u64, topics: &[Topi
     ));
     for t in topics {
         out.push_str(&format!(
-            "    - topic_metadata:\n        name: {}\n        type: {}\n        serialization_format: cdr\n        offered_qos_profiles: \"{}\"\n        type_description_hash: \"\"\n      message_count: {}\n",
+            "    - topic_metadata:\n        name: {}\n        type: {}\n        serialization_format: cdr\n        offered_qos_profiles: \"{}\"\n        type_description_hash: {}\n      message_count: {}\n",
             t.name,
             t.type_name,
             t.qos_yaml.replace('\n', "\\n"),
+            if t.type_hash.is_empty() { "\"\"" } else { &t.type_hash },
             t.count
         ));
     }
@@ -349,6 +358,12 @@ pub fn read(bag: &Path, mut each: impl FnMut(&BagMessage)) -> Result<BagReport, 
             .get("offered_qos_profiles")
             .cloned()
             .unwrap_or_default();
+        let type_hash = m
+            .channel
+            .metadata
+            .get("topic_type_hash")
+            .cloned()
+            .unwrap_or_default();
         match topics.iter_mut().find(|t| t.name == m.channel.topic) {
             Some(t) => t.count += 1,
             None => topics.push(TopicCount {
@@ -356,6 +371,7 @@ pub fn read(bag: &Path, mut each: impl FnMut(&BagMessage)) -> Result<BagReport, 
                 type_name: type_name.clone(),
                 count: 1,
                 qos_yaml: qos,
+                type_hash,
             }),
         }
         start = start.min(m.log_time);

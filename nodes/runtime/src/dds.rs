@@ -135,6 +135,18 @@ pub fn topic_name(namespace: &str, topic: &str) -> String {
     }
 }
 
+/// The namespace under which the table's relative `topic` has the full name `full` (`/asv` for
+/// `/asv/map` and `map`); an absolute topic (`/clock`) matches only itself (namespace: the default).
+pub fn namespace_of(full: &str, topic: &str) -> Option<String> {
+    if topic.starts_with('/') {
+        return (full == topic).then(|| DEFAULT_NAMESPACE.to_owned());
+    }
+    full.strip_suffix(topic)
+        .and_then(|ns| ns.strip_suffix('/'))
+        .filter(|ns| ns.starts_with('/') && !ns.ends_with('/'))
+        .map(str::to_owned)
+}
+
 /// Creates a node `name` under `namespace` with `options`.
 pub fn new_node(
     context: &Context,
@@ -322,6 +334,20 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("localhostt"), "{err}");
+    }
+
+    #[test]
+    fn full_names_give_their_namespace() {
+        assert_eq!(namespace_of("/asv/map", "map").as_deref(), Some("/asv"));
+        assert_eq!(
+            namespace_of("/boat/2/map", "map").as_deref(),
+            Some("/boat/2")
+        );
+        assert_eq!(namespace_of("/asv/map_info", "map"), None);
+        assert_eq!(namespace_of("/asv/xmap", "map"), None);
+        assert_eq!(namespace_of("map", "map"), None);
+        assert_eq!(namespace_of("/clock", "/clock").as_deref(), Some("/asv"));
+        assert_eq!(namespace_of("/asv/clock", "/clock"), None);
     }
 
     #[test]
