@@ -44,6 +44,8 @@ enum Command {
     /// Re-run the field estimator and the planner in process on a recorded run (reproduce it, or
     /// what if another model or planner had been used).
     Reevaluate(cli::reevaluate::ReevaluateArgs),
+    /// Calibration of the field models' uncertainty on validation scenarios (table + reliability PNG).
+    Calibrate(cli::calibrate::CalibrateArgs),
     /// Train the Deep Ensemble's members on a dataset (resumable; members can run in parallel).
     Train(cli::train::TrainArgs),
 }
@@ -61,6 +63,7 @@ fn main() -> ExitCode {
         Command::Param(a) => cli::param::run(a),
         Command::Topic(a) => cli::topic::run(a),
         Command::Bag(a) => cli::bag::run(a),
+        Command::Calibrate(a) => cli::calibrate::run(a),
         Command::Replay(a) => cli::bag::replay(a),
         Command::Reevaluate(a) => cli::reevaluate::run(a),
         Command::Record(a) => cli::bag::record(a),

@@ -184,3 +184,33 @@ fn damaged_and_foreign_files_get_clear_answers() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("notes.mcap"), "{err}");
 }
+
+/// Every input the fuzzers kept (fuzz/corpus/, grown by fuzz/run.sh) and every input that once
+/// crashed the reader (fuzz/regressions/) goes through the bag reader and the CDR decoders again:
+/// an error or a value, never a panic.
+#[test]
+fn the_fuzz_corpora_replay_without_a_panic() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus");
+    let files = |target: &str| -> Vec<Vec<u8>> {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(root.join(target))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        v.sort();
+        v.iter().map(|p| std::fs::read(p).unwrap()).collect()
+    };
+    let mut bags = files("bag_reader");
+    assert!(!bags.is_empty(), "no bag corpus: run fuzz/run.sh");
+    // Inputs that once crashed the reader (kept apart: `cargo fuzz cmin` may drop them).
+    for e in std::fs::read_dir(root.join("../regressions/bag_reader")).unwrap() {
+        bags.push(std::fs::read(e.unwrap().path()).unwrap());
+    }
+    for b in &bags {
+        let _ = asv_runtime::bag::read_bytes(b, Path::new("corpus.mcap"), |_| {});
+    }
+    let cdr = files("cdr_decoders");
+    assert!(!cdr.is_empty(), "no CDR corpus: run fuzz/run.sh");
+    for d in &cdr {
+        asv_msgs::roundtrip_any(d).unwrap();
+    }
+}

@@ -794,3 +794,46 @@ fn a_replayed_bag_reaches_a_live_subscriber_with_its_recorded_values() {
         );
     }
 }
+
+#[test]
+fn an_interrupted_launch_stops_its_nodes_and_finishes_its_bag() {
+    let domain = 129;
+    let tmp = tempfile::tempdir().unwrap();
+    let out_dir = tmp.path().join("run");
+    let child = launch(
+        domain,
+        &out_dir,
+        &["--planner", "value_greedy", "--budget", "200"],
+    );
+    wait_for_step(domain, 2);
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let out = wait_with_timeout(child, Duration::from_secs(30), "interrupted asv launch");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("interrupted"),
+        "{err}"
+    );
+    assert!(out_dir.join("metadata.yaml").is_file());
+    let info = common::asv()
+        .args(["bag", "info", "--json"])
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    ok(&info, "asv bag info");
+    let info: Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(info["complete"], true, "{info}");
+    // No node outlives the launcher.
+    std::thread::sleep(Duration::from_secs(1));
+    let left = Command::new("pgrep")
+        .args(["-f"])
+        .arg(out_dir.join("params").to_str().unwrap())
+        .output()
+        .unwrap();
+    assert!(
+        left.stdout.is_empty(),
+        "nodes still running: {}",
+        String::from_utf8_lossy(&left.stdout)
+    );
+}

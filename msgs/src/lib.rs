@@ -49,3 +49,50 @@ pub fn all_types() -> [&'static TypeInfo; 24] {
         &rcl_interfaces::PARAMETER_EVENT,
     ]
 }
+
+/// Decodes `data[1..]` as the message type that `data[0]` picks (among those that carry data on
+/// our topics and their parts) and, if it decodes, checks that it encodes to bytes that decode to
+/// the same encoding again. For the fuzzer and the replay of its corpus: `Err` is a codec bug;
+/// bytes that do not decode are fine.
+pub fn roundtrip_any(data: &[u8]) -> Result<(), String> {
+    fn check<M: RosMessage>(bytes: &[u8]) -> Result<(), String> {
+        let Ok(m) = M::from_cdr(bytes) else {
+            return Ok(());
+        };
+        let again = m.to_cdr().map_err(|e| {
+            format!(
+                "{}: a decoded message does not encode: {e}",
+                M::INFO.ros_name()
+            )
+        })?;
+        let back = M::from_cdr(&again).map_err(|e| {
+            format!(
+                "{}: an encoded message does not decode: {e}",
+                M::INFO.ros_name()
+            )
+        })?;
+        let third = back.to_cdr().map_err(|e| e.to_string())?;
+        if third == again {
+            Ok(())
+        } else {
+            Err(format!("{}: encoding is not stable", M::INFO.ros_name()))
+        }
+    }
+    let Some((&pick, bytes)) = data.split_first() else {
+        return Ok(());
+    };
+    match pick % 12 {
+        0 => check::<msg::Observation>(bytes),
+        1 => check::<msg::MissionStatus>(bytes),
+        2 => check::<msg::MapInfo>(bytes),
+        3 => check::<grid_map_msgs::GridMap>(bytes),
+        4 => check::<nav_msgs::Odometry>(bytes),
+        5 => check::<nav_msgs::Path>(bytes),
+        6 => check::<geometry_msgs::PoseStamped>(bytes),
+        7 => check::<rosgraph_msgs::Clock>(bytes),
+        8 => check::<rcl_interfaces::ParameterEvent>(bytes),
+        9 => check::<std_msgs::Float32MultiArray>(bytes),
+        10 => check::<geometry_msgs::TwistWithCovariance>(bytes),
+        _ => check::<std_msgs::Header>(bytes),
+    }
+}

@@ -1,6 +1,7 @@
 //! One module per `asv` subcommand.
 
 pub mod bag;
+pub mod calibrate;
 pub mod dataset;
 pub mod eval;
 pub mod launch;

@@ -321,9 +321,18 @@ impl BagReport {
 }
 
 /// Reads every message that can be read, in file order, calling `each` on it.
-pub fn read(bag: &Path, mut each: impl FnMut(&BagMessage)) -> Result<BagReport, BagError> {
+pub fn read(bag: &Path, each: impl FnMut(&BagMessage)) -> Result<BagReport, BagError> {
     let path = mcap_file(bag)?;
     let bytes = std::fs::read(&path).map_err(io(&path))?;
+    read_bytes(&bytes, &path, each)
+}
+
+/// [`read`] on the bytes of an MCAP file (`path` names it in errors and the report).
+pub fn read_bytes(
+    bytes: &[u8],
+    path: &Path,
+    mut each: impl FnMut(&BagMessage),
+) -> Result<BagReport, BagError> {
     if !bytes.starts_with(mcap::MAGIC) {
         return Err(BagError::Mcap {
             path: path.display().to_string(),
@@ -333,17 +342,29 @@ pub fn read(bag: &Path, mut each: impl FnMut(&BagMessage)) -> Result<BagReport, 
     let complete = bytes.len() >= 2 * mcap::MAGIC.len() && bytes.ends_with(mcap::MAGIC);
     let mut topics: Vec<TopicCount> = Vec::new();
     let (mut start, mut end) = (u64::MAX, 0u64);
-    let mut damage = None;
+    // Chunks that claim an absurd size would make the decoder try to allocate it: read only up to
+    // the first such chunk.
+    let (usable, mut damage) = sane_prefix(bytes);
     let stream = mcap::MessageStream::new_with_options(
-        &bytes,
+        &bytes[..usable],
         enumset::EnumSet::only(mcap::read::Options::IgnoreEndMagic),
     )
-    .map_err(mcap_err(&path))?;
-    for m in stream {
-        let m = match m {
-            Ok(m) => m,
-            Err(e) => {
-                damage = Some(e.to_string());
+    .map_err(mcap_err(path))?;
+    let mut stream = stream.fuse();
+    loop {
+        // The MCAP decoder may panic on input it does not expect (an overflowing length in a debug
+        // build): that is damage of the file, not a crash of the reader.
+        let next = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| stream.next()));
+        let m = match next {
+            Ok(Some(Ok(m))) => m,
+            Ok(None) => break,
+            Ok(Some(Err(e))) => {
+                damage.get_or_insert_with(|| e.to_string());
+                break;
+            }
+            Err(_) => {
+                damage
+                    .get_or_insert_with(|| "the MCAP decoder failed on a malformed record".into());
                 break;
             }
         };
@@ -386,10 +407,13 @@ pub fn read(bag: &Path, mut each: impl FnMut(&BagMessage)) -> Result<BagReport, 
     }
     // Metadata records are top-level records: a linear pass finds them even in a cut file.
     let mut metadata = BTreeMap::new();
-    if let Ok(records) = mcap::read::LinearReader::new_with_options(
-        &bytes,
-        enumset::EnumSet::only(mcap::read::Options::IgnoreEndMagic),
-    ) {
+    let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let Ok(records) = mcap::read::LinearReader::new_with_options(
+            &bytes[..usable],
+            enumset::EnumSet::only(mcap::read::Options::IgnoreEndMagic),
+        ) else {
+            return;
+        };
         for r in records {
             match r {
                 Ok(mcap::records::Record::Metadata(md)) => {
@@ -399,7 +423,7 @@ pub fn read(bag: &Path, mut each: impl FnMut(&BagMessage)) -> Result<BagReport, 
                 Err(_) => break,
             }
         }
-    }
+    }));
     Ok(BagReport {
         file: path.display().to_string(),
         size_bytes: bytes.len() as u64,
@@ -410,6 +434,152 @@ pub fn read(bag: &Path, mut each: impl FnMut(&BagMessage)) -> Result<BagReport, 
         topics,
         metadata,
     })
+}
+
+/// Largest decompressed chunk believed (our writer closes chunks far below it).
+const MAX_CHUNK_BYTES: u64 = 512 * 1024 * 1024;
+
+/// `Err` if a record in `buf` (the first bytes of a chunk of `total` bytes) is not framed within
+/// the chunk (opcode, u64 length, content).
+fn framed(buf: &[u8], total: usize) -> Result<(), String> {
+    let mut at = 0usize;
+    while at + 9 <= buf.len() {
+        let len = u64::from_le_bytes(buf[at + 1..at + 9].try_into().unwrap_or([0; 8]));
+        match usize::try_from(len)
+            .ok()
+            .and_then(|l| (at + 9).checked_add(l))
+        {
+            Some(next) if next <= total => at = next,
+            _ => {
+                return Err(format!(
+                    "a record at byte {at} claims {len} bytes, past the chunk's end"
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The length of the prefix of an MCAP file whose chunks are believable: whole, of a declared size
+/// within bounds, and (for uncompressed and zstd chunks, the ones we write) with records framed
+/// within the chunk once decompressed. The MCAP decoder allocates whatever a record claims, so a
+/// corrupt chunk must stop the reading before it reaches the decoder; a chunk cut by the end of
+/// the file (a writer killed while writing it) is left out whole. Returns why it ends early.
+fn sane_prefix(bytes: &[u8]) -> (usize, Option<String>) {
+    const CHUNK: u8 = 0x06;
+    const ATTACHMENT: u8 = 0x09;
+    let u64_at = |at: usize| -> Option<u64> {
+        bytes
+            .get(at..at.checked_add(8)?)
+            .map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])))
+    };
+    let u32_at = |at: usize| -> Option<u32> {
+        bytes
+            .get(at..at.checked_add(4)?)
+            .map(|b| u32::from_le_bytes(b.try_into().unwrap_or([0; 4])))
+    };
+    let mut at = mcap::MAGIC.len();
+    while at < bytes.len() {
+        if bytes.len() - at == mcap::MAGIC.len() && bytes[at..].starts_with(mcap::MAGIC) {
+            break; // the closing magic
+        }
+        let Some(len) = u64_at(at + 1) else {
+            return (
+                at,
+                Some(format!(
+                    "the record at byte {at} is cut by the end of the file"
+                )),
+            );
+        };
+        let content = at + 9;
+        let end = usize::try_from(len)
+            .ok()
+            .and_then(|l| content.checked_add(l));
+        if end.is_none_or(|e| e > bytes.len()) {
+            return (
+                at,
+                Some(format!(
+                    "the record at byte {at} claims {len} bytes, past the end of the file"
+                )),
+            );
+        }
+        if bytes[at] == ATTACHMENT {
+            // log time, create time, name, media type, data (u64 + bytes), crc: all inside it.
+            let str_end = |from: usize| -> Option<usize> {
+                from.checked_add(4)?.checked_add(u32_at(from)? as usize)
+            };
+            let inside = str_end(content + 16)
+                .and_then(str_end)
+                .and_then(|d| {
+                    d.checked_add(8)?
+                        .checked_add(usize::try_from(u64_at(d)?).ok()?)?
+                        .checked_add(4)
+                })
+                .is_some_and(|e| Some(e) == end);
+            if !inside {
+                return (
+                    at,
+                    Some(format!("the attachment at byte {at} is malformed")),
+                );
+            }
+        }
+        if bytes[at] == CHUNK {
+            let bad = |why: String| {
+                (
+                    at,
+                    Some(format!("the chunk at byte {at} is corrupt: {why}")),
+                )
+            };
+            // start time, end time, uncompressed size, crc, compression (string), records (u64 + bytes)
+            let claimed = u64_at(content + 16).unwrap_or(0);
+            if claimed > MAX_CHUNK_BYTES.min(len.saturating_mul(1000).saturating_add(1 << 20)) {
+                return bad(format!("it claims {claimed} bytes uncompressed from {len}"));
+            }
+            let Some(clen) = u32_at(content + 28).map(|c| c as usize) else {
+                break;
+            };
+            let compression = bytes.get(content + 32..content + 32 + clen).unwrap_or(&[]);
+            let records_at = content + 32 + clen + 8;
+            let records_len = u64_at(content + 32 + clen)
+                .and_then(|l| usize::try_from(l).ok())
+                .unwrap_or(usize::MAX);
+            let Some(records) = records_at
+                .checked_add(records_len)
+                .and_then(|e| bytes.get(records_at..e))
+            else {
+                return (
+                    at,
+                    Some(format!(
+                        "the chunk at byte {at} is cut by the end of the file"
+                    )),
+                );
+            };
+            let checked = match compression {
+                b"" => framed(records, records.len()),
+                b"zstd" => zstd::bulk::decompress(records, claimed as usize)
+                    .map_err(|e| format!("zstd: {e}"))
+                    .and_then(|plain| {
+                        if plain.len() as u64 == claimed {
+                            framed(&plain, plain.len())
+                        } else {
+                            Err(format!(
+                                "{} bytes decompressed, {claimed} declared",
+                                plain.len()
+                            ))
+                        }
+                    }),
+                _ => Ok(()),
+            };
+            if let Err(why) = checked {
+                return bad(why);
+            }
+        }
+        match end {
+            Some(next) => at = next,
+            None => break,
+        }
+    }
+    (bytes.len(), None)
 }
 
 /// Rewrites what can be read of a damaged bag (no footer, a cut chunk) into a complete one in

@@ -1,0 +1,366 @@
+//! `asv calibrate`: how well each field model's uncertainty matches its errors, on held-out
+//! validation scenarios with mission-like sparse observations: RMSE, Gaussian NLL, ECE over
+//! confidence levels, UCE over variance bins and the Spearman correlation between epistemic std
+//! and absolute error, as a table and a reliability diagram.
+
+use super::write_file;
+use crate::plot::{LinePanel, write_lines_png};
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use field_estimator::{FieldEstimatorParams, Sample};
+use indicatif::{ProgressBar, ProgressStyle};
+use sensor_sim::dataset::{MaskKind, random_mask};
+use sensor_sim::rng::SimRng;
+use sensor_sim::{Split, sensor::sensor_for};
+use std::path::PathBuf;
+
+#[derive(Args)]
+pub struct CalibrateArgs {
+    /// Directory of the parameter files (scenario.yaml, field_estimator.yaml).
+    #[arg(long, default_value = "params")]
+    params: PathBuf,
+    /// Field models, comma-separated.
+    #[arg(long, default_value = "ensemble,gp,myopic")]
+    models: String,
+    /// Validation scenarios (seeds from the start of the validation partition).
+    #[arg(long, default_value_t = 20)]
+    maps: u64,
+    /// Smallest and largest fraction of the water cells observed (a 300-cell mission sees 2-3 %).
+    #[arg(long, default_value_t = 0.01)]
+    coverage_min: f64,
+    #[arg(long, default_value_t = 0.03)]
+    coverage_max: f64,
+    /// Output directory: calibration.json, calibration.md, reliability.png.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// Central-interval confidence levels of the ECE and the reliability diagram.
+const LEVELS: [f64; 9] = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9];
+/// Variance bins of the UCE.
+const UCE_BINS: usize = 10;
+const MIN_VARIANCE: f64 = 1e-6;
+
+/// Inverse of the standard normal CDF (Acklam's rational approximation, |error| < 1.2e-9).
+#[allow(clippy::excessive_precision)]
+fn probit(p: f64) -> f64 {
+    const A: [f64; 6] = [
+        -3.969683028665376e1,
+        2.209460984245205e2,
+        -2.759285104469687e2,
+        1.383577518672690e2,
+        -3.066479806614716e1,
+        2.506628277459239,
+    ];
+    const B: [f64; 5] = [
+        -5.447609879822406e1,
+        1.615858368580409e2,
+        -1.556989798598866e2,
+        6.680131188771972e1,
+        -1.328068155288572e1,
+    ];
+    const C: [f64; 6] = [
+        -7.784894002430293e-3,
+        -3.223964580411365e-1,
+        -2.400758277161838,
+        -2.549732539343734,
+        4.374664141464968,
+        2.938163982698783,
+    ];
+    const D: [f64; 4] = [
+        7.784695709041462e-3,
+        3.224671290700398e-1,
+        2.445134137142996,
+        3.754408661907416,
+    ];
+    let lo = 0.02425;
+    if p < lo {
+        let q = (-2.0 * p.ln()).sqrt();
+        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
+            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
+    } else if p > 1.0 - lo {
+        -probit(1.0 - p)
+    } else {
+        let q = p - 0.5;
+        let r = q * q;
+        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
+            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
+    }
+}
+
+/// Ranks with ties averaged.
+fn ranks(v: &[f64]) -> Vec<f64> {
+    let mut idx: Vec<usize> = (0..v.len()).collect();
+    idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
+    let mut r = vec![0.0; v.len()];
+    let mut i = 0;
+    while i < idx.len() {
+        let mut j = i;
+        while j + 1 < idx.len() && v[idx[j + 1]] == v[idx[i]] {
+            j += 1;
+        }
+        let avg = (i + j) as f64 / 2.0;
+        for k in i..=j {
+            r[idx[k]] = avg;
+        }
+        i = j + 1;
+    }
+    r
+}
+
+/// Spearman's rank correlation (0 when either side is constant).
+pub fn spearman(a: &[f64], b: &[f64]) -> f64 {
+    let (ra, rb) = (ranks(a), ranks(b));
+    let n = ra.len() as f64;
+    let (ma, mb) = (ra.iter().sum::<f64>() / n, rb.iter().sum::<f64>() / n);
+    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+    for (x, y) in ra.iter().zip(&rb) {
+        sab += (x - ma) * (y - mb);
+        saa += (x - ma).powi(2);
+        sbb += (y - mb).powi(2);
+    }
+    if saa == 0.0 || sbb == 0.0 {
+        0.0
+    } else {
+        sab / (saa * sbb).sqrt()
+    }
+}
+
+/// Errors and predicted variances pooled over the unobserved cells of every map.
+#[derive(Default)]
+struct Pool {
+    err: Vec<f64>,
+    var: Vec<f64>,
+    epi_std: Vec<f64>,
+    ms: f64,
+}
+
+impl Pool {
+    fn metrics(&self) -> serde_json::Value {
+        let n = self.err.len().max(1) as f64;
+        let rmse = (self.err.iter().map(|e| e * e).sum::<f64>() / n).sqrt();
+        let nll = self
+            .err
+            .iter()
+            .zip(&self.var)
+            .map(|(e, v)| 0.5 * ((2.0 * std::f64::consts::PI * v).ln() + e * e / v))
+            .sum::<f64>()
+            / n;
+        let coverage: Vec<f64> = LEVELS
+            .iter()
+            .map(|&p| {
+                let z = probit(0.5 + p / 2.0);
+                self.err
+                    .iter()
+                    .zip(&self.var)
+                    .filter(|(e, v)| e.abs() <= z * v.sqrt())
+                    .count() as f64
+                    / n
+            })
+            .collect();
+        let ece = LEVELS
+            .iter()
+            .zip(&coverage)
+            .map(|(p, c)| (p - c).abs())
+            .sum::<f64>()
+            / LEVELS.len() as f64;
+        // UCE: equal-count bins of predicted variance, |mean variance - mean squared error|.
+        let mut order: Vec<usize> = (0..self.err.len()).collect();
+        order.sort_by(|&a, &b| self.var[a].total_cmp(&self.var[b]));
+        let mut uce = 0.0;
+        for chunk in order.chunks(order.len().div_ceil(UCE_BINS).max(1)) {
+            let k = chunk.len() as f64;
+            let mv = chunk.iter().map(|&i| self.var[i]).sum::<f64>() / k;
+            let mse = chunk.iter().map(|&i| self.err[i].powi(2)).sum::<f64>() / k;
+            uce += k / n * (mv - mse).abs();
+        }
+        let abs: Vec<f64> = self.err.iter().map(|e| e.abs()).collect();
+        serde_json::json!({
+            "cells": self.err.len(),
+            "rmse": rmse,
+            "nll": nll,
+            "ece": ece,
+            "uce": uce,
+            "spearman_epistemic_std_vs_abs_error": spearman(&self.epi_std, &abs),
+            "coverage": LEVELS.iter().zip(&coverage).map(|(p, c)| serde_json::json!({"level": p, "observed": c})).collect::<Vec<_>>(),
+            "model_ms_per_map": self.ms,
+        })
+    }
+}
+
+pub fn run(args: CalibrateArgs) -> Result<()> {
+    if args.maps == 0 {
+        bail!("--maps must be at least 1");
+    }
+    if !(0.0 < args.coverage_min
+        && args.coverage_min <= args.coverage_max
+        && args.coverage_max <= 1.0)
+    {
+        bail!("need 0 < --coverage-min <= --coverage-max <= 1");
+    }
+    let p = super::load_mission_params(&args.params)?;
+    let models: Vec<String> = args
+        .models
+        .split(',')
+        .map(|s| s.trim().to_owned())
+        .filter(|s| !s.is_empty())
+        .collect();
+    let mut built = Vec::new();
+    for m in &models {
+        let fe = FieldEstimatorParams {
+            model: m.clone(),
+            ..p.field_estimator.clone()
+        };
+        asv_runtime::NodeParams::validate(&fe).with_context(|| format!("model `{m}`"))?;
+        built.push(field_estimator::build(&fe)?);
+    }
+    let mut pools: Vec<Pool> = models.iter().map(|_| Pool::default()).collect();
+    let bar = ProgressBar::new(args.maps * models.len() as u64).with_style(
+        ProgressStyle::with_template(
+            "calibrate [{bar:40}] {pos}/{len} maps x models {msg} eta {eta}",
+        )
+        .context("progress bar template")?,
+    );
+    for i in 0..args.maps {
+        let seed = Split::Val.base() + i;
+        let scenario = sensor_sim::generate(&p.sim.scenario, seed)?;
+        let n = scenario.field.size;
+        let mut rng = SimRng::new(seed ^ 0x6361_6c69_6200_0000);
+        let kind = if i % 2 == 0 {
+            MaskKind::Path
+        } else {
+            MaskKind::Scatter
+        };
+        let coverage = rng.uniform_in(args.coverage_min, args.coverage_max);
+        let mask = random_mask(&scenario.land, kind, coverage, 30.0, &mut rng);
+        let mut sensor = sensor_for(seed, p.sim.sensor.noise_std);
+        let mut samples = Vec::new();
+        for (c, _) in mask.iter().enumerate().filter(|(_, m)| **m == 1) {
+            let (r, col) = (c / n, c % n);
+            samples.push(Sample {
+                cell: (r, col),
+                value: sensor.read(&scenario.field, r, col)?,
+            });
+        }
+        for ((model, pool), name) in built.iter_mut().zip(&mut pools).zip(&models) {
+            bar.set_message(format!("scenario {i}, {name}"));
+            let t0 = std::time::Instant::now();
+            let maps = model.estimate(&samples, n)?;
+            pool.ms += t0.elapsed().as_secs_f64() * 1e3 / args.maps as f64;
+            for (c, &seen) in mask.iter().enumerate() {
+                if seen == 1 || !scenario.land.water[c] {
+                    continue;
+                }
+                pool.err
+                    .push(f64::from(scenario.field.data[c] - maps.mean[c]));
+                pool.var.push(
+                    (f64::from(maps.epistemic[c]) + f64::from(maps.aleatoric[c])).max(MIN_VARIANCE),
+                );
+                pool.epi_std
+                    .push(f64::from(maps.epistemic[c]).max(0.0).sqrt());
+            }
+            bar.inc(1);
+        }
+    }
+    bar.finish();
+    let results: Vec<serde_json::Value> = models
+        .iter()
+        .zip(&pools)
+        .map(|(m, pool)| {
+            let mut v = pool.metrics();
+            v["model"] = serde_json::json!(m);
+            v
+        })
+        .collect();
+    let summary = serde_json::json!({
+        "split": "val",
+        "maps": args.maps,
+        "seed_base": Split::Val.base(),
+        "coverage": [args.coverage_min, args.coverage_max],
+        "results": results,
+    });
+    write_file(
+        &args.out.join("calibration.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    let mut md = format!(
+        "# Calibration on {} validation scenarios (coverage {:.0}-{:.0} % of the water, noise std {})\n\n\
+         | model | RMSE | NLL | ECE | UCE | Spearman(epistemic std, abs error) | ms per map |\n|---|---|---|---|---|---|---|\n",
+        args.maps,
+        args.coverage_min * 100.0,
+        args.coverage_max * 100.0,
+        p.sim.sensor.noise_std
+    );
+    for r in &results {
+        md.push_str(&format!(
+            "| {} | {:.4} | {:.3} | {:.3} | {:.5} | {:.3} | {:.1} |\n",
+            r["model"].as_str().unwrap_or(""),
+            r["rmse"].as_f64().unwrap_or(f64::NAN),
+            r["nll"].as_f64().unwrap_or(f64::NAN),
+            r["ece"].as_f64().unwrap_or(f64::NAN),
+            r["uce"].as_f64().unwrap_or(f64::NAN),
+            r["spearman_epistemic_std_vs_abs_error"]
+                .as_f64()
+                .unwrap_or(f64::NAN),
+            r["model_ms_per_map"].as_f64().unwrap_or(f64::NAN),
+        ));
+    }
+    write_file(&args.out.join("calibration.md"), md.as_bytes())?;
+    let mut series = vec![(
+        "ideal".to_owned(),
+        LEVELS.iter().map(|p| (*p, *p, 0.0)).collect(),
+    )];
+    for r in &results {
+        let pts = r["coverage"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .filter_map(|c| Some((c["level"].as_f64()?, c["observed"].as_f64()?, 0.0)))
+                    .collect()
+            })
+            .unwrap_or_default();
+        series.push((r["model"].as_str().unwrap_or("").to_owned(), pts));
+    }
+    write_lines_png(
+        &[LinePanel {
+            title: "Reliability: errors inside the central interval".into(),
+            x_desc: "expected coverage (confidence level)".into(),
+            y_desc: "observed coverage".into(),
+            y_max: Some(1.0),
+            series,
+        }],
+        &args.out.join("reliability.png"),
+    )?;
+    print!("{md}");
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_statistics_are_right() {
+        assert!((probit(0.975) - 1.959_963_985).abs() < 1e-6);
+        assert!((probit(0.5)).abs() < 1e-12);
+        assert!((probit(0.01) + 2.326_347_874).abs() < 1e-6);
+        assert!((spearman(&[1.0, 2.0, 3.0], &[10.0, 20.0, 35.0]) - 1.0).abs() < 1e-12);
+        assert!((spearman(&[1.0, 2.0, 3.0], &[3.0, 2.0, 1.0]) + 1.0).abs() < 1e-12);
+        assert_eq!(spearman(&[1.0, 1.0], &[1.0, 2.0]), 0.0);
+        // Errors drawn exactly at the quantiles of N(0, 1): perfect coverage, ECE 0.
+        let k = 2000;
+        // In a scrambled order (7919 is prime to 2000), so every variance bin gets a mix.
+        let err: Vec<f64> = (0..k)
+            .map(|i| probit(((i * 7919) % k) as f64 / k as f64 + 0.5 / k as f64))
+            .collect();
+        let pool = Pool {
+            var: vec![1.0; k],
+            epi_std: vec![1.0; k],
+            err,
+            ms: 0.0,
+        };
+        let m = pool.metrics();
+        assert!(m["ece"].as_f64().unwrap() < 2e-3, "{m}");
+        assert!(m["uce"].as_f64().unwrap() < 0.05, "{m}");
+    }
+}
