@@ -294,8 +294,8 @@ fn param(domain: u16, args: &[&str]) -> (bool, String, String) {
     )
 }
 
-/// Reads /asv/status with `asv topic echo` until a decision by `planner` shows up (60 s at most).
-fn wait_for_status(domain: u16, planner: &str) {
+/// Reads /asv/status with `asv topic echo` until a status satisfies `done` (60 s at most).
+fn wait_for_status_where(domain: u16, what: &str, done: impl Fn(&Value) -> bool) {
     use std::io::BufRead;
     let mut echo = asv(domain)
         .args(["topic", "echo", "/asv/status", "--timeout-s", "60"])
@@ -305,20 +305,30 @@ fn wait_for_status(domain: u16, planner: &str) {
         .unwrap();
     let lines = std::io::BufReader::new(echo.stdout.take().unwrap()).lines();
     let mut seen = Vec::new();
+    let mut found = false;
     for line in lines.map_while(Result::ok) {
         let v: Value = serde_json::from_str(&line).unwrap();
-        seen.push(v["active_planner"].as_str().unwrap_or("").to_owned());
-        if seen.last().is_some_and(|p| p == planner) {
+        found = done(&v);
+        seen.push(format!("{}:{}", v["step"], v["active_planner"]));
+        if found {
             break;
         }
     }
     let _ = echo.kill();
     let _ = echo.wait();
-    assert_eq!(
-        seen.last().map(String::as_str),
-        Some(planner),
-        "statuses seen: {seen:?}"
-    );
+    assert!(found, "no status with {what}; seen: {seen:?}");
+}
+
+/// Waits for a decision taken by `planner`.
+fn wait_for_status(domain: u16, planner: &str) {
+    wait_for_status_where(domain, planner, |v| v["active_planner"] == planner);
+}
+
+/// Waits for a decision of step `step` or later.
+fn wait_for_step(domain: u16, step: u64) {
+    wait_for_status_where(domain, &format!("step >= {step}"), |v| {
+        v["step"].as_u64().is_some_and(|s| s >= step)
+    });
 }
 
 #[test]
@@ -730,29 +740,6 @@ fn a_killed_planner_is_respawned_and_the_mission_completes_unchanged() {
         (a - b).abs() <= 1e-9,
         "final nRMSE: respawned {a} vs in process {b}"
     );
-}
-
-/// Reads /asv/status until a decision with step >= `step` shows up (60 s at most).
-fn wait_for_step(domain: u16, step: u64) {
-    use std::io::BufRead;
-    let mut echo = asv(domain)
-        .args(["topic", "echo", "/asv/status", "--timeout-s", "60"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let lines = std::io::BufReader::new(echo.stdout.take().unwrap()).lines();
-    let mut last = None;
-    for line in lines.map_while(Result::ok) {
-        let v: Value = serde_json::from_str(&line).unwrap();
-        last = v["step"].as_u64();
-        if last.is_some_and(|s| s >= step) {
-            break;
-        }
-    }
-    let _ = echo.kill();
-    let _ = echo.wait();
-    assert!(last.is_some_and(|s| s >= step), "last step seen: {last:?}");
 }
 
 #[test]

@@ -1,7 +1,7 @@
 //! `asv bag info|recover` (what a bag holds; a truncated bag made whole again) and `asv record`
 //! (record a running node set, like `ros2 bag record`).
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use asv_runtime::bag;
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
@@ -122,21 +122,10 @@ pub struct RecordArgs {
 
 /// `asv record`: every topic of the table under the namespace until SIGINT (or the duration).
 pub fn record(args: RecordArgs) -> Result<()> {
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .context("cannot start the async runtime")?;
+    let runtime = super::launch::dds_runtime()?;
     runtime.block_on(async {
         let context = super::launch::cli_context()?;
-        let mut node = asv_runtime::dds::new_node(
-            &context,
-            &args.namespace,
-            "asv_recorder",
-            asv_runtime::ros2_client::NodeOptions::new()
-                .enable_rosout(false)
-                .start_parameter_services(false),
-        )?;
+        let mut node = super::launch::cli_node(&context, &args.namespace, "asv_recorder")?;
         let recorder = asv_runtime::record::Recorder::start(
             &mut node,
             &args.namespace,
@@ -255,21 +244,10 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
                 .join(", ")
         );
     }
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .context("cannot start the async runtime")?;
+    let runtime = super::launch::dds_runtime()?;
     runtime.block_on(async {
         let context = super::launch::cli_context()?;
-        let mut node = asv_runtime::dds::new_node(
-            &context,
-            "/",
-            "asv_replay",
-            asv_runtime::ros2_client::NodeOptions::new()
-                .enable_rosout(false)
-                .start_parameter_services(false),
-        )?;
+        let mut node = super::launch::cli_node(&context, "/", "asv_replay")?;
         let mut publishers: std::collections::BTreeMap<String, Publish> = Default::default();
         for t in &report.topics {
             if !messages.iter().any(|m| m.topic == t.name) {

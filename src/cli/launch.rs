@@ -334,6 +334,31 @@ pub fn discovery_range() -> Result<(asv_runtime::DiscoveryRange, &'static str)> 
     }
 }
 
+/// The async runtime of the `asv` commands that speak DDS.
+pub fn dds_runtime() -> Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .context("cannot start the async runtime")
+}
+
+/// A node of an `asv` command: no rosout, no parameter services of its own.
+pub fn cli_node(
+    context: &asv_runtime::ros2_client::Context,
+    namespace: &str,
+    name: &str,
+) -> Result<asv_runtime::ros2_client::Node> {
+    Ok(asv_runtime::dds::new_node(
+        context,
+        namespace,
+        name,
+        asv_runtime::ros2_client::NodeOptions::new()
+            .enable_rosout(false)
+            .start_parameter_services(false),
+    )?)
+}
+
 /// A ROS 2 context for an `asv` command (see [`discovery_range`]).
 pub fn cli_context() -> Result<asv_runtime::ros2_client::Context> {
     let (range, _) = discovery_range()?;
@@ -479,11 +504,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
     for node in &nodes {
         node_binary(&bin_dir, node)?;
     }
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .context("cannot start the async runtime")?;
+    let runtime = dds_runtime()?;
     let summary = runtime.block_on(mission(&args, &out, &set, &bin_dir, &params_dir, &nodes))?;
     write_file(
         &out.join("summary.json"),
@@ -515,14 +536,7 @@ async fn mission(
 ) -> Result<serde_json::Value> {
     let ns = args.namespace.as_str();
     let context = cli_context()?;
-    let mut node = asv_runtime::dds::new_node(
-        &context,
-        ns,
-        "asv_launch",
-        asv_runtime::ros2_client::NodeOptions::new()
-            .enable_rosout(false)
-            .start_parameter_services(false),
-    )?;
+    let mut node = cli_node(&context, ns, "asv_launch")?;
     let truth_sub = Sub::new(&mut node, ns, topics::GROUND_TRUTH)?;
     let obs_sub = Sub::keeping(&mut node, ns, topics::OBSERVATIONS, Some(100_000))?;
     // Every map, not only the latest: the first one (no observations) is the nRMSE normaliser.

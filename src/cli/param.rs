@@ -9,8 +9,8 @@ use asv_runtime::ros2_client::rcl_interfaces::{
     SetParametersRequest, SetParametersResponse,
 };
 use asv_runtime::ros2_client::{
-    Client, Message, Name, Node, NodeOptions, Parameter, ParameterValue, QosProfile,
-    ServiceMapping, ServiceTypeName, qos,
+    Client, Message, Name, Node, Parameter, ParameterValue, QosProfile, ServiceMapping,
+    ServiceTypeName, qos,
 };
 use clap::{Args, Subcommand};
 use std::time::Duration;
@@ -148,24 +148,13 @@ fn parse_value(text: &str, current: &ParameterValue) -> Result<ParameterValue> {
 }
 
 pub fn run(args: ParamArgs) -> Result<()> {
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .context("cannot start the async runtime")?;
+    let runtime = super::launch::dds_runtime()?;
     runtime.block_on(param(args))
 }
 
 async fn param(args: ParamArgs) -> Result<()> {
     let context = super::launch::cli_context()?;
-    let mut node = asv_runtime::dds::new_node(
-        &context,
-        "/",
-        "asv_param_client",
-        NodeOptions::new()
-            .enable_rosout(false)
-            .start_parameter_services(false),
-    )?;
+    let mut node = super::launch::cli_node(&context, "/", "asv_param_client")?;
     let timeout = Duration::from_secs_f64(args.timeout_s);
     match args.command {
         ParamCommand::List { node: target } => {

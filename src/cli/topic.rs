@@ -1,11 +1,11 @@
 //! `asv topic list|echo|hz`: minimal introspection of a running node set (`ros2 topic` is not
 //! installed here). `echo` and `hz` know the stack's topics from the one topic table.
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Result, anyhow, bail};
 use asv_msgs::RosMessage;
 use asv_msgs::topics::{self, Topic, TopicVisitor};
 use asv_runtime::Sub;
-use asv_runtime::ros2_client::{Node, NodeOptions};
+use asv_runtime::ros2_client::Node;
 use clap::{Args, Subcommand};
 use std::time::{Duration, Instant};
 
@@ -138,23 +138,12 @@ fn summarise(v: serde_json::Value) -> serde_json::Value {
 }
 
 pub fn run(args: TopicArgs) -> Result<()> {
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .context("cannot start the async runtime")?;
+    let runtime = super::launch::dds_runtime()?;
     runtime.block_on(topic(args))
 }
 
 fn client_node(context: &asv_runtime::ros2_client::Context) -> Result<Node> {
-    let mut node = asv_runtime::dds::new_node(
-        context,
-        "/",
-        "asv_topic_client",
-        NodeOptions::new()
-            .enable_rosout(false)
-            .start_parameter_services(false),
-    )?;
+    let mut node = super::launch::cli_node(context, "/", "asv_topic_client")?;
     let spinner = node
         .spinner()
         .map_err(|e| anyhow!("cannot start the spinner: {e:?}"))?;
