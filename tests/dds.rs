@@ -227,7 +227,14 @@ fn a_recorder_killed_with_sigkill_loses_at_most_a_second() {
     let mut child = launch(
         domain,
         &out_dir,
-        &["--planner", "value_greedy", "--budget", "200"],
+        &[
+            "--planner",
+            "value_greedy",
+            "--budget",
+            "200",
+            "--time-scale",
+            "50",
+        ],
     );
     wait_for_step(domain, 3);
     std::thread::sleep(Duration::from_millis(1700));
@@ -339,7 +346,15 @@ fn the_planner_is_swapped_live_and_bad_values_are_refused() {
     let child = launch(
         domain,
         &out_dir,
-        &["--planner", "uncertainty_greedy", "--budget", "150"],
+        // Slow sim time: the mission must outlast a dozen `asv param` calls on a loaded machine.
+        &[
+            "--planner",
+            "uncertainty_greedy",
+            "--budget",
+            "150",
+            "--time-scale",
+            "30",
+        ],
     );
     // Once the planner answers, it is mid-mission.
     let (good, value, err) = param(domain, &["get", "/asv/planner", "algorithm"]);
@@ -698,7 +713,8 @@ fn a_killed_planner_is_respawned_and_the_mission_completes_unchanged() {
     let out_dir = tmp.path().join("launch");
     let args = ["--planner", "uncertainty_greedy", "--budget", "120"];
     let mut extra = args.to_vec();
-    extra.push("--respawn");
+    // Slow sim time, so that the kill lands mid-mission even on a loaded machine.
+    extra.extend(["--respawn", "--time-scale", "40"]);
     let child = launch(domain, &out_dir, &extra);
     // Mid-mission (a decision or two taken), SIGKILL the planner: no chance to clean up.
     wait_for_step(domain, 2);
@@ -790,7 +806,14 @@ fn an_interrupted_launch_stops_its_nodes_and_finishes_its_bag() {
     let child = launch(
         domain,
         &out_dir,
-        &["--planner", "value_greedy", "--budget", "200"],
+        &[
+            "--planner",
+            "value_greedy",
+            "--budget",
+            "200",
+            "--time-scale",
+            "50",
+        ],
     );
     wait_for_step(domain, 2);
     let _ = Command::new("kill")
