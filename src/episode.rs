@@ -5,7 +5,7 @@
 
 use anyhow::{Context, Result};
 use field_estimator::{FieldMaps, FieldModel, Sample};
-use planner::{Cell, Maps, Mission, PlanRequest, Planner};
+use planner::{Cell, Maps, Mission, Planner};
 use sensor_sim::{Field, Sensor};
 use serde::Serialize;
 use std::time::Instant;
@@ -154,18 +154,15 @@ pub fn run(
     let mut path = vec![start];
     let mut step = 0u32;
     while !mission.finished() {
-        let req = PlanRequest {
-            maps: Maps {
+        let req = mission.request(
+            Maps {
                 size: n,
                 mean: &maps.mean,
                 epistemic: &maps.epistemic,
                 aleatoric: &maps.aleatoric,
             },
-            position: mission.position(),
-            observed: mission.observed(),
-            budget_left: mission.budget_left(),
             step,
-        };
+        );
         let t0 = Instant::now();
         let plan = planner.plan(&req).context("the planner failed")?;
         let plan_ms = t0.elapsed().as_secs_f64() * 1e3;

@@ -16,22 +16,24 @@ fn json(path: &Path) -> Value {
     serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
 }
 
+/// `asv reevaluate [options] FIXTURE --out OUT`, which must succeed.
+fn reevaluate(options: &[&str], out: &Path) {
+    let o = common::asv()
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .arg("reevaluate")
+        .args(options)
+        .arg(fixture())
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
 #[test]
 fn the_fixture_is_reproduced_and_what_ifs_are_answered() {
     let tmp = tempfile::tempdir().unwrap();
-    let out = common::asv()
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["reevaluate"])
-        .arg(fixture())
-        .arg("--out")
-        .arg(tmp.path().join("same"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    reevaluate(&[], &tmp.path().join("same"));
     let r = json(&tmp.path().join("same/reevaluation.json"));
     let summary = json(&fixture().join("summary.json"));
     assert_eq!(r["decisions"], summary["decisions"]);
@@ -40,24 +42,9 @@ fn the_fixture_is_reproduced_and_what_ifs_are_answered() {
     assert_eq!(r["reproduces_the_recording"], true);
     assert!(tmp.path().join("same/reevaluation.png").is_file());
 
-    let out = common::asv()
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args([
-            "reevaluate",
-            "--model",
-            "gp",
-            "--planner",
-            "uncertainty_greedy",
-        ])
-        .arg(fixture())
-        .arg("--out")
-        .arg(tmp.path().join("whatif"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    reevaluate(
+        &["--model", "gp", "--planner", "uncertainty_greedy"],
+        &tmp.path().join("whatif"),
     );
     let w = json(&tmp.path().join("whatif/reevaluation.json"));
     assert_eq!(w["model"], "gp");

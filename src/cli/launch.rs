@@ -13,7 +13,7 @@ use clap::Args;
 use field_estimator::FieldEstimatorParams;
 use indicatif::{ProgressBar, ProgressStyle};
 use planner::PlannerParams;
-use sensor_sim::{SensorSimParams, Split};
+use sensor_sim::SensorSimParams;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -38,18 +38,8 @@ pub struct LaunchArgs {
     /// MCAP recording and metadata.yaml, summary.json, mission.png, params/ and logs/.
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Scenario seed (default: the first scenario of the held-out test partition).
-    #[arg(long)]
-    seed: Option<u64>,
-    /// Field model: ensemble, gp or myopic.
-    #[arg(long)]
-    model: Option<String>,
-    /// Planner: eps_greedy, value_greedy, uncertainty_greedy, mcts, orienteering.
-    #[arg(long)]
-    planner: Option<String>,
-    /// Path budget [cells].
-    #[arg(long)]
-    budget: Option<f64>,
+    #[command(flatten)]
+    choice: super::MissionChoice,
     /// Sim seconds per wall second.
     #[arg(long)]
     time_scale: Option<f64>,
@@ -111,19 +101,10 @@ impl NodeSet {
         let mut fe: FieldEstimatorParams = load(&args.params, "field_estimator.yaml")?;
         let mut pp: PlannerParams = load(&args.params, "planner.yaml")?;
         let mut wf: WaypointFollowerParams = load(&args.params, "waypoint_follower.yaml")?;
-        let seed = args.seed.unwrap_or(Split::Test.base());
+        let seed = args.choice.apply(&mut fe, &mut pp);
         sim.seed = seed;
         if let Some(t) = args.time_scale {
             sim.time_scale = t;
-        }
-        if let Some(m) = &args.model {
-            fe.model.clone_from(m);
-        }
-        if let Some(p) = &args.planner {
-            pp.algorithm.clone_from(p);
-        }
-        if let Some(b) = args.budget {
-            pp.budget_cells = b;
         }
         pp.seed = episode::planner_seed(pp.seed, seed);
         let frame = GridFrame {

@@ -7,24 +7,12 @@ use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use planner::PlannerParams;
-use sensor_sim::Split;
 use std::path::PathBuf;
 
 #[derive(Args)]
 pub struct MissionArgs {
-    /// Scenario seed (default: the first scenario of the held-out test partition).
-    #[arg(long)]
-    seed: Option<u64>,
-    /// Field model: ensemble, gp or myopic (default: params/field_estimator.yaml).
-    #[arg(long)]
-    model: Option<String>,
-    /// Planner: eps_greedy, value_greedy, uncertainty_greedy, mcts, orienteering (default:
-    /// params/planner.yaml).
-    #[arg(long)]
-    planner: Option<String>,
-    /// Path budget [cells] (default: params/planner.yaml, the paper's 300).
-    #[arg(long)]
-    budget: Option<f64>,
+    #[command(flatten)]
+    choice: super::MissionChoice,
     /// Directory of the parameter files (scenario.yaml, field_estimator.yaml, planner.yaml).
     #[arg(long, default_value = "params")]
     params: PathBuf,
@@ -39,18 +27,9 @@ pub fn run(args: MissionArgs) -> Result<()> {
         field_estimator: mut fe,
         planner: mut pp,
     } = super::load_mission_params(&args.params)?;
-    if let Some(m) = &args.model {
-        fe.model = m.clone();
-    }
-    if let Some(p) = &args.planner {
-        pp.algorithm = p.clone();
-    }
-    if let Some(b) = args.budget {
-        pp.budget_cells = b;
-    }
+    let seed = args.choice.apply(&mut fe, &mut pp);
     asv_runtime::NodeParams::validate(&fe).context("field estimator parameters")?;
     asv_runtime::NodeParams::validate(&pp).context("planner parameters")?;
-    let seed = args.seed.unwrap_or(Split::Test.base());
     let scenario = sensor_sim::generate(&sim.scenario, seed)?;
     let mut sensor = episode::sensor_for(seed, sim.sensor.noise_std);
     let mut model = field_estimator::build(&fe)?;

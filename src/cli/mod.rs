@@ -53,6 +53,45 @@ pub fn load_mission_params(dir: &Path) -> Result<MissionParams> {
     })
 }
 
+/// The options that choose one mission, shared by `asv mission` (in process) and `asv launch`
+/// (through the nodes), so the same options give the same mission.
+#[derive(clap::Args)]
+pub struct MissionChoice {
+    /// Scenario seed (default: the first scenario of the held-out test partition).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Field model: ensemble, gp or myopic (default: the parameter files).
+    #[arg(long)]
+    pub model: Option<String>,
+    /// Planner: eps_greedy, value_greedy, uncertainty_greedy, mcts, orienteering (default: the
+    /// parameter files).
+    #[arg(long)]
+    pub planner: Option<String>,
+    /// Path budget [cells] (default: the parameter files, the paper's 300).
+    #[arg(long)]
+    pub budget: Option<f64>,
+}
+
+impl MissionChoice {
+    /// The scenario seed, and the model, planner and budget applied to the parameters.
+    pub fn apply(
+        &self,
+        fe: &mut field_estimator::FieldEstimatorParams,
+        pp: &mut planner::PlannerParams,
+    ) -> u64 {
+        if let Some(m) = &self.model {
+            fe.model.clone_from(m);
+        }
+        if let Some(p) = &self.planner {
+            pp.algorithm.clone_from(p);
+        }
+        if let Some(b) = self.budget {
+            pp.budget_cells = b;
+        }
+        self.seed.unwrap_or(sensor_sim::Split::Test.base())
+    }
+}
+
 /// Writes `bytes` to `path` atomically, creating its directory.
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {

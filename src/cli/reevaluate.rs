@@ -14,7 +14,7 @@ use asv_runtime::bag;
 use asv_runtime::grid::GridFrame;
 use clap::Args;
 use field_estimator::{FieldEstimatorParams, Sample};
-use planner::{Maps, Mission, PlanRequest, Planner, PlannerParams};
+use planner::{Maps, Mission, Planner, PlannerParams};
 use std::path::PathBuf;
 use waypoint_follower::WaypointFollowerParams;
 
@@ -197,18 +197,15 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
         let Some((_, p)) = planner.as_mut() else {
             unreachable!()
         };
-        let req = PlanRequest {
-            maps: Maps {
+        let req = mission.request(
+            Maps {
                 size: n,
                 mean: &maps.mean,
                 epistemic: &maps.epistemic,
                 aleatoric: &maps.aleatoric,
             },
-            position: mission.position(),
-            observed: mission.observed(),
-            budget_left: mission.budget_left(),
-            step: k as u32,
-        };
+            k as u32,
+        );
         let ours = p.plan(&req)?.waypoints.first().copied();
         let (wx, wy) = rec.waypoints[k];
         let recorded = frame

@@ -15,7 +15,7 @@ use asv_msgs::topics;
 use asv_runtime::grid::{FRAME, GridFrame};
 use asv_runtime::{ChangeGuard, NodeContext};
 use planner::mission::MissionLog;
-use planner::{Cell, Maps, Mission, PlanRequest, Planner, PlannerParams};
+use planner::{Cell, Maps, Mission, Planner, PlannerParams};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -264,18 +264,15 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
         let plan = if mission.finished() {
             None
         } else {
-            let req = PlanRequest {
-                maps: Maps {
+            let req = mission.request(
+                Maps {
                     size: frame.size,
                     mean: &estimate.mean,
                     epistemic: &estimate.epistemic,
                     aleatoric: &estimate.aleatoric,
                 },
-                position: mission.position(),
-                observed: mission.observed(),
-                budget_left: mission.budget_left(),
                 step,
-            };
+            );
             match planner.plan(&req) {
                 Ok(p) => Some(p),
                 Err(e) => {

@@ -2,7 +2,7 @@
 //! moves in straight lines between cells, measures every cell it crosses (the start cell excluded)
 //! and stops when its Euclidean path length reaches the budget.
 
-use crate::{Cell, PlanError, distance};
+use crate::{Cell, Maps, PlanError, PlanRequest, distance};
 use sensor_sim::cells_crossed;
 
 /// The vessel's start: the map centre (the authors' cell (50, 50)).
@@ -72,6 +72,17 @@ impl Mission {
     /// True once no further cell is within reach of the budget (less than one cell left).
     pub fn finished(&self) -> bool {
         self.budget_left() < 1.0
+    }
+
+    /// The request of decision `step` on `maps` from where the mission stands.
+    pub fn request<'a>(&'a self, maps: Maps<'a>, step: u32) -> PlanRequest<'a> {
+        PlanRequest {
+            maps,
+            position: self.position,
+            observed: &self.observed,
+            budget_left: self.budget_left(),
+            step,
+        }
     }
 
     /// Moves straight to `target` and returns the cells crossed (to be measured), `target`

@@ -651,18 +651,21 @@ mod tests {
         .unwrap()
     }
 
+    fn observations(w: &mut BagWriter) -> u16 {
+        w.add_topic(
+            "/asv/observations",
+            &asv_msgs::msg::OBSERVATION,
+            asv_msgs::topics::OBSERVATIONS.qos,
+        )
+        .unwrap()
+    }
+
     #[test]
     fn a_bag_reads_back_and_a_cut_one_is_recovered() {
         let tmp = tempfile::tempdir().unwrap();
         let dir = tmp.path().join("run1");
         let mut w = BagWriter::create(&dir).unwrap();
-        let ch = w
-            .add_topic(
-                "/asv/observations",
-                &asv_msgs::msg::OBSERVATION,
-                asv_msgs::topics::OBSERVATIONS.qos,
-            )
-            .unwrap();
+        let ch = observations(&mut w);
         for i in 0..10 {
             w.write(ch, 1_000 + i, 900 + i, &obs(i)).unwrap();
         }
@@ -691,13 +694,7 @@ mod tests {
         // A writer that dies: the closed chunk survives, the open one is lost.
         let dir2 = tmp.path().join("run2");
         let mut w = BagWriter::create(&dir2).unwrap();
-        let ch = w
-            .add_topic(
-                "/asv/observations",
-                &asv_msgs::msg::OBSERVATION,
-                asv_msgs::topics::OBSERVATIONS.qos,
-            )
-            .unwrap();
+        let ch = observations(&mut w);
         for i in 0..5 {
             w.write(ch, i, i, &obs(i)).unwrap();
         }

@@ -84,7 +84,7 @@ pub fn domain_id_from_env() -> Result<u16, DdsError> {
     parse_domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())
 }
 
-/// A ROS 2 context on the environment's domain and discovery range. `Context::new()` would
+/// A ROS 2 context on the environment's domain and discovery range. ros2-client's default context would
 /// ignore both (it always joins domain 0 on every interface), so the participant is built here.
 pub fn context_from_env() -> Result<Context, DdsError> {
     let domain = domain_id_from_env()?;
