@@ -86,6 +86,18 @@ fn split_node(target: &str) -> Result<(String, String)> {
     }
 }
 
+/// How long one try of a call waits before the request is sent again.
+const RETRY: Duration = Duration::from_secs(2);
+
+/// Calls a parameter service, robust to slow discovery on a loaded computer.
+///
+/// ros2-client's `wait_for_service` waits on match events delivered through a channel of eight
+/// that drops events when full (`try_send` in `Node::send_status_event`): in a discovery burst
+/// (a fresh participant learns every entity of the running nodes at once) the one event it needs
+/// can be lost and it never wakes. So the wait is re-created every half second (a fresh wait reads
+/// the match table the spinner keeps), and a request that got no answer within [`RETRY`] is sent
+/// again (the server's side of the match may lag ours, and volatile requests sent before it are
+/// lost). Parameter requests are idempotent: a set applied twice is a no-op the second time.
 async fn call<Req, Resp>(
     node: &Node,
     client: &Client<Req, Resp>,
@@ -97,22 +109,48 @@ where
     Req: Message + Clone + 'static,
     Resp: Message + 'static,
 {
-    tokio::time::timeout(timeout, client.wait_for_service(node))
-        .await
-        .map_err(|_| {
-            anyhow!(
+    let deadline = tokio::time::Instant::now() + timeout;
+    loop {
+        if tokio::time::Instant::now() >= deadline {
+            bail!(
                 "node {target} offers no parameter services (is it running, on this ROS_DOMAIN_ID?)"
-            )
-        })?;
-    tokio::time::timeout(timeout, client.async_call_service(request))
-        .await
-        .map_err(|_| {
-            anyhow!(
+            );
+        }
+        let wait = deadline.min(tokio::time::Instant::now() + Duration::from_millis(500));
+        if tokio::time::timeout_at(wait, client.wait_for_service(node))
+            .await
+            .is_ok()
+        {
+            break;
+        }
+    }
+    let mut sent = Vec::new();
+    loop {
+        sent.push(
+            client
+                .async_send_request(request.clone())
+                .await
+                .map_err(|e| anyhow!("cannot send the request to {target}: {e:?}"))?,
+        );
+        let retry = deadline.min(tokio::time::Instant::now() + RETRY);
+        while tokio::time::Instant::now() < retry {
+            while let Some((id, response)) = client
+                .receive_response()
+                .map_err(|e| anyhow!("the call to {target} failed: {e:?}"))?
+            {
+                if sent.contains(&id) {
+                    return Ok(response);
+                }
+            }
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        }
+        if tokio::time::Instant::now() >= deadline {
+            bail!(
                 "node {target} did not answer within {} s",
                 timeout.as_secs_f64()
-            )
-        })?
-        .map_err(|e| anyhow!("the call to {target} failed: {e:?}"))
+            );
+        }
+    }
 }
 
 fn show(v: &ParameterValue) -> String {
