@@ -1,12 +1,12 @@
 //! The Gaussian Process baseline, as scikit-learn's GaussianProcessRegressor does it in the
 //! authors' code: kernel C x RBF(l) + White(noise), coordinates normalised to [0, 1], targets
 //! normalised to zero mean and unit variance, hyperparameters by L-BFGS on the log marginal
-//! likelihood within bounds (the bounds enforced by a logistic map of log-space), from the initial
+//! likelihood within bounds (kept by a sine map of log-space, see `Objective`), from the initial
 //! values and then `restarts` log-uniform random starts; refitted on all samples at every call.
 //! The mean map is the posterior mean; epistemic = the latent posterior variance, aleatoric = the
 //! fitted white-noise level (their sum is scikit-learn's predictive variance).
 
-use crate::{FieldMaps, FieldModel, ModelError, Sample, usable};
+use crate::{FieldMaps, FieldModel, ModelError, Sample, linalg, usable};
 use argmin::core::{CostFunction, Error as ArgminError, Executor, Gradient};
 use argmin::solver::linesearch::MoreThuenteLineSearch;
 use argmin::solver::quasinewton::LBFGS;
@@ -128,6 +128,8 @@ pub struct Training {
     pub y: DVector<f64>,
     pub y_mean: f64,
     pub y_std: f64,
+    /// Squared distances between the inputs (n x n).
+    pub d2: DMatrix<f64>,
 }
 
 /// Normalises one reading per cell (several readings of a cell averaged) for the GP.
@@ -153,63 +155,108 @@ pub fn training(samples: &[Sample], size: usize) -> Training {
         1.0
     };
     let y = DVector::from_iterator(raw.len(), raw.iter().map(|v| (v - y_mean) / y_std));
+    let d2 = DMatrix::from_fn(x.len(), x.len(), |i, j| sq_dist(&x[i], &x[j]));
     Training {
         x,
         y,
         y_mean,
         y_std,
+        d2,
     }
+}
+
+/// `exp(-x)` for `x >= 0`, flushed to zero below 1e-150 (`x > 345`). Far-apart points with a
+/// short length-scale otherwise give subnormal covariances, on which the matrix products run tens
+/// of times slower; a product of two flushed factors is still a normal number (>= 1e-300).
+fn exp_neg(x: f64) -> f64 {
+    if x > 345.0 { 0.0 } else { (-x).exp() }
 }
 
 fn sq_dist(a: &[f64; 2], b: &[f64; 2]) -> f64 {
     (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)
 }
 
-/// The factorised training covariance at `h`.
+/// The factorised training covariance at `h`: `K = L L^T`, `L^-1`, `alpha = K^-1 y`.
 struct Factor {
-    chol: nalgebra::Cholesky<f64, nalgebra::Dyn>,
+    l: DMatrix<f64>,
+    l_inv: DMatrix<f64>,
     alpha: DVector<f64>,
+}
+
+/// The RBF part of the training covariance (without C; kept for the gradient).
+fn rbf_matrix(t: &Training, length_scale: f64) -> DMatrix<f64> {
+    let n = t.x.len();
+    let two_l2 = 2.0 * length_scale * length_scale;
+    let mut rbf = DMatrix::zeros(n, n);
+    for j in 0..n {
+        rbf[(j, j)] = 1.0;
+        for i in j + 1..n {
+            let v = exp_neg(t.d2[(i, j)] / two_l2);
+            rbf[(i, j)] = v;
+            rbf[(j, i)] = v;
+        }
+    }
+    rbf
 }
 
 fn factor(t: &Training, h: &Hyper) -> Result<(Factor, DMatrix<f64>), ModelError> {
     let n = t.x.len();
-    let two_l2 = 2.0 * h.length_scale * h.length_scale;
-    // The RBF part (without C) is kept for the gradient.
-    let rbf = DMatrix::from_fn(n, n, |i, j| (-sq_dist(&t.x[i], &t.x[j]) / two_l2).exp());
+    let rbf = rbf_matrix(t, h.length_scale);
     let mut k = &rbf * h.constant;
     for i in 0..n {
         k[(i, i)] += h.noise + JITTER;
     }
-    let chol = k
-        .cholesky()
-        .ok_or_else(|| ModelError::GpFit(format!("covariance not positive definite at {h:?}")))?;
-    let alpha = chol.solve(&t.y);
-    Ok((Factor { chol, alpha }, rbf))
+    let not_pd = || ModelError::GpFit(format!("covariance not positive definite at {h:?}"));
+    let (l, l_inv) = linalg::cholesky_and_inverse(&k).ok_or_else(not_pd)?;
+    let alpha = linalg::cholesky_solve(&l, &t.y).ok_or_else(not_pd)?;
+    Ok((Factor { l, l_inv, alpha }, rbf))
 }
 
 /// Log marginal likelihood at `h` and its gradient with respect to log C, log l, log noise.
 pub fn log_marginal_likelihood(t: &Training, h: &Hyper) -> Result<(f64, [f64; 3]), ModelError> {
     let n = t.x.len();
     let (f, rbf) = factor(t, h)?;
-    let log_det_half: f64 = f.chol.l_dirty().diagonal().iter().map(|d| d.ln()).sum();
+    let log_det_half: f64 = f.l.diagonal().iter().map(|d| d.ln()).sum();
     let lml = -0.5 * t.y.dot(&f.alpha)
         - log_det_half
         - 0.5 * n as f64 * (2.0 * std::f64::consts::PI).ln();
-    // d lml / d theta_j = 1/2 tr((alpha alpha^T - K^-1) dK/dtheta_j).
-    let k_inv = f.chol.inverse();
+    // d lml / d theta_j = 1/2 tr((alpha alpha^T - K^-1) dK/dtheta_j), K^-1 = L^-T L^-1; every
+    // matrix here is symmetric, so the strict lower triangle counts twice (and only the lower
+    // triangle of K^-1 is computed).
+    let k_inv = linalg::lower_gram(&f.l_inv);
     let inv_l2 = 1.0 / (h.length_scale * h.length_scale);
-    let mut grad = [0.0; 3];
-    for i in 0..n {
-        for j in 0..n {
-            let w = f.alpha[i] * f.alpha[j] - k_inv[(i, j)];
-            let d_c = h.constant * rbf[(i, j)];
-            grad[0] += w * d_c;
-            grad[1] += w * d_c * sq_dist(&t.x[i], &t.x[j]) * inv_l2;
+    let (k_inv, rbf_s, d2, a) = (
+        k_inv.as_slice(),
+        rbf.as_slice(),
+        t.d2.as_slice(),
+        f.alpha.as_slice(),
+    );
+    let (mut g_c, mut g_l, mut g_noise) = (0.0, 0.0, 0.0);
+    for j in 0..n {
+        let col = j * n;
+        let w_jj = a[j] * a[j] - k_inv[col + j];
+        g_c += w_jj;
+        g_noise += w_jj;
+        let (mut s_c, mut s_l) = (0.0, 0.0);
+        for i in j + 1..n {
+            let w = a[i] * a[j] - k_inv[col + i];
+            let r = rbf_s[col + i];
+            s_c += w * r;
+            s_l += w * r * d2[col + i];
         }
-        grad[2] += (f.alpha[i] * f.alpha[i] - k_inv[(i, i)]) * h.noise;
+        g_c += 2.0 * s_c;
+        g_l += 2.0 * s_l;
     }
+    let grad = [
+        g_c * h.constant,
+        g_l * h.constant * inv_l2,
+        g_noise * h.noise,
+    ];
     Ok((lml, grad.map(|g| 0.5 * g)))
 }
+
+/// Cells per block of the prediction (keeps K_* and L^-1 K_* of a block in cache).
+const PREDICT_BLOCK: usize = 512;
 
 /// Posterior mean and latent variance on the `size x size` grid, in the targets' units.
 pub fn predict(t: &Training, h: &Hyper, size: usize) -> Result<(Vec<f32>, Vec<f32>), ModelError> {
@@ -222,36 +269,52 @@ pub fn predict(t: &Training, h: &Hyper, size: usize) -> Result<(Vec<f32>, Vec<f3
         1.0
     };
     let two_l2 = 2.0 * h.length_scale * h.length_scale;
-    // K_* as an n x cells matrix, then V = L^-1 K_* in one triangular solve.
-    let k_star = DMatrix::from_fn(n, cells, |i, c| {
-        let q = [(c / size) as f64 * scale, (c % size) as f64 * scale];
-        h.constant * (-sq_dist(&t.x[i], &q) / two_l2).exp()
-    });
-    let mean_norm = k_star.transpose() * &f.alpha;
-    let v = f
-        .chol
-        .l_dirty()
-        .solve_lower_triangular(&k_star)
-        .ok_or_else(|| ModelError::GpFit("triangular solve failed".into()))?;
-    let s2 = t.y_std * t.y_std;
-    let mean = mean_norm
-        .iter()
-        .map(|m| (m * t.y_std + t.y_mean) as f32)
-        .collect();
-    let var = (0..cells)
-        .map(|c| {
-            let explained: f64 = v.column(c).norm_squared();
-            ((h.constant - explained).max(0.0) * s2) as f32
+    // The RBF is separable on the grid: k(x_i, (r, c)) = C e_i(r) e_i(c), with
+    // e_i(r) = exp(-(r s - x_i0)^2 / 2 l^2) (and the same along columns): 2 n size exponentials
+    // instead of n size^2. Stored (size x n) so that a cell's factors over i are contiguous.
+    let along = |axis: usize| {
+        DMatrix::from_fn(size, n, |r, i| {
+            exp_neg((r as f64 * scale - t.x[i][axis]).powi(2) / two_l2)
         })
-        .collect();
+    };
+    let (rows, cols) = (along(0), along(1));
+    let s2 = t.y_std * t.y_std;
+    let mut mean = Vec::with_capacity(cells);
+    let mut var = Vec::with_capacity(cells);
+    let mut k_star = DMatrix::zeros(n, PREDICT_BLOCK);
+    let mut c0 = 0;
+    while c0 < cells {
+        let width = PREDICT_BLOCK.min(cells - c0);
+        if width != k_star.ncols() {
+            k_star = DMatrix::zeros(n, width);
+        }
+        for (b, mut column) in k_star.column_iter_mut().enumerate() {
+            let c = c0 + b;
+            let (r, q) = (rows.row(c / size), cols.row(c % size));
+            for i in 0..n {
+                column[i] = h.constant * r[i] * q[i];
+            }
+        }
+        let mean_norm = k_star.tr_mul(&f.alpha);
+        // V = L^-1 K_*; the explained variance of a cell is its column's squared norm.
+        let v = linalg::lower_times(&f.l_inv, &k_star);
+        mean.extend(mean_norm.iter().map(|m| (m * t.y_std + t.y_mean) as f32));
+        var.extend(
+            v.column_iter()
+                .map(|col| ((h.constant - col.norm_squared()).max(0.0) * s2) as f32),
+        );
+        c0 += width;
+    }
     Ok((mean, var))
 }
 
-/// Negative LML over log-hyperparameters, for L-BFGS. The bounds are kept by evaluating the
-/// likelihood at the point clamped into the box plus a stiff quadratic penalty on the distance
-/// outside it (a parameter at its bound, as the noise often is, ends there after clamping). The
-/// cost is divided by the gradient norm at the start so that L-BFGS's first step, taken along the
-/// raw gradient, is about one unit of log-space long instead of jumping across the box.
+/// Negative LML for L-BFGS over unconstrained coordinates `u` ([`theta_of`]): every point L-BFGS
+/// tries lies inside the bounds and the surface stays smooth (a clamp with a penalty wall made
+/// L-BFGS crawl along the wall for hundreds of evaluations; a logistic map, tens, as the cost
+/// flattens exponentially towards a bound). With the sine map an optimum on a bound is a smooth
+/// minimum in `u`, reached in a few steps; [`fit`] then snaps it exactly onto the bound. The cost is divided by the
+/// gradient norm at the start so that L-BFGS's first step, along the raw gradient, is about one
+/// unit long.
 struct Objective<'a> {
     t: &'a Training,
     bounds: [[f64; 2]; 3],
@@ -262,74 +325,102 @@ struct Objective<'a> {
 
 type CostAndGradient = (f64, [f64; 3]);
 
-/// `theta` clamped into the log-space box.
-fn clamp_theta(theta: &[f64], bounds: &[[f64; 2]; 3]) -> [f64; 3] {
-    let mut out = [0.0; 3];
-    for k in 0..3 {
+/// Log-hyperparameters of the unconstrained `u`: `lo + (hi - lo) (1 + sin u) / 2` (MINUIT's map
+/// for bounded parameters).
+fn theta_of(u: &[f64], bounds: &[[f64; 2]; 3]) -> [f64; 3] {
+    std::array::from_fn(|k| {
         let [lo, hi] = bounds[k];
-        out[k] = theta[k].clamp(lo, hi);
-    }
-    out
+        (lo + (hi - lo) * 0.5 * (1.0 + u[k].sin())).clamp(lo, hi)
+    })
 }
 
-/// Stiffness of the out-of-bounds penalty, per unit of scaled cost.
-const PENALTY: f64 = 1e3;
+/// d theta / d u.
+fn dtheta_du(u: &[f64], bounds: &[[f64; 2]; 3]) -> [f64; 3] {
+    std::array::from_fn(|k| {
+        let [lo, hi] = bounds[k];
+        (hi - lo) * 0.5 * u[k].cos()
+    })
+}
+
+/// The unconstrained coordinates of `theta`. A start on or next to a bound is moved 1 % of the
+/// box inside it, where the map's slope lets the optimiser move it either way.
+fn u_of(theta: &[f64; 3], bounds: &[[f64; 2]; 3]) -> [f64; 3] {
+    std::array::from_fn(|k| {
+        let [lo, hi] = bounds[k];
+        let s = ((theta[k] - lo) / (hi - lo)).clamp(0.01, 0.99);
+        (2.0 * s - 1.0).asin()
+    })
+}
 
 impl Objective<'_> {
-    fn clamped(&self, theta: &[f64]) -> [f64; 3] {
-        clamp_theta(theta, &self.bounds)
-    }
-
-    fn evaluate(&self, theta: &[f64]) -> Result<(f64, [f64; 3]), ArgminError> {
+    fn evaluate(&self, u: &[f64]) -> Result<CostAndGradient, ArgminError> {
         // L-BFGS asks for the cost and the gradient at the same point one after the other:
         // one factorisation serves both.
-        let key: Vec<u64> = theta.iter().map(|v| v.to_bits()).collect();
+        let key: Vec<u64> = u.iter().map(|v| v.to_bits()).collect();
         if let Ok(cache) = self.last.lock()
             && let Some((k, value)) = cache.as_ref()
             && *k == key
         {
             return Ok(*value);
         }
-        let value = self.compute(theta)?;
+        let value = self.compute(u)?;
         if let Ok(mut cache) = self.last.lock() {
             *cache = Some((key, value));
         }
         Ok(value)
     }
 
-    fn compute(&self, theta: &[f64]) -> Result<(f64, [f64; 3]), ArgminError> {
-        let inside = self.clamped(theta);
-        let (lml, g) = log_marginal_likelihood(self.t, &Hyper::from_theta(&inside))
+    fn compute(&self, u: &[f64]) -> Result<CostAndGradient, ArgminError> {
+        let theta = theta_of(u, &self.bounds);
+        let (lml, g) = log_marginal_likelihood(self.t, &Hyper::from_theta(&theta))
             .map_err(|e| ArgminError::msg(e.to_string()))?;
-        let mut cost = -lml / self.scale;
-        let mut grad = [0.0; 3];
-        for k in 0..3 {
-            let out = theta[k] - inside[k];
-            cost += 0.5 * PENALTY * out * out;
-            grad[k] = if out == 0.0 {
-                -g[k] / self.scale
-            } else {
-                PENALTY * out
-            };
-        }
-        Ok((cost, grad))
+        let slope = dtheta_du(u, &self.bounds);
+        let grad = std::array::from_fn(|k| -g[k] * slope[k] / self.scale);
+        Ok((-lml / self.scale, grad))
     }
 }
 
 impl CostFunction for Objective<'_> {
     type Param = Vec<f64>;
     type Output = f64;
-    fn cost(&self, theta: &Vec<f64>) -> Result<f64, ArgminError> {
-        Ok(self.evaluate(theta)?.0)
+    fn cost(&self, u: &Vec<f64>) -> Result<f64, ArgminError> {
+        Ok(self.evaluate(u)?.0)
     }
 }
 
 impl Gradient for Objective<'_> {
     type Param = Vec<f64>;
     type Gradient = Vec<f64>;
-    fn gradient(&self, theta: &Vec<f64>) -> Result<Vec<f64>, ArgminError> {
-        Ok(self.evaluate(theta)?.1.to_vec())
+    fn gradient(&self, u: &Vec<f64>) -> Result<Vec<f64>, ArgminError> {
+        Ok(self.evaluate(u)?.1.to_vec())
     }
+}
+
+/// Moves each log-hyperparameter within `1e-3` of the box's width from a bound onto it when that
+/// does not lower the likelihood (as L-BFGS-B would leave it there).
+fn snap_to_bounds(
+    t: &Training,
+    theta: [f64; 3],
+    lml: f64,
+    bounds: &[[f64; 2]; 3],
+) -> ([f64; 3], f64) {
+    let mut best = (theta, lml);
+    for k in 0..3 {
+        let [lo, hi] = bounds[k];
+        let near = 1e-3 * (hi - lo);
+        for edge in [lo, hi] {
+            if (best.0[k] - edge).abs() < near && best.0[k] != edge {
+                let mut trial = best.0;
+                trial[k] = edge;
+                if let Ok((l, _)) = log_marginal_likelihood(t, &Hyper::from_theta(&trial))
+                    && l >= best.1
+                {
+                    best = (trial, l);
+                }
+            }
+        }
+    }
+    best
 }
 
 /// Fits the hyperparameters: L-BFGS from the initial values and from `restarts` random starts;
@@ -349,36 +440,53 @@ pub fn fit(t: &Training, p: &GpParams) -> Result<(Hyper, f64), ModelError> {
     let mut best: Option<(Hyper, f64)> = None;
     let mut last_error = None;
     for theta0 in starts {
-        let (lml0, g0) = match log_marginal_likelihood(t, &Hyper::from_theta(&theta0)) {
+        let u0 = u_of(&theta0, &bounds);
+        let mut objective = Objective {
+            t,
+            bounds,
+            scale: 1.0,
+            last: Default::default(),
+        };
+        let (cost0, g0) = match objective.compute(&u0) {
             Ok(v) => v,
             Err(e) => {
                 last_error = Some(e.to_string());
                 continue;
             }
         };
-        let norm = g0.iter().map(|g| g * g).sum::<f64>().sqrt();
-        let objective = Objective {
-            t,
-            bounds,
-            scale: norm.max(1.0),
-            last: Default::default(),
-        };
-        let run = Executor::new(objective, LBFGS::new(MoreThuenteLineSearch::new(), 7))
-            .configure(|state| state.param(theta0.to_vec()).max_iters(p.max_iterations))
-            .run();
+        let lml0 = -cost0;
+        let scale = g0.iter().map(|g| g * g).sum::<f64>().sqrt().max(1.0);
+        objective.scale = scale;
+        // The start's value, in the scaled units, is the optimiser's first evaluation.
+        objective.last = std::sync::Mutex::new(Some((
+            u0.iter().map(|v| v.to_bits()).collect(),
+            (cost0 / scale, g0.map(|g| g / scale)),
+        )));
+        // scipy's L-BFGS-B stopping rules as scikit-learn runs it (factr 1e7: a decrease of the
+        // cost below 1e7 eps relative to it; pgtol 1e-5 on the gradient), in our scaled units.
+        let solver = LBFGS::new(MoreThuenteLineSearch::new(), 7)
+            .with_tolerance_cost(1e7 * f64::EPSILON * lml0.abs().max(1.0) / scale)
+            .and_then(|s| s.with_tolerance_grad(1e-5 / scale));
+        let run = solver.and_then(|solver| {
+            Executor::new(objective, solver)
+                .configure(|state| state.param(u0.to_vec()).max_iters(p.max_iterations))
+                .run()
+        });
         // A start whose optimisation fails still counts with its initial point.
-        let theta = match run {
-            Ok(result) => result.state.best_param.unwrap_or_else(|| theta0.to_vec()),
+        let (u, lml) = match run {
+            Ok(result) => match result.state.best_param {
+                Some(u) => (u, -result.state.best_cost * scale),
+                None => (u0.to_vec(), lml0),
+            },
             Err(e) => {
                 last_error = Some(e.to_string());
-                theta0.to_vec()
+                (u0.to_vec(), lml0)
             }
         };
-        let inside = clamp_theta(&theta, &bounds);
-        let h = Hyper::from_theta(&inside);
-        let lml = log_marginal_likelihood(t, &h).map_or(lml0, |(l, _)| l);
+        let theta = theta_of(&u, &bounds);
+        let (theta, lml) = snap_to_bounds(t, theta, lml, &bounds);
         if best.is_none_or(|(_, b)| lml > b) {
-            best = Some((h, lml));
+            best = Some((Hyper::from_theta(&theta), lml));
         }
     }
     best.ok_or_else(|| ModelError::GpFit(last_error.unwrap_or_else(|| "no start converged".into())))

@@ -6,6 +6,7 @@
 
 pub mod ensemble;
 pub mod gp;
+pub mod linalg;
 pub mod myopic;
 
 use asv_runtime::params::{InvalidParam, NodeParams};
