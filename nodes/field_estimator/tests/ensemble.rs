@@ -237,7 +237,9 @@ fn ensemble_statistics_are_the_papers() {
 fn write_ensemble(dir: &std::path::Path, cfg: &UNetConfig, members: usize) {
     let mut files = Vec::new();
     for k in 0..members {
-        let (varmap, _) = init_member(cfg, k as u64, 0.1, -3.0, DType::F32).unwrap();
+        // Zero-weight heads at initialisation: the head biases make the members disagree.
+        let mean_bias = 0.1 + 0.05 * k as f64;
+        let (varmap, _) = init_member(cfg, k as u64, mean_bias, -3.0, DType::F32).unwrap();
         let name = format!("member_{k}.safetensors");
         save_weights(&varmap, &dir.join(&name)).unwrap();
         files.push(name);
@@ -387,4 +389,125 @@ fn a_short_training_run_beats_predicting_the_mean() {
         last.val_rmse
     );
     assert!(last.val_rmse.is_finite() && last.val_nll.is_finite());
+}
+
+/// A member with every tensor random (heads and BatchNorm statistics included), so that the
+/// inference path's BatchNorm folding, padding, pooling, upsampling and heads are all exercised.
+fn random_member(cfg: &UNetConfig, seed: u64) -> field_estimator::ensemble::UNet {
+    let (varmap, net) = init_member(cfg, seed, 0.0, 0.0, DType::F32).unwrap();
+    let mut rng = SimRng::new(seed + 100);
+    let data = varmap.data().lock().unwrap();
+    let mut names: Vec<_> = data.keys().cloned().collect();
+    names.sort();
+    for name in names {
+        let var = &data[&name];
+        let n = var.elem_count();
+        let values: Vec<f32> = (0..n)
+            .map(|_| {
+                let u = rng.uniform() as f32;
+                if name.ends_with("running_var") {
+                    0.5 + u
+                } else {
+                    u - 0.5
+                }
+            })
+            .collect();
+        var.set(&Tensor::from_vec(values, var.dims(), &Device::Cpu).unwrap())
+            .unwrap();
+    }
+    drop(data);
+    net
+}
+
+#[test]
+fn the_inference_path_computes_what_the_candle_network_computes() {
+    for cfg in [
+        small(),
+        UNetConfig {
+            base_channels: 4,
+            depth: 3,
+            padded_size: 32,
+        },
+    ] {
+        let net = random_member(&cfg, 7);
+        let fast = field_estimator::ensemble::FastUNet::new(&net).unwrap();
+        let p = cfg.padded_size;
+        let mut rng = SimRng::new(3);
+        let input: Vec<f32> = (0..2 * p * p)
+            .map(|i| {
+                if i < p * p {
+                    f32::from(rng.uniform() < 0.2)
+                } else {
+                    rng.uniform() as f32
+                }
+            })
+            .collect();
+        let x = Tensor::from_vec(input.clone(), (1, 2, p, p), &Device::Cpu).unwrap();
+        let (mu, lv) = net.forward_t(&x, false).unwrap();
+        let flat = |t: Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let (mu, lv) = (flat(mu), flat(lv));
+        let (fmu, flv) = fast.forward(&input).unwrap();
+        let scale = mu.iter().map(|v| v.abs()).fold(1.0f32, f32::max);
+        let err = |a: &[f32], b: &[f32]| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0f32, f32::max)
+        };
+        assert!(
+            err(&mu, &fmu) < 1e-5 * scale,
+            "{cfg:?}: mean {}",
+            err(&mu, &fmu)
+        );
+        assert!(
+            err(&lv, &flv) < 1e-4,
+            "{cfg:?}: log-variance {}",
+            err(&lv, &flv)
+        );
+        assert!(fast.forward(&input[1..]).is_none());
+    }
+}
+
+#[test]
+fn the_ensemble_s_maps_are_the_statistics_of_its_candle_members() {
+    let cfg = UNetConfig {
+        base_channels: 2,
+        depth: 2,
+        padded_size: 16,
+    };
+    let members: Vec<_> = (0..3).map(|k| random_member(&cfg, k)).collect();
+    let mut ens = Ensemble::from_members(cfg.clone(), members.clone()).unwrap();
+    let samples = [
+        Sample {
+            cell: (3, 4),
+            value: 0.7,
+        },
+        Sample {
+            cell: (9, 1),
+            value: 0.2,
+        },
+    ];
+    let size = 12;
+    let maps = ens.estimate(&samples, size).unwrap();
+    let x = field_estimator::ensemble::encode(&samples, size, 16).unwrap();
+    let (mut means, mut log_vars) = (Vec::new(), Vec::new());
+    for m in &members {
+        let (mu, lv) = m.forward_t(&x, false).unwrap();
+        means.push(field_estimator::ensemble::crop(&mu, size).unwrap());
+        log_vars.push(field_estimator::ensemble::crop(&lv, size).unwrap());
+    }
+    let (mean, epi, ale) = combine(&means, &log_vars).unwrap();
+    let flat = |t: Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    for (ours, theirs) in [
+        (&maps.mean, flat(mean)),
+        (&maps.epistemic, flat(epi)),
+        (&maps.aleatoric, flat(ale)),
+    ] {
+        let err = ours
+            .iter()
+            .zip(&theirs)
+            .map(|(a, b)| (a - b).abs() / b.abs().max(1.0))
+            .fold(0.0f32, f32::max);
+        assert!(err < 1e-4, "{err}");
+    }
 }

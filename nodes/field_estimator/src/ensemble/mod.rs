@@ -6,12 +6,15 @@
 //! members); initial weights are drawn from our own seeded generator, so a member seed gives the
 //! same network on every machine.
 
+pub mod fast;
 pub mod train;
 pub mod unet;
 
 use crate::{FieldMaps, FieldModel, ModelError, Sample, usable};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
+pub use fast::FastUNet;
+use rayon::prelude::*;
 use sensor_sim::rng::SimRng;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -141,12 +144,23 @@ pub fn crop(t: &Tensor, size: usize) -> Result<Tensor, candle_core::Error> {
 pub struct Ensemble {
     cfg: UNetConfig,
     members: Vec<UNet>,
+    /// The members on the inference path.
+    fast: Vec<FastUNet>,
 }
 
 impl Ensemble {
     /// An ensemble of already built members.
-    pub fn from_members(cfg: UNetConfig, members: Vec<UNet>) -> Self {
-        Ensemble { cfg, members }
+    pub fn from_members(cfg: UNetConfig, members: Vec<UNet>) -> Result<Self, EnsembleError> {
+        let fast = members
+            .iter()
+            .map(FastUNet::new)
+            .collect::<Result<_, _>>()?;
+        Ok(Ensemble { cfg, members, fast })
+    }
+
+    /// The members as candle networks (training, reference checks).
+    pub fn networks(&self) -> &[UNet] {
+        &self.members
     }
 
     pub fn members(&self) -> usize {
@@ -183,10 +197,7 @@ impl Ensemble {
             load_weights(&varmap, &path)?;
             members.push(net);
         }
-        Ok(Ensemble {
-            cfg: manifest.unet,
-            members,
-        })
+        Ensemble::from_members(manifest.unet, members)
     }
 }
 
@@ -295,26 +306,41 @@ impl FieldModel for Ensemble {
             return Err(ModelError::EmptyGrid(size));
         }
         let (good, rejected) = usable(samples, size);
-        let net_err = |e: candle_core::Error| ModelError::Network(e.to_string());
-        let x = encode(&good, size, self.cfg.padded_size).map_err(net_err)?;
-        let mut means = Vec::new();
-        let mut log_vars = Vec::new();
-        for member in &self.members {
-            let (mu, lv) = member.forward_t(&x, false).map_err(net_err)?;
-            means.push(crop(&mu, size).map_err(net_err)?);
-            log_vars.push(crop(&lv, size).map_err(net_err)?);
+        let p = self.cfg.padded_size;
+        let offset = (p - size) / 2;
+        let mut input = vec![0f32; 2 * p * p];
+        for s in &good {
+            let i = (s.cell.0 + offset) * p + s.cell.1 + offset;
+            input[i] = 1.0;
+            input[p * p + i] = s.value;
         }
-        let (mean, epi, ale) = combine(&means, &log_vars).map_err(net_err)?;
-        let flat = |t: Tensor| -> Result<Vec<f32>, ModelError> {
-            t.flatten_all()
-                .and_then(|t| t.to_vec1::<f32>())
-                .map_err(net_err)
-        };
+        // Members in parallel (each product single-threaded): the ensemble is the unit of work.
+        let outputs: Vec<(Vec<f32>, Vec<f32>)> = self
+            .fast
+            .par_iter()
+            .map(|m| m.forward(&input))
+            .collect::<Option<_>>()
+            .ok_or_else(|| ModelError::Network("input of the wrong size".into()))?;
+        let cells = size * size;
+        let k = outputs.len().max(1) as f32;
+        let (mut mean, mut epistemic, mut aleatoric) =
+            (vec![0f32; cells], vec![0f32; cells], vec![0f32; cells]);
+        for cell in 0..cells {
+            let i = (cell / size + offset) * p + cell % size + offset;
+            let m = outputs.iter().map(|(mu, _)| mu[i]).sum::<f32>() / k;
+            mean[cell] = m;
+            epistemic[cell] = outputs
+                .iter()
+                .map(|(mu, _)| (mu[i] - m).powi(2))
+                .sum::<f32>()
+                / k;
+            aleatoric[cell] = outputs.iter().map(|(_, lv)| lv[i].exp()).sum::<f32>() / k;
+        }
         Ok(FieldMaps {
             size,
-            mean: flat(mean)?,
-            epistemic: flat(epi)?,
-            aleatoric: flat(ale)?,
+            mean,
+            epistemic,
+            aleatoric,
             rejected,
         })
     }

@@ -53,6 +53,23 @@ impl UNetConfig {
 pub const LOG_VAR_MIN: f64 = -9.0;
 pub const LOG_VAR_MAX: f64 = 3.0;
 
+/// The layers of a block.
+pub struct BlockParts<'a> {
+    pub conv1: &'a Conv2d,
+    pub bn1: &'a BatchNorm,
+    pub conv2: &'a Conv2d,
+    pub bn2: &'a BatchNorm,
+}
+
+/// The layers of a member, encoder first, decoder from the deepest level up.
+pub struct UNetParts<'a> {
+    pub down: Vec<BlockParts<'a>>,
+    pub bottleneck: BlockParts<'a>,
+    pub up: Vec<(&'a ConvTranspose2d, BlockParts<'a>)>,
+    pub head_mean: &'a Conv2d,
+    pub head_log_var: &'a Conv2d,
+}
+
 /// (conv3x3 - BN - ReLU) x 2.
 #[derive(Debug, Clone)]
 struct Block {
@@ -75,6 +92,15 @@ impl Block {
             conv2: candle_nn::conv2d(cout, cout, 3, cfg, vb.pp("conv2"))?,
             bn2: candle_nn::batch_norm(cout, bn, vb.pp("bn2"))?,
         })
+    }
+
+    fn parts(&self) -> BlockParts<'_> {
+        BlockParts {
+            conv1: &self.conv1,
+            bn1: &self.bn1,
+            conv2: &self.conv2,
+            bn2: &self.bn2,
+        }
     }
 
     fn forward_t(&self, x: &Tensor, train: bool) -> Result<Tensor> {
@@ -192,6 +218,17 @@ impl UNet {
 
     pub fn config(&self) -> &UNetConfig {
         &self.cfg
+    }
+
+    /// The layers, for the inference path ([`super::fast::FastUNet`]).
+    pub fn parts(&self) -> UNetParts<'_> {
+        UNetParts {
+            down: self.down.iter().map(Block::parts).collect(),
+            bottleneck: self.bottleneck.parts(),
+            up: self.up.iter().map(|(t, b)| (t, b.parts())).collect(),
+            head_mean: &self.head_mean,
+            head_log_var: &self.head_log_var,
+        }
     }
 
     /// (mean, log-variance), each (batch, 1, H, W), from input (batch, 2, H, W) at the padded size.

@@ -1,0 +1,99 @@
+//! The shipped ensemble's 5-member forward on one 100x100 input: our inference path, candle's
+//! graph (the path before it) and ONNX Runtime (Python `onnxruntime`, the same architecture with
+//! the same weights read from our safetensors, tests/peers/time_onnx.py) in the same run, with the
+//! ratios; the ONNX Runtime maps are also compared with ours. Two threads each (this VM's cores).
+//! Needs the test venv (`tests/run.sh` creates it) or $ASV_PYTHON.
+
+use field_estimator::ensemble::{Ensemble, combine, crop, encode};
+use field_estimator::{FieldModel, Sample};
+use sensor_sim::{ScenarioParams, Sensor, Split, cells_crossed, generate};
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::Instant;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let python = std::env::var_os("ASV_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root.join(".venv/bin/python"));
+    let models = root.join("models/ensemble");
+    let mut ens = Ensemble::load(&models).expect("the shipped ensemble");
+    let size = 100;
+    let field = generate(&ScenarioParams::default(), Split::Test.seed(0).unwrap_or(0))
+        .map(|s| s.field)
+        .expect("scenario");
+    let mut sensor = Sensor::new(0.1, 1);
+    let mut samples = Vec::new();
+    let mut at = (50, 50);
+    for target in [(50, 80), (80, 70), (60, 20), (20, 30), (30, 75)] {
+        for cell in cells_crossed(at, target) {
+            let value = sensor.read(&field, cell.0, cell.1).unwrap_or(0.0);
+            samples.push(Sample { cell, value });
+        }
+        at = target;
+    }
+    let repeats = 20;
+    let mut maps = ens.estimate(&samples, size).expect("estimate");
+    let mut ours = Vec::new();
+    for _ in 0..repeats {
+        let t0 = Instant::now();
+        maps = ens.estimate(&samples, size).expect("estimate");
+        ours.push(t0.elapsed().as_secs_f64());
+    }
+    let ours = median(ours);
+    let x = encode(&samples, size, 128).expect("encode");
+    let mut candle = Vec::new();
+    for _ in 0..3 {
+        let t0 = Instant::now();
+        let (mut means, mut log_vars) = (Vec::new(), Vec::new());
+        for m in ens.networks() {
+            let (mu, lv) = m.forward_t(&x, false).expect("forward");
+            means.push(crop(&mu, size).expect("crop"));
+            log_vars.push(crop(&lv, size).expect("crop"));
+        }
+        std::hint::black_box(combine(&means, &log_vars).expect("combine"));
+        candle.push(t0.elapsed().as_secs_f64());
+    }
+    let candle = median(candle);
+    let input = x
+        .flatten_all()
+        .and_then(|t| t.to_vec1::<f32>())
+        .expect("input");
+    let data = serde_json::json!({
+        "input": input, "size": size, "repeats": repeats, "threads": 2,
+        "mean": maps.mean, "epistemic": maps.epistemic, "aleatoric": maps.aleatoric,
+    });
+    let file = std::env::temp_dir().join("ensemble_vs_onnx.json");
+    std::fs::write(&file, data.to_string()).expect("write bench data");
+    let out = Command::new(&python)
+        .arg(root.join("tests/peers/time_onnx.py"))
+        .arg(&models)
+        .arg(&file)
+        .output()
+        .expect("run the ONNX Runtime timing (create the venv with tests/run.sh)");
+    let theirs: serde_json::Value = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|_| panic!("{}", String::from_utf8_lossy(&out.stderr)));
+    let ort = theirs["median_s"].as_f64().unwrap_or(f64::NAN);
+    println!(
+        "5-member forward, one 100x100 input ({} readings), median of {repeats} (candle: of 3):",
+        samples.len()
+    );
+    println!("| path | time | / ONNX Runtime |");
+    println!("|---|---|---|");
+    for (name, t) in [
+        ("ONNX Runtime 1.30 (2 threads)", ort),
+        ("ours: inference path (2 threads)", ours),
+        ("candle 0.11.1 graph (2 threads)", candle),
+    ] {
+        println!("| {name} | {:.1} ms | {:.2}x |", t * 1e3, t / ort);
+    }
+    println!(
+        "largest |ONNX Runtime - ours| in the maps: {}",
+        theirs["max_abs_diff"]
+    );
+}

@@ -1,0 +1,279 @@
+//! The inference path of a trained member: the same U-Net as [`UNet::forward_t`] with
+//! `train = false`, without candle's per-operation tensors.
+//!
+//! BatchNorm is folded into the preceding convolution (`w' = w g / sqrt(v + eps)`,
+//! `b' = (b - m) g / sqrt(v + eps) + beta`), so each block is two (conv3x3 + bias + ReLU). An
+//! activation is a (pixels x channels) column-major matrix: one contiguous plane per channel. A
+//! 3x3 convolution is one matrix product of the im2col matrix (pixels x 9 in, built by copying
+//! row runs of the shifted planes into a reused buffer) with the (9 in x out) weights; the 2x2
+//! stride-2 transposed convolution is a (pixels x in) x (in x 4 out) product and a pixel shuffle.
+//! The products go through nalgebra to `matrixmultiply`'s packed f32 kernels. Measured against
+//! candle and ONNX Runtime in BENCHMARKS.md; checked against candle's forward in the tests.
+
+use super::unet::{LOG_VAR_MAX, LOG_VAR_MIN, UNet};
+use candle_core::{DType, Result, Tensor};
+use candle_nn::{BatchNorm, Conv2d, ConvTranspose2d};
+use nalgebra::DMatrix;
+
+/// Channel planes of a square `side x side` image: column `c` is channel `c`, row-major pixels.
+#[derive(Debug, Clone)]
+struct Planes {
+    side: usize,
+    data: DMatrix<f32>,
+}
+
+fn values(t: &Tensor) -> Result<Vec<f32>> {
+    t.to_dtype(DType::F32)?.flatten_all()?.to_vec1::<f32>()
+}
+
+/// A 3x3 convolution with its BatchNorm folded in, followed by ReLU.
+#[derive(Debug, Clone)]
+struct ConvBnRelu {
+    cin: usize,
+    /// (9 cin x cout): row `shift * cin + channel`, shift = 3 dr + dc.
+    w: DMatrix<f32>,
+    b: Vec<f32>,
+}
+
+impl ConvBnRelu {
+    fn new(conv: &Conv2d, bn: &BatchNorm) -> Result<Self> {
+        let dims = conv.weight().dims4()?;
+        let (cout, cin) = (dims.0, dims.1);
+        let w = values(conv.weight())?;
+        let bias = match conv.bias() {
+            Some(b) => values(b)?,
+            None => vec![0.0; cout],
+        };
+        let (mean, var) = (values(bn.running_mean())?, values(bn.running_var())?);
+        let (gamma, beta) = match bn.weight_and_bias() {
+            Some((g, b)) => (values(g)?, values(b)?),
+            None => (vec![1.0; cout], vec![0.0; cout]),
+        };
+        let eps = bn.eps() as f32;
+        let scale: Vec<f32> = (0..cout)
+            .map(|o| gamma[o] / (var[o] + eps).sqrt())
+            .collect();
+        let folded = DMatrix::from_fn(9 * cin, cout, |row, o| {
+            let (shift, ch) = (row / cin, row % cin);
+            w[((o * cin + ch) * 3 + shift / 3) * 3 + shift % 3] * scale[o]
+        });
+        let b = (0..cout)
+            .map(|o| (bias[o] - mean[o]) * scale[o] + beta[o])
+            .collect();
+        Ok(ConvBnRelu { cin, w: folded, b })
+    }
+
+    fn forward(&self, x: &Planes, cols: &mut Vec<f32>) -> Planes {
+        let side = x.side;
+        let pixels = side * side;
+        // im2col with zero padding 1: column (shift, channel) is the channel's plane shifted by
+        // (dr - 1, dc - 1).
+        cols.clear();
+        cols.resize(pixels * 9 * self.cin, 0.0);
+        for ch in 0..self.cin {
+            let plane = &x.data.as_slice()[ch * pixels..(ch + 1) * pixels];
+            for shift in 0..9 {
+                let (dr, dc) = (shift / 3, shift % 3);
+                let col = (shift * self.cin + ch) * pixels;
+                let dst = &mut cols[col..col + pixels];
+                // Output columns [c0, c1) read input columns [c0 + dc - 1, c1 + dc - 1).
+                let (c0, c1) = (usize::from(dc == 0), side - usize::from(dc == 2));
+                for r in 0..side {
+                    let Some(src_r) = (r + dr).checked_sub(1).filter(|&s| s < side) else {
+                        continue;
+                    };
+                    let src = src_r * side + c0 + dc - 1;
+                    dst[r * side + c0..r * side + c1].copy_from_slice(&plane[src..src + (c1 - c0)]);
+                }
+            }
+        }
+        let cols_m = nalgebra::DMatrixView::from_slice(cols, pixels, 9 * self.cin);
+        let mut y = DMatrix::zeros(pixels, self.w.ncols());
+        y.gemm(1.0, &cols_m, &self.w, 0.0);
+        for (o, mut column) in y.column_iter_mut().enumerate() {
+            let b = self.b[o];
+            column.apply(|v| *v = (*v + b).max(0.0));
+        }
+        Planes { side, data: y }
+    }
+}
+
+#[derive(Debug, Clone)]
+struct FastBlock(ConvBnRelu, ConvBnRelu);
+
+impl FastBlock {
+    fn forward(&self, x: &Planes, cols: &mut Vec<f32>) -> Planes {
+        let h = self.0.forward(x, cols);
+        self.1.forward(&h, cols)
+    }
+}
+
+/// 2x2 max-pool, stride 2.
+fn max_pool(x: &Planes) -> Planes {
+    let (side, half) = (x.side, x.side / 2);
+    let mut data = DMatrix::zeros(half * half, x.data.ncols());
+    for (src, mut dst) in x.data.column_iter().zip(data.column_iter_mut()) {
+        for r in 0..half {
+            for c in 0..half {
+                let i = 2 * r * side + 2 * c;
+                dst[r * half + c] = src[i]
+                    .max(src[i + 1])
+                    .max(src[i + side])
+                    .max(src[i + side + 1]);
+            }
+        }
+    }
+    Planes { side: half, data }
+}
+
+/// 2x2 stride-2 transposed convolution.
+#[derive(Debug, Clone)]
+struct FastTConv {
+    cout: usize,
+    /// (cin x 4 cout): column `4 o + 2 ki + kj`.
+    w: DMatrix<f32>,
+    b: Vec<f32>,
+}
+
+impl FastTConv {
+    fn new(t: &ConvTranspose2d) -> Result<Self> {
+        let (cin, cout, _, _) = t.weight().dims4()?;
+        let w = values(t.weight())?;
+        let b = match t.bias() {
+            Some(b) => values(b)?,
+            None => vec![0.0; cout],
+        };
+        // Weight (cin, cout, 2, 2): entry [ci][o][ki][kj] is at ((ci cout + o) 2 + ki) 2 + kj.
+        let w = DMatrix::from_fn(cin, 4 * cout, |ci, k| w[ci * cout * 4 + k]);
+        Ok(FastTConv { cout, w, b })
+    }
+
+    fn forward(&self, x: &Planes) -> Planes {
+        let (side, out_side) = (x.side, 2 * x.side);
+        let y = &x.data * &self.w;
+        let mut data = DMatrix::zeros(out_side * out_side, self.cout);
+        for (o, mut dst) in data.column_iter_mut().enumerate() {
+            for k in 0..4 {
+                let (ki, kj) = (k / 2, k % 2);
+                let src = y.column(4 * o + k);
+                for r in 0..side {
+                    for c in 0..side {
+                        dst[(2 * r + ki) * out_side + 2 * c + kj] = src[r * side + c] + self.b[o];
+                    }
+                }
+            }
+        }
+        Planes {
+            side: out_side,
+            data,
+        }
+    }
+}
+
+/// A 1x1 convolution to one channel.
+#[derive(Debug, Clone)]
+struct Head {
+    w: DMatrix<f32>,
+    b: f32,
+}
+
+impl Head {
+    fn new(conv: &Conv2d) -> Result<Self> {
+        let w = values(conv.weight())?;
+        let b = match conv.bias() {
+            Some(b) => values(b)?.first().copied().unwrap_or(0.0),
+            None => 0.0,
+        };
+        Ok(Head {
+            w: DMatrix::from_vec(w.len(), 1, w),
+            b,
+        })
+    }
+
+    fn forward(&self, x: &Planes) -> Vec<f32> {
+        (&x.data * &self.w).iter().map(|v| v + self.b).collect()
+    }
+}
+
+/// A member ready for fast inference (weights copied out of the candle network).
+#[derive(Debug, Clone)]
+pub struct FastUNet {
+    padded: usize,
+    down: Vec<FastBlock>,
+    bottleneck: FastBlock,
+    up: Vec<(FastTConv, FastBlock)>,
+    head_mean: Head,
+    head_log_var: Head,
+}
+
+impl FastUNet {
+    pub fn new(net: &UNet) -> Result<Self> {
+        let parts = net.parts();
+        let block = |b: &super::unet::BlockParts| -> Result<FastBlock> {
+            Ok(FastBlock(
+                ConvBnRelu::new(b.conv1, b.bn1)?,
+                ConvBnRelu::new(b.conv2, b.bn2)?,
+            ))
+        };
+        Ok(FastUNet {
+            padded: net.config().padded_size,
+            down: parts.down.iter().map(block).collect::<Result<_>>()?,
+            bottleneck: block(&parts.bottleneck)?,
+            up: parts
+                .up
+                .iter()
+                .map(|(t, b)| Ok((FastTConv::new(t)?, block(b)?)))
+                .collect::<Result<_>>()?,
+            head_mean: Head::new(parts.head_mean)?,
+            head_log_var: Head::new(parts.head_log_var)?,
+        })
+    }
+
+    /// Padded side of the input.
+    pub fn padded_size(&self) -> usize {
+        self.padded
+    }
+
+    /// (mean, log-variance) maps, each `P x P` row-major, of the input planes `[mask, values]`
+    /// (`2 P^2` values: the mask plane then the values plane, as [`super::encode`] lays them out).
+    pub fn forward(&self, input: &[f32]) -> Option<(Vec<f32>, Vec<f32>)> {
+        let p = self.padded;
+        if input.len() != 2 * p * p {
+            return None;
+        }
+        let mut cols = Vec::new();
+        let mut h = Planes {
+            side: p,
+            data: DMatrix::from_column_slice(p * p, 2, input),
+        };
+        let mut skips = Vec::with_capacity(self.down.len());
+        for block in &self.down {
+            h = block.forward(&h, &mut cols);
+            let pooled = max_pool(&h);
+            skips.push(h);
+            h = pooled;
+        }
+        h = self.bottleneck.forward(&h, &mut cols);
+        for ((tconv, block), skip) in self.up.iter().zip(skips.iter().rev()) {
+            let up = tconv.forward(&h);
+            let pixels = up.data.nrows();
+            let (cu, cs) = (up.data.ncols(), skip.data.ncols());
+            let mut cat = Vec::with_capacity(pixels * (cu + cs));
+            cat.extend_from_slice(up.data.as_slice());
+            cat.extend_from_slice(skip.data.as_slice());
+            let joined = Planes {
+                side: up.side,
+                data: DMatrix::from_vec(pixels, cu + cs, cat),
+            };
+            h = block.forward(&joined, &mut cols);
+        }
+        let mean = self.head_mean.forward(&h);
+        let log_var = self
+            .head_log_var
+            .forward(&h)
+            .into_iter()
+            .map(|v| v.clamp(LOG_VAR_MIN as f32, LOG_VAR_MAX as f32))
+            .collect();
+        Some((mean, log_var))
+    }
+}
