@@ -123,6 +123,12 @@ pub fn encode(
     size: usize,
     padded: usize,
 ) -> Result<Tensor, candle_core::Error> {
+    let data = encode_planes(samples, size, padded);
+    Tensor::from_vec(data, (1, 2, padded, padded), &Device::Cpu)
+}
+
+/// The input planes of [`encode`] as a flat vector (mask plane, then values plane).
+pub fn encode_planes(samples: &[Sample], size: usize, padded: usize) -> Vec<f32> {
     let offset = (padded - size) / 2;
     let mut data = vec![0f32; 2 * padded * padded];
     for s in samples {
@@ -130,7 +136,7 @@ pub fn encode(
         data[i] = 1.0;
         data[padded * padded + i] = s.value;
     }
-    Tensor::from_vec(data, (1, 2, padded, padded), &Device::Cpu)
+    data
 }
 
 /// The central `size x size` crop of a (B, 1, P, P) map.
@@ -308,12 +314,7 @@ impl FieldModel for Ensemble {
         let (good, rejected) = usable(samples, size);
         let p = self.cfg.padded_size;
         let offset = (p - size) / 2;
-        let mut input = vec![0f32; 2 * p * p];
-        for s in &good {
-            let i = (s.cell.0 + offset) * p + s.cell.1 + offset;
-            input[i] = 1.0;
-            input[p * p + i] = s.value;
-        }
+        let input = encode_planes(&good, size, p);
         // Members in parallel (each product single-threaded): the ensemble is the unit of work.
         let outputs: Vec<(Vec<f32>, Vec<f32>)> = self
             .fast
