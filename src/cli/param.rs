@@ -111,17 +111,18 @@ where
 {
     let deadline = tokio::time::Instant::now() + timeout;
     loop {
-        if tokio::time::Instant::now() >= deadline {
-            bail!(
-                "node {target} offers no parameter services (is it running, on this ROS_DOMAIN_ID?)"
-            );
-        }
+        // Polled at least once, so that a zero timeout still finds a matched service.
         let wait = deadline.min(tokio::time::Instant::now() + Duration::from_millis(500));
         if tokio::time::timeout_at(wait, client.wait_for_service(node))
             .await
             .is_ok()
         {
             break;
+        }
+        if tokio::time::Instant::now() >= deadline {
+            bail!(
+                "node {target} offers no parameter services (is it running, on this ROS_DOMAIN_ID?)"
+            );
         }
     }
     let mut sent = Vec::new();

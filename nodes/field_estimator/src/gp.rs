@@ -167,7 +167,8 @@ pub fn training(samples: &[Sample], size: usize) -> Training {
 
 /// `exp(-x)` for `x >= 0`, flushed to zero below 1e-150 (`x > 345`). Far-apart points with a
 /// short length-scale otherwise give subnormal covariances, on which the matrix products run tens
-/// of times slower; a product of two flushed factors is still a normal number (>= 1e-300).
+/// of times slower; a product of two factors that were not flushed (each >= 1e-150) is still a
+/// normal number (>= 1e-300).
 fn exp_neg(x: f64) -> f64 {
     if x > 345.0 { 0.0 } else { (-x).exp() }
 }
@@ -271,9 +272,10 @@ pub fn predict(t: &Training, h: &Hyper, size: usize) -> Result<(Vec<f32>, Vec<f3
     let two_l2 = 2.0 * h.length_scale * h.length_scale;
     // The RBF is separable on the grid: k(x_i, (r, c)) = C e_i(r) e_i(c), with
     // e_i(r) = exp(-(r s - x_i0)^2 / 2 l^2) (and the same along columns): 2 n size exponentials
-    // instead of n size^2. Stored (size x n) so that a cell's factors over i are contiguous.
+    // instead of n size^2. Stored (n x size): a grid line's factors over i are one contiguous
+    // column.
     let along = |axis: usize| {
-        DMatrix::from_fn(size, n, |r, i| {
+        DMatrix::from_fn(n, size, |i, r| {
             exp_neg((r as f64 * scale - t.x[i][axis]).powi(2) / two_l2)
         })
     };
@@ -290,7 +292,7 @@ pub fn predict(t: &Training, h: &Hyper, size: usize) -> Result<(Vec<f32>, Vec<f3
         }
         for (b, mut column) in k_star.column_iter_mut().enumerate() {
             let c = c0 + b;
-            let (r, q) = (rows.row(c / size), cols.row(c % size));
+            let (r, q) = (rows.column(c / size), cols.column(c % size));
             for i in 0..n {
                 column[i] = h.constant * r[i] * q[i];
             }

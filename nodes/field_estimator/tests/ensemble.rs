@@ -511,3 +511,20 @@ fn the_ensemble_s_maps_are_the_statistics_of_its_candle_members() {
         assert!(err < 1e-4, "{err}");
     }
 }
+
+#[test]
+fn an_empty_ensemble_and_a_padding_that_does_not_fit_the_depth_are_errors() {
+    let err = Ensemble::from_members(small(), Vec::new()).err().unwrap();
+    assert!(matches!(err, EnsembleError::NoMembers), "{err}");
+    let cfg = UNetConfig {
+        base_channels: 2,
+        depth: 2,
+        padded_size: 10,
+    };
+    let (_, net) = init_member(&cfg, 0, 0.0, 0.0, DType::F32).unwrap();
+    let err = Ensemble::from_members(cfg, vec![net])
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(err.contains("padded_size 10"), "{err}");
+}

@@ -208,6 +208,14 @@ pub struct FastUNet {
 
 impl FastUNet {
     pub fn new(net: &UNet) -> Result<Self> {
+        let cfg = net.config();
+        let levels = 1usize << cfg.depth;
+        if cfg.padded_size < levels || !cfg.padded_size.is_multiple_of(levels) {
+            return Err(candle_core::Error::Msg(format!(
+                "padded_size {} is not a positive multiple of 2^depth = {levels} (depth {})",
+                cfg.padded_size, cfg.depth
+            )));
+        }
         let parts = net.parts();
         let block = |b: &super::unet::BlockParts| -> Result<FastBlock> {
             Ok(FastBlock(

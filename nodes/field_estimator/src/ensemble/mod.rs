@@ -53,6 +53,8 @@ pub enum EnsembleError {
     },
     #[error("weights file {path}: tensor `{tensor}` is not finite")]
     NotFinite { path: PathBuf, tensor: String },
+    #[error("an ensemble needs at least one member")]
+    NoMembers,
     #[error("network error: {0}")]
     Candle(#[from] candle_core::Error),
 }
@@ -157,6 +159,9 @@ pub struct Ensemble {
 impl Ensemble {
     /// An ensemble of already built members.
     pub fn from_members(cfg: UNetConfig, members: Vec<UNet>) -> Result<Self, EnsembleError> {
+        if members.is_empty() {
+            return Err(EnsembleError::NoMembers);
+        }
         let fast = members
             .iter()
             .map(FastUNet::new)
