@@ -22,7 +22,7 @@ def load_safetensors(path):
         if name == "__metadata__":
             continue
         start, end = info["data_offsets"]
-        dtype = {"F32": "<f4", "F64": "<f8"}[info["dtype"]]
+        dtype = {"F16": "<f2", "F32": "<f4", "F64": "<f8"}[info["dtype"]]
         out[name] = np.frombuffer(raw[8 + n + start : 8 + n + end], dtype=dtype).reshape(info["shape"]).astype(np.float64)
     return out
 

@@ -7,7 +7,6 @@ seconds of `repeats` runs and the largest difference between its ensemble maps a
 usage: time_onnx.py MODELS_DIR DATA_JSON"""
 
 import json
-import struct
 import sys
 import time
 from pathlib import Path
@@ -17,23 +16,14 @@ import onnx
 import onnxruntime as ort
 from onnx import TensorProto, helper, numpy_helper
 
-DTYPES = {"F16": np.float16, "F32": np.float32, "BF16": None}
+from check_unet import load_safetensors  # the same minimal safetensors parser
+
 LOG_VAR_MIN, LOG_VAR_MAX = -9.0, 3.0
 BN_EPS = 1e-5  # candle_nn's BatchNormConfig default
 
 
 def read_safetensors(path):
-    raw = Path(path).read_bytes()
-    (n,) = struct.unpack("<Q", raw[:8])
-    header = json.loads(raw[8 : 8 + n])
-    out = {}
-    for name, info in header.items():
-        if name == "__metadata__":
-            continue
-        a, b = info["data_offsets"]
-        dtype = DTYPES[info["dtype"]]
-        out[name] = np.frombuffer(raw[8 + n + a : 8 + n + b], dtype=dtype).reshape(info["shape"]).astype(np.float32)
-    return out
+    return {k: v.astype(np.float32) for k, v in load_safetensors(path).items()}
 
 
 def member_graph(weights, depth, padded):

@@ -4,23 +4,17 @@
 //! ratios; the ONNX Runtime maps are also compared with ours. Two threads each (this VM's cores).
 //! Needs the test venv (`tests/run.sh` creates it) or $ASV_PYTHON.
 
+mod common;
+use common::median;
+
 use field_estimator::ensemble::{Ensemble, combine, crop, encode};
 use field_estimator::{FieldModel, Sample};
 use sensor_sim::{ScenarioParams, Sensor, Split, cells_crossed, generate};
-use std::path::PathBuf;
 use std::process::Command;
 use std::time::Instant;
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
 fn main() {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let python = std::env::var_os("ASV_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root.join(".venv/bin/python"));
+    let (root, python) = (common::root(), common::python());
     let models = root.join("models/ensemble");
     let mut ens = Ensemble::load(&models).expect("the shipped ensemble");
     let size = 100;

@@ -2,10 +2,12 @@
 //! observations along vessel legs, ours against scikit-learn's on the same data in the same run;
 //! prints a table with the ratio. Needs the test venv (`tests/run.sh` creates it) or $ASV_PYTHON.
 
+mod common;
+use common::median;
+
 use field_estimator::gp::{GpParams, fit, training};
 use field_estimator::{FieldModel, Sample, gp::GaussianProcess};
 use sensor_sim::{ScenarioParams, Sensor, Split, cells_crossed, generate};
-use std::path::PathBuf;
 use std::process::Command;
 use std::time::Instant;
 
@@ -33,16 +35,8 @@ fn samples(n: usize) -> Vec<Sample> {
     out
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
 fn main() {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let python = std::env::var_os("ASV_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| root.join(".venv/bin/python"));
+    let (root, python) = (common::root(), common::python());
     let repeats = 5;
     println!(
         "| n | ours (median of {repeats}) | scikit-learn (median of {repeats}) | speed-up | LML ours / sklearn |"

@@ -86,18 +86,23 @@ pub fn lower_times(l_inv: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
     out
 }
 
-/// `b * u` for an upper-triangular `u` (k x k): column block `[c0, c1)` of the product only needs
-/// rows `[0, c1)` of `u`.
-pub fn times_upper(b: &DMatrix<f64>, u: &DMatrix<f64>) -> DMatrix<f64> {
-    let (m, k) = (b.nrows(), u.ncols());
+/// `b * t` for a triangular `t` (k x k), by column blocks `[c0, c1)`: `rows(c0, c1)` is the row
+/// range of `t` that can be non-zero in those columns, the only part of the product computed.
+fn times_triangular(
+    b: &DMatrix<f64>,
+    t: &DMatrix<f64>,
+    rows: impl Fn(usize, usize) -> (usize, usize),
+) -> DMatrix<f64> {
+    let (m, k) = (b.nrows(), t.ncols());
     let mut out = DMatrix::zeros(m, k);
     let mut c0 = 0;
     while c0 < k {
         let c1 = (c0 + BLOCK).min(k);
+        let (r0, r1) = rows(c0, c1);
         out.view_mut((0, c0), (m, c1 - c0)).gemm(
             1.0,
-            &b.view((0, 0), (m, c1)),
-            &u.view((0, c0), (c1, c1 - c0)),
+            &b.view((0, r0), (m, r1 - r0)),
+            &t.view((r0, c0), (r1 - r0, c1 - c0)),
             0.0,
         );
         c0 = c1;
@@ -105,23 +110,15 @@ pub fn times_upper(b: &DMatrix<f64>, u: &DMatrix<f64>) -> DMatrix<f64> {
     out
 }
 
-/// `b * l` for a lower-triangular `l` (k x k): column block `[c0, c1)` of the product only needs
-/// rows `[c0, k)` of `l`.
+/// `b * u` for an upper-triangular `u` (k x k): columns `[c0, c1)` only need rows `[0, c1)`.
+pub fn times_upper(b: &DMatrix<f64>, u: &DMatrix<f64>) -> DMatrix<f64> {
+    times_triangular(b, u, |_, c1| (0, c1))
+}
+
+/// `b * l` for a lower-triangular `l` (k x k): columns `[c0, c1)` only need rows `[c0, k)`.
 pub fn times_lower(b: &DMatrix<f64>, l: &DMatrix<f64>) -> DMatrix<f64> {
-    let (m, k) = (b.nrows(), l.ncols());
-    let mut out = DMatrix::zeros(m, k);
-    let mut c0 = 0;
-    while c0 < k {
-        let c1 = (c0 + BLOCK).min(k);
-        out.view_mut((0, c0), (m, c1 - c0)).gemm(
-            1.0,
-            &b.view((0, c0), (m, k - c0)),
-            &l.view((c0, c0), (k - c0, c1 - c0)),
-            0.0,
-        );
-        c0 = c1;
-    }
-    out
+    let k = l.nrows();
+    times_triangular(b, l, move |c0, _| (c0, k))
 }
 
 /// `s -= a a^T` on the lower triangle of `s` (whole diagonal blocks; above them `s` is left as
