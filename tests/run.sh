@@ -13,6 +13,8 @@ if [ ! -x .venv/bin/python ]; then
 fi
 .venv/bin/python -m pip install --disable-pip-version-check --quiet -r tests/peers/requirements.txt
 export ASV_PYTHON="$PWD/.venv/bin/python"
+# No incremental caches: they are of no use to a one-off run and cost disk (a CI machine's filled).
+export CARGO_INCREMENTAL=0
 
 cargo fmt --all --check
 cargo clippy --workspace --all-targets -- -D warnings

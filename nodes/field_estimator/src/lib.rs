@@ -51,7 +51,12 @@ pub enum ModelError {
     GpFit(String),
     #[error("the ensemble's network failed: {0}")]
     Network(String),
+    #[error("given up: newer observations superseded the estimate")]
+    Superseded,
 }
+
+/// Asked between the stages of an estimate: true means its result is no longer wanted.
+pub type Stop<'a> = &'a (dyn Fn() -> bool + Sync);
 
 /// A field model: all observations so far in, maps out.
 pub trait FieldModel: Send {
@@ -61,6 +66,19 @@ pub trait FieldModel: Send {
     /// Estimates the field from every observation so far. Samples outside the grid or with a
     /// non-finite value are left out and counted in `rejected`; with none left, the prior.
     fn estimate(&mut self, samples: &[Sample], size: usize) -> Result<FieldMaps, ModelError>;
+
+    /// As [`FieldModel::estimate`], but gives up with [`ModelError::Superseded`] once `stop`
+    /// says so (the node asks it when newer observations have arrived). Models that are fast
+    /// anyway ignore `stop`.
+    fn estimate_until(
+        &mut self,
+        samples: &[Sample],
+        size: usize,
+        stop: Stop<'_>,
+    ) -> Result<FieldMaps, ModelError> {
+        let _ = stop;
+        self.estimate(samples, size)
+    }
 }
 
 /// The samples a model can use, one per cell (several readings of a cell enter as their mean),

@@ -3,6 +3,12 @@
 //! `mean`, `epistemic`, `aleatoric` and `observations` (readings per cell), plus its MapInfo.
 //! The parameter `model` (ensemble | gp | myopic), like every other, can change live: the model is
 //! rebuilt and the map recomputed from all observations so far.
+//!
+//! A map still being computed when newer observations arrive is given up (between two blocks of
+//! the networks) and computed again with them: nobody wants the older map, and the vessel's
+//! next decision waits for the newer one. So that maps keep coming while observations stream in
+//! faster than a map takes, an estimate is given up only within [`SUPERSEDE_WITHIN`] of the
+//! last map published.
 
 use asv_msgs::builtin_interfaces::Time;
 use asv_msgs::msg::{MapInfo, Observation};
@@ -10,9 +16,14 @@ use asv_msgs::std_msgs::Header;
 use asv_msgs::topics;
 use asv_runtime::NodeContext;
 use asv_runtime::grid::{FRAME, GridFrame};
-use field_estimator::{FieldEstimatorParams, Sample};
+use field_estimator::{FieldEstimatorParams, ModelError, Sample};
 use std::collections::BTreeMap;
-use std::time::Instant;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// How long after the last published map an estimate may still be given up for newer data.
+const SUPERSEDE_WITHIN: Duration = Duration::from_secs(1);
 
 fn main() -> std::process::ExitCode {
     asv_runtime::node_main(None, run)
@@ -33,9 +44,25 @@ async fn grid_of(ctx: &mut NodeContext<FieldEstimatorParams>) -> Result<GridFram
 }
 
 async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> Result<(), String> {
-    let observations = ctx
+    let subscription = ctx
         .subscription(topics::OBSERVATIONS)
         .map_err(|e| e.to_string())?;
+    // Observations are taken by a task of their own, so that their arrival is seen while a map
+    // is being computed (`arrived`).
+    let (tx, mut observations) = tokio::sync::mpsc::unbounded_channel::<Observation>();
+    let arrived = Arc::new(AtomicBool::new(false));
+    {
+        let arrived = arrived.clone();
+        tokio::spawn(async move {
+            loop {
+                let o = subscription.next().await;
+                if tx.send(o).is_err() {
+                    break;
+                }
+                arrived.store(true, Ordering::Release);
+            }
+        });
+    }
     let map_pub = ctx.publisher(topics::MAP).map_err(|e| e.to_string())?;
     let info_pub = ctx.publisher(topics::MAP_INFO).map_err(|e| e.to_string())?;
     let clock = ctx.sim_clock().map_err(|e| e.to_string())?;
@@ -50,6 +77,8 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> Result<(), String> {
     let mut last_stamp = Time::default();
     let mut dirty = true;
     let mut rebuild = false;
+    let mut published = Instant::now();
+    let mut superseded = 0u64;
     loop {
         if std::mem::take(&mut rebuild) || ctx.params.take_change() {
             let now = ctx.params.get();
@@ -67,21 +96,36 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> Result<(), String> {
                 ),
             }
         }
-        if dirty {
-            dirty = false;
+        'estimate: {
+            if !std::mem::take(&mut dirty) {
+                break 'estimate;
+            }
             let samples: Vec<Sample> = readings.values().copied().collect();
             let t0 = Instant::now();
-            let maps = tokio::task::block_in_place(|| model.estimate(&samples, frame.size));
+            let may_stop = published.elapsed() < SUPERSEDE_WITHIN;
+            let stop = || may_stop && arrived.load(Ordering::Acquire);
+            let maps =
+                tokio::task::block_in_place(|| model.estimate_until(&samples, frame.size, &stop));
             let model_ms = t0.elapsed().as_secs_f64() * 1e3;
             let maps = match maps {
                 Ok(m) => m,
+                Err(ModelError::Superseded) => {
+                    superseded += 1;
+                    tracing::debug!(
+                        "map of {} readings superseded after {model_ms:.1} ms ({superseded} so far)",
+                        samples.len()
+                    );
+                    // Take the newer observations, then start again.
+                    dirty = true;
+                    break 'estimate;
+                }
                 Err(e) => {
                     tracing::error!(
                         "the {} model failed on {} readings: {e}",
                         model.name(),
                         samples.len()
                     );
-                    continue;
+                    break 'estimate;
                 }
             };
             let mut counts = vec![0f32; frame.size * frame.size];
@@ -117,17 +161,19 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> Result<(), String> {
             );
             map_pub.publish(map).map_err(|e| e.to_string())?;
             info_pub.publish(info).map_err(|e| e.to_string())?;
+            published = Instant::now();
         }
-        // Wait for an observation or a parameter change, then take every observation waiting.
-        let first = tokio::select! {
-            o = observations.next() => Some(o),
-            () = ctx.params.changed() => {
-                rebuild = true;
-                None
+        // Wait for an observation or a parameter change, then take every observation waiting
+        // (after clearing `arrived`, so that any later one stops the next estimate).
+        let mut batch: Vec<Observation> = Vec::new();
+        if !dirty {
+            tokio::select! {
+                o = observations.recv() => batch.extend(o),
+                () = ctx.params.changed() => rebuild = true,
             }
-        };
-        let mut batch: Vec<Observation> = first.into_iter().collect();
-        while let Some(o) = observations.try_next() {
+        }
+        arrived.store(false, Ordering::Release);
+        while let Ok(o) = observations.try_recv() {
             batch.push(o);
         }
         for o in batch {

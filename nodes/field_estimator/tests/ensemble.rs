@@ -11,7 +11,7 @@ use field_estimator::ensemble::{
     Ensemble, EnsembleError, EnsembleManifest, MANIFEST_FORMAT, UNetConfig, combine, init_member,
     save_weights,
 };
-use field_estimator::{FieldModel, Sample};
+use field_estimator::{FieldModel, ModelError, Sample};
 use sensor_sim::rng::SimRng;
 
 fn small() -> UNetConfig {
@@ -428,6 +428,12 @@ fn the_inference_path_computes_what_the_candle_network_computes() {
             depth: 3,
             padded_size: 32,
         },
+        // Large enough that the widest convolutions run in several chunks of rows.
+        UNetConfig {
+            base_channels: 8,
+            depth: 2,
+            padded_size: 128,
+        },
     ] {
         let net = random_member(&cfg, 7);
         let fast = field_estimator::ensemble::FastUNet::new(&net).unwrap();
@@ -464,7 +470,10 @@ fn the_inference_path_computes_what_the_candle_network_computes() {
             "{cfg:?}: log-variance {}",
             err(&lv, &flv)
         );
-        assert!(fast.forward(&input[1..]).is_none());
+        assert!(matches!(
+            fast.forward(&input[1..]),
+            Err(field_estimator::ensemble::ForwardError::InputSize { .. })
+        ));
     }
 }
 
@@ -510,6 +519,37 @@ fn the_ensemble_s_maps_are_the_statistics_of_its_candle_members() {
             .fold(0.0f32, f32::max);
         assert!(err < 1e-4, "{err}");
     }
+}
+
+#[test]
+fn an_estimate_gives_up_when_it_is_superseded_and_only_then() {
+    let cfg = UNetConfig {
+        base_channels: 2,
+        depth: 2,
+        padded_size: 16,
+    };
+    let members: Vec<_> = (0..3).map(|k| random_member(&cfg, k)).collect();
+    let mut ens = Ensemble::from_members(cfg, members).unwrap();
+    let samples = [Sample {
+        cell: (3, 4),
+        value: 0.7,
+    }];
+    let whole = ens.estimate(&samples, 12).unwrap();
+    let never = ens.estimate_until(&samples, 12, &|| false).unwrap();
+    assert_eq!(whole, never);
+    assert_eq!(
+        ens.estimate_until(&samples, 12, &|| true),
+        Err(ModelError::Superseded)
+    );
+    // Superseded part-way: after some blocks of the members have run.
+    let asked = std::sync::atomic::AtomicUsize::new(0);
+    let later = || asked.fetch_add(1, std::sync::atomic::Ordering::SeqCst) >= 4;
+    assert_eq!(
+        ens.estimate_until(&samples, 12, &later),
+        Err(ModelError::Superseded)
+    );
+    // The model is whole afterwards.
+    assert_eq!(ens.estimate(&samples, 12).unwrap(), whole);
 }
 
 #[test]

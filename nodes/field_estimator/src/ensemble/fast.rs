@@ -11,9 +11,11 @@
 //! candle and ONNX Runtime in BENCHMARKS.md; checked against candle's forward in the tests.
 
 use super::unet::{LOG_VAR_MAX, LOG_VAR_MIN, UNet};
+use crate::Stop;
 use candle_core::{DType, Result, Tensor};
 use candle_nn::{BatchNorm, Conv2d, ConvTranspose2d};
 use nalgebra::DMatrix;
+use rayon::prelude::*;
 
 /// Channel planes of a square `side x side` image: column `c` is channel `c`, row-major pixels.
 #[derive(Debug, Clone)]
@@ -63,48 +65,80 @@ impl ConvBnRelu {
         Ok(ConvBnRelu { cin, w: folded, b })
     }
 
-    fn forward(&self, x: &Planes, cols: &mut Vec<f32>) -> Planes {
+    /// The convolution of the image rows `[r0, r1)`: a (pixels of those rows x cout) matrix.
+    fn rows(&self, x: &Planes, r0: usize, r1: usize) -> DMatrix<f32> {
         let side = x.side;
-        let pixels = side * side;
+        let (pixels, len) = (side * side, (r1 - r0) * side);
         // im2col with zero padding 1: column (shift, channel) is the channel's plane shifted by
-        // (dr - 1, dc - 1).
-        cols.clear();
-        cols.resize(pixels * 9 * self.cin, 0.0);
+        // (dr - 1, dc - 1), over the chunk's rows only (so that it stays in cache).
+        let mut cols = vec![0.0f32; len * 9 * self.cin];
         for ch in 0..self.cin {
             let plane = &x.data.as_slice()[ch * pixels..(ch + 1) * pixels];
             for shift in 0..9 {
                 let (dr, dc) = (shift / 3, shift % 3);
-                let col = (shift * self.cin + ch) * pixels;
-                let dst = &mut cols[col..col + pixels];
+                let col = (shift * self.cin + ch) * len;
+                let dst = &mut cols[col..col + len];
                 // Output columns [c0, c1) read input columns [c0 + dc - 1, c1 + dc - 1).
                 let (c0, c1) = (usize::from(dc == 0), side - usize::from(dc == 2));
-                for r in 0..side {
+                for r in r0..r1 {
                     let Some(src_r) = (r + dr).checked_sub(1).filter(|&s| s < side) else {
                         continue;
                     };
-                    let src = src_r * side + c0 + dc - 1;
-                    dst[r * side + c0..r * side + c1].copy_from_slice(&plane[src..src + (c1 - c0)]);
+                    let (src, out) = (src_r * side + c0 + dc - 1, (r - r0) * side);
+                    dst[out + c0..out + c1].copy_from_slice(&plane[src..src + (c1 - c0)]);
                 }
             }
         }
-        let cols_m = nalgebra::DMatrixView::from_slice(cols, pixels, 9 * self.cin);
-        let mut y = DMatrix::zeros(pixels, self.w.ncols());
+        let cols_m = nalgebra::DMatrixView::from_slice(&cols, len, 9 * self.cin);
+        let mut y = DMatrix::zeros(len, self.w.ncols());
         y.gemm(1.0, &cols_m, &self.w, 0.0);
         for (o, mut column) in y.column_iter_mut().enumerate() {
             let b = self.b[o];
             column.apply(|v| *v = (*v + b).max(0.0));
         }
-        Planes { side, data: y }
+        y
+    }
+
+    /// In chunks of image rows whose im2col matrix fits the cache, in parallel (rayon: the
+    /// members of an ensemble, running in parallel themselves, share the threads evenly).
+    fn forward(&self, x: &Planes) -> Planes {
+        let side = x.side;
+        let per_chunk = (CHUNK_VALUES / (side * 9 * self.cin)).clamp(1, side);
+        let starts: Vec<usize> = (0..side).step_by(per_chunk).collect();
+        let mut parts: Vec<DMatrix<f32>> = starts
+            .par_iter()
+            .map(|&r0| self.rows(x, r0, (r0 + per_chunk).min(side)))
+            .collect();
+        if parts.len() == 1
+            && let Some(data) = parts.pop()
+        {
+            return Planes { side, data };
+        }
+        let pixels = side * side;
+        let mut data = DMatrix::zeros(pixels, self.w.ncols());
+        for (o, mut column) in data.column_iter_mut().enumerate() {
+            let mut at = 0;
+            for part in &parts {
+                let src = part.column(o);
+                column.rows_mut(at, src.len()).copy_from(&src);
+                at += src.len();
+            }
+        }
+        Planes { side, data }
     }
 }
+
+/// The most values of one chunk's im2col matrix (1 MiB of f32: it and its packed copy stay in a
+/// core's L2 cache).
+const CHUNK_VALUES: usize = 1 << 20;
 
 #[derive(Debug, Clone)]
 struct FastBlock(ConvBnRelu, ConvBnRelu);
 
 impl FastBlock {
-    fn forward(&self, x: &Planes, cols: &mut Vec<f32>) -> Planes {
-        let h = self.0.forward(x, cols);
-        self.1.forward(&h, cols)
+    fn forward(&self, x: &Planes) -> Planes {
+        let h = self.0.forward(x);
+        self.1.forward(&h)
     }
 }
 
@@ -195,6 +229,15 @@ impl Head {
     }
 }
 
+/// Why a forward pass gave no maps.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ForwardError {
+    #[error("the input has {found} values, the network takes {expected}")]
+    InputSize { expected: usize, found: usize },
+    #[error("stopped")]
+    Stopped,
+}
+
 /// A member ready for fast inference (weights copied out of the candle network).
 #[derive(Debug, Clone)]
 pub struct FastUNet {
@@ -244,25 +287,49 @@ impl FastUNet {
 
     /// (mean, log-variance) maps, each `P x P` row-major, of the input planes `[mask, values]`
     /// (`2 P^2` values: the mask plane then the values plane, as [`super::encode`] lays them out).
-    pub fn forward(&self, input: &[f32]) -> Option<(Vec<f32>, Vec<f32>)> {
+    pub fn forward(
+        &self,
+        input: &[f32],
+    ) -> std::result::Result<(Vec<f32>, Vec<f32>), ForwardError> {
+        self.forward_until(input, &|| false)
+    }
+
+    /// As [`FastUNet::forward`], giving up between two blocks once `stop` returns true.
+    pub fn forward_until(
+        &self,
+        input: &[f32],
+        stop: Stop<'_>,
+    ) -> std::result::Result<(Vec<f32>, Vec<f32>), ForwardError> {
         let p = self.padded;
         if input.len() != 2 * p * p {
-            return None;
+            return Err(ForwardError::InputSize {
+                expected: 2 * p * p,
+                found: input.len(),
+            });
         }
-        let mut cols = Vec::new();
+        let check = || {
+            if stop() {
+                Err(ForwardError::Stopped)
+            } else {
+                Ok(())
+            }
+        };
         let mut h = Planes {
             side: p,
             data: DMatrix::from_column_slice(p * p, 2, input),
         };
         let mut skips = Vec::with_capacity(self.down.len());
         for block in &self.down {
-            h = block.forward(&h, &mut cols);
+            check()?;
+            h = block.forward(&h);
             let pooled = max_pool(&h);
             skips.push(h);
             h = pooled;
         }
-        h = self.bottleneck.forward(&h, &mut cols);
+        check()?;
+        h = self.bottleneck.forward(&h);
         for ((tconv, block), skip) in self.up.iter().zip(skips.iter().rev()) {
+            check()?;
             let up = tconv.forward(&h);
             let pixels = up.data.nrows();
             let (cu, cs) = (up.data.ncols(), skip.data.ncols());
@@ -273,7 +340,7 @@ impl FastUNet {
                 side: up.side,
                 data: DMatrix::from_vec(pixels, cu + cs, cat),
             };
-            h = block.forward(&joined, &mut cols);
+            h = block.forward(&joined);
         }
         let mean = self.head_mean.forward(&h);
         let log_var = self
@@ -282,6 +349,6 @@ impl FastUNet {
             .into_iter()
             .map(|v| v.clamp(LOG_VAR_MIN as f32, LOG_VAR_MAX as f32))
             .collect();
-        Some((mean, log_var))
+        Ok((mean, log_var))
     }
 }

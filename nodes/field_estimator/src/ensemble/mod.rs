@@ -10,10 +10,10 @@ pub mod fast;
 pub mod train;
 pub mod unet;
 
-use crate::{FieldMaps, FieldModel, ModelError, Sample, usable};
+use crate::{FieldMaps, FieldModel, ModelError, Sample, Stop, usable};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
-pub use fast::FastUNet;
+pub use fast::{FastUNet, ForwardError};
 use rayon::prelude::*;
 use sensor_sim::rng::SimRng;
 use serde::{Deserialize, Serialize};
@@ -313,6 +313,15 @@ impl FieldModel for Ensemble {
     }
 
     fn estimate(&mut self, samples: &[Sample], size: usize) -> Result<FieldMaps, ModelError> {
+        self.estimate_until(samples, size, &|| false)
+    }
+
+    fn estimate_until(
+        &mut self,
+        samples: &[Sample],
+        size: usize,
+        stop: Stop<'_>,
+    ) -> Result<FieldMaps, ModelError> {
         if size == 0 || size > self.cfg.padded_size {
             return Err(ModelError::EmptyGrid(size));
         }
@@ -320,13 +329,17 @@ impl FieldModel for Ensemble {
         let p = self.cfg.padded_size;
         let offset = (p - size) / 2;
         let input = encode_planes(&good, size, p);
-        // Members in parallel (each product single-threaded): the ensemble is the unit of work.
+        // Members in parallel, and each convolution in parallel over chunks of rows: rayon's
+        // work stealing keeps both cores busy whatever the number of members.
         let outputs: Vec<(Vec<f32>, Vec<f32>)> = self
             .fast
             .par_iter()
-            .map(|m| m.forward(&input))
-            .collect::<Option<_>>()
-            .ok_or_else(|| ModelError::Network("input of the wrong size".into()))?;
+            .map(|m| m.forward_until(&input, stop))
+            .collect::<Result<_, _>>()
+            .map_err(|e| match e {
+                ForwardError::Stopped => ModelError::Superseded,
+                other => ModelError::Network(other.to_string()),
+            })?;
         let cells = size * size;
         let k = outputs.len().max(1) as f32;
         let (mut mean, mut epistemic, mut aleatoric) =
