@@ -40,6 +40,16 @@ fn main() {
         ours.push(t0.elapsed().as_secs_f64());
     }
     let ours = median(ours);
+    // As in the node, where an estimate follows about 125 ms without work (the vessel crossing a
+    // cell at the default time scale): caches and idle cores make it slower than back to back.
+    let mut rested = Vec::new();
+    for _ in 0..repeats {
+        std::thread::sleep(std::time::Duration::from_millis(125));
+        let t0 = Instant::now();
+        maps = ens.estimate(&samples, size).expect("estimate");
+        rested.push(t0.elapsed().as_secs_f64());
+    }
+    let rested = median(rested);
     let x = encode(&samples, size, 128).expect("encode");
     let mut candle = Vec::new();
     for _ in 0..3 {
@@ -82,6 +92,7 @@ fn main() {
     for (name, t) in [
         ("ONNX Runtime 1.30 (2 threads)", ort),
         ("ours: inference path (2 threads)", ours),
+        ("ours, each after 125 ms idle (2 threads)", rested),
         ("candle 0.11.1 graph (2 threads)", candle),
     ] {
         println!("| {name} | {:.1} ms | {:.2}x |", t * 1e3, t / ort);

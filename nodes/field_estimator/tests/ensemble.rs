@@ -3,8 +3,8 @@
 //! short training run that learns.
 #![allow(clippy::unwrap_used)]
 
-use candle_core::Module;
 use candle_core::{DType, Device, Tensor, Var};
+use candle_core::{Module, ModuleT};
 use field_estimator::ensemble::train::{TrainConfig, TrainData, nll, train_member};
 use field_estimator::ensemble::unet::{conv3x3, max_pool_2x2, tconv2x2};
 use field_estimator::ensemble::{
@@ -567,4 +567,169 @@ fn an_empty_ensemble_and_a_padding_that_does_not_fit_the_depth_are_errors() {
         .unwrap()
         .to_string();
     assert!(err.contains("padded_size 10"), "{err}");
+}
+
+#[test]
+fn the_conv3x3_op_and_its_gradients_are_candle_s_conv2d() {
+    // A small image (products below matrixmultiply's threshold) and one wide enough to run in
+    // several chunks of rows; both non-square.
+    for (b, c, h, w, o) in [(2, 3, 5, 7, 4), (2, 40, 20, 80, 6)] {
+        let mut rng = SimRng::new((c * h + o) as u64);
+        let mut random = |shape: (usize, usize, usize, usize)| {
+            let n = shape.0 * shape.1 * shape.2 * shape.3;
+            let v: Vec<f32> = (0..n).map(|_| rng.uniform() as f32 - 0.5).collect();
+            Var::from_tensor(&Tensor::from_vec(v, shape, &Device::Cpu).unwrap()).unwrap()
+        };
+        let x = random((b, c, h, w));
+        let k = random((o, c, 3, 3));
+        let r = random((b, o, h, w));
+        let ours =
+            field_estimator::ensemble::conv::conv3x3_op(x.as_tensor(), k.as_tensor()).unwrap();
+        let theirs = x.as_tensor().conv2d(k.as_tensor(), 1, 1, 1, 1).unwrap();
+        let flat = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let worst = |a: &Tensor, b: &Tensor| {
+            flat(a)
+                .iter()
+                .zip(flat(b))
+                .map(|(p, q)| (p - q).abs() / q.abs().max(1.0))
+                .fold(0.0f32, f32::max)
+        };
+        assert!(
+            worst(&ours, &theirs) < 1e-5,
+            "forward {}",
+            worst(&ours, &theirs)
+        );
+        let grads = |y: &Tensor| {
+            (y * r.as_tensor())
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .backward()
+                .unwrap()
+        };
+        let (g_ours, g_theirs) = (grads(&ours), grads(&theirs));
+        for (name, v) in [("input", &x), ("weights", &k)] {
+            let (a, b) = (g_ours.get(v).unwrap(), g_theirs.get(v).unwrap());
+            assert_eq!(a.dims(), b.dims(), "{name}");
+            assert!(
+                worst(a, b) < 1e-4,
+                "{name} gradient {} ({b:?})",
+                worst(a, b)
+            );
+        }
+    }
+    // Inputs that do not fit are errors, not panics.
+    let x = Tensor::zeros((1, 3, 4, 4), DType::F32, &Device::Cpu).unwrap();
+    let k = Tensor::zeros((2, 5, 3, 3), DType::F32, &Device::Cpu).unwrap();
+    let err = field_estimator::ensemble::conv::conv3x3_op(&x, &k)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("do not fit"), "{err}");
+    let err = field_estimator::ensemble::conv::conv3x3_op(&x.to_dtype(DType::F64).unwrap(), &k)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("differ in type"), "{err}");
+    let err = field_estimator::ensemble::conv::conv3x3_op(
+        &x.to_dtype(DType::F16).unwrap(),
+        &k.to_dtype(DType::F16).unwrap(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("f32 or f64 only"), "{err}");
+}
+
+#[test]
+fn the_batch_norm_and_bias_ops_are_candle_s_in_value_gradient_and_running_statistics() {
+    use field_estimator::ensemble::channel::{BatchNormState, add_channel_bias, batch_norm_train};
+    let dev = Device::Cpu;
+    let (b, c, h, w) = (3, 4, 5, 6);
+    let mut rng = SimRng::new(21);
+    let mut random = |n: usize, scale: f64, offset: f64| -> Vec<f64> {
+        (0..n).map(|_| offset + scale * rng.normal()).collect()
+    };
+    let x = Var::from_vec(random(b * c * h * w, 2.0, 0.7), (b, c, h, w), &dev).unwrap();
+    let r = Tensor::from_vec(random(b * c * h * w, 1.0, 0.0), (b, c, h, w), &dev).unwrap();
+    let loss = |y: &Tensor| (y * &r).unwrap().sum_all().unwrap();
+    // Two BatchNorm layers with the same parameters: candle_nn's and ours.
+    let layer = || {
+        let vm = candle_nn::VarMap::new();
+        let vb = candle_nn::VarBuilder::from_varmap(&vm, DType::F64, &dev);
+        let bn = candle_nn::batch_norm(c, candle_nn::BatchNormConfig::default(), vb).unwrap();
+        let (g, be) = bn.weight_and_bias().unwrap();
+        Var::from_tensor(g)
+            .unwrap()
+            .set(&Tensor::new(&[0.5f64, 1.5, -1.0, 2.0], &dev).unwrap())
+            .unwrap();
+        Var::from_tensor(be)
+            .unwrap()
+            .set(&Tensor::new(&[0.1f64, -0.2, 0.3, 0.0], &dev).unwrap())
+            .unwrap();
+        (vm, bn)
+    };
+    let (_vm1, stock) = layer();
+    let (_vm2, ours) = layer();
+    let y_stock = stock.forward_t(x.as_tensor(), true).unwrap();
+    let (gamma, beta) = ours.weight_and_bias().unwrap();
+    let state = BatchNormState {
+        gamma,
+        beta,
+        running_mean: Var::from_tensor(ours.running_mean()).unwrap(),
+        running_var: Var::from_tensor(ours.running_var()).unwrap(),
+        eps: ours.eps(),
+        momentum: ours.momentum(),
+    };
+    let y_ours = batch_norm_train(x.as_tensor(), &state).unwrap();
+    let max_diff = |a: &Tensor, b: &Tensor| {
+        (a - b)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .max_all()
+            .unwrap()
+            .to_scalar::<f64>()
+            .unwrap()
+    };
+    assert!(max_diff(&y_ours, &y_stock) < 1e-12, "output");
+    assert!(
+        max_diff(ours.running_mean(), stock.running_mean()) < 1e-12,
+        "running mean"
+    );
+    assert!(
+        max_diff(ours.running_var(), stock.running_var()) < 1e-12,
+        "running var"
+    );
+    let (g_stock, g_ours) = (
+        loss(&y_stock).backward().unwrap(),
+        loss(&y_ours).backward().unwrap(),
+    );
+    let (sg, sb) = stock.weight_and_bias().unwrap();
+    for (name, a, s) in [
+        ("input", x.as_tensor(), x.as_tensor()),
+        ("gamma", gamma, sg),
+        ("beta", beta, sb),
+    ] {
+        let d = max_diff(g_ours.get(a).unwrap(), g_stock.get(s).unwrap());
+        assert!(d < 1e-10, "{name} gradient differs by {d}");
+    }
+    // The bias op against broadcast_add.
+    let bias = Var::from_vec(random(c, 1.0, 0.0), c, &dev).unwrap();
+    let ours = add_channel_bias(x.as_tensor(), bias.as_tensor()).unwrap();
+    let stock = x
+        .as_tensor()
+        .broadcast_add(&bias.as_tensor().reshape((1, c, 1, 1)).unwrap())
+        .unwrap();
+    assert!(max_diff(&ours, &stock) < 1e-15);
+    let (go, gs) = (
+        loss(&ours).backward().unwrap(),
+        loss(&stock).backward().unwrap(),
+    );
+    for v in [&x, &bias] {
+        let d = max_diff(go.get(v).unwrap(), gs.get(v).unwrap());
+        assert!(d < 1e-12, "bias op gradient differs by {d}");
+    }
+    // Shapes that do not fit are errors.
+    let err = add_channel_bias(x.as_tensor(), &Tensor::zeros(3, DType::F64, &dev).unwrap())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("not (4)"), "{err}");
 }

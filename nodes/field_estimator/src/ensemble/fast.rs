@@ -4,18 +4,19 @@
 //! BatchNorm is folded into the preceding convolution (`w' = w g / sqrt(v + eps)`,
 //! `b' = (b - m) g / sqrt(v + eps) + beta`), so each block is two (conv3x3 + bias + ReLU). An
 //! activation is a (pixels x channels) column-major matrix: one contiguous plane per channel. A
-//! 3x3 convolution is one matrix product of the im2col matrix (pixels x 9 in, built by copying
-//! row runs of the shifted planes into a reused buffer) with the (9 in x out) weights; the 2x2
-//! stride-2 transposed convolution is a (pixels x in) x (in x 4 out) product and a pixel shuffle.
-//! The products go through nalgebra to `matrixmultiply`'s packed f32 kernels. Measured against
+//! 3x3 convolution is [`super::conv::conv_planes`] (im2col in cache-sized chunks of rows times
+//! the folded weights, in parallel) then bias and ReLU; the 2x2 stride-2 transposed convolution is
+//! a (pixels x in) x (in x 4 out) product and a pixel shuffle. The products go through nalgebra to
+//! `matrixmultiply`'s packed f32 kernels. A forward pass can be stopped between two blocks
+//! ([`FastUNet::forward_until`]). Measured against
 //! candle and ONNX Runtime in BENCHMARKS.md; checked against candle's forward in the tests.
 
+use super::conv::{conv_planes, weight_matrix};
 use super::unet::{LOG_VAR_MAX, LOG_VAR_MIN, UNet};
 use crate::Stop;
 use candle_core::{DType, Result, Tensor};
 use candle_nn::{BatchNorm, Conv2d, ConvTranspose2d};
 use nalgebra::DMatrix;
-use rayon::prelude::*;
 
 /// Channel planes of a square `side x side` image: column `c` is channel `c`, row-major pixels.
 #[derive(Debug, Clone)]
@@ -55,82 +56,25 @@ impl ConvBnRelu {
         let scale: Vec<f32> = (0..cout)
             .map(|o| gamma[o] / (var[o] + eps).sqrt())
             .collect();
-        let folded = DMatrix::from_fn(9 * cin, cout, |row, o| {
-            let (shift, ch) = (row / cin, row % cin);
-            w[((o * cin + ch) * 3 + shift / 3) * 3 + shift % 3] * scale[o]
-        });
+        let mut folded = weight_matrix(&w, cout, cin);
+        for (o, mut column) in folded.column_iter_mut().enumerate() {
+            column *= scale[o];
+        }
         let b = (0..cout)
             .map(|o| (bias[o] - mean[o]) * scale[o] + beta[o])
             .collect();
         Ok(ConvBnRelu { cin, w: folded, b })
     }
 
-    /// The convolution of the image rows `[r0, r1)`: a (pixels of those rows x cout) matrix.
-    fn rows(&self, x: &Planes, r0: usize, r1: usize) -> DMatrix<f32> {
-        let side = x.side;
-        let (pixels, len) = (side * side, (r1 - r0) * side);
-        // im2col with zero padding 1: column (shift, channel) is the channel's plane shifted by
-        // (dr - 1, dc - 1), over the chunk's rows only (so that it stays in cache).
-        let mut cols = vec![0.0f32; len * 9 * self.cin];
-        for ch in 0..self.cin {
-            let plane = &x.data.as_slice()[ch * pixels..(ch + 1) * pixels];
-            for shift in 0..9 {
-                let (dr, dc) = (shift / 3, shift % 3);
-                let col = (shift * self.cin + ch) * len;
-                let dst = &mut cols[col..col + len];
-                // Output columns [c0, c1) read input columns [c0 + dc - 1, c1 + dc - 1).
-                let (c0, c1) = (usize::from(dc == 0), side - usize::from(dc == 2));
-                for r in r0..r1 {
-                    let Some(src_r) = (r + dr).checked_sub(1).filter(|&s| s < side) else {
-                        continue;
-                    };
-                    let (src, out) = (src_r * side + c0 + dc - 1, (r - r0) * side);
-                    dst[out + c0..out + c1].copy_from_slice(&plane[src..src + (c1 - c0)]);
-                }
-            }
-        }
-        let cols_m = nalgebra::DMatrixView::from_slice(&cols, len, 9 * self.cin);
-        let mut y = DMatrix::zeros(len, self.w.ncols());
-        y.gemm(1.0, &cols_m, &self.w, 0.0);
-        for (o, mut column) in y.column_iter_mut().enumerate() {
+    fn forward(&self, x: &Planes) -> Planes {
+        let mut data = conv_planes(x.data.as_slice(), self.cin, (x.side, x.side), &self.w);
+        for (o, mut column) in data.column_iter_mut().enumerate() {
             let b = self.b[o];
             column.apply(|v| *v = (*v + b).max(0.0));
         }
-        y
-    }
-
-    /// In chunks of image rows whose im2col matrix fits the cache, in parallel (rayon: the
-    /// members of an ensemble, running in parallel themselves, share the threads evenly).
-    fn forward(&self, x: &Planes) -> Planes {
-        let side = x.side;
-        let per_chunk = (CHUNK_VALUES / (side * 9 * self.cin)).clamp(1, side);
-        let starts: Vec<usize> = (0..side).step_by(per_chunk).collect();
-        let mut parts: Vec<DMatrix<f32>> = starts
-            .par_iter()
-            .map(|&r0| self.rows(x, r0, (r0 + per_chunk).min(side)))
-            .collect();
-        if parts.len() == 1
-            && let Some(data) = parts.pop()
-        {
-            return Planes { side, data };
-        }
-        let pixels = side * side;
-        let mut data = DMatrix::zeros(pixels, self.w.ncols());
-        for (o, mut column) in data.column_iter_mut().enumerate() {
-            let mut at = 0;
-            for part in &parts {
-                let src = part.column(o);
-                column.rows_mut(at, src.len()).copy_from(&src);
-                at += src.len();
-            }
-        }
-        Planes { side, data }
+        Planes { side: x.side, data }
     }
 }
-
-/// The most values of one chunk's im2col matrix (1 MiB of f32: it and its packed copy stay in a
-/// core's L2 cache).
-const CHUNK_VALUES: usize = 1 << 20;
 
 #[derive(Debug, Clone)]
 struct FastBlock(ConvBnRelu, ConvBnRelu);

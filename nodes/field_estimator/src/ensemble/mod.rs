@@ -6,6 +6,8 @@
 //! members); initial weights are drawn from our own seeded generator, so a member seed gives the
 //! same network on every machine.
 
+pub mod channel;
+pub mod conv;
 pub mod fast;
 pub mod train;
 pub mod unet;

@@ -9,7 +9,8 @@
 //! The max-pool is a reshape and two `max` reductions, not candle's `max_pool2d`: candle 0.11.1's
 //! max_pool2d backward scales a unique maximum's gradient by 1/4 (see the finite-difference test).
 
-use candle_core::{D, Module, ModuleT, Result, Tensor};
+use super::channel::{BatchNormState, add_channel_bias, batch_norm_train};
+use candle_core::{D, Module, ModuleT, Result, Tensor, Var};
 use candle_nn::{
     BatchNorm, BatchNormConfig, Conv2d, Conv2dConfig, ConvTranspose2d, ConvTranspose2dConfig,
     VarBuilder,
@@ -104,38 +105,39 @@ impl Block {
     }
 
     fn forward_t(&self, x: &Tensor, train: bool) -> Result<Tensor> {
-        let x = self
-            .bn1
-            .forward_t(&conv3x3(x, &self.conv1)?, train)?
-            .relu()?;
-        self.bn2
-            .forward_t(&conv3x3(&x, &self.conv2)?, train)?
-            .relu()
+        let x = normalise(&self.bn1, &conv3x3(x, &self.conv1)?, train)?.relu()?;
+        normalise(&self.bn2, &conv3x3(&x, &self.conv2)?, train)?.relu()
     }
 }
 
-/// 3x3 convolution (padding 1, stride 1) with candle's `Conv2d` weights, as one matrix product:
-/// the nine shifted copies of the padded input stacked along the channels (im2col by `narrow` +
-/// `cat`), times the weights as an (out, 9 in) matrix. Its backward pass is two matrix products
-/// and the scatter of the shifts, which avoids candle 0.11.1's direct-loop transposed convolution
-/// for the input gradient (a quarter of the training time, measured).
-pub fn conv3x3(x: &Tensor, conv: &Conv2d) -> Result<Tensor> {
-    let (b, c, h, w) = x.dims4()?;
-    let weight = conv.weight();
-    let out = weight.dim(0)?;
-    let padded = x.pad_with_zeros(2, 1, 1)?.pad_with_zeros(3, 1, 1)?;
-    let mut shifts = Vec::with_capacity(9);
-    for dr in 0..3 {
-        for dc in 0..3 {
-            shifts.push(padded.narrow(2, dr, h)?.narrow(3, dc, w)?);
-        }
+/// BatchNorm: in training, our custom op over the batch's statistics (the same computation as
+/// candle_nn's, with a faster backward pass); otherwise candle_nn's, on the running statistics.
+fn normalise(bn: &BatchNorm, x: &Tensor, train: bool) -> Result<Tensor> {
+    match (train, bn.weight_and_bias()) {
+        (true, Some((gamma, beta))) => batch_norm_train(
+            x,
+            &BatchNormState {
+                gamma,
+                beta,
+                running_mean: Var::from_tensor(bn.running_mean())?,
+                running_var: Var::from_tensor(bn.running_var())?,
+                eps: bn.eps(),
+                momentum: bn.momentum(),
+            },
+        ),
+        _ => bn.forward_t(x, train),
     }
-    let cols = Tensor::cat(&shifts, 1)?.reshape((b, 9 * c, h * w))?;
-    // (out, in, 3, 3) -> (out, 3, 3, in) -> (out, 9 in), matching the (shift, channel) order.
-    let wm = weight.permute((0, 2, 3, 1))?.reshape((out, 9 * c))?;
-    let y = wm.broadcast_matmul(&cols)?.reshape((b, out, h, w))?;
+}
+
+/// 3x3 convolution (padding 1, stride 1) with candle's `Conv2d` weights: our custom op
+/// ([`super::conv::conv3x3_op`]: im2col in cache-sized chunks and matrix products, forward and
+/// backward), then the bias. It replaces candle's conv2d, whose backward pass runs a direct-loop
+/// transposed convolution for the input gradient, and an earlier narrow/cat im2col on candle's
+/// graph, whose copies and their backward dominated training.
+pub fn conv3x3(x: &Tensor, conv: &Conv2d) -> Result<Tensor> {
+    let y = super::conv::conv3x3_op(x, conv.weight())?;
     match conv.bias() {
-        Some(bias) => y.broadcast_add(&bias.reshape((1, out, 1, 1))?),
+        Some(bias) => add_channel_bias(&y, bias),
         None => Ok(y),
     }
 }
@@ -153,7 +155,7 @@ pub fn tconv2x2(x: &Tensor, tconv: &ConvTranspose2d) -> Result<Tensor> {
         .permute((0, 1, 4, 2, 5, 3))?
         .reshape((b, out, 2 * h, 2 * w))?;
     match tconv.bias() {
-        Some(bias) => y.broadcast_add(&bias.reshape((1, out, 1, 1))?),
+        Some(bias) => add_channel_bias(&y, bias),
         None => Ok(y),
     }
 }

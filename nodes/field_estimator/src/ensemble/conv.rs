@@ -1,0 +1,354 @@
+//! The 3x3 convolution (padding 1, stride 1) of the U-Net on channel planes, shared by the
+//! inference path ([`super::fast`]) and the training path (candle custom ops with their backward
+//! pass, [`conv3x3_op`]).
+//!
+//! An image is `cin` contiguous planes of `h x w` pixels, i.e. a column-major (pixels x cin)
+//! matrix. The convolution runs in chunks of image rows: per chunk, the im2col matrix (chunk
+//! pixels x 9 cin, column `(shift, channel)` = the channel's plane shifted by `(dr - 1, dc - 1)`,
+//! zero outside the image; shift = 3 dr + dc) is built by copying row runs and is small enough to
+//! stay in a core's cache, then multiplied by the (9 cin x cout) weights. The products go through
+//! nalgebra to `matrixmultiply`'s packed f32 kernels; chunks and images run in parallel (rayon).
+//!
+//! Backward: the input gradient is the same convolution of the output gradient with the weights'
+//! channels swapped and the kernel turned by 180 degrees; the weight gradient is the im2col
+//! matrix, transposed, times the output gradient, summed over chunks and images.
+
+use candle_core::backend::BackendStorage;
+use candle_core::{CpuStorage, CustomOp2, DType, Error, Layout, Result, Shape, Tensor};
+use nalgebra::{DMatrix, DMatrixView, RealField};
+use rayon::prelude::*;
+
+/// The element types the ops run on: f32 (training, inference) and f64 (gradient checks).
+pub trait Element: RealField + Copy + Send + Sync {
+    fn values(s: &CpuStorage) -> Option<&[Self]>;
+    fn storage(v: Vec<Self>) -> CpuStorage;
+}
+
+impl Element for f32 {
+    fn values(s: &CpuStorage) -> Option<&[f32]> {
+        match s {
+            CpuStorage::F32(v) => Some(v),
+            _ => None,
+        }
+    }
+    fn storage(v: Vec<f32>) -> CpuStorage {
+        CpuStorage::F32(v)
+    }
+}
+
+impl Element for f64 {
+    fn values(s: &CpuStorage) -> Option<&[f64]> {
+        match s {
+            CpuStorage::F64(v) => Some(v),
+            _ => None,
+        }
+    }
+    fn storage(v: Vec<f64>) -> CpuStorage {
+        CpuStorage::F64(v)
+    }
+}
+
+/// The most values of one chunk's im2col matrix (1 MiB of f32: it and its packed copy stay in a
+/// core's L2 cache).
+const CHUNK_VALUES: usize = 1 << 18;
+
+/// First rows of the chunks of an `h x w` image with `cin` channels.
+fn chunks(h: usize, w: usize, cin: usize) -> Vec<(usize, usize)> {
+    let per_chunk = (CHUNK_VALUES / (w * 9 * cin).max(1)).clamp(1, h.max(1));
+    (0..h)
+        .step_by(per_chunk)
+        .map(|r0| (r0, (r0 + per_chunk).min(h)))
+        .collect()
+}
+
+/// The im2col matrix of the image rows `[r0, r1)`: column-major ((r1 - r0) w x 9 cin).
+fn im2col<T: Element>(
+    planes: &[T],
+    cin: usize,
+    (h, w): (usize, usize),
+    (r0, r1): (usize, usize),
+) -> Vec<T> {
+    let (pixels, len) = (h * w, (r1 - r0) * w);
+    let mut cols = vec![T::zero(); len * 9 * cin];
+    for ch in 0..cin {
+        let plane = &planes[ch * pixels..(ch + 1) * pixels];
+        for shift in 0..9 {
+            let (dr, dc) = (shift / 3, shift % 3);
+            let col = (shift * cin + ch) * len;
+            let dst = &mut cols[col..col + len];
+            // Output columns [c0, c1) read input columns [c0 + dc - 1, c1 + dc - 1).
+            let (c0, c1) = (usize::from(dc == 0), w - usize::from(dc == 2));
+            if c1 <= c0 {
+                continue;
+            }
+            for r in r0..r1 {
+                let Some(src_r) = (r + dr).checked_sub(1).filter(|&s| s < h) else {
+                    continue;
+                };
+                let (src, out) = (src_r * w + c0 + dc - 1, (r - r0) * w);
+                dst[out + c0..out + c1].copy_from_slice(&plane[src..src + (c1 - c0)]);
+            }
+        }
+    }
+    cols
+}
+
+/// The convolution of one image (`cin` planes of `h x w`) with `weights` (9 cin x cout, row
+/// `shift * cin + channel`): `cout` planes, as a column-major (pixels x cout) matrix.
+pub fn conv_planes<T: Element>(
+    planes: &[T],
+    cin: usize,
+    hw: (usize, usize),
+    weights: &DMatrix<T>,
+) -> DMatrix<T> {
+    let (h, w) = hw;
+    let cout = weights.ncols();
+    let mut parts: Vec<DMatrix<T>> = chunks(h, w, cin)
+        .par_iter()
+        .map(|&rows| {
+            let cols = im2col(planes, cin, hw, rows);
+            let len = (rows.1 - rows.0) * w;
+            let cols = DMatrixView::from_slice(&cols, len, 9 * cin);
+            let mut y = DMatrix::zeros(len, cout);
+            y.gemm(T::one(), &cols, weights, T::zero());
+            y
+        })
+        .collect();
+    if parts.len() == 1
+        && let Some(y) = parts.pop()
+    {
+        return y;
+    }
+    let mut y = DMatrix::zeros(h * w, cout);
+    for (o, mut column) in y.column_iter_mut().enumerate() {
+        let mut at = 0;
+        for part in &parts {
+            let src = part.column(o);
+            column.rows_mut(at, src.len()).copy_from(&src);
+            at += src.len();
+        }
+    }
+    y
+}
+
+/// Σ over the chunks of one image of im2colᵀ x the output gradient: (9 cin x cout).
+fn weight_grad_planes<T: Element>(
+    planes: &[T],
+    cin: usize,
+    hw: (usize, usize),
+    grad: &[T],
+    cout: usize,
+) -> DMatrix<T> {
+    let (h, w) = hw;
+    chunks(h, w, cin)
+        .par_iter()
+        .map(|&rows| {
+            let data = im2col(planes, cin, hw, rows);
+            let len = (rows.1 - rows.0) * w;
+            let cols = DMatrixView::from_slice(&data, len, 9 * cin);
+            // The chunk's rows of every output-gradient plane, as a strided view (no copy).
+            let g = DMatrixView::from_slice_with_strides(&grad[rows.0 * w..], len, cout, 1, h * w);
+            if len > 5 && cout > 5 && 9 * cin > 5 {
+                // Through matrixmultiply, with the im2col matrix transposed as a view.
+                let cols_t = DMatrixView::from_slice_with_strides(&data, 9 * cin, len, len, 1);
+                let mut gw = DMatrix::zeros(9 * cin, cout);
+                gw.gemm(T::one(), &cols_t, &g, T::zero());
+                gw
+            } else {
+                // nalgebra 0.33.3 multiplies matrices with a side of 5 or less by its own loop,
+                // which misreads columns whose rows are not contiguous (as in the view above).
+                cols.tr_mul(&g)
+            }
+        })
+        .reduce(|| DMatrix::zeros(9 * cin, cout), |a, b| a + b)
+}
+
+/// Candle's (cout, cin, 3, 3) weights as the (9 cin x cout) matrix, row `shift * cin + channel`.
+pub fn weight_matrix<T: Element>(w: &[T], cout: usize, cin: usize) -> DMatrix<T> {
+    DMatrix::from_fn(9 * cin, cout, |row, o| {
+        let (shift, ch) = (row / cin, row % cin);
+        w[((o * cin + ch) * 3 + shift / 3) * 3 + shift % 3]
+    })
+}
+
+/// The values of a contiguous tensor's storage.
+fn values<'a, T: Element>(s: &'a CpuStorage, l: &Layout, what: &str) -> Result<&'a [T]> {
+    let v = T::values(s).ok_or_else(|| {
+        Error::Msg(format!(
+            "conv3x3: the {what} is {:?}, unlike the other operand",
+            s.dtype()
+        ))
+    })?;
+    let (start, end) = l
+        .contiguous_offsets()
+        .ok_or_else(|| Error::Msg(format!("conv3x3: the {what} must be contiguous")))?;
+    Ok(&v[start..end])
+}
+
+/// [B, C, H, W] of the input and O of the weights, checked against each other.
+fn dims(x: &Layout, w: &Layout) -> Result<[usize; 5]> {
+    let (b, c, h, wd) = x.shape().dims4()?;
+    let (o, wc, kh, kw) = w.shape().dims4()?;
+    if wc != c || kh != 3 || kw != 3 {
+        return Err(Error::Msg(format!(
+            "conv3x3: weights {:?} do not fit an input of {c} channels",
+            w.shape().dims()
+        )));
+    }
+    Ok([b, c, h, wd, o])
+}
+
+fn unsupported(dtype: DType) -> Error {
+    Error::Msg(format!("conv3x3: f32 or f64 only, not {dtype:?}"))
+}
+
+/// The forward pass over a batch of images, in parallel.
+fn conv_images<T: Element>(
+    xs: &CpuStorage,
+    xl: &Layout,
+    ws: &CpuStorage,
+    wl: &Layout,
+) -> Result<(CpuStorage, Shape)> {
+    let [b, c, h, w, o] = dims(xl, wl)?;
+    let (x, wv) = (
+        values::<T>(xs, xl, "input")?,
+        values::<T>(ws, wl, "weights")?,
+    );
+    let weights = weight_matrix(wv, o, c);
+    let image = c * h * w;
+    let outputs: Vec<DMatrix<T>> = (0..b)
+        .into_par_iter()
+        .map(|i| conv_planes(&x[i * image..(i + 1) * image], c, (h, w), &weights))
+        .collect();
+    let mut y = Vec::with_capacity(b * o * h * w);
+    for out in &outputs {
+        y.extend_from_slice(out.as_slice());
+    }
+    Ok((T::storage(y), Shape::from((b, o, h, w))))
+}
+
+/// The forward op: input (B, C, H, W), weights (O, C, 3, 3) -> (B, O, H, W).
+struct Conv3x3;
+
+impl CustomOp2 for Conv3x3 {
+    fn name(&self) -> &'static str {
+        "conv3x3"
+    }
+
+    fn cpu_fwd(
+        &self,
+        xs: &CpuStorage,
+        xl: &Layout,
+        ws: &CpuStorage,
+        wl: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        match xs.dtype() {
+            DType::F32 => conv_images::<f32>(xs, xl, ws, wl),
+            DType::F64 => conv_images::<f64>(xs, xl, ws, wl),
+            other => Err(unsupported(other)),
+        }
+    }
+
+    fn bwd(
+        &self,
+        x: &Tensor,
+        w: &Tensor,
+        _res: &Tensor,
+        grad: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>)> {
+        let grad = grad.contiguous()?;
+        // Channels swapped, kernel turned by 180 degrees: (C, O, 3, 3).
+        let flip = Tensor::new(&[2u32, 1, 0], w.device())?;
+        let turned = w
+            .permute((1, 0, 2, 3))?
+            .contiguous()?
+            .index_select(&flip, 2)?
+            .index_select(&flip, 3)?
+            .contiguous()?;
+        let grad_x = grad.apply_op2_no_bwd(&turned, &Conv3x3)?;
+        let grad_w = x.apply_op2_no_bwd(&grad, &WeightGrad { cout: w.dim(0)? })?;
+        Ok((Some(grad_x), Some(grad_w)))
+    }
+}
+
+/// The weight gradient: input (B, C, H, W), output gradient (B, O, H, W) -> (O, C, 3, 3).
+struct WeightGrad {
+    cout: usize,
+}
+
+impl CustomOp2 for WeightGrad {
+    fn name(&self) -> &'static str {
+        "conv3x3-weight-grad"
+    }
+
+    fn cpu_fwd(
+        &self,
+        xs: &CpuStorage,
+        xl: &Layout,
+        gs: &CpuStorage,
+        gl: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        match xs.dtype() {
+            DType::F32 => self.sum::<f32>(xs, xl, gs, gl),
+            DType::F64 => self.sum::<f64>(xs, xl, gs, gl),
+            other => Err(unsupported(other)),
+        }
+    }
+}
+
+impl WeightGrad {
+    fn sum<T: Element>(
+        &self,
+        xs: &CpuStorage,
+        xl: &Layout,
+        gs: &CpuStorage,
+        gl: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (b, c, h, w) = xl.shape().dims4()?;
+        let o = self.cout;
+        if gl.shape().dims4()? != (b, o, h, w) {
+            return Err(Error::Msg(format!(
+                "conv3x3: output gradient {:?} for an input {:?} and {o} outputs",
+                gl.shape().dims(),
+                xl.shape().dims()
+            )));
+        }
+        let x = values::<T>(xs, xl, "input")?;
+        let g = values::<T>(gs, gl, "output gradient")?;
+        let (image, out) = (c * h * w, o * h * w);
+        let gw = (0..b)
+            .into_par_iter()
+            .map(|i| {
+                weight_grad_planes(
+                    &x[i * image..(i + 1) * image],
+                    c,
+                    (h, w),
+                    &g[i * out..(i + 1) * out],
+                    o,
+                )
+            })
+            .reduce(|| DMatrix::zeros(9 * c, o), |a, b| a + b);
+        let mut grad = vec![T::zero(); o * c * 9];
+        for oi in 0..o {
+            for ch in 0..c {
+                for shift in 0..9 {
+                    grad[(oi * c + ch) * 9 + shift] = gw[(shift * c + ch, oi)];
+                }
+            }
+        }
+        Ok((T::storage(grad), Shape::from((o, c, 3, 3))))
+    }
+}
+
+/// The 3x3 convolution (padding 1, stride 1, no bias) of `x` (B, C, H, W) with `weight`
+/// (O, C, 3, 3), differentiable in both (f32 or f64, both the same, on the CPU).
+pub fn conv3x3_op(x: &Tensor, weight: &Tensor) -> Result<Tensor> {
+    if x.dtype() != weight.dtype() {
+        return Err(Error::Msg(format!(
+            "conv3x3: input {:?} and weights {:?} differ in type",
+            x.dtype(),
+            weight.dtype()
+        )));
+    }
+    x.contiguous()?.apply_op2(&weight.contiguous()?, Conv3x3)
+}
