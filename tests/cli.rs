@@ -81,6 +81,87 @@ fn scenario_and_dataset_outputs_are_read_by_numpy() {
 }
 
 #[test]
+fn policy_masks_are_the_cells_a_planner_read_on_water_only() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    let out = asv()
+        .args([
+            "dataset",
+            "--split",
+            "train",
+            "--count",
+            "2",
+            "--masks-per-field",
+            "2",
+            "--mask-kinds",
+            "policy",
+            "--policy-budget-cells",
+            "120",
+            "--out",
+        ])
+        .arg(&data)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let masks = std::fs::read(data.join("masks.npy")).unwrap();
+    let (shape, masks) = sensor_sim::dataset::read_npy_u8(&masks).unwrap();
+    assert_eq!(shape, vec![2, 2, 100, 100]);
+    let water = std::fs::read(data.join("water.npy")).unwrap();
+    let (_, water) = sensor_sim::dataset::read_npy_u8(&water).unwrap();
+    let mut sizes = Vec::new();
+    for mask in masks.chunks(10_000) {
+        let cells: Vec<usize> = (0..10_000).filter(|&i| mask[i] == 1).collect();
+        assert!(!cells.is_empty(), "an empty policy mask");
+        assert!(
+            cells.iter().all(|&i| water[i] == 1),
+            "a policy mask on land"
+        );
+        // At most the budget's worth of cells, and connected to the start like a vessel's track:
+        // some read cell is next to the start cell (50, 50).
+        assert!(cells.len() <= 121 + 2 * 120, "{} cells", cells.len());
+        assert!(
+            cells
+                .iter()
+                .any(|&i| (i / 100).abs_diff(50) <= 1 && (i % 100).abs_diff(50) <= 1),
+            "not a track from the start"
+        );
+        sizes.push(cells.len());
+    }
+    // Value greedy and epsilon greedy in turn, each cut at a random decision: not all alike.
+    assert!(
+        masks
+            .chunks(10_000)
+            .collect::<std::collections::BTreeSet<_>>()
+            .len()
+            > 1,
+        "{sizes:?}"
+    );
+    let meta = std::fs::read_to_string(data.join("meta.json")).unwrap();
+    assert!(meta.contains("\"policy\""), "{meta}");
+    // An unknown kind is named.
+    let out = asv()
+        .args([
+            "dataset",
+            "--split",
+            "train",
+            "--count",
+            "1",
+            "--mask-kinds",
+            "path,spiral",
+            "--out",
+        ])
+        .arg(dir.path().join("bad"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("spiral"), "{err}");
+}
+
+#[test]
 fn the_same_seed_writes_the_same_bytes() {
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("a.npy"), dir.path().join("b.npy"));

@@ -40,6 +40,86 @@ pub struct DatasetArgs {
     /// Longest straight leg of a path mask [cells].
     #[arg(long, default_value_t = 30.0)]
     leg_radius_cells: f64,
+    /// Kinds of masks, taken in turn over masks and fields: `path` (straight legs between random
+    /// waypoints), `scatter` (random cells), `policy` (the cells a planner's vessel read up to a
+    /// random one of its decisions: value greedy and epsilon greedy in turn, on the myopic model,
+    /// as the authors generated theirs).
+    #[arg(long, value_delimiter = ',', default_value = "path,scatter")]
+    mask_kinds: Vec<String>,
+    /// Path budget of the missions that policy masks come from [cells] (the authors': 500).
+    #[arg(long, default_value_t = 500.0)]
+    policy_budget_cells: f64,
+}
+
+/// One kind of training mask.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Random(MaskKind),
+    Policy,
+}
+
+fn parse_kinds(names: &[String]) -> Result<Vec<Kind>> {
+    let kinds = names
+        .iter()
+        .map(|name| match name.trim() {
+            "path" => Ok(Kind::Random(MaskKind::Path)),
+            "scatter" => Ok(Kind::Random(MaskKind::Scatter)),
+            "policy" => Ok(Kind::Policy),
+            other => bail!(
+                "unknown mask kind `{other}` in --mask-kinds (expected path, scatter or policy)"
+            ),
+        })
+        .collect::<Result<Vec<_>>>()?;
+    if kinds.is_empty() {
+        bail!("--mask-kinds names no kind");
+    }
+    Ok(kinds)
+}
+
+/// The policies that policy masks come from, in turn.
+const MASK_POLICIES: [&str; 2] = ["value_greedy", "eps_greedy"];
+
+/// A policy mask: the mission of `algorithm` on the myopic model over the scenario, from the usual
+/// start, and the water cells its vessel read up to a random one of its decisions (drawn from
+/// `rng`, so that sparse and dense masks both occur).
+fn policy_mask(
+    scenario: &sensor_sim::Scenario,
+    algorithm: &str,
+    budget_cells: f64,
+    noise_std: f64,
+    rng: &mut SimRng,
+) -> Result<Vec<u8>> {
+    let field = &scenario.field;
+    let n = field.size;
+    let mut model = field_estimator::myopic::Myopic::new(Default::default());
+    let params = planner::PlannerParams {
+        algorithm: algorithm.into(),
+        seed: scenario.seed,
+        ..Default::default()
+    };
+    let mut planner = planner::build(&params)?;
+    let mut sensor = crate::episode::sensor_for(scenario.seed, noise_std);
+    let episode = crate::episode::run(
+        field,
+        &mut sensor,
+        &mut model,
+        planner.as_mut(),
+        crate::episode::start_cell(n),
+        budget_cells,
+        &mut |_, _| {},
+    )
+    .with_context(|| format!("the {algorithm} mission of scenario {}", scenario.seed))?;
+    let segments = episode.path.len().saturating_sub(1);
+    let upto = 1 + ((rng.uniform() * segments as f64) as usize).min(segments.saturating_sub(1));
+    let mut mask = vec![0u8; n * n];
+    for leg in episode.path[..=upto.min(segments)].windows(2) {
+        for (r, c) in sensor_sim::cells_crossed(leg[0], leg[1]) {
+            if scenario.land.water[r * n + c] {
+                mask[r * n + c] = 1;
+            }
+        }
+    }
+    Ok(mask)
 }
 
 /// Mask draws use their own stream so a dataset's fields equal `asv scenario`'s.
@@ -71,6 +151,12 @@ pub fn run(args: DatasetArgs) -> Result<()> {
     let land = land_mask(p);
     let n = p.grid_cells as usize;
     let k = args.masks_per_field;
+    let kinds = parse_kinds(&args.mask_kinds)?;
+    if kinds.contains(&Kind::Policy)
+        && (args.policy_budget_cells.is_nan() || args.policy_budget_cells <= 0.0)
+    {
+        bail!("--policy-budget-cells must be positive");
+    }
 
     let bar = ProgressBar::new(args.count).with_style(
         ProgressStyle::with_template(
@@ -88,20 +174,27 @@ pub fn run(args: DatasetArgs) -> Result<()> {
             let mut rng = SimRng::new(seed ^ MASK_STREAM);
             let mut masks = Vec::with_capacity(k * n * n);
             for m in 0..k {
-                // Alternate the kinds over masks and fields: one mask per field still mixes them.
-                let kind = if (seed as usize + m).is_multiple_of(2) {
-                    MaskKind::Path
-                } else {
-                    MaskKind::Scatter
-                };
-                let coverage = rng.uniform_in(args.coverage_min, args.coverage_max);
-                masks.extend(random_mask(
-                    &land,
-                    kind,
-                    coverage,
-                    args.leg_radius_cells,
-                    &mut rng,
-                ));
+                // The kinds in turn over masks and fields: one mask per field still mixes them.
+                let turn = seed as usize + m;
+                match kinds[turn % kinds.len()] {
+                    Kind::Random(kind) => {
+                        let coverage = rng.uniform_in(args.coverage_min, args.coverage_max);
+                        masks.extend(random_mask(
+                            &land,
+                            kind,
+                            coverage,
+                            args.leg_radius_cells,
+                            &mut rng,
+                        ));
+                    }
+                    Kind::Policy => masks.extend(policy_mask(
+                        &scenario,
+                        MASK_POLICIES[turn / kinds.len() % MASK_POLICIES.len()],
+                        args.policy_budget_cells,
+                        params.sensor.noise_std,
+                        &mut rng,
+                    )?),
+                }
             }
             Ok((scenario.field.data, masks))
         })
@@ -132,7 +225,9 @@ pub fn run(args: DatasetArgs) -> Result<()> {
         "first_seed": first,
         "grid_cells": n,
         "masks_per_field": k,
-        "mask_kinds": "path when (seed + mask index) is even, scatter when odd",
+        "mask_kinds": args.mask_kinds,
+        "mask_kind_rule": "kind = mask_kinds[(seed + mask index) % len]; policy masks: value_greedy, eps_greedy in turn (by (seed + mask index) / len), myopic model",
+        "policy_budget_cells": args.policy_budget_cells,
         "coverage_min": args.coverage_min,
         "coverage_max": args.coverage_max,
         "leg_radius_cells": args.leg_radius_cells,

@@ -8,24 +8,14 @@
 //! biased variance per channel normalise, the running mean and the running variance (unbiased,
 //! `n / (n - 1)`) move by `momentum`.
 
-use super::conv::Element;
+use super::conv::{Element, storage_values};
 use candle_core::backend::BackendStorage;
 use candle_core::{
     CpuStorage, CustomOp1, CustomOp2, CustomOp3, DType, Error, Layout, Result, Shape, Tensor, Var,
 };
 
-/// The values of a contiguous tensor's storage, as `T`.
 fn values<'a, T: Element>(s: &'a CpuStorage, l: &Layout, what: &str) -> Result<&'a [T]> {
-    let v = T::values(s).ok_or_else(|| {
-        Error::Msg(format!(
-            "channel op: the {what} is {:?}, unlike the input",
-            s.dtype()
-        ))
-    })?;
-    let (start, end) = l
-        .contiguous_offsets()
-        .ok_or_else(|| Error::Msg(format!("channel op: the {what} must be contiguous")))?;
-    Ok(&v[start..end])
+    storage_values(s, l, "channel op", what)
 }
 
 /// (batch, channels, pixels per plane) of a (B, C, H, W) layout.

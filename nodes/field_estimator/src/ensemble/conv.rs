@@ -68,25 +68,27 @@ fn im2col<T: Element>(
     (h, w): (usize, usize),
     (r0, r1): (usize, usize),
 ) -> Vec<T> {
-    let (pixels, len) = (h * w, (r1 - r0) * w);
-    let mut cols = vec![T::zero(); len * 9 * cin];
-    for ch in 0..cin {
-        let plane = &planes[ch * pixels..(ch + 1) * pixels];
-        for shift in 0..9 {
-            let (dr, dc) = (shift / 3, shift % 3);
-            let col = (shift * cin + ch) * len;
-            let dst = &mut cols[col..col + len];
-            // Output columns [c0, c1) read input columns [c0 + dc - 1, c1 + dc - 1).
-            let (c0, c1) = (usize::from(dc == 0), w - usize::from(dc == 2));
-            if c1 <= c0 {
-                continue;
-            }
+    let pixels = h * w;
+    // Written in order, every value once (zeros only where the shift leaves the image): no
+    // zero-filled buffer first, which cost as much as the copies.
+    let mut cols = Vec::with_capacity((r1 - r0) * w * 9 * cin);
+    let zeros = |cols: &mut Vec<T>, n: usize| cols.extend(std::iter::repeat_n(T::zero(), n));
+    for shift in 0..9 {
+        let (dr, dc) = (shift / 3, shift % 3);
+        // Output columns [c0, c1) read input columns [c0 + dc - 1, c1 + dc - 1).
+        let (c0, c1) = (usize::from(dc == 0), w.saturating_sub(usize::from(dc == 2)));
+        for ch in 0..cin {
+            let plane = &planes[ch * pixels..(ch + 1) * pixels];
             for r in r0..r1 {
-                let Some(src_r) = (r + dr).checked_sub(1).filter(|&s| s < h) else {
-                    continue;
-                };
-                let (src, out) = (src_r * w + c0 + dc - 1, (r - r0) * w);
-                dst[out + c0..out + c1].copy_from_slice(&plane[src..src + (c1 - c0)]);
+                match (r + dr).checked_sub(1).filter(|&s| s < h) {
+                    Some(src_r) if c1 > c0 => {
+                        let src = src_r * w + c0 + dc - 1;
+                        zeros(&mut cols, c0);
+                        cols.extend_from_slice(&plane[src..src + (c1 - c0)]);
+                        zeros(&mut cols, w - c1);
+                    }
+                    _ => zeros(&mut cols, w),
+                }
             }
         }
     }
@@ -171,18 +173,27 @@ pub fn weight_matrix<T: Element>(w: &[T], cout: usize, cin: usize) -> DMatrix<T>
     })
 }
 
-/// The values of a contiguous tensor's storage.
-fn values<'a, T: Element>(s: &'a CpuStorage, l: &Layout, what: &str) -> Result<&'a [T]> {
+/// The values of a contiguous tensor's storage, for the custom op `op` (errors name both).
+pub(super) fn storage_values<'a, T: Element>(
+    s: &'a CpuStorage,
+    l: &Layout,
+    op: &str,
+    what: &str,
+) -> Result<&'a [T]> {
     let v = T::values(s).ok_or_else(|| {
         Error::Msg(format!(
-            "conv3x3: the {what} is {:?}, unlike the other operand",
+            "{op}: the {what} is {:?}, unlike the other operands",
             s.dtype()
         ))
     })?;
     let (start, end) = l
         .contiguous_offsets()
-        .ok_or_else(|| Error::Msg(format!("conv3x3: the {what} must be contiguous")))?;
+        .ok_or_else(|| Error::Msg(format!("{op}: the {what} must be contiguous")))?;
     Ok(&v[start..end])
+}
+
+fn values<'a, T: Element>(s: &'a CpuStorage, l: &Layout, what: &str) -> Result<&'a [T]> {
+    storage_values(s, l, "conv3x3", what)
 }
 
 /// [B, C, H, W] of the input and O of the weights, checked against each other.
