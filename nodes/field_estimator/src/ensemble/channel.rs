@@ -8,7 +8,7 @@
 //! biased variance per channel normalise, the running mean and the running variance (unbiased,
 //! `n / (n - 1)`) move by `momentum`.
 
-use super::conv::{Element, storage_values};
+use super::conv::{Element, by_dtype, storage_values};
 use candle_core::backend::BackendStorage;
 use candle_core::{
     CpuStorage, CustomOp1, CustomOp2, CustomOp3, DType, Error, Layout, Result, Shape, Tensor, Var,
@@ -33,21 +33,6 @@ fn check_channels(l: &Layout, c: usize, what: &str) -> Result<()> {
         )));
     }
     Ok(())
-}
-
-fn unsupported(dtype: DType) -> Error {
-    Error::Msg(format!("channel op: f32 or f64 only, not {dtype:?}"))
-}
-
-/// Runs `$f::<T>` for the storage's element type.
-macro_rules! by_dtype {
-    ($s:expr, $f:ident ( $($arg:expr),* )) => {
-        match $s.dtype() {
-            DType::F32 => $f::<f32>($($arg),*),
-            DType::F64 => $f::<f64>($($arg),*),
-            other => Err(unsupported(other)),
-        }
-    };
 }
 
 /// Per channel, the plane slices of every image: `f(channel, [plane of image 0, ...])`.
@@ -113,7 +98,7 @@ impl CustomOp2 for ChannelBias {
         bs: &CpuStorage,
         bl: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        by_dtype!(xs, bias_fwd(xs, xl, bs, bl))
+        by_dtype!("channel op", xs, bias_fwd(xs, xl, bs, bl))
     }
 
     fn bwd(
@@ -150,7 +135,7 @@ impl CustomOp1 for ChannelSums {
     }
 
     fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> Result<(CpuStorage, Shape)> {
-        by_dtype!(s, sums_fwd(s, l))
+        by_dtype!("channel op", s, sums_fwd(s, l))
     }
 }
 
@@ -176,17 +161,35 @@ impl CustomOp1 for ChannelStats {
     }
 
     fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> Result<(CpuStorage, Shape)> {
-        by_dtype!(s, stats_fwd(s, l))
+        by_dtype!("channel op", s, stats_fwd(s, l))
     }
 }
 
-/// BatchNorm over the batch's statistics: (x - mean) / sqrt(var + eps) * gamma + beta.
+/// BatchNorm over the batch's statistics: (x - mean) / sqrt(var + eps) * gamma + beta. The
+/// statistics (mean, biased variance per channel) are computed once, before the op, and kept for
+/// its backward pass.
 struct BatchNormTrain {
     eps: f64,
+    stats: Vec<(f64, f64)>,
+}
+
+/// The statistics of channel `ch`, as `T`, and 1 / sqrt(var + eps).
+fn channel_stats<T: Element>(stats: &[(f64, f64)], ch: usize, eps: f64) -> Result<(T, T)> {
+    let (mean, var) = stats.get(ch).copied().ok_or_else(|| {
+        Error::Msg(format!(
+            "channel op: no statistics for channel {ch} ({} given)",
+            stats.len()
+        ))
+    })?;
+    let inv_std = 1.0 / (var + eps).sqrt();
+    Ok((
+        T::from_f64(mean).unwrap_or_else(T::zero),
+        T::from_f64(inv_std).unwrap_or_else(T::one),
+    ))
 }
 
 fn bn_fwd<T: Element>(
-    eps: f64,
+    op: &BatchNormTrain,
     (xs, xl): (&CpuStorage, &Layout),
     (gs, gl): (&CpuStorage, &Layout),
     (bs, bl): (&CpuStorage, &Layout),
@@ -199,13 +202,11 @@ fn bn_fwd<T: Element>(
         values::<T>(gs, gl, "BatchNorm weight")?,
         values::<T>(bs, bl, "BatchNorm bias")?,
     );
-    let eps = T::from_f64(eps).unwrap_or_else(T::zero);
-    let st = stats(x, dims);
     let mut y = x.to_vec();
     for (k, plane) in y.chunks_mut(dims.2.max(1)).enumerate() {
         let ch = k % dims.1;
-        let (mean, var) = st[ch];
-        let scale = gamma[ch] / (var + eps).sqrt();
+        let (mean, inv_std) = channel_stats::<T>(&op.stats, ch, op.eps)?;
+        let scale = gamma[ch] * inv_std;
         let shift = beta[ch] - mean * scale;
         plane.iter_mut().for_each(|v| *v = *v * scale + shift);
     }
@@ -226,7 +227,7 @@ impl CustomOp3 for BatchNormTrain {
         bs: &CpuStorage,
         bl: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        by_dtype!(xs, bn_fwd(self.eps, (xs, xl), (gs, gl), (bs, bl)))
+        by_dtype!("channel op", xs, bn_fwd(self, (xs, xl), (gs, gl), (bs, bl)))
     }
 
     fn bwd(
@@ -237,8 +238,7 @@ impl CustomOp3 for BatchNormTrain {
         _res: &Tensor,
         grad: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
-        let packed =
-            x.apply_op3_no_bwd(gamma, &grad.contiguous()?, &BatchNormGrad { eps: self.eps })?;
+        let packed = x.apply_op3_no_bwd(gamma, &grad.contiguous()?, &BatchNormGrad(self))?;
         let (n, c) = (x.elem_count(), gamma.elem_count());
         let grad_x = packed.narrow(0, 0, n)?.reshape(x.shape())?;
         let grad_gamma = packed.narrow(0, n, c)?;
@@ -249,12 +249,10 @@ impl CustomOp3 for BatchNormTrain {
 
 /// The gradients of [`BatchNormTrain`] from (x, gamma, output gradient), packed into one vector:
 /// the input's, then gamma's, then beta's.
-struct BatchNormGrad {
-    eps: f64,
-}
+struct BatchNormGrad<'a>(&'a BatchNormTrain);
 
 fn bn_grad<T: Element>(
-    eps: f64,
+    op: &BatchNormTrain,
     (xs, xl): (&CpuStorage, &Layout),
     (gs, gl): (&CpuStorage, &Layout),
     (ds, dl): (&CpuStorage, &Layout),
@@ -272,13 +270,10 @@ fn bn_grad<T: Element>(
     let x = values::<T>(xs, xl, "input")?;
     let gamma = values::<T>(gs, gl, "BatchNorm weight")?;
     let g = values::<T>(ds, dl, "output gradient")?;
-    let eps = T::from_f64(eps).unwrap_or_else(T::zero);
     let n = T::from_usize((b * p).max(1)).unwrap_or_else(T::one);
-    let st = stats(x, dims);
     let mut out = vec![T::zero(); x.len() + 2 * c];
     for ch in 0..c {
-        let (mean, var) = st[ch];
-        let inv_std = T::one() / (var + eps).sqrt();
+        let (mean, inv_std) = channel_stats::<T>(&op.stats, ch, op.eps)?;
         let (mut d_beta, mut d_gamma) = (T::zero(), T::zero());
         for i in 0..b {
             let at = (i * c + ch) * p;
@@ -302,7 +297,7 @@ fn bn_grad<T: Element>(
     Ok((T::storage(out), Shape::from(x.len() + 2 * c)))
 }
 
-impl CustomOp3 for BatchNormGrad {
+impl CustomOp3 for BatchNormGrad<'_> {
     fn name(&self) -> &'static str {
         "batch-norm-train-grad"
     }
@@ -316,7 +311,11 @@ impl CustomOp3 for BatchNormGrad {
         ds: &CpuStorage,
         dl: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        by_dtype!(xs, bn_grad(self.eps, (xs, xl), (gs, gl), (ds, dl)))
+        by_dtype!(
+            "channel op",
+            xs,
+            bn_grad(self.0, (xs, xl), (gs, gl), (ds, dl))
+        )
     }
 }
 
@@ -345,9 +344,15 @@ pub fn batch_norm_train(x: &Tensor, bn: &BatchNormState<'_>) -> Result<Tensor> {
     let unbiased = if n > 1.0 { n / (n - 1.0) } else { 1.0 };
     let running_var = ((bn.running_var.as_tensor() * (1.0 - m))? + (var * (m * unbiased))?)?;
     bn.running_var.set(&running_var)?;
+    let stats = st.to_dtype(DType::F64)?.to_vec2::<f64>()?;
+    let stats = stats[0]
+        .iter()
+        .copied()
+        .zip(stats[1].iter().copied())
+        .collect();
     x.apply_op3(
         &bn.gamma.contiguous()?,
         &bn.beta.contiguous()?,
-        BatchNormTrain { eps: bn.eps },
+        BatchNormTrain { eps: bn.eps, stats },
     )
 }

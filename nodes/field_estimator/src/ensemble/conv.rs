@@ -209,9 +209,22 @@ fn dims(x: &Layout, w: &Layout) -> Result<[usize; 5]> {
     Ok([b, c, h, wd, o])
 }
 
-fn unsupported(dtype: DType) -> Error {
-    Error::Msg(format!("conv3x3: f32 or f64 only, not {dtype:?}"))
+/// The error of the custom op `op` for an element type it does not run on.
+pub(super) fn unsupported(op: &str, dtype: DType) -> Error {
+    Error::Msg(format!("{op}: f32 or f64 only, not {dtype:?}"))
 }
+
+/// Runs `f::<T>(args)` for the element type of the storage `s`, or fails as `op`.
+macro_rules! by_dtype {
+    ($op:expr, $s:expr, $f:ident ( $($arg:expr),* )) => {
+        match $s.dtype() {
+            candle_core::DType::F32 => $f::<f32>($($arg),*),
+            candle_core::DType::F64 => $f::<f64>($($arg),*),
+            other => Err($crate::ensemble::conv::unsupported($op, other)),
+        }
+    };
+}
+pub(super) use by_dtype;
 
 /// The forward pass over a batch of images, in parallel.
 fn conv_images<T: Element>(
@@ -253,11 +266,7 @@ impl CustomOp2 for Conv3x3 {
         ws: &CpuStorage,
         wl: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        match xs.dtype() {
-            DType::F32 => conv_images::<f32>(xs, xl, ws, wl),
-            DType::F64 => conv_images::<f64>(xs, xl, ws, wl),
-            other => Err(unsupported(other)),
-        }
+        by_dtype!("conv3x3", xs, conv_images(xs, xl, ws, wl))
     }
 
     fn bwd(
@@ -299,56 +308,50 @@ impl CustomOp2 for WeightGrad {
         gs: &CpuStorage,
         gl: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        match xs.dtype() {
-            DType::F32 => self.sum::<f32>(xs, xl, gs, gl),
-            DType::F64 => self.sum::<f64>(xs, xl, gs, gl),
-            other => Err(unsupported(other)),
-        }
+        by_dtype!("conv3x3", xs, weight_grad_images(self.cout, xs, xl, gs, gl))
     }
 }
 
-impl WeightGrad {
-    fn sum<T: Element>(
-        &self,
-        xs: &CpuStorage,
-        xl: &Layout,
-        gs: &CpuStorage,
-        gl: &Layout,
-    ) -> Result<(CpuStorage, Shape)> {
-        let (b, c, h, w) = xl.shape().dims4()?;
-        let o = self.cout;
-        if gl.shape().dims4()? != (b, o, h, w) {
-            return Err(Error::Msg(format!(
-                "conv3x3: output gradient {:?} for an input {:?} and {o} outputs",
-                gl.shape().dims(),
-                xl.shape().dims()
-            )));
-        }
-        let x = values::<T>(xs, xl, "input")?;
-        let g = values::<T>(gs, gl, "output gradient")?;
-        let (image, out) = (c * h * w, o * h * w);
-        let gw = (0..b)
-            .into_par_iter()
-            .map(|i| {
-                weight_grad_planes(
-                    &x[i * image..(i + 1) * image],
-                    c,
-                    (h, w),
-                    &g[i * out..(i + 1) * out],
-                    o,
-                )
-            })
-            .reduce(|| DMatrix::zeros(9 * c, o), |a, b| a + b);
-        let mut grad = vec![T::zero(); o * c * 9];
-        for oi in 0..o {
-            for ch in 0..c {
-                for shift in 0..9 {
-                    grad[(oi * c + ch) * 9 + shift] = gw[(shift * c + ch, oi)];
-                }
+/// The weight gradient over a batch of images, in parallel.
+fn weight_grad_images<T: Element>(
+    o: usize,
+    xs: &CpuStorage,
+    xl: &Layout,
+    gs: &CpuStorage,
+    gl: &Layout,
+) -> Result<(CpuStorage, Shape)> {
+    let (b, c, h, w) = xl.shape().dims4()?;
+    if gl.shape().dims4()? != (b, o, h, w) {
+        return Err(Error::Msg(format!(
+            "conv3x3: output gradient {:?} for an input {:?} and {o} outputs",
+            gl.shape().dims(),
+            xl.shape().dims()
+        )));
+    }
+    let x = values::<T>(xs, xl, "input")?;
+    let g = values::<T>(gs, gl, "output gradient")?;
+    let (image, out) = (c * h * w, o * h * w);
+    let gw = (0..b)
+        .into_par_iter()
+        .map(|i| {
+            weight_grad_planes(
+                &x[i * image..(i + 1) * image],
+                c,
+                (h, w),
+                &g[i * out..(i + 1) * out],
+                o,
+            )
+        })
+        .reduce(|| DMatrix::zeros(9 * c, o), |a, b| a + b);
+    let mut grad = vec![T::zero(); o * c * 9];
+    for oi in 0..o {
+        for ch in 0..c {
+            for shift in 0..9 {
+                grad[(oi * c + ch) * 9 + shift] = gw[(shift * c + ch, oi)];
             }
         }
-        Ok((T::storage(grad), Shape::from((o, c, 3, 3))))
     }
+    Ok((T::storage(grad), Shape::from((o, c, 3, 3))))
 }
 
 /// The 3x3 convolution (padding 1, stride 1, no bias) of `x` (B, C, H, W) with `weight`
