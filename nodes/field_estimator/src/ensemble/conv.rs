@@ -7,7 +7,8 @@
 //! pixels x 9 cin, column `(shift, channel)` = the channel's plane shifted by `(dr - 1, dc - 1)`,
 //! zero outside the image; shift = 3 dr + dc) is built by copying row runs and is small enough to
 //! stay in a core's cache, then multiplied by the (9 cin x cout) weights. The products go through
-//! nalgebra to `matrixmultiply`'s packed f32 kernels; chunks and images run in parallel (rayon).
+//! nalgebra to `matrixmultiply`'s packed kernels (AVX-512 where the CPU has it, a default
+//! feature of matrixmultiply 0.3.11); chunks and images run in parallel (rayon).
 //!
 //! Backward: the input gradient is the same convolution of the output gradient with the weights'
 //! channels swapped and the kernel turned by 180 degrees; the weight gradient is the im2col
@@ -96,12 +97,15 @@ fn im2col<T: Element>(
 }
 
 /// The convolution of one image (`cin` planes of `h x w`) with `weights` (9 cin x cout, row
-/// `shift * cin + channel`): `cout` planes, as a column-major (pixels x cout) matrix.
+/// `shift * cin + channel`): `cout` planes, as a column-major (pixels x cout) matrix. With
+/// `bias_relu`, each output channel `o` gets `max(0, y + bias_relu[o])`, applied to each chunk
+/// while it is still in cache.
 pub fn conv_planes<T: Element>(
     planes: &[T],
     cin: usize,
     hw: (usize, usize),
     weights: &DMatrix<T>,
+    bias_relu: Option<&[T]>,
 ) -> DMatrix<T> {
     let (h, w) = hw;
     let cout = weights.ncols();
@@ -113,6 +117,11 @@ pub fn conv_planes<T: Element>(
             let cols = DMatrixView::from_slice(&cols, len, 9 * cin);
             let mut y = DMatrix::zeros(len, cout);
             y.gemm(T::one(), &cols, weights, T::zero());
+            if let Some(bias) = bias_relu {
+                for (mut column, &b) in y.column_iter_mut().zip(bias) {
+                    column.apply(|v| *v = (*v + b).max(T::zero()));
+                }
+            }
             y
         })
         .collect();
@@ -242,7 +251,7 @@ fn conv_images<T: Element>(
     let image = c * h * w;
     let outputs: Vec<DMatrix<T>> = (0..b)
         .into_par_iter()
-        .map(|i| conv_planes(&x[i * image..(i + 1) * image], c, (h, w), &weights))
+        .map(|i| conv_planes(&x[i * image..(i + 1) * image], c, (h, w), &weights, None))
         .collect();
     let mut y = Vec::with_capacity(b * o * h * w);
     for out in &outputs {

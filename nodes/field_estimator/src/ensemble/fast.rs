@@ -5,9 +5,10 @@
 //! `b' = (b - m) g / sqrt(v + eps) + beta`), so each block is two (conv3x3 + bias + ReLU). An
 //! activation is a (pixels x channels) column-major matrix: one contiguous plane per channel. A
 //! 3x3 convolution is [`super::conv::conv_planes`] (im2col in cache-sized chunks of rows times
-//! the folded weights, in parallel) then bias and ReLU; the 2x2 stride-2 transposed convolution is
-//! a (pixels x in) x (in x 4 out) product and a pixel shuffle. The products go through nalgebra to
-//! `matrixmultiply`'s packed f32 kernels. A forward pass can be stopped between two blocks
+//! the folded weights, in parallel, bias and ReLU on each chunk while it is in cache); the 2x2
+//! stride-2 transposed convolution is a (pixels x in) x (in x 4 out) product and a pixel shuffle.
+//! The products go through nalgebra to `matrixmultiply`'s packed f32 kernels (AVX-512 where the
+//! CPU has it). A forward pass can be stopped between two blocks
 //! ([`FastUNet::forward_until`]). Measured against
 //! candle and ONNX Runtime in BENCHMARKS.md; checked against candle's forward in the tests.
 
@@ -67,11 +68,13 @@ impl ConvBnRelu {
     }
 
     fn forward(&self, x: &Planes) -> Planes {
-        let mut data = conv_planes(x.data.as_slice(), self.cin, (x.side, x.side), &self.w);
-        for (o, mut column) in data.column_iter_mut().enumerate() {
-            let b = self.b[o];
-            column.apply(|v| *v = (*v + b).max(0.0));
-        }
+        let data = conv_planes(
+            x.data.as_slice(),
+            self.cin,
+            (x.side, x.side),
+            &self.w,
+            Some(&self.b),
+        );
         Planes { side: x.side, data }
     }
 }
