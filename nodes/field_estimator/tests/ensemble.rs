@@ -474,6 +474,41 @@ fn the_inference_path_computes_what_the_candle_network_computes() {
             fast.forward(&input[1..]),
             Err(field_estimator::ensemble::ForwardError::InputSize { .. })
         ));
+        // A window of the frame: its last level runs on the window only, with the same values.
+        for (o, s) in [
+            (0, p),
+            (1, p - 2),
+            (p / 4, p / 2),
+            (p - 3, 3),
+            (0, 1),
+            (3, 5),
+        ] {
+            let (wmu, wlv) = fast
+                .forward_window_until(&input, (o, s), &|| false)
+                .unwrap();
+            let window = |full: &[f32]| -> Vec<f32> {
+                (0..s * s)
+                    .map(|i| full[(o + i / s) * p + o + i % s])
+                    .collect()
+            };
+            assert_eq!((wmu.len(), wlv.len()), (s * s, s * s));
+            assert!(
+                err(&window(&mu), &wmu) < 1e-5 * scale,
+                "{cfg:?} window ({o}, {s}): mean {}",
+                err(&window(&mu), &wmu)
+            );
+            assert!(
+                err(&window(&lv), &wlv) < 1e-4,
+                "{cfg:?} window ({o}, {s}): log-variance {}",
+                err(&window(&lv), &wlv)
+            );
+        }
+        for bad in [(0, 0), (p - 1, 2), (p, 1)] {
+            assert!(matches!(
+                fast.forward_window_until(&input, bad, &|| false),
+                Err(field_estimator::ensemble::ForwardError::Window { .. })
+            ));
+        }
     }
 }
 

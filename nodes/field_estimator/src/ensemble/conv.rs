@@ -53,42 +53,47 @@ impl Element for f64 {
 /// core's L2 cache).
 const CHUNK_VALUES: usize = 1 << 18;
 
-/// First rows of the chunks of an `h x w` image with `cin` channels.
-fn chunks(h: usize, w: usize, cin: usize) -> Vec<(usize, usize)> {
-    let per_chunk = (CHUNK_VALUES / (w * 9 * cin).max(1)).clamp(1, h.max(1));
-    (0..h)
+/// The chunks `[a, b)` of the output rows `[r0, r1)` of a window `width` pixels wide over `cin`
+/// channels.
+fn chunks((r0, r1): (usize, usize), width: usize, cin: usize) -> Vec<(usize, usize)> {
+    let per_chunk = (CHUNK_VALUES / (width * 9 * cin).max(1)).clamp(1, (r1 - r0).max(1));
+    (r0..r1)
         .step_by(per_chunk)
-        .map(|r0| (r0, (r0 + per_chunk).min(h)))
+        .map(|a| (a, (a + per_chunk).min(r1)))
         .collect()
 }
 
-/// The im2col matrix of the image rows `[r0, r1)`: column-major ((r1 - r0) w x 9 cin).
+/// The im2col matrix of the output pixels in rows `[r0, r1)` and columns `[c0, c1)` of an
+/// `h x w` image: column-major ((r1 - r0)(c1 - c0) x 9 cin), pixels row-major in the window.
 fn im2col<T: Element>(
     planes: &[T],
     cin: usize,
     (h, w): (usize, usize),
     (r0, r1): (usize, usize),
+    (c0, c1): (usize, usize),
 ) -> Vec<T> {
     let pixels = h * w;
+    let width = c1 - c0;
     // Written in order, every value once (zeros only where the shift leaves the image): no
     // zero-filled buffer first, which cost as much as the copies.
-    let mut cols = Vec::with_capacity((r1 - r0) * w * 9 * cin);
+    let mut cols = Vec::with_capacity((r1 - r0) * width * 9 * cin);
     let zeros = |cols: &mut Vec<T>, n: usize| cols.extend(std::iter::repeat_n(T::zero(), n));
     for shift in 0..9 {
         let (dr, dc) = (shift / 3, shift % 3);
-        // Output columns [c0, c1) read input columns [c0 + dc - 1, c1 + dc - 1).
-        let (c0, c1) = (usize::from(dc == 0), w.saturating_sub(usize::from(dc == 2)));
+        // Output column c reads input column c + dc - 1, inside the image for c in [lo, hi).
+        let lo = if dc == 0 { c0.max(1) } else { c0 };
+        let hi = c1.min(w + 1 - dc);
         for ch in 0..cin {
             let plane = &planes[ch * pixels..(ch + 1) * pixels];
             for r in r0..r1 {
                 match (r + dr).checked_sub(1).filter(|&s| s < h) {
-                    Some(src_r) if c1 > c0 => {
-                        let src = src_r * w + c0 + dc - 1;
-                        zeros(&mut cols, c0);
-                        cols.extend_from_slice(&plane[src..src + (c1 - c0)]);
-                        zeros(&mut cols, w - c1);
+                    Some(src_r) if hi > lo => {
+                        let src = src_r * w + lo + dc - 1;
+                        zeros(&mut cols, lo - c0);
+                        cols.extend_from_slice(&plane[src..src + (hi - lo)]);
+                        zeros(&mut cols, c1 - hi);
                     }
-                    _ => zeros(&mut cols, w),
+                    _ => zeros(&mut cols, width),
                 }
             }
         }
@@ -107,16 +112,30 @@ pub fn conv_planes<T: Element>(
     weights: &DMatrix<T>,
     bias_relu: Option<&[T]>,
 ) -> DMatrix<T> {
-    let (h, w) = hw;
+    conv_window(planes, cin, hw, ((0, hw.0), (0, hw.1)), weights, bias_relu)
+}
+
+/// As [`conv_planes`], for the output pixels in rows `[r0, r1)` and columns `[c0, c1)` only (the
+/// image still zero-padded at its own border): ((r1 - r0)(c1 - c0) x cout), pixels row-major in
+/// the window. The window must lie inside the image.
+pub fn conv_window<T: Element>(
+    planes: &[T],
+    cin: usize,
+    hw: (usize, usize),
+    (rows, cols): ((usize, usize), (usize, usize)),
+    weights: &DMatrix<T>,
+    bias_relu: Option<&[T]>,
+) -> DMatrix<T> {
+    let width = cols.1 - cols.0;
     let cout = weights.ncols();
-    let mut parts: Vec<DMatrix<T>> = chunks(h, w, cin)
+    let mut parts: Vec<DMatrix<T>> = chunks(rows, width, cin)
         .par_iter()
-        .map(|&rows| {
-            let cols = im2col(planes, cin, hw, rows);
-            let len = (rows.1 - rows.0) * w;
-            let cols = DMatrixView::from_slice(&cols, len, 9 * cin);
+        .map(|&chunk| {
+            let data = im2col(planes, cin, hw, chunk, cols);
+            let len = (chunk.1 - chunk.0) * width;
+            let data = DMatrixView::from_slice(&data, len, 9 * cin);
             let mut y = DMatrix::zeros(len, cout);
-            y.gemm(T::one(), &cols, weights, T::zero());
+            y.gemm(T::one(), &data, weights, T::zero());
             if let Some(bias) = bias_relu {
                 for (mut column, &b) in y.column_iter_mut().zip(bias) {
                     column.apply(|v| *v = (*v + b).max(T::zero()));
@@ -130,7 +149,7 @@ pub fn conv_planes<T: Element>(
     {
         return y;
     }
-    let mut y = DMatrix::zeros(h * w, cout);
+    let mut y = DMatrix::zeros((rows.1 - rows.0) * width, cout);
     for (o, mut column) in y.column_iter_mut().enumerate() {
         let mut at = 0;
         for part in &parts {
@@ -151,10 +170,10 @@ fn weight_grad_planes<T: Element>(
     cout: usize,
 ) -> DMatrix<T> {
     let (h, w) = hw;
-    chunks(h, w, cin)
+    chunks((0, h), w, cin)
         .par_iter()
         .map(|&rows| {
-            let data = im2col(planes, cin, hw, rows);
+            let data = im2col(planes, cin, hw, rows, (0, w));
             let len = (rows.1 - rows.0) * w;
             let cols = DMatrixView::from_slice(&data, len, 9 * cin);
             // The chunk's rows of every output-gradient plane, as a strided view (no copy).

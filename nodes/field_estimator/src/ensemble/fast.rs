@@ -4,15 +4,16 @@
 //! BatchNorm is folded into the preceding convolution (`w' = w g / sqrt(v + eps)`,
 //! `b' = (b - m) g / sqrt(v + eps) + beta`), so each block is two (conv3x3 + bias + ReLU). An
 //! activation is a (pixels x channels) column-major matrix: one contiguous plane per channel. A
-//! 3x3 convolution is [`super::conv::conv_planes`] (im2col in cache-sized chunks of rows times
+//! 3x3 convolution is [`super::conv::conv_window`] (im2col in cache-sized chunks of rows times
 //! the folded weights, in parallel, bias and ReLU on each chunk while it is in cache); the 2x2
 //! stride-2 transposed convolution is a (pixels x in) x (in x 4 out) product and a pixel shuffle.
 //! The products go through nalgebra to `matrixmultiply`'s packed f32 kernels (AVX-512 where the
-//! CPU has it). A forward pass can be stopped between two blocks
-//! ([`FastUNet::forward_until`]). Measured against
+//! CPU has it). At full resolution only the grid's window is computed past the last
+//! upsampling, not the zero padding around it ([`FastUNet::forward_window_until`]). A forward
+//! pass can be stopped between two blocks. Measured against
 //! candle and ONNX Runtime in BENCHMARKS.md; checked against candle's forward in the tests.
 
-use super::conv::{conv_planes, weight_matrix};
+use super::conv::{conv_window, weight_matrix};
 use super::unet::{LOG_VAR_MAX, LOG_VAR_MIN, UNet};
 use crate::Stop;
 use candle_core::{DType, Result, Tensor};
@@ -68,14 +69,20 @@ impl ConvBnRelu {
     }
 
     fn forward(&self, x: &Planes) -> Planes {
-        let data = conv_planes(
+        self.forward_window(x, (0, x.side))
+    }
+
+    /// The output pixels in rows and columns `[a, b)` only.
+    fn forward_window(&self, x: &Planes, (a, b): (usize, usize)) -> Planes {
+        let data = conv_window(
             x.data.as_slice(),
             self.cin,
             (x.side, x.side),
+            ((a, b), (a, b)),
             &self.w,
             Some(&self.b),
         );
-        Planes { side: x.side, data }
+        Planes { side: b - a, data }
     }
 }
 
@@ -87,6 +94,27 @@ impl FastBlock {
         let h = self.0.forward(x);
         self.1.forward(&h)
     }
+
+    /// The block's output in rows and columns `[o, o + s)` only: the first convolution on that
+    /// window grown by the second's one-pixel reach (within the image), the second on the window.
+    fn forward_window(&self, x: &Planes, (o, s): (usize, usize)) -> Planes {
+        let (a, b) = (o.saturating_sub(1), (o + s + 1).min(x.side));
+        let h = self.0.forward_window(x, (a, b));
+        self.1.forward_window(&h, (o - a, o - a + s))
+    }
+}
+
+/// The square window `[o, o + s)` of every plane.
+fn crop(x: &Planes, (o, s): (usize, usize)) -> Planes {
+    let mut data = DMatrix::zeros(s * s, x.data.ncols());
+    for (src, mut dst) in x.data.column_iter().zip(data.column_iter_mut()) {
+        for r in 0..s {
+            for c in 0..s {
+                dst[r * s + c] = src[(o + r) * x.side + o + c];
+            }
+        }
+    }
+    Planes { side: s, data }
 }
 
 /// 2x2 max-pool, stride 2.
@@ -181,6 +209,12 @@ impl Head {
 pub enum ForwardError {
     #[error("the input has {found} values, the network takes {expected}")]
     InputSize { expected: usize, found: usize },
+    #[error("a window of {size} pixels at {offset} does not fit the {padded}-pixel input")]
+    Window {
+        offset: usize,
+        size: usize,
+        padded: usize,
+    },
     #[error("stopped")]
     Stopped,
 }
@@ -247,11 +281,32 @@ impl FastUNet {
         input: &[f32],
         stop: Stop<'_>,
     ) -> std::result::Result<(Vec<f32>, Vec<f32>), ForwardError> {
+        self.forward_window_until(input, (0, self.padded), stop)
+    }
+
+    /// The (mean, log-variance) maps in rows and columns `[o, o + s)` of the padded frame only
+    /// (`s x s` row-major each: the grid inside its padding), giving up between two blocks once
+    /// `stop` returns true. The same values as the window of [`FastUNet::forward`]; the last
+    /// level's two convolutions and the heads run on the window (grown by one pixel for the
+    /// first), not on the whole frame.
+    pub fn forward_window_until(
+        &self,
+        input: &[f32],
+        (o, s): (usize, usize),
+        stop: Stop<'_>,
+    ) -> std::result::Result<(Vec<f32>, Vec<f32>), ForwardError> {
         let p = self.padded;
         if input.len() != 2 * p * p {
             return Err(ForwardError::InputSize {
                 expected: 2 * p * p,
                 found: input.len(),
+            });
+        }
+        if s == 0 || o + s > p {
+            return Err(ForwardError::Window {
+                offset: o,
+                size: s,
+                padded: p,
             });
         }
         let check = || {
@@ -275,7 +330,11 @@ impl FastUNet {
         }
         check()?;
         h = self.bottleneck.forward(&h);
-        for ((tconv, block), skip) in self.up.iter().zip(skips.iter().rev()) {
+        if self.up.is_empty() {
+            h = crop(&h, (o, s));
+        }
+        let levels = self.up.len();
+        for (level, ((tconv, block), skip)) in self.up.iter().zip(skips.iter().rev()).enumerate() {
             check()?;
             let up = tconv.forward(&h);
             let pixels = up.data.nrows();
@@ -287,7 +346,11 @@ impl FastUNet {
                 side: up.side,
                 data: DMatrix::from_vec(pixels, cu + cs, cat),
             };
-            h = block.forward(&joined);
+            h = if level + 1 == levels {
+                block.forward_window(&joined, (o, s))
+            } else {
+                block.forward(&joined)
+            };
         }
         let mean = self.head_mean.forward(&h);
         let log_var = self

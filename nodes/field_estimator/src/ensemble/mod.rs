@@ -336,7 +336,7 @@ impl FieldModel for Ensemble {
         let outputs: Vec<(Vec<f32>, Vec<f32>)> = self
             .fast
             .par_iter()
-            .map(|m| m.forward_until(&input, stop))
+            .map(|m| m.forward_window_until(&input, (offset, size), stop))
             .collect::<Result<_, _>>()
             .map_err(|e| match e {
                 ForwardError::Stopped => ModelError::Superseded,
@@ -346,16 +346,16 @@ impl FieldModel for Ensemble {
         let k = outputs.len().max(1) as f32;
         let (mut mean, mut epistemic, mut aleatoric) =
             (vec![0f32; cells], vec![0f32; cells], vec![0f32; cells]);
-        for cell in 0..cells {
-            let i = (cell / size + offset) * p + cell % size + offset;
+        // Each member's maps are the grid's window already.
+        for i in 0..cells {
             let m = outputs.iter().map(|(mu, _)| mu[i]).sum::<f32>() / k;
-            mean[cell] = m;
-            epistemic[cell] = outputs
+            mean[i] = m;
+            epistemic[i] = outputs
                 .iter()
                 .map(|(mu, _)| (mu[i] - m).powi(2))
                 .sum::<f32>()
                 / k;
-            aleatoric[cell] = outputs.iter().map(|(_, lv)| lv[i].exp()).sum::<f32>() / k;
+            aleatoric[i] = outputs.iter().map(|(_, lv)| lv[i].exp()).sum::<f32>() / k;
         }
         Ok(FieldMaps {
             size,
