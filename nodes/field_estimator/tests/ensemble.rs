@@ -434,6 +434,12 @@ fn the_inference_path_computes_what_the_candle_network_computes() {
             depth: 2,
             padded_size: 128,
         },
+        // No levels: the window is cut out of the bottleneck's output.
+        UNetConfig {
+            base_channels: 2,
+            depth: 0,
+            padded_size: 8,
+        },
     ] {
         let net = random_member(&cfg, 7);
         let fast = field_estimator::ensemble::FastUNet::new(&net).unwrap();
