@@ -102,22 +102,20 @@ fn im2col<T: Element>(
 }
 
 /// The convolution of one image (`cin` planes of `h x w`) with `weights` (9 cin x cout, row
-/// `shift * cin + channel`): `cout` planes, as a column-major (pixels x cout) matrix. With
-/// `bias_relu`, each output channel `o` gets `max(0, y + bias_relu[o])`, applied to each chunk
-/// while it is still in cache.
+/// `shift * cin + channel`): `cout` planes, as a column-major (pixels x cout) matrix.
 pub fn conv_planes<T: Element>(
     planes: &[T],
     cin: usize,
     hw: (usize, usize),
     weights: &DMatrix<T>,
-    bias_relu: Option<&[T]>,
 ) -> DMatrix<T> {
-    conv_window(planes, cin, hw, ((0, hw.0), (0, hw.1)), weights, bias_relu)
+    conv_window(planes, cin, hw, ((0, hw.0), (0, hw.1)), weights, None)
 }
 
 /// As [`conv_planes`], for the output pixels in rows `[r0, r1)` and columns `[c0, c1)` only (the
 /// image still zero-padded at its own border): ((r1 - r0)(c1 - c0) x cout), pixels row-major in
-/// the window. The window must lie inside the image.
+/// the window. The window must lie inside the image. With `bias_relu`, each output channel `o`
+/// gets `max(0, y + bias_relu[o])`, applied to each chunk while it is still in cache.
 pub fn conv_window<T: Element>(
     planes: &[T],
     cin: usize,
@@ -270,7 +268,7 @@ fn conv_images<T: Element>(
     let image = c * h * w;
     let outputs: Vec<DMatrix<T>> = (0..b)
         .into_par_iter()
-        .map(|i| conv_planes(&x[i * image..(i + 1) * image], c, (h, w), &weights, None))
+        .map(|i| conv_planes(&x[i * image..(i + 1) * image], c, (h, w), &weights))
         .collect();
     let mut y = Vec::with_capacity(b * o * h * w);
     for out in &outputs {

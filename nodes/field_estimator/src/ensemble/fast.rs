@@ -272,16 +272,7 @@ impl FastUNet {
         &self,
         input: &[f32],
     ) -> std::result::Result<(Vec<f32>, Vec<f32>), ForwardError> {
-        self.forward_until(input, &|| false)
-    }
-
-    /// As [`FastUNet::forward`], giving up between two blocks once `stop` returns true.
-    pub fn forward_until(
-        &self,
-        input: &[f32],
-        stop: Stop<'_>,
-    ) -> std::result::Result<(Vec<f32>, Vec<f32>), ForwardError> {
-        self.forward_window_until(input, (0, self.padded), stop)
+        self.forward_window_until(input, (0, self.padded), &|| false)
     }
 
     /// The (mean, log-variance) maps in rows and columns `[o, o + s)` of the padded frame only
