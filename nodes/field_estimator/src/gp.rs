@@ -124,6 +124,10 @@ impl Hyper {
 pub struct Training {
     /// Inputs (row, col) / (size - 1).
     pub x: Vec<[f64; 2]>,
+    /// The inputs' grid cells (row, col).
+    pub cells: Vec<(usize, usize)>,
+    /// Grid spacing in normalised units, 1 / (size - 1).
+    pub spacing: f64,
     /// Targets (y - mean) / std.
     pub y: DVector<f64>,
     pub y_mean: f64,
@@ -158,6 +162,8 @@ pub fn training(samples: &[Sample], size: usize) -> Training {
     let d2 = DMatrix::from_fn(x.len(), x.len(), |i, j| sq_dist(&x[i], &x[j]));
     Training {
         x,
+        cells: points.iter().map(|s| s.cell).collect(),
+        spacing: scale,
         y,
         y_mean,
         y_std,
@@ -177,60 +183,103 @@ fn sq_dist(a: &[f64; 2], b: &[f64; 2]) -> f64 {
     (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)
 }
 
-/// The factorised training covariance at `h`: `K = L L^T`, `L^-1`, `alpha = K^-1 y`.
-struct Factor {
+/// The buffers of one likelihood evaluation (n x n each), reused by the evaluations of a fit so
+/// that none of them allocates: the RBF part of the covariance, its factor, the factor's inverse,
+/// `K^-1`, and `alpha = K^-1 y`. Filled by [`Workspace::factor`].
+#[derive(Debug, Clone, Default)]
+pub struct Workspace {
+    /// Lower triangle and diagonal of the RBF part (without C; zeros above the diagonal).
+    rbf: DMatrix<f64>,
+    /// `K = L L^T`, zeros above the diagonal.
     l: DMatrix<f64>,
     l_inv: DMatrix<f64>,
+    /// The lower triangle of `K^-1` (above the diagonal blocks unspecified).
+    k_inv: DMatrix<f64>,
     alpha: DVector<f64>,
 }
 
-/// The RBF part of the training covariance (without C; kept for the gradient).
-fn rbf_matrix(t: &Training, length_scale: f64) -> DMatrix<f64> {
-    let n = t.x.len();
-    let two_l2 = 2.0 * length_scale * length_scale;
-    let mut rbf = DMatrix::zeros(n, n);
-    for j in 0..n {
-        rbf[(j, j)] = 1.0;
-        for i in j + 1..n {
-            let v = exp_neg(t.d2[(i, j)] / two_l2);
-            rbf[(i, j)] = v;
-            rbf[(j, i)] = v;
-        }
+fn square(m: &mut DMatrix<f64>, n: usize) {
+    if m.shape() != (n, n) {
+        *m = DMatrix::zeros(n, n);
     }
-    rbf
 }
 
-fn factor(t: &Training, h: &Hyper) -> Result<(Factor, DMatrix<f64>), ModelError> {
-    let n = t.x.len();
-    let rbf = rbf_matrix(t, h.length_scale);
-    let mut k = &rbf * h.constant;
-    for i in 0..n {
-        k[(i, i)] += h.noise + JITTER;
+impl Workspace {
+    /// Factorises the training covariance at `h`: `rbf`, `l`, `l_inv` and `alpha`.
+    fn factor(&mut self, t: &Training, h: &Hyper) -> Result<(), ModelError> {
+        let n = t.x.len();
+        if n == 0 {
+            return Err(ModelError::GpFit("no training points".into()));
+        }
+        square(&mut self.rbf, n);
+        square(&mut self.l, n);
+        square(&mut self.l_inv, n);
+        rbf_lower(t, h.length_scale, &mut self.rbf);
+        let (rbf, l) = (self.rbf.as_slice(), self.l.as_mut_slice());
+        for (k, r) in l.iter_mut().zip(rbf) {
+            *k = r * h.constant;
+        }
+        for i in 0..n {
+            self.l[(i, i)] += h.noise + JITTER;
+        }
+        let not_pd = || ModelError::GpFit(format!("covariance not positive definite at {h:?}"));
+        linalg::factor_in_place(&mut self.l, &mut self.l_inv).ok_or_else(not_pd)?;
+        self.alpha = linalg::cholesky_solve(&self.l, &t.y).ok_or_else(not_pd)?;
+        Ok(())
     }
-    let not_pd = || ModelError::GpFit(format!("covariance not positive definite at {h:?}"));
-    let (l, l_inv) = linalg::cholesky_and_inverse(&k).ok_or_else(not_pd)?;
-    let alpha = linalg::cholesky_solve(&l, &t.y).ok_or_else(not_pd)?;
-    Ok((Factor { l, l_inv, alpha }, rbf))
+}
+
+/// Writes the lower triangle and diagonal of the RBF part of the training covariance (without
+/// C) into `rbf` (n x n; above the diagonal left as it is). The inputs lie on the grid, so the
+/// kernel is a product of two factors of the row and column offsets in cells, each from a table:
+/// `exp(-(dr^2 + dc^2) s^2 / 2 l^2) = e(dr) e(dc)`, no exponential per pair. Flushed to zero
+/// below `exp(-345)` as [`exp_neg`] does.
+fn rbf_lower(t: &Training, length_scale: f64, rbf: &mut DMatrix<f64>) {
+    let n = t.x.len();
+    let scale = t.spacing * t.spacing / (2.0 * length_scale * length_scale);
+    let reach = t.cells.iter().map(|&(r, c)| r.max(c)).max().unwrap_or(0) + 1;
+    let table: Vec<f64> = (0..reach)
+        .map(|k| exp_neg((k * k) as f64 * scale))
+        .collect();
+    let flush = (-345.0f64).exp();
+    for (j, column) in rbf.as_mut_slice().chunks_exact_mut(n).enumerate() {
+        column[j] = 1.0;
+        let (rj, cj) = t.cells[j];
+        for (v, &(ri, ci)) in column[j + 1..].iter_mut().zip(&t.cells[j + 1..]) {
+            let k = table[ri.abs_diff(rj)] * table[ci.abs_diff(cj)];
+            *v = if k < flush { 0.0 } else { k };
+        }
+    }
 }
 
 /// Log marginal likelihood at `h` and its gradient with respect to log C, log l, log noise.
 pub fn log_marginal_likelihood(t: &Training, h: &Hyper) -> Result<(f64, [f64; 3]), ModelError> {
+    log_marginal_likelihood_in(t, h, &mut Workspace::default())
+}
+
+/// [`log_marginal_likelihood`] with the caller's buffers.
+pub fn log_marginal_likelihood_in(
+    t: &Training,
+    h: &Hyper,
+    work: &mut Workspace,
+) -> Result<(f64, [f64; 3]), ModelError> {
     let n = t.x.len();
-    let (f, rbf) = factor(t, h)?;
-    let log_det_half: f64 = f.l.diagonal().iter().map(|d| d.ln()).sum();
-    let lml = -0.5 * t.y.dot(&f.alpha)
+    work.factor(t, h)?;
+    let log_det_half: f64 = work.l.diagonal().iter().map(|d| d.ln()).sum();
+    let lml = -0.5 * t.y.dot(&work.alpha)
         - log_det_half
         - 0.5 * n as f64 * (2.0 * std::f64::consts::PI).ln();
     // d lml / d theta_j = 1/2 tr((alpha alpha^T - K^-1) dK/dtheta_j), K^-1 = L^-T L^-1; every
     // matrix here is symmetric, so the strict lower triangle counts twice (and only the lower
     // triangle of K^-1 is computed).
-    let k_inv = linalg::lower_gram(&f.l_inv);
+    square(&mut work.k_inv, n);
+    linalg::lower_gram_into(&work.l_inv, &mut work.k_inv);
     let inv_l2 = 1.0 / (h.length_scale * h.length_scale);
     let (k_inv, rbf_s, d2, a) = (
-        k_inv.as_slice(),
-        rbf.as_slice(),
+        work.k_inv.as_slice(),
+        work.rbf.as_slice(),
         t.d2.as_slice(),
-        f.alpha.as_slice(),
+        work.alpha.as_slice(),
     );
     let (mut g_c, mut g_l, mut g_noise) = (0.0, 0.0, 0.0);
     for j in 0..n {
@@ -257,11 +306,12 @@ pub fn log_marginal_likelihood(t: &Training, h: &Hyper) -> Result<(f64, [f64; 3]
 }
 
 /// Cells per block of the prediction (keeps K_* and L^-1 K_* of a block in cache).
-const PREDICT_BLOCK: usize = 512;
+const PREDICT_BLOCK: usize = 256;
 
 /// Posterior mean and latent variance on the `size x size` grid, in the targets' units.
 pub fn predict(t: &Training, h: &Hyper, size: usize) -> Result<(Vec<f32>, Vec<f32>), ModelError> {
-    let (f, _) = factor(t, h)?;
+    let mut f = Workspace::default();
+    f.factor(t, h)?;
     let n = t.x.len();
     let cells = size * size;
     let scale = if size > 1 {
@@ -284,22 +334,25 @@ pub fn predict(t: &Training, h: &Hyper, size: usize) -> Result<(Vec<f32>, Vec<f3
     let mut mean = Vec::with_capacity(cells);
     let mut var = Vec::with_capacity(cells);
     let mut k_star = DMatrix::zeros(n, PREDICT_BLOCK);
+    let mut v = k_star.clone();
     let mut c0 = 0;
     while c0 < cells {
         let width = PREDICT_BLOCK.min(cells - c0);
         if width != k_star.ncols() {
             k_star = DMatrix::zeros(n, width);
+            v = k_star.clone();
         }
         for (b, mut column) in k_star.column_iter_mut().enumerate() {
             let c = c0 + b;
             let (r, q) = (rows.column(c / size), cols.column(c % size));
             for i in 0..n {
-                column[i] = h.constant * r[i] * q[i];
+                let k = h.constant * r[i] * q[i];
+                column[i] = if k.abs() < linalg::TINY { 0.0 } else { k };
             }
         }
         let mean_norm = k_star.tr_mul(&f.alpha);
         // V = L^-1 K_*; the explained variance of a cell is its column's squared norm.
-        let v = linalg::lower_times(&f.l_inv, &k_star);
+        linalg::lower_times_into(&f.l_inv, &k_star, &mut v);
         mean.extend(mean_norm.iter().map(|m| (m * t.y_std + t.y_mean) as f32));
         var.extend(
             v.column_iter()
@@ -323,6 +376,8 @@ struct Objective<'a> {
     scale: f64,
     /// The last point evaluated (its bits) and its (cost, gradient).
     last: std::sync::Mutex<Option<(Vec<u64>, CostAndGradient)>>,
+    /// The buffers every evaluation of the fit reuses.
+    work: &'a std::sync::Mutex<Workspace>,
 }
 
 type CostAndGradient = (f64, [f64; 3]);
@@ -374,7 +429,11 @@ impl Objective<'_> {
 
     fn compute(&self, u: &[f64]) -> Result<CostAndGradient, ArgminError> {
         let theta = theta_of(u, &self.bounds);
-        let (lml, g) = log_marginal_likelihood(self.t, &Hyper::from_theta(&theta))
+        let mut work = self
+            .work
+            .lock()
+            .map_err(|_| ArgminError::msg("GP workspace poisoned"))?;
+        let (lml, g) = log_marginal_likelihood_in(self.t, &Hyper::from_theta(&theta), &mut work)
             .map_err(|e| ArgminError::msg(e.to_string()))?;
         let slope = dtheta_du(u, &self.bounds);
         let grad = std::array::from_fn(|k| -g[k] * slope[k] / self.scale);
@@ -441,6 +500,7 @@ pub fn fit(t: &Training, p: &GpParams) -> Result<(Hyper, f64), ModelError> {
     }
     let mut best: Option<(Hyper, f64)> = None;
     let mut last_error = None;
+    let work = std::sync::Mutex::new(Workspace::default());
     for theta0 in starts {
         let u0 = u_of(&theta0, &bounds);
         let mut objective = Objective {
@@ -448,6 +508,7 @@ pub fn fit(t: &Training, p: &GpParams) -> Result<(Hyper, f64), ModelError> {
             bounds,
             scale: 1.0,
             last: Default::default(),
+            work: &work,
         };
         let (cost0, g0) = match objective.compute(&u0) {
             Ok(v) => v,

@@ -1,42 +1,216 @@
 //! Blocked dense Cholesky and triangular inverse for the GP, in safe Rust over nalgebra.
 //!
 //! nalgebra's own `cholesky`, `inverse` and `solve_lower_triangular` work one column at a time;
-//! the recursive forms below put almost all of the arithmetic in matrix products, which nalgebra
-//! runs through `matrixmultiply`'s packed kernels. Below [`LEAF`] rows they fall back to the
-//! unblocked routines.
+//! the blocked forms below put almost all of the arithmetic in matrix products, which nalgebra
+//! runs through `matrixmultiply`'s packed kernels, on strided views of the operands in place.
+//! Only the [`NB`]-wide diagonal blocks go through the unblocked routines.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::storage::{Storage, StorageMut};
+use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, DVector, Dyn, Matrix};
 
-/// Size at which the recursion stops.
-const LEAF: usize = 64;
+/// Columns per block of the factorisation: the diagonal blocks are factorised and inverted by
+/// nalgebra's unblocked routines, everything else is matrix products.
+const NB: usize = 32;
 
 /// The lower Cholesky factor `L` (`a = L L^T`, zeros above the diagonal) of the symmetric
 /// positive-definite `a` (only its lower triangle is read) and its inverse `L^-1`; `None` if `a`
-/// is not positive definite. With `a = [A11 .; A21 A22]`: `L11 = chol(A11)`,
-/// `L21 = A21 L11^-T`, `L22 = chol(A22 - L21 L21^T)`, `(L^-1)21 = -L22^-1 L21 L11^-1`.
+/// is not positive definite.
 pub fn cholesky_and_inverse(a: &DMatrix<f64>) -> Option<(DMatrix<f64>, DMatrix<f64>)> {
     let n = a.nrows();
-    if n <= LEAF {
-        let l = a.clone().cholesky()?.unpack();
-        let l_inv = l.solve_lower_triangular(&DMatrix::identity(n, n))?;
-        return Some((l, l_inv));
+    let mut l = a.clone();
+    let mut l_inv = DMatrix::zeros(n, n);
+    factor_in_place(&mut l, &mut l_inv)?;
+    Some((l, l_inv))
+}
+
+/// Magnitude below which the factorisation sets entries of `L` and `L^-1` to zero (and the GP
+/// its cross-covariances). Far-apart inputs give such entries (covariances down to 1e-150, and
+/// products of them); multiplying two of them gives subnormal numbers, on which the products run
+/// several times slower (a GP likelihood at a short length-scale took 3.8 ms instead of 2.3 at
+/// n = 297). With every stored entry 0 or above 1e-80, no product of two or three of them is
+/// subnormal. The diagonal is at least the noise level (1e-5 of the normalised variance), so
+/// what such entries would add to the likelihood, its gradient or the maps lies some 60 orders of
+/// magnitude below those values' rounding error.
+pub const TINY: f64 = 1e-80;
+
+fn flush_tiny(values: &mut [f64]) {
+    for v in values {
+        if v.abs() < TINY {
+            *v = 0.0;
+        }
     }
-    let h = n / 2;
-    let m = n - h;
-    let (l11, i11) = cholesky_and_inverse(&a.view((0, 0), (h, h)).into_owned())?;
-    let l21 = times_upper(&a.view((h, 0), (m, h)).into_owned(), &i11.transpose());
-    let mut s = a.view((h, h), (m, m)).into_owned();
-    subtract_lower_aat(&mut s, &l21);
-    let (l22, i22) = cholesky_and_inverse(&s)?;
-    let i21 = -lower_times(&i22, &times_lower(&l21, &i11));
-    let assemble = |d1: &DMatrix<f64>, off: &DMatrix<f64>, d2: &DMatrix<f64>| {
-        let mut out = DMatrix::zeros(n, n);
-        out.view_mut((0, 0), (h, h)).copy_from(d1);
-        out.view_mut((h, 0), (m, h)).copy_from(off);
-        out.view_mut((h, h), (m, m)).copy_from(d2);
-        out
-    };
-    Some((assemble(&l11, &l21, &l22), assemble(&i11, &i21, &i22)))
+}
+
+/// `y = alpha a b + beta y` through nalgebra's `gemm` (matrixmultiply's kernels). nalgebra 0.33.3
+/// multiplies matrices with a side of 5 or less by its own loop, which misreads views whose rows
+/// are not contiguous, as the [`transposed`] views are (it corrupted memory in a test): such
+/// products are done on owned copies instead.
+fn gemm<SY, SA, SB>(
+    y: &mut Matrix<f64, Dyn, Dyn, SY>,
+    alpha: f64,
+    a: &Matrix<f64, Dyn, Dyn, SA>,
+    b: &Matrix<f64, Dyn, Dyn, SB>,
+    beta: f64,
+) where
+    SY: StorageMut<f64, Dyn, Dyn>,
+    SA: Storage<f64, Dyn, Dyn>,
+    SB: Storage<f64, Dyn, Dyn>,
+{
+    if [y.nrows(), y.ncols(), a.nrows(), a.ncols()]
+        .iter()
+        .all(|&d| d > 5)
+    {
+        y.gemm(alpha, a, b, beta);
+        return;
+    }
+    let product = a.clone_owned() * b.clone_owned();
+    for j in 0..y.ncols() {
+        for i in 0..y.nrows() {
+            let kept = if beta == 0.0 { 0.0 } else { beta * y[(i, j)] };
+            y[(i, j)] = alpha * product[(i, j)] + kept;
+        }
+    }
+}
+
+/// The inverse of a small lower-triangular `d` by forward substitution, column by column on
+/// contiguous slices; `None` on a zero on the diagonal.
+fn lower_inverse(d: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let w = d.nrows();
+    let dv = d.as_slice();
+    let mut inv = DMatrix::zeros(w, w);
+    for (j, x) in inv.as_mut_slice().chunks_exact_mut(w).enumerate() {
+        x[j] = 1.0;
+        for k in j..w {
+            let column = &dv[k * w..(k + 1) * w];
+            if column[k] == 0.0 {
+                return None;
+            }
+            let xk = x[k] / column[k];
+            x[k] = xk;
+            for (xi, di) in x[k + 1..].iter_mut().zip(&column[k + 1..]) {
+                *xi -= di * xk;
+            }
+        }
+    }
+    Some(inv)
+}
+
+/// The transpose of the `rows x cols` block at `(r, c)` of a column-major matrix with `ld` rows,
+/// as a strided view (no copy). The block must not be empty.
+fn transposed(
+    data: &[f64],
+    ld: usize,
+    (r, c): (usize, usize),
+    (rows, cols): (usize, usize),
+) -> DMatrixView<'_, f64, Dyn, Dyn> {
+    DMatrixView::from_slice_with_strides(&data[r + c * ld..], cols, rows, ld, 1)
+}
+
+/// The `rows x cols` block at `(r, c)` of a column-major matrix with `ld` rows, as a view.
+fn block(
+    data: &[f64],
+    ld: usize,
+    (r, c): (usize, usize),
+    (rows, cols): (usize, usize),
+) -> DMatrixView<'_, f64, Dyn, Dyn> {
+    DMatrixView::from_slice_with_strides(&data[r + c * ld..], rows, cols, 1, ld)
+}
+
+/// [`cholesky_and_inverse`] into the caller's buffers: `l` holds `a` on entry (its lower
+/// triangle is read) and `L` on return; `l_inv` (n x n) gets `L^-1`. `None` (buffers then
+/// unspecified) if `a` is not positive definite or the shapes differ.
+///
+/// Left-looking by blocks of [`NB`] columns: block column `j` is updated by the columns left of
+/// it (`A[j.., j] -= L[j.., ..j] L[j, ..j]^T`), its diagonal block factorised (`L_jj`) and
+/// inverted, and the rows below it multiplied by `L_jj^-T`. Then `L^-1` by block rows from the
+/// top: `(L^-1)[i, ..i] = -L_ii^-1 L[i, ..i] (L^-1)[..i, ..i]`. Every product reads its operands
+/// in place (strided views), so the only copies are the diagonal blocks and one panel.
+pub fn factor_in_place(l: &mut DMatrix<f64>, l_inv: &mut DMatrix<f64>) -> Option<()> {
+    let n = l.nrows();
+    if l.ncols() != n || l_inv.shape() != (n, n) {
+        return None;
+    }
+    l_inv.fill(0.0);
+    let mut below = Vec::new();
+    let data = l.as_mut_slice();
+    let x = l_inv.as_mut_slice();
+    let mut j0 = 0;
+    while j0 < n {
+        let j1 = (j0 + NB).min(n);
+        let w = j1 - j0;
+        let (done, rest) = data.split_at_mut(j0 * n);
+        let panel = &mut rest[..w * n];
+        if j0 > 0 {
+            let left = block(done, n, (j0, 0), (n - j0, j0));
+            let right = transposed(done, n, (j0, 0), (w, j0));
+            let mut target =
+                DMatrixViewMut::from_slice_with_strides_mut(&mut panel[j0..], n - j0, w, 1, n);
+            gemm(&mut target, -1.0, &left, &right, 1.0);
+            for c in 0..w {
+                panel[c * n..c * n + j0].fill(0.0);
+            }
+        }
+        let d = DMatrix::from_fn(
+            w,
+            w,
+            |r, c| {
+                if r >= c { panel[c * n + j0 + r] } else { 0.0 }
+            },
+        );
+        let d = d.cholesky()?.unpack();
+        let mut d_inv = lower_inverse(&d)?;
+        flush_tiny(d_inv.as_mut_slice());
+        for c in 0..w {
+            for r in 0..w {
+                panel[c * n + j0 + r] = d[(r, c)];
+                x[(j0 + c) * n + j0 + r] = d_inv[(r, c)];
+            }
+        }
+        if j1 < n {
+            let m = n - j1;
+            below.clear();
+            for c in 0..w {
+                below.extend_from_slice(&panel[c * n + j1..(c + 1) * n]);
+            }
+            let mut target =
+                DMatrixViewMut::from_slice_with_strides_mut(&mut panel[j1..], m, w, 1, n);
+            let below = DMatrixView::from_slice_with_strides(&below, m, w, 1, m);
+            gemm(&mut target, 1.0, &below, &d_inv.transpose(), 0.0);
+        }
+        for c in 0..w {
+            flush_tiny(&mut panel[c * n + j0..(c + 1) * n]);
+        }
+        j0 = j1;
+    }
+    let mut i0 = NB.min(n);
+    while i0 < n {
+        let i1 = (i0 + NB).min(n);
+        let w = i1 - i0;
+        // T = L[i, ..i] (L^-1)[..i, ..i]; column block [c0, c1) of the triangular right factor
+        // is zero above row c0.
+        let mut t = DMatrix::zeros(w, i0);
+        let mut c0 = 0;
+        while c0 < i0 {
+            let c1 = (c0 + BLOCK).min(i0);
+            gemm(
+                &mut t.columns_mut(c0, c1 - c0),
+                1.0,
+                &block(data, n, (i0, c0), (w, i0 - c0)),
+                &block(x, n, (c0, c0), (i0 - c0, c1 - c0)),
+                0.0,
+            );
+            c0 = c1;
+        }
+        let d_inv = block(x, n, (i0, i0), (w, w)).clone_owned();
+        let mut row = DMatrix::zeros(w, i0);
+        gemm(&mut row, -1.0, &d_inv, &t, 0.0);
+        flush_tiny(row.as_mut_slice());
+        for c in 0..i0 {
+            x[c * n + i0..c * n + i1].copy_from_slice(row.column(c).as_slice());
+        }
+        i0 = i1;
+    }
+    Some(())
 }
 
 /// Rows per block of the triangular products.
@@ -48,92 +222,50 @@ const BLOCK: usize = 64;
 pub fn lower_gram(l_inv: &DMatrix<f64>) -> DMatrix<f64> {
     let n = l_inv.nrows();
     let mut out = DMatrix::zeros(n, n);
+    lower_gram_into(l_inv, &mut out);
+    out
+}
+
+/// [`lower_gram`] into `out` (n x n; entries above the diagonal blocks left as they are).
+pub fn lower_gram_into(l_inv: &DMatrix<f64>, out: &mut DMatrix<f64>) {
+    let n = l_inv.nrows();
     let mut i0 = 0;
     while i0 < n {
         let i1 = (i0 + BLOCK).min(n);
         // Rows [i0, i1) of the result, columns [0, i1): l_inv[i0.., i0..i1]^T l_inv[i0.., ..i1].
-        let mut block = out.view_mut((i0, 0), (i1 - i0, i1));
-        // (nalgebra's gemm_tr does not go through matrixmultiply: transpose explicitly.)
-        block.gemm(
+        // (nalgebra's gemm_tr does not go through matrixmultiply: a transposed strided view.)
+        gemm(
+            &mut out.view_mut((i0, 0), (i1 - i0, i1)),
             1.0,
-            &l_inv.view((i0, i0), (n - i0, i1 - i0)).transpose(),
+            &transposed(l_inv.as_slice(), n, (i0, i0), (n - i0, i1 - i0)),
             &l_inv.view((i0, 0), (n - i0, i1)),
             0.0,
         );
         i0 = i1;
     }
-    out
 }
 
 /// `l_inv * b` for a lower-triangular `l_inv` (n x n) and a wide `b` (n x k), skipping the zero
 /// upper blocks: row block `[r0, r1)` of the product only needs columns `[0, r1)` of `l_inv`.
 pub fn lower_times(l_inv: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut out = DMatrix::zeros(l_inv.nrows(), b.ncols());
+    lower_times_into(l_inv, b, &mut out);
+    out
+}
+
+/// [`lower_times`] into `out` (n x k).
+pub fn lower_times_into(l_inv: &DMatrix<f64>, b: &DMatrix<f64>, out: &mut DMatrix<f64>) {
     let n = l_inv.nrows();
     let k = b.ncols();
-    let mut out = DMatrix::zeros(n, k);
     let mut r0 = 0;
     while r0 < n {
         let r1 = (r0 + BLOCK).min(n);
-        let mut block = out.view_mut((r0, 0), (r1 - r0, k));
-        block.gemm(
+        gemm(
+            &mut out.view_mut((r0, 0), (r1 - r0, k)),
             1.0,
             &l_inv.view((r0, 0), (r1 - r0, r1)),
             &b.view((0, 0), (r1, k)),
             0.0,
-        );
-        r0 = r1;
-    }
-    out
-}
-
-/// `b * t` for a triangular `t` (k x k), by column blocks `[c0, c1)`: `rows(c0, c1)` is the row
-/// range of `t` that can be non-zero in those columns, the only part of the product computed.
-fn times_triangular(
-    b: &DMatrix<f64>,
-    t: &DMatrix<f64>,
-    rows: impl Fn(usize, usize) -> (usize, usize),
-) -> DMatrix<f64> {
-    let (m, k) = (b.nrows(), t.ncols());
-    let mut out = DMatrix::zeros(m, k);
-    let mut c0 = 0;
-    while c0 < k {
-        let c1 = (c0 + BLOCK).min(k);
-        let (r0, r1) = rows(c0, c1);
-        out.view_mut((0, c0), (m, c1 - c0)).gemm(
-            1.0,
-            &b.view((0, r0), (m, r1 - r0)),
-            &t.view((r0, c0), (r1 - r0, c1 - c0)),
-            0.0,
-        );
-        c0 = c1;
-    }
-    out
-}
-
-/// `b * u` for an upper-triangular `u` (k x k): columns `[c0, c1)` only need rows `[0, c1)`.
-pub fn times_upper(b: &DMatrix<f64>, u: &DMatrix<f64>) -> DMatrix<f64> {
-    times_triangular(b, u, |_, c1| (0, c1))
-}
-
-/// `b * l` for a lower-triangular `l` (k x k): columns `[c0, c1)` only need rows `[c0, k)`.
-pub fn times_lower(b: &DMatrix<f64>, l: &DMatrix<f64>) -> DMatrix<f64> {
-    let k = l.nrows();
-    times_triangular(b, l, move |c0, _| (c0, k))
-}
-
-/// `s -= a a^T` on the lower triangle of `s` (whole diagonal blocks; above them `s` is left as
-/// it was, which the Cholesky factorisation never reads).
-fn subtract_lower_aat(s: &mut DMatrix<f64>, a: &DMatrix<f64>) {
-    let n = s.nrows();
-    let at = a.transpose();
-    let mut r0 = 0;
-    while r0 < n {
-        let r1 = (r0 + BLOCK).min(n);
-        s.view_mut((r0, 0), (r1 - r0, r1)).gemm(
-            -1.0,
-            &a.view((r0, 0), (r1 - r0, a.ncols())),
-            &at.view((0, 0), (a.ncols(), r1)),
-            1.0,
         );
         r0 = r1;
     }
@@ -171,12 +303,6 @@ mod tests {
             let b = DMatrix::from_fn(n, 70, |i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0);
             let err = (lower_times(&l_inv, &b) - &l_inv * &b).abs().max();
             assert!(err < 1e-9, "n {n}: product error {err}");
-            let bt = b.transpose();
-            let err = (times_lower(&bt, &l_inv) - &bt * &l_inv).abs().max();
-            assert!(err < 1e-9, "n {n}: product error {err}");
-            let u = l_inv.transpose();
-            let err = (times_upper(&bt, &u) - &bt * &u).abs().max();
-            assert!(err < 1e-9, "n {n}: product error {err}");
             let k_inv = l_inv.transpose() * &l_inv;
             let gram = lower_gram(&l_inv);
             let err = (0..n)
@@ -188,6 +314,43 @@ mod tests {
             let x = cholesky_solve(&l, &y).unwrap();
             assert!((&a * &x - &y).abs().max() < 1e-8);
         }
+    }
+
+    #[test]
+    fn tiny_entries_are_flushed_without_changing_the_factor() {
+        // Two chains of points, far apart, at a short length-scale: covariances from 1 down to
+        // 1e-150 and products of them far below.
+        let n = 140;
+        let x: Vec<f64> = (0..n)
+            .map(|i| {
+                if i % 2 == 0 {
+                    i as f64
+                } else {
+                    1000.0 + i as f64
+                }
+            })
+            .collect();
+        let mut a = DMatrix::from_fn(n, n, |i, j| {
+            let v = (-(x[i] - x[j]).powi(2) / 2.0).exp();
+            if v < 1e-150 { 0.0 } else { v }
+        });
+        for i in 0..n {
+            a[(i, i)] += 1e-3;
+        }
+        let (l, l_inv) = cholesky_and_inverse(&a).unwrap();
+        let reference = a.clone().cholesky().unwrap().unpack();
+        assert!((&l - &reference).abs().max() < 1e-12);
+        let reference_inv = reference
+            .solve_lower_triangular(&DMatrix::identity(n, n))
+            .unwrap();
+        let scale = reference_inv.abs().max();
+        assert!((&l_inv - &reference_inv).abs().max() < 1e-12 * scale);
+        for v in l.iter().chain(l_inv.iter()) {
+            assert!(*v == 0.0 || v.abs() >= TINY, "{v:e} left in");
+        }
+        // Wrong shapes are refused, not a panic.
+        let mut short = DMatrix::zeros(n, n - 1);
+        assert!(factor_in_place(&mut a.clone(), &mut short).is_none());
     }
 
     #[test]
