@@ -308,6 +308,13 @@ pub fn log_marginal_likelihood_in(
 /// Cells per block of the prediction (keeps K_* and L^-1 K_* of a block in cache).
 const PREDICT_BLOCK: usize = 256;
 
+/// A cell whose covariance with every input is below this fraction of C keeps the prior (mean
+/// `y_mean`, latent variance C) without the products. What the inputs would change there is below
+/// 1e-20 C times the norm of `alpha` (mean) and below 1e-35 C (variance): under the rounding of
+/// the f32 maps. At the short length-scales the fits often choose (a cell or less), most of the
+/// grid is such cells.
+const FAR: f64 = 1e-20;
+
 /// Posterior mean and latent variance on the `size x size` grid, in the targets' units.
 pub fn predict(t: &Training, h: &Hyper, size: usize) -> Result<(Vec<f32>, Vec<f32>), ModelError> {
     let mut f = Workspace::default();
@@ -331,34 +338,49 @@ pub fn predict(t: &Training, h: &Hyper, size: usize) -> Result<(Vec<f32>, Vec<f3
     };
     let (rows, cols) = (along(0), along(1));
     let s2 = t.y_std * t.y_std;
-    let mut mean = Vec::with_capacity(cells);
-    let mut var = Vec::with_capacity(cells);
+    // Cells out of every input's reach keep the prior; the others go through the products in
+    // blocks of PREDICT_BLOCK cells.
+    let mut mean = vec![t.y_mean as f32; cells];
+    let mut var = vec![(h.constant * s2) as f32; cells];
+    let far = FAR * h.constant;
     let mut k_star = DMatrix::zeros(n, PREDICT_BLOCK);
     let mut v = k_star.clone();
-    let mut c0 = 0;
-    while c0 < cells {
-        let width = PREDICT_BLOCK.min(cells - c0);
-        if width != k_star.ncols() {
-            k_star = DMatrix::zeros(n, width);
-            v = k_star.clone();
-        }
-        for (b, mut column) in k_star.column_iter_mut().enumerate() {
-            let c = c0 + b;
-            let (r, q) = (rows.column(c / size), cols.column(c % size));
-            for i in 0..n {
-                let k = h.constant * r[i] * q[i];
-                column[i] = if k.abs() < linalg::TINY { 0.0 } else { k };
-            }
-        }
+    let mut pending = Vec::with_capacity(PREDICT_BLOCK);
+    let mut finish = |k_star: &DMatrix<f64>, v: &mut DMatrix<f64>, pending: &[usize]| {
         let mean_norm = k_star.tr_mul(&f.alpha);
         // V = L^-1 K_*; the explained variance of a cell is its column's squared norm.
-        linalg::lower_times_into(&f.l_inv, &k_star, &mut v);
-        mean.extend(mean_norm.iter().map(|m| (m * t.y_std + t.y_mean) as f32));
-        var.extend(
-            v.column_iter()
-                .map(|col| ((h.constant - col.norm_squared()).max(0.0) * s2) as f32),
+        linalg::lower_times_into(&f.l_inv, k_star, v);
+        for ((&c, m), col) in pending.iter().zip(mean_norm.iter()).zip(v.column_iter()) {
+            mean[c] = (m * t.y_std + t.y_mean) as f32;
+            var[c] = ((h.constant - col.norm_squared()).max(0.0) * s2) as f32;
+        }
+    };
+    for c in 0..cells {
+        let (r, q) = (rows.column(c / size), cols.column(c % size));
+        let mut column = k_star.column_mut(pending.len());
+        let mut top = 0.0f64;
+        for i in 0..n {
+            let k = h.constant * r[i] * q[i];
+            // (Not f64::max, whose NaN rule keeps the loop scalar; k is never NaN.)
+            top = if k > top { k } else { top };
+            column[i] = if k < linalg::TINY { 0.0 } else { k };
+        }
+        if top < far {
+            continue;
+        }
+        pending.push(c);
+        if pending.len() == PREDICT_BLOCK {
+            finish(&k_star, &mut v, &pending);
+            pending.clear();
+        }
+    }
+    if !pending.is_empty() {
+        let m = pending.len();
+        finish(
+            &k_star.columns(0, m).into_owned(),
+            &mut DMatrix::zeros(n, m),
+            &pending,
         );
-        c0 += width;
     }
     Ok((mean, var))
 }

@@ -35,9 +35,8 @@ pub const TINY: f64 = 1e-80;
 
 fn flush_tiny(values: &mut [f64]) {
     for v in values {
-        if v.abs() < TINY {
-            *v = 0.0;
-        }
+        // A select, not a branch: the loop vectorises.
+        *v = if v.abs() < TINY { 0.0 } else { *v };
     }
 }
 
@@ -130,7 +129,7 @@ pub fn factor_in_place(l: &mut DMatrix<f64>, l_inv: &mut DMatrix<f64>) -> Option
     if l.ncols() != n || l_inv.shape() != (n, n) {
         return None;
     }
-    l_inv.fill(0.0);
+    l_inv.as_mut_slice().fill(0.0);
     let mut below = Vec::new();
     let data = l.as_mut_slice();
     let x = l_inv.as_mut_slice();
