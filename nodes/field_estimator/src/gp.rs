@@ -718,6 +718,72 @@ mod tests {
     }
 
     #[test]
+    fn predictions_match_the_direct_formulas_at_short_and_long_length_scales() {
+        // A vessel-like leg and a few scattered cells on a 40 x 40 grid. At l = 0.01 (0.4 cells)
+        // most cells are out of every input's reach and keep the prior; at 0.3 none is.
+        let size = 40;
+        let mut samples: Vec<Sample> = (5..35)
+            .map(|c| Sample {
+                cell: (12, c),
+                value: 0.3 + 0.01 * c as f32,
+            })
+            .collect();
+        for (i, cell) in [(3, 3), (30, 8), (25, 31), (38, 38)]
+            .into_iter()
+            .enumerate()
+        {
+            samples.push(Sample {
+                cell,
+                value: 0.1 * i as f32,
+            });
+        }
+        let t = training(&samples, size);
+        let n = t.x.len();
+        for length_scale in [0.01, 0.3] {
+            let h = Hyper {
+                constant: 0.8,
+                length_scale,
+                noise: 1e-3,
+            };
+            let (mean, var) = predict(&t, &h, size).unwrap();
+            let kernel = |a: &[f64; 2], b: &[f64; 2]| {
+                h.constant * (-sq_dist(a, b) / (2.0 * length_scale * length_scale)).exp()
+            };
+            let k = DMatrix::from_fn(n, n, |i, j| {
+                kernel(&t.x[i], &t.x[j]) + if i == j { h.noise + JITTER } else { 0.0 }
+            });
+            let chol = k.cholesky().unwrap();
+            let alpha = chol.solve(&t.y);
+            let s = 1.0 / (size - 1) as f64;
+            let mut prior_cells = 0;
+            for cell in 0..size * size {
+                let x = [(cell / size) as f64 * s, (cell % size) as f64 * s];
+                let k_star = DVector::from_fn(n, |i, _| kernel(&t.x[i], &x));
+                let m = k_star.dot(&alpha) * t.y_std + t.y_mean;
+                let v =
+                    (h.constant - k_star.dot(&chol.solve(&k_star))).max(0.0) * t.y_std * t.y_std;
+                assert!(
+                    (f64::from(mean[cell]) - m).abs() < 1e-5,
+                    "l {length_scale} cell {cell}: mean {} vs {m}",
+                    mean[cell]
+                );
+                assert!(
+                    (f64::from(var[cell]) - v).abs() < 1e-6 * (1.0 + v),
+                    "l {length_scale} cell {cell}: var {} vs {v}",
+                    var[cell]
+                );
+                prior_cells += usize::from(mean[cell] == t.y_mean as f32);
+            }
+            if length_scale < 0.1 {
+                assert!(
+                    prior_cells > size * size / 2,
+                    "{prior_cells} cells at the prior"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn bounds_outside_their_init_are_refused() {
         let p = GpParams {
             noise_init: 1.0,
