@@ -3,13 +3,13 @@
 //! nalgebra's own `cholesky`, `inverse` and `solve_lower_triangular` work one column at a time;
 //! the blocked forms below put almost all of the arithmetic in matrix products, which nalgebra
 //! runs through `matrixmultiply`'s packed kernels, on strided views of the operands in place.
-//! Only the [`NB`]-wide diagonal blocks go through the unblocked routines.
+//! Only the [`NB`]-wide diagonal blocks go through unblocked routines.
 
 use nalgebra::storage::{Storage, StorageMut};
 use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, DVector, Dyn, Matrix};
 
-/// Columns per block of the factorisation: the diagonal blocks are factorised and inverted by
-/// nalgebra's unblocked routines, everything else is matrix products.
+/// Columns per block of the factorisation: the diagonal blocks are factorised by nalgebra's
+/// unblocked Cholesky and inverted by forward substitution, everything else is matrix products.
 const NB: usize = 32;
 
 /// The lower Cholesky factor `L` (`a = L L^T`, zeros above the diagonal) of the symmetric
@@ -123,7 +123,8 @@ fn block(
 /// it (`A[j.., j] -= L[j.., ..j] L[j, ..j]^T`), its diagonal block factorised (`L_jj`) and
 /// inverted, and the rows below it multiplied by `L_jj^-T`. Then `L^-1` by block rows from the
 /// top: `(L^-1)[i, ..i] = -L_ii^-1 L[i, ..i] (L^-1)[..i, ..i]`. Every product reads its operands
-/// in place (strided views), so the only copies are the diagonal blocks and one panel.
+/// in place (strided views); the only copies are the diagonal blocks, one panel of the factor and
+/// one block row of the inverse at a time.
 pub fn factor_in_place(l: &mut DMatrix<f64>, l_inv: &mut DMatrix<f64>) -> Option<()> {
     let n = l.nrows();
     if l.ncols() != n || l_inv.shape() != (n, n) {
