@@ -35,6 +35,95 @@ const DIRECTIONS: [(i32, i32); 8] = [
     (1, 1),
 ];
 
+/// For the cells `(r, c)` of the coarse grid (`r`, `c` multiples of `stride`, row-major), the
+/// index of the largest value of the `n x n` map `v` within Euclidean distance `reach` (cells),
+/// the first in row-major order among equal values. Each row of the disk is one range-maximum
+/// query on a sparse table of leftmost maxima per map row, instead of a scan of the disk's
+/// 2,800 cells (at reach 30): the same result, tested against that scan.
+fn disk_argmax(v: &[f32], n: usize, stride: usize, reach: usize) -> Vec<u32> {
+    if n == 0 {
+        return Vec::new();
+    }
+    // table[k][r * n + c]: column of the leftmost maximum of row r over [c, c + 2^k).
+    let mut table: Vec<Vec<u32>> = vec![(0..n * n).map(|i| (i % n) as u32).collect()];
+    let mut span = 1;
+    while 2 * span <= n {
+        let prev = &table[table.len() - 1];
+        let mut next = prev.clone();
+        for r in 0..n {
+            let row = &v[r * n..(r + 1) * n];
+            for c in 0..=n - 2 * span {
+                let (a, b) = (prev[r * n + c], prev[r * n + c + span]);
+                next[r * n + c] = if row[b as usize] > row[a as usize] {
+                    b
+                } else {
+                    a
+                };
+            }
+        }
+        table.push(next);
+        span *= 2;
+    }
+    // The leftmost maximum of row r over columns [lo, hi].
+    let query = |r: usize, lo: usize, hi: usize| -> usize {
+        let k = (usize::BITS - 1 - (hi - lo + 1).leading_zeros()) as usize;
+        let (a, b) = (
+            table[k][r * n + lo] as usize,
+            table[k][r * n + hi + 1 - (1 << k)] as usize,
+        );
+        let row = &v[r * n..(r + 1) * n];
+        if row[b] > row[a] { b } else { a }
+    };
+    let cols = n.div_ceil(stride);
+    let mut goals = Vec::with_capacity(cols * cols);
+    for gr in 0..cols {
+        for gc in 0..cols {
+            let (r0, c0) = (gr * stride, gc * stride);
+            let mut best = (f32::NEG_INFINITY, (r0 * n + c0) as u32);
+            for r in r0.saturating_sub(reach)..(r0 + reach + 1).min(n) {
+                let left = reach * reach - r.abs_diff(r0).pow(2);
+                // The widest column offset w with w^2 <= left.
+                let mut w = (left as f64).sqrt() as usize;
+                while (w + 1) * (w + 1) <= left {
+                    w += 1;
+                }
+                while w * w > left {
+                    w -= 1;
+                }
+                let (lo, hi) = (c0.saturating_sub(w), (c0 + w).min(n - 1));
+                let c = query(r, lo, hi);
+                let i = r * n + c;
+                if v[i] > best.0 {
+                    best = (v[i], i as u32);
+                }
+            }
+            goals.push(best.1);
+        }
+    }
+    goals
+}
+
+/// The budget left at a node and the most whole steps it allows straight and diagonally (computed
+/// once for the node's eight moves).
+struct Budget {
+    left: f64,
+    steps: [i32; 2],
+}
+
+impl Budget {
+    fn new(left: f64) -> Self {
+        // (`as i32` truncates, which is the floor here: a negative quotient, from a budget of
+        // -1e-9 at worst, gives 0 or -1, both refused as steps; `floor` is a libm call on the
+        // baseline x86-64 target, and with it and a division per move this ran a fifth of all
+        // planning time.)
+        let steps = |unit: f64| (left / unit + 1e-9) as i32;
+        Budget {
+            left,
+            steps: [steps(1.0), steps(std::f64::consts::SQRT_2)],
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 struct Node {
     /// Cell index (row * n + col).
@@ -75,6 +164,8 @@ pub struct Mcts {
     stamps: Vec<u32>,
     stamp: u32,
     path: Vec<u32>,
+    /// (row, col) of every cell index (a lookup instead of two divisions in the hot loops).
+    row_col: Vec<[u32; 2]>,
     /// Whether the last call reused the previous tree (for tests and logs).
     reused: bool,
 }
@@ -99,6 +190,7 @@ impl Mcts {
             stamps: Vec::new(),
             stamp: 0,
             path: Vec::new(),
+            row_col: Vec::new(),
             reused: false,
         }
     }
@@ -114,7 +206,8 @@ impl Mcts {
     }
 
     fn cell(&self, index: u32) -> Cell {
-        (index as usize / self.n, index as usize % self.n)
+        let [r, c] = self.row_col[index as usize];
+        (r as usize, c as usize)
     }
 
     /// Information map and adaptive radii for this call.
@@ -188,10 +281,10 @@ impl Mcts {
     }
 
     /// The move from `at` in direction `d` with the step radius at `at`: target and length, if it
-    /// stays on the map, avoids `prev` and fits `budget`.
-    fn action(&self, at: u32, prev: u32, d: (i32, i32), budget: f64) -> Option<(u32, f64)> {
+    /// stays on the map, avoids `prev` and fits the budget.
+    fn action(&self, at: u32, prev: u32, d: (i32, i32), budget: &Budget) -> Option<(u32, f64)> {
         let n = self.n as i32;
-        let (r, c) = (at as i32 / n, at as i32 % n);
+        let [r, c] = self.row_col[at as usize].map(|v| v as i32);
         // The adaptive radius, shortened where the budget left is less (diagonals cost sqrt 2).
         let diagonal = d.0 != 0 && d.1 != 0;
         let unit = if diagonal {
@@ -199,7 +292,7 @@ impl Mcts {
         } else {
             1.0
         };
-        let s = i32::from(self.radius[at as usize]).min((budget / unit + 1e-9).floor() as i32);
+        let s = i32::from(self.radius[at as usize]).min(budget.steps[usize::from(diagonal)]);
         if s < 1 {
             return None;
         }
@@ -212,7 +305,7 @@ impl Mcts {
             return None;
         }
         let length = f64::from(s) * unit;
-        (length <= budget + 1e-9).then_some((target, length))
+        (length <= budget.left + 1e-9).then_some((target, length))
     }
 
     /// The cell a node was entered from (for the root: where the vessel came from, if known).
@@ -239,12 +332,9 @@ impl Mcts {
 
     fn visit(&mut self, from: u32, to: u32) {
         let n = self.n;
+        let (from, to) = (self.cell(from), self.cell(to));
         let (stamps, stamp) = (&mut self.stamps, self.stamp);
-        for_each_cell_crossed(
-            (from as usize / n, from as usize % n),
-            (to as usize / n, to as usize % n),
-            |(r, c)| stamps[r * n + c] = stamp,
-        );
+        for_each_cell_crossed(from, to, |(r, c)| stamps[r * n + c] = stamp);
     }
 
     fn expand(&mut self, id: u32) {
@@ -252,8 +342,9 @@ impl Mcts {
         let prev = self.prev_of(&node);
         let first = self.nodes.len() as u32;
         let mut count = 0u8;
+        let budget = Budget::new(node.budget_left);
         for d in DIRECTIONS {
-            if let Some((target, length)) = self.action(node.cell, prev, d, node.budget_left) {
+            if let Some((target, length)) = self.action(node.cell, prev, d, &budget) {
                 let reward = self.gain(node.cell, target);
                 self.nodes.push(Node {
                     cell: target,
@@ -327,9 +418,10 @@ impl Mcts {
             let offset = (self.rng.uniform() * 8.0) as usize;
             let here = self.cell_distance(at, goal);
             let mut best: Option<(f64, f32, u32, f64)> = None;
+            let left = Budget::new(budget);
             for k in 0..8 {
                 let d = DIRECTIONS[(offset + k) % 8];
-                if let Some((target, length)) = self.action(at, prev, d, budget) {
+                if let Some((target, length)) = self.action(at, prev, d, &left) {
                     let g = self.gain(at, target);
                     // Information now, plus a pull towards the goal across flat regions.
                     let score =
@@ -364,31 +456,10 @@ impl Mcts {
         self.goals.get(k).copied().unwrap_or(at)
     }
 
-    /// For every cell of a coarse grid, the most informative cell within `GOAL_RADIUS`.
+    /// For every cell of a coarse grid, the most informative cell within `GOAL_RADIUS` (the
+    /// first in row-major order among equals): [`disk_argmax`] on the information map.
     fn prepare_goals(&mut self) {
-        let n = self.n;
-        let cols = n.div_ceil(GOAL_STRIDE);
-        let reach = GOAL_RADIUS as isize;
-        self.goals.clear();
-        for gr in 0..cols {
-            for gc in 0..cols {
-                let (r0, c0) = ((gr * GOAL_STRIDE) as isize, (gc * GOAL_STRIDE) as isize);
-                let mut best = (f32::NEG_INFINITY, (r0 as usize * n + c0 as usize) as u32);
-                for r in (r0 - reach).max(0)..(r0 + reach + 1).min(n as isize) {
-                    for c in (c0 - reach).max(0)..(c0 + reach + 1).min(n as isize) {
-                        let (dr, dc) = (r - r0, c - c0);
-                        if dr * dr + dc * dc > reach * reach {
-                            continue;
-                        }
-                        let i = r as usize * n + c as usize;
-                        if self.info[i] > best.0 {
-                            best = (self.info[i], i as u32);
-                        }
-                    }
-                }
-                self.goals.push(best.1);
-            }
-        }
+        self.goals = disk_argmax(&self.info, self.n, GOAL_STRIDE, GOAL_RADIUS);
     }
 
     fn simulate(&mut self) {
@@ -449,6 +520,9 @@ impl Planner for Mcts {
         if n != self.n {
             self.n = n;
             self.stamps = vec![0; n * n];
+            self.row_col = (0..n * n)
+                .map(|i| [(i / n) as u32, (i % n) as u32])
+                .collect();
             self.root = NONE;
         }
         self.prepare_maps(req);
@@ -516,5 +590,67 @@ impl Planner for Mcts {
         self.last_utility.clear();
         self.root_prev = NONE;
         self.rng = SimRng::new(self.seed);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The scan that [`disk_argmax`] replaces.
+    fn disk_argmax_scan(v: &[f32], n: usize, stride: usize, reach: usize) -> Vec<u32> {
+        let cols = n.div_ceil(stride);
+        let reach = reach as isize;
+        let mut goals = Vec::new();
+        for gr in 0..cols {
+            for gc in 0..cols {
+                let (r0, c0) = ((gr * stride) as isize, (gc * stride) as isize);
+                let mut best = (f32::NEG_INFINITY, (r0 as usize * n + c0 as usize) as u32);
+                for r in (r0 - reach).max(0)..(r0 + reach + 1).min(n as isize) {
+                    for c in (c0 - reach).max(0)..(c0 + reach + 1).min(n as isize) {
+                        let (dr, dc) = (r - r0, c - c0);
+                        if dr * dr + dc * dc > reach * reach {
+                            continue;
+                        }
+                        let i = r as usize * n + c as usize;
+                        if v[i] > best.0 {
+                            best = (v[i], i as u32);
+                        }
+                    }
+                }
+                goals.push(best.1);
+            }
+        }
+        goals
+    }
+
+    #[test]
+    fn disk_argmax_matches_the_scan_with_ties() {
+        let mut rng = SimRng::new(7);
+        for (n, stride, reach, levels) in [
+            (100, 4, 30, 0),
+            (100, 4, 30, 5),
+            (37, 3, 7, 3),
+            (1, 4, 30, 0),
+            (10, 4, 0, 2),
+        ] {
+            // levels > 0: values quantised to that many levels, so that ties are everywhere.
+            let v: Vec<f32> = (0..n * n)
+                .map(|_| {
+                    let u = rng.uniform() as f32;
+                    if levels > 0 {
+                        (u * levels as f32).floor()
+                    } else {
+                        u
+                    }
+                })
+                .collect();
+            assert_eq!(
+                disk_argmax(&v, n, stride, reach),
+                disk_argmax_scan(&v, n, stride, reach),
+                "n {n} stride {stride} reach {reach} levels {levels}"
+            );
+        }
+        assert!(disk_argmax(&[], 0, 4, 30).is_empty());
     }
 }
