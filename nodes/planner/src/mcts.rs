@@ -37,7 +37,8 @@ const DIRECTIONS: [(i32, i32); 8] = [
 
 /// For the cells `(r, c)` of the coarse grid (`r`, `c` multiples of `stride`, row-major), the
 /// index of the largest value of the `n x n` map `v` within Euclidean distance `reach` (cells),
-/// the first in row-major order among equal values. Each row of the disk is one range-maximum
+/// the first in row-major order among equal values (`v` holds no NaN: the maps are validated and
+/// the information map is normalised to [0, 1]). Each row of the disk is one range-maximum
 /// query on a sparse table of leftmost maxima per map row, instead of a scan of the disk's
 /// 2,800 cells (at reach 30): the same result, tested against that scan.
 fn disk_argmax(v: &[f32], n: usize, stride: usize, reach: usize) -> Vec<u32> {
