@@ -486,6 +486,7 @@ fn snap_to_bounds(
     theta: [f64; 3],
     lml: f64,
     bounds: &[[f64; 2]; 3],
+    work: &mut Workspace,
 ) -> ([f64; 3], f64) {
     let mut best = (theta, lml);
     for k in 0..3 {
@@ -495,7 +496,7 @@ fn snap_to_bounds(
             if (best.0[k] - edge).abs() < near && best.0[k] != edge {
                 let mut trial = best.0;
                 trial[k] = edge;
-                if let Ok((l, _)) = log_marginal_likelihood(t, &Hyper::from_theta(&trial))
+                if let Ok((l, _)) = log_marginal_likelihood_in(t, &Hyper::from_theta(&trial), work)
                     && l >= best.1
                 {
                     best = (trial, l);
@@ -569,7 +570,11 @@ pub fn fit(t: &Training, p: &GpParams) -> Result<(Hyper, f64), ModelError> {
             }
         };
         let theta = theta_of(&u, &bounds);
-        let (theta, lml) = snap_to_bounds(t, theta, lml, &bounds);
+        let mut buffers = work
+            .lock()
+            .map_err(|_| ModelError::GpFit("GP workspace poisoned".into()))?;
+        let (theta, lml) = snap_to_bounds(t, theta, lml, &bounds, &mut buffers);
+        drop(buffers);
         if best.is_none_or(|(_, b)| lml > b) {
             best = Some((Hyper::from_theta(&theta), lml));
         }
