@@ -8,6 +8,9 @@ planner:
     uncertainty_source: epistemic  # epistemic variance (paper) | total_std: sqrt(epi + ale) (code)
     seed: 0                      # seed of the planners' random choices
     state_file: ""               # node: mission checkpoint, resumed after a restart ("": none)
+    watchdog:                    # node: a segment that does not complete (a waypoint or reading lost)
+      resend_after_s: 2.0        # no progress this long [wall s]: the waypoint is sent again (then 2x, 4x, ...)
+      decide_after_s: 30.0       # arrived, map short of readings this long [wall s]: decide on it
     greedy:
       radius_cells: 30.0         # candidates within this distance (eps/value/uncertainty greedy)
     eps_greedy:

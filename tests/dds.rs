@@ -236,7 +236,7 @@ fn a_recorder_killed_with_sigkill_loses_at_most_a_second() {
             "50",
         ],
     );
-    wait_for_step(domain, 3);
+    wait_for_step(domain, &mut child, &out_dir, 3);
     std::thread::sleep(Duration::from_millis(1700));
     let killed_at = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -301,8 +301,15 @@ fn param(domain: u16, args: &[&str]) -> (bool, String, String) {
     )
 }
 
-/// Reads /asv/status with `asv topic echo` until a status satisfies `done` (60 s at most).
-fn wait_for_status_where(domain: u16, what: &str, done: impl Fn(&Value) -> bool) {
+/// Reads /asv/status with `asv topic echo` until a status satisfies `done` (60 s at most); past
+/// that, stops `launch` and fails with what it printed.
+fn wait_for_status_where(
+    domain: u16,
+    launch: &mut Child,
+    out: &Path,
+    what: &str,
+    done: impl Fn(&Value) -> bool,
+) {
     use std::io::BufRead;
     let mut echo = asv(domain)
         .args(["topic", "echo", "/asv/status", "--timeout-s", "60"])
@@ -323,17 +330,40 @@ fn wait_for_status_where(domain: u16, what: &str, done: impl Fn(&Value) -> bool)
     }
     let _ = echo.kill();
     let _ = echo.wait();
-    assert!(found, "no status with {what}; seen: {seen:?}");
+    if !found {
+        let _ = Command::new("kill")
+            .args(["-INT", &launch.id().to_string()])
+            .status();
+        std::thread::sleep(Duration::from_secs(3));
+        let _ = launch.kill();
+        let mut err = String::new();
+        if let Some(mut e) = launch.stderr.take() {
+            use std::io::Read;
+            let _ = e.read_to_string(&mut err);
+        }
+        for node in [
+            "sensor_sim",
+            "field_estimator",
+            "planner",
+            "waypoint_follower",
+        ] {
+            let log = std::fs::read_to_string(out.join("logs").join(format!("{node}.log")));
+            err += &format!("\n--- {node}.log:\n{}", log.unwrap_or_default());
+        }
+        panic!("no status with {what}; seen: {seen:?}; the launch printed:\n{err}");
+    }
 }
 
 /// Waits for a decision taken by `planner`.
-fn wait_for_status(domain: u16, planner: &str) {
-    wait_for_status_where(domain, planner, |v| v["active_planner"] == planner);
+fn wait_for_status(domain: u16, launch: &mut Child, out: &Path, planner: &str) {
+    wait_for_status_where(domain, launch, out, planner, |v| {
+        v["active_planner"] == planner
+    });
 }
 
 /// Waits for a decision of step `step` or later.
-fn wait_for_step(domain: u16, step: u64) {
-    wait_for_status_where(domain, &format!("step >= {step}"), |v| {
+fn wait_for_step(domain: u16, launch: &mut Child, out: &Path, step: u64) {
+    wait_for_status_where(domain, launch, out, &format!("step >= {step}"), |v| {
         v["step"].as_u64().is_some_and(|s| s >= step)
     });
 }
@@ -343,7 +373,7 @@ fn the_planner_is_swapped_live_and_bad_values_are_refused() {
     let domain = 122;
     let tmp = tempfile::tempdir().unwrap();
     let out_dir = tmp.path().join("launch");
-    let child = launch(
+    let mut child = launch(
         domain,
         &out_dir,
         // Slow sim time: the mission must outlast a dozen `asv param` calls on a loaded machine.
@@ -381,7 +411,7 @@ fn the_planner_is_swapped_live_and_bad_values_are_refused() {
     let (good, value, err) = param(domain, &["get", "/asv/planner", "algorithm"]);
     assert!(good && value.trim() == "mcts", "{value:?} {err}");
     // Swap again once a decision has been taken with mcts.
-    wait_for_status(domain, "mcts");
+    wait_for_status(domain, &mut child, &out_dir, "mcts");
     let (good, text, err) = param(
         domain,
         &["set", "/asv/planner", "algorithm", "orienteering"],
@@ -715,9 +745,9 @@ fn a_killed_planner_is_respawned_and_the_mission_completes_unchanged() {
     let mut extra = args.to_vec();
     // Slow sim time, so that the kill lands mid-mission even on a loaded machine.
     extra.extend(["--respawn", "--time-scale", "40"]);
-    let child = launch(domain, &out_dir, &extra);
+    let mut child = launch(domain, &out_dir, &extra);
     // Mid-mission (a decision or two taken), SIGKILL the planner: no chance to clean up.
-    wait_for_step(domain, 2);
+    wait_for_step(domain, &mut child, &out_dir, 2);
     let planner_file = out_dir.join("params/planner.yaml");
     let killed = Command::new("pkill")
         .args(["-KILL", "-f"])
@@ -803,7 +833,7 @@ fn an_interrupted_launch_stops_its_nodes_and_finishes_its_bag() {
     let domain = 129;
     let tmp = tempfile::tempdir().unwrap();
     let out_dir = tmp.path().join("run");
-    let child = launch(
+    let mut child = launch(
         domain,
         &out_dir,
         &[
@@ -815,7 +845,7 @@ fn an_interrupted_launch_stops_its_nodes_and_finishes_its_bag() {
             "50",
         ],
     );
-    wait_for_step(domain, 2);
+    wait_for_step(domain, &mut child, &out_dir, 2);
     let _ = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
         .status();
@@ -846,4 +876,71 @@ fn an_interrupted_launch_stops_its_nodes_and_finishes_its_bag() {
         "nodes still running: {}",
         String::from_utf8_lossy(&left.stdout)
     );
+}
+
+#[test]
+fn a_restarted_estimator_loses_its_readings_and_the_mission_still_completes() {
+    let domain = 130;
+    let tmp = tempfile::tempdir().unwrap();
+    let out_dir = tmp.path().join("run");
+    // One parameter file: short watchdog times for the planner, defaults for the others.
+    let params = tmp.path().join("mission.yaml");
+    std::fs::write(
+        &params,
+        "planner:\n  ros__parameters:\n    watchdog:\n      resend_after_s: 0.5\n      decide_after_s: 3.0\n",
+    )
+    .unwrap();
+    let mut child = asv(domain)
+        .arg("launch")
+        .arg(&params)
+        .args(["--model", "myopic", "--timeout-s", "150", "--out"])
+        .arg(&out_dir)
+        .arg("--bin-dir")
+        .arg(bin_dir())
+        .args([
+            "--planner",
+            "value_greedy",
+            "--budget",
+            "80",
+            "--time-scale",
+            "50",
+            "--respawn",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for_step(domain, &mut child, &out_dir, 2);
+    // The estimator comes back without the readings it had: the map stays short of them.
+    let estimator_file = out_dir.join("params/field_estimator.yaml");
+    let killed = Command::new("pkill")
+        .args(["-KILL", "-f"])
+        .arg(estimator_file.to_str().unwrap())
+        .status()
+        .unwrap();
+    assert!(killed.success(), "no field_estimator process to kill");
+    let out = wait_with_timeout(child, Duration::from_secs(180), "asv launch");
+    ok(&out, "asv launch");
+    let s = summary(&out_dir);
+    assert_eq!(
+        s["respawned"][0]["node"], "field_estimator",
+        "{}",
+        s["respawned"]
+    );
+    let statuses = s["statuses"].as_array().unwrap();
+    assert!(statuses.last().unwrap()["finished"].as_bool().unwrap());
+    // The planner said why it went on.
+    let log = std::fs::read_to_string(out_dir.join("logs/planner.log")).unwrap();
+    assert!(
+        log.contains("readings were lost; deciding on the map as it is"),
+        "{log}"
+    );
+    // The final map counts only the readings taken after the restart; the bag has them all.
+    let last = statuses.last().unwrap();
+    let recorded = s["bag"]["messages"]["/asv/observations"].as_u64().unwrap();
+    assert!(
+        last["observations"].as_u64().unwrap() < recorded,
+        "{last} vs {recorded} recorded"
+    );
+    assert!(last["step"].as_u64().unwrap() > 3, "{last}");
 }

@@ -705,7 +705,8 @@ async fn watch(
             }
             i = info_sub.next() => w.model_ms.push(i.model_ms),
             p = wp_sub.next() => {
-                if let Some(c) = w.frame.cell(p.pose.position.x, p.pose.position.y) {
+                // A waypoint sent again (the planner's watchdog) is one point of the path.
+                if let Some(c) = w.frame.cell(p.pose.position.x, p.pose.position.y).filter(|c| w.path.last() != Some(c)) {
                     w.path.push(c);
                 }
                 if let Some(t) = segment_done.take() {

@@ -13,9 +13,10 @@ pub mod params;
 pub mod synthetic;
 pub mod uncertainty_greedy;
 pub mod value_greedy;
+pub mod watchdog;
 
 pub use mission::Mission;
-pub use params::{ALGORITHMS, PlannerParams, UncertaintySource};
+pub use params::{ALGORITHMS, PlannerParams, UncertaintySource, WatchdogParams};
 
 /// A grid cell as (row, col); row = y (north), col = x (east).
 pub type Cell = (usize, usize);

@@ -1,7 +1,9 @@
 //! The `planner` node: the receding-horizon decision loop over DDS. It decides only when the
 //! vessel has reached its last waypoint and the map contains every observation of that segment
 //! (the map's `observations` layer counts them), so the mission is the in-process one whatever
-//! the latencies. Publishes the next waypoint, the candidate trajectory and the mission status.
+//! the latencies; a segment that stalls (a waypoint or readings lost) is handled by the
+//! [`planner::watchdog`]. Publishes the next waypoint, the candidate trajectory and the mission
+//! status.
 //! `algorithm` and every algorithm parameter can change live: the planner is rebuilt at the next
 //! decision; the mission budget is fixed once the node runs.
 
@@ -15,6 +17,7 @@ use asv_msgs::topics;
 use asv_runtime::grid::{FRAME, GridFrame};
 use asv_runtime::{ChangeGuard, NodeContext};
 use planner::mission::MissionLog;
+use planner::watchdog::{Stall, Watchdog};
 use planner::{Cell, Maps, Mission, Planner, PlannerParams};
 use std::sync::Arc;
 use std::time::Duration;
@@ -195,12 +198,22 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
     );
     let mut model = String::new();
     let mut rebuild = false;
+    let t0 = std::time::Instant::now();
+    let now_s = || t0.elapsed().as_secs_f64();
+    let mut watchdog = Watchdog::new(now_s());
+    let mut check = tokio::time::interval(Duration::from_millis(250));
+    check.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     loop {
         // Wait until the vessel is at its waypoint and the map holds the segment's observations.
         while target.is_some() || estimate.observations < expected {
             tokio::select! {
                 m = maps.next() => match decode(&m) {
-                    Ok(e) if e.frame == frame => estimate = e,
+                    Ok(e) if e.frame == frame => {
+                        if e.observations > estimate.observations {
+                            watchdog.progress(now_s());
+                        }
+                        estimate = e;
+                    }
                     Ok(_) => tracing::warn!("ignored a map on another grid"),
                     Err(e) => tracing::warn!("ignored a map: {e}"),
                 },
@@ -209,6 +222,7 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
                     let p = a.pose.position;
                     if target.is_some() && frame.cell(p.x, p.y) == target {
                         target = None;
+                        watchdog.progress(now_s());
                     }
                 }
                 o = odom.next() => {
@@ -216,14 +230,40 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
                     let p = o.pose.pose.position;
                     if target.is_some_and(|t| at(&frame, t, (p.x, p.y))) {
                         target = None;
+                        watchdog.progress(now_s());
+                    } else if target.is_some() && o.twist.twist.linear.x.abs() > 0.0 {
+                        watchdog.progress(now_s());
                     }
                 }
                 () = ctx.params.changed() => rebuild = true,
-                () = tokio::time::sleep(Duration::from_secs(10)) => tracing::warn!(
-                    "step {step}: still waiting for {} (map has {} of {expected} observations)",
-                    if target.is_some() { "the arrival" } else { "the map" },
-                    estimate.observations
-                ),
+                _ = check.tick() => {
+                    let now = now_s();
+                    match watchdog.check(&ctx.params.get().watchdog, now, target.is_none()) {
+                        Stall::Wait => {}
+                        Stall::Resend => {
+                            // The follower or the sensor may not have had it.
+                            if let Some(w) = target.or_else(|| log.moves.last().copied()) {
+                                tracing::warn!(
+                                    "step {step}: no progress for {:.1} s (waiting for {}; the map has {} of {expected} readings): waypoint {w:?} sent again",
+                                    watchdog.idle_s(now),
+                                    if target.is_some() { "the arrival" } else { "the map" },
+                                    estimate.observations
+                                );
+                                waypoint_pub
+                                    .publish(pose(&frame, w, clock.now()))
+                                    .map_err(|e| e.to_string())?;
+                            }
+                        }
+                        Stall::Decide => {
+                            tracing::warn!(
+                                "step {step}: the map has {} of the segment's {expected} readings {:.1} s after the arrival: readings were lost; deciding on the map as it is",
+                                estimate.observations,
+                                watchdog.idle_s(now)
+                            );
+                            expected = estimate.observations;
+                        }
+                    }
+                }
             }
         }
         while let Some(i) = infos.try_next() {
@@ -325,6 +365,7 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
         waypoint_pub
             .publish(pose(&frame, waypoint, stamp))
             .map_err(|e| e.to_string())?;
+        watchdog.progress(now_s());
         step += 1;
     }
 }

@@ -154,6 +154,27 @@ impl Default for OrienteeringParams {
     }
 }
 
+/// What the node does when a segment does not complete (see [`crate::watchdog`]); wall seconds.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct WatchdogParams {
+    /// The waypoint under way is sent again when the segment has made no progress (vessel
+    /// neither moving nor arriving, map not growing) for this long, then for twice as long, ...
+    pub resend_after_s: f64,
+    /// The vessel is at its waypoint and the map has lacked the segment's readings for this
+    /// long: decide on the map as it is.
+    pub decide_after_s: f64,
+}
+
+impl Default for WatchdogParams {
+    fn default() -> Self {
+        WatchdogParams {
+            resend_after_s: 2.0,
+            decide_after_s: 30.0,
+        }
+    }
+}
+
 /// Parameters of the `planner` node.
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 #[serde(default, deny_unknown_fields)]
@@ -169,6 +190,7 @@ pub struct PlannerParams {
     /// The planner node checkpoints its mission here after every decision and resumes from it
     /// when restarted (empty: no checkpoint). `asv launch` sets it in the run's directory.
     pub state_file: String,
+    pub watchdog: WatchdogParams,
     pub greedy: GreedyParams,
     pub eps_greedy: EpsGreedyParams,
     pub value_greedy: ValueGreedyParams,
@@ -184,6 +206,7 @@ impl Default for PlannerParams {
             uncertainty_source: UncertaintySource::Epistemic,
             seed: 0,
             state_file: String::new(),
+            watchdog: WatchdogParams::default(),
             greedy: GreedyParams::default(),
             eps_greedy: EpsGreedyParams::default(),
             value_greedy: ValueGreedyParams::default(),
@@ -208,6 +231,14 @@ impl NodeParams for PlannerParams {
             ));
         }
         non_negative("budget_cells", self.budget_cells)?;
+        let w = &self.watchdog;
+        in_range("watchdog.resend_after_s", w.resend_after_s, 0.1, 3600.0)?;
+        in_range(
+            "watchdog.decide_after_s",
+            w.decide_after_s,
+            w.resend_after_s,
+            3600.0,
+        )?;
         positive("greedy.radius_cells", self.greedy.radius_cells)?;
         let e = &self.eps_greedy;
         in_range("eps_greedy.epsilon_start", e.epsilon_start, 0.0, 1.0)?;
