@@ -305,84 +305,83 @@ pub fn log_marginal_likelihood_in(
     Ok((lml, grad.map(|g| 0.5 * g)))
 }
 
-/// Cells per block of the prediction (keeps K_* and L^-1 K_* of a block in cache).
-const PREDICT_BLOCK: usize = 256;
-
-/// A cell whose covariance with every input is below this fraction of C keeps the prior (mean
-/// `y_mean`, latent variance C) without the products. What the inputs would change there is below
-/// 1e-20 C times the norm of `alpha` (mean) and below 1e-35 C (variance): under the rounding of
-/// the f32 maps. At the short length-scales the fits often choose (a cell or less), most of the
-/// grid is such cells.
-const FAR: f64 = 1e-20;
-
 /// Posterior mean and latent variance on the `size x size` grid, in the targets' units.
+///
+/// The inputs lie on the grid and the RBF is a Gaussian, separable along rows and columns, so no
+/// product per (cell, input) pair is needed. With `e(k) = exp(-k^2 s^2 / 2 l^2)` for an offset of
+/// `k` cells (`s` the grid spacing in normalised coordinates):
+/// - mean: `C sum_i alpha_i e(r - r_i) e(c - c_i) = C (E Z E^T)[r, c]`, `E[r, a] = e(r - a)` and
+///   `Z` the grid holding `alpha_i` at the cell of input `i`;
+/// - explained variance: `k_*^T K^-1 k_* = C^2 sum_ij A_ij e(r - r_i) e(r - r_j) e(c - c_i) e(c - c_j)`
+///   with `A = K^-1`, and `e(r - r_i) e(r - r_j) = g(2r - r_i - r_j) g(r_i - r_j)`,
+///   `g(k) = exp(-k^2 s^2 / 4 l^2)`: a Gaussian about the pair's midpoint. Summed into a
+///   half-cell grid, `W[p, q] = sum over r_i + r_j = p, c_i + c_j = q of A_ij g(r_i - r_j)
+///   g(c_i - c_j)`, it is `C^2 (G W G^T)[r, c]` with `G[r, p] = g(2r - p)`.
+///
+/// `O(n^3 + size^3)` instead of `O(n^2 size^2)`. Terms below [`linalg::TINY`] are dropped between
+/// the products (no subnormal operands).
 pub fn predict(t: &Training, h: &Hyper, size: usize) -> Result<(Vec<f32>, Vec<f32>), ModelError> {
     let mut f = Workspace::default();
     f.factor(t, h)?;
     let n = t.x.len();
-    let cells = size * size;
-    let scale = if size > 1 {
-        1.0 / (size - 1) as f64
-    } else {
-        1.0
-    };
-    let two_l2 = 2.0 * h.length_scale * h.length_scale;
-    // The RBF is separable on the grid: k(x_i, (r, c)) = C e_i(r) e_i(c), with
-    // e_i(r) = exp(-(r s - x_i0)^2 / 2 l^2) (and the same along columns): 2 n size exponentials
-    // instead of n size^2. Stored (n x size): a grid line's factors over i are one contiguous
-    // column.
-    let along = |axis: usize| {
-        DMatrix::from_fn(n, size, |i, r| {
-            exp_neg((r as f64 * scale - t.x[i][axis]).powi(2) / two_l2)
-        })
-    };
-    let (rows, cols) = (along(0), along(1));
-    let s2 = t.y_std * t.y_std;
-    // Cells out of every input's reach keep the prior; the others go through the products in
-    // blocks of PREDICT_BLOCK cells.
-    let mut mean = vec![t.y_mean as f32; cells];
-    let mut var = vec![(h.constant * s2) as f32; cells];
-    let far = FAR * h.constant;
-    let mut k_star = DMatrix::zeros(n, PREDICT_BLOCK);
-    let mut v = k_star.clone();
-    let mut pending = Vec::with_capacity(PREDICT_BLOCK);
-    let mut finish = |k_star: &DMatrix<f64>, v: &mut DMatrix<f64>, pending: &[usize]| {
-        let mean_norm = k_star.tr_mul(&f.alpha);
-        // V = L^-1 K_*; the explained variance of a cell is its column's squared norm.
-        linalg::lower_times_into(&f.l_inv, k_star, v);
-        for ((&c, m), col) in pending.iter().zip(mean_norm.iter()).zip(v.column_iter()) {
-            mean[c] = (m * t.y_std + t.y_mean) as f32;
-            var[c] = ((h.constant - col.norm_squared()).max(0.0) * s2) as f32;
-        }
-    };
-    for c in 0..cells {
-        let (r, q) = (rows.column(c / size), cols.column(c % size));
-        let mut column = k_star.column_mut(pending.len());
-        let mut top = 0.0f64;
-        for i in 0..n {
-            let k = h.constant * r[i] * q[i];
-            // (Not f64::max, whose NaN rule keeps the loop scalar; k is never NaN.)
-            top = if k > top { k } else { top };
-            column[i] = if k < linalg::TINY { 0.0 } else { k };
-        }
-        if top < far {
-            continue;
-        }
-        pending.push(c);
-        if pending.len() == PREDICT_BLOCK {
-            finish(&k_star, &mut v, &pending);
-            pending.clear();
+    square(&mut f.k_inv, n);
+    linalg::lower_gram_into(&f.l_inv, &mut f.k_inv);
+    let s2l2 = (t.spacing / h.length_scale).powi(2);
+    let half = 2 * size - 1;
+    let e: Vec<f64> = (0..size)
+        .map(|k| exp_neg((k * k) as f64 * s2l2 / 2.0))
+        .collect();
+    let g: Vec<f64> = (0..half)
+        .map(|k| exp_neg((k * k) as f64 * s2l2 / 4.0))
+        .collect();
+    // Pairs of inputs into the half-cell grid (the strict lower triangle of A counts twice).
+    let mut w = DMatrix::<f64>::zeros(half, half);
+    let a = f.k_inv.as_slice();
+    for (j, &(rj, cj)) in t.cells.iter().enumerate() {
+        w[(2 * rj, 2 * cj)] += a[j * n + j];
+        for (i, &(ri, ci)) in t.cells.iter().enumerate().skip(j + 1) {
+            let k = g[ri.abs_diff(rj)] * g[ci.abs_diff(cj)];
+            if k >= linalg::TINY {
+                w[(ri + rj, ci + cj)] += 2.0 * a[j * n + i] * k;
+            }
         }
     }
-    if !pending.is_empty() {
-        let m = pending.len();
-        finish(
-            &k_star.columns(0, m).into_owned(),
-            &mut DMatrix::zeros(n, m),
-            &pending,
-        );
+    flush(&mut w);
+    let gm = DMatrix::from_fn(size, half, |r, p| g[(2 * r).abs_diff(p)]);
+    let mut gw = &gm * &w;
+    flush(&mut gw);
+    let explained = &gw * gm.transpose();
+    let mut z = DMatrix::<f64>::zeros(size, size);
+    for (&(r, c), &alpha) in t.cells.iter().zip(f.alpha.iter()) {
+        z[(r, c)] = alpha;
+    }
+    flush(&mut z);
+    let em = DMatrix::from_fn(size, size, |r, a| e[r.abs_diff(a)]);
+    let mut ez = &em * &z;
+    flush(&mut ez);
+    let mean_norm = &ez * em.transpose();
+    let s2 = t.y_std * t.y_std;
+    let c2 = h.constant * h.constant;
+    let mut mean = vec![0f32; size * size];
+    let mut var = vec![0f32; size * size];
+    for r in 0..size {
+        for c in 0..size {
+            let m = h.constant * mean_norm[(r, c)];
+            mean[r * size + c] = (m * t.y_std + t.y_mean) as f32;
+            let v = h.constant - c2 * explained[(r, c)];
+            var[r * size + c] = (v.max(0.0) * s2) as f32;
+        }
     }
     Ok((mean, var))
+}
+
+/// Sets the entries of `m` below [`linalg::TINY`] in magnitude to zero.
+fn flush(m: &mut DMatrix<f64>) {
+    for v in m.as_mut_slice() {
+        if v.abs() < linalg::TINY {
+            *v = 0.0;
+        }
+    }
 }
 
 /// Negative LML for L-BFGS over unconstrained coordinates `u` ([`theta_of`]): every point L-BFGS
@@ -725,7 +724,8 @@ mod tests {
     #[test]
     fn predictions_match_the_direct_formulas_at_short_and_long_length_scales() {
         // A vessel-like leg and a few scattered cells on a 40 x 40 grid. At l = 0.01 (0.4 cells)
-        // most cells are out of every input's reach and keep the prior; at 0.3 none is.
+        // most cells are out of every input's reach and keep the prior; at 0.3 none is. A noise
+        // at the lower bound (1e-5) makes K the worst conditioned the fits can choose.
         let size = 40;
         let mut samples: Vec<Sample> = (5..35)
             .map(|c| Sample {
@@ -744,18 +744,18 @@ mod tests {
         }
         let t = training(&samples, size);
         let n = t.x.len();
-        for length_scale in [0.01, 0.3] {
+        for (length_scale, noise) in [(0.01, 1e-3), (0.3, 1e-3), (0.05, 1e-5), (0.3, 1e-5)] {
             let h = Hyper {
                 constant: 0.8,
                 length_scale,
-                noise: 1e-3,
+                noise,
             };
             let (mean, var) = predict(&t, &h, size).unwrap();
             let kernel = |a: &[f64; 2], b: &[f64; 2]| {
                 h.constant * (-sq_dist(a, b) / (2.0 * length_scale * length_scale)).exp()
             };
             let k = DMatrix::from_fn(n, n, |i, j| {
-                kernel(&t.x[i], &t.x[j]) + if i == j { h.noise + JITTER } else { 0.0 }
+                kernel(&t.x[i], &t.x[j]) + if i == j { noise + JITTER } else { 0.0 }
             });
             let chol = k.cholesky().unwrap();
             let alpha = chol.solve(&t.y);
@@ -779,7 +779,7 @@ mod tests {
                 );
                 prior_cells += usize::from(mean[cell] == t.y_mean as f32);
             }
-            if length_scale < 0.1 {
+            if length_scale < 0.02 {
                 assert!(
                     prior_cells > size * size / 2,
                     "{prior_cells} cells at the prior"

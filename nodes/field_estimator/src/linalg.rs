@@ -245,32 +245,6 @@ pub fn lower_gram_into(l_inv: &DMatrix<f64>, out: &mut DMatrix<f64>) {
     }
 }
 
-/// `l_inv * b` for a lower-triangular `l_inv` (n x n) and a wide `b` (n x k), skipping the zero
-/// upper blocks: row block `[r0, r1)` of the product only needs columns `[0, r1)` of `l_inv`.
-pub fn lower_times(l_inv: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
-    let mut out = DMatrix::zeros(l_inv.nrows(), b.ncols());
-    lower_times_into(l_inv, b, &mut out);
-    out
-}
-
-/// [`lower_times`] into `out` (n x k).
-pub fn lower_times_into(l_inv: &DMatrix<f64>, b: &DMatrix<f64>, out: &mut DMatrix<f64>) {
-    let n = l_inv.nrows();
-    let k = b.ncols();
-    let mut r0 = 0;
-    while r0 < n {
-        let r1 = (r0 + BLOCK).min(n);
-        gemm(
-            &mut out.view_mut((r0, 0), (r1 - r0, k)),
-            1.0,
-            &l_inv.view((r0, 0), (r1 - r0, r1)),
-            &b.view((0, 0), (r1, k)),
-            0.0,
-        );
-        r0 = r1;
-    }
-}
-
 /// Solves `L L^T x = y` by two triangular solves with the factor itself (more accurate than the
 /// explicit inverse for a single right-hand side).
 pub fn cholesky_solve(l: &DMatrix<f64>, y: &DVector<f64>) -> Option<DVector<f64>> {
@@ -300,9 +274,6 @@ mod tests {
             let eye = &l_inv * &l;
             let err = (&eye - DMatrix::<f64>::identity(n, n)).abs().max();
             assert!(err < 1e-9, "n {n}: inverse error {err}");
-            let b = DMatrix::from_fn(n, 70, |i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0);
-            let err = (lower_times(&l_inv, &b) - &l_inv * &b).abs().max();
-            assert!(err < 1e-9, "n {n}: product error {err}");
             let k_inv = l_inv.transpose() * &l_inv;
             let gram = lower_gram(&l_inv);
             let err = (0..n)
