@@ -144,8 +144,11 @@ pub fn run(args: EvalArgs) -> Result<()> {
         .context("progress bar template")?,
     );
     let started = std::time::Instant::now();
+    // One episode per task: rayon otherwise runs a run of episodes as one sequential piece that
+    // the other core cannot take from, and the last such piece ran alone for minutes.
     let runs: Vec<Run> = jobs
         .into_par_iter()
+        .with_max_len(1)
         .progress_with(bar.clone())
         .map(|(model, policy, e)| -> Result<Run> {
             let seed = seed_base + e;
