@@ -249,14 +249,15 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
                                     if target.is_some() { "the arrival" } else { "the map" },
                                     estimate.observations
                                 );
-                                waypoint_pub
-                                    .publish(pose(&frame, w, clock.now()))
-                                    .map_err(|e| e.to_string())?;
+                                // Not fatal: the next check tries again.
+                                if let Err(e) = waypoint_pub.publish(pose(&frame, w, clock.now())) {
+                                    tracing::warn!("step {step}: {e}");
+                                }
                             }
                         }
                         Stall::Decide => {
                             tracing::warn!(
-                                "step {step}: the map has {} of the segment's {expected} readings {:.1} s after the arrival: readings were lost; deciding on the map as it is",
+                                "step {step}: the map has {} of the {expected} readings taken {:.1} s after the arrival: readings were lost; deciding on the map as it is",
                                 estimate.observations,
                                 watchdog.idle_s(now)
                             );
