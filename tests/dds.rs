@@ -890,14 +890,11 @@ fn a_restarted_estimator_loses_its_readings_and_the_mission_still_completes() {
         "planner:\n  ros__parameters:\n    watchdog:\n      resend_after_s: 0.5\n      decide_after_s: 3.0\n",
     )
     .unwrap();
-    let mut child = asv(domain)
-        .arg("launch")
-        .arg(&params)
-        .args(["--model", "myopic", "--timeout-s", "150", "--out"])
-        .arg(&out_dir)
-        .arg("--bin-dir")
-        .arg(bin_dir())
-        .args([
+    let mut child = launch(
+        domain,
+        &out_dir,
+        &[
+            params.to_str().unwrap(),
             "--planner",
             "value_greedy",
             "--budget",
@@ -905,11 +902,8 @@ fn a_restarted_estimator_loses_its_readings_and_the_mission_still_completes() {
             "--time-scale",
             "50",
             "--respawn",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+        ],
+    );
     wait_for_step(domain, &mut child, &out_dir, 2);
     // The estimator comes back without the readings it had: the map stays short of them.
     let estimator_file = out_dir.join("params/field_estimator.yaml");
