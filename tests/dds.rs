@@ -76,6 +76,18 @@ fn launch(domain: u16, out: &Path, extra: &[&str]) -> Child {
         .unwrap()
 }
 
+/// SIGKILLs the node `node` of the launch in `out` (found by its parameter file): no chance to
+/// clean up.
+fn kill_node(out: &Path, node: &str) {
+    let file = out.join("params").join(format!("{node}.yaml"));
+    let killed = Command::new("pkill")
+        .args(["-KILL", "-f"])
+        .arg(file.to_str().unwrap())
+        .status()
+        .unwrap();
+    assert!(killed.success(), "no {node} process to kill");
+}
+
 fn summary(dir: &Path) -> Value {
     serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap()
 }
@@ -748,13 +760,7 @@ fn a_killed_planner_is_respawned_and_the_mission_completes_unchanged() {
     let mut child = launch(domain, &out_dir, &extra);
     // Mid-mission (a decision or two taken), SIGKILL the planner: no chance to clean up.
     wait_for_step(domain, &mut child, &out_dir, 2);
-    let planner_file = out_dir.join("params/planner.yaml");
-    let killed = Command::new("pkill")
-        .args(["-KILL", "-f"])
-        .arg(planner_file.to_str().unwrap())
-        .status()
-        .unwrap();
-    assert!(killed.success(), "no planner process to kill");
+    kill_node(&out_dir, "planner");
     let out = wait_with_timeout(child, Duration::from_secs(180), "asv launch");
     ok(&out, "asv launch");
     let s = summary(&out_dir);
@@ -906,13 +912,7 @@ fn a_restarted_estimator_loses_its_readings_and_the_mission_still_completes() {
     );
     wait_for_step(domain, &mut child, &out_dir, 2);
     // The estimator comes back without the readings it had: the map stays short of them.
-    let estimator_file = out_dir.join("params/field_estimator.yaml");
-    let killed = Command::new("pkill")
-        .args(["-KILL", "-f"])
-        .arg(estimator_file.to_str().unwrap())
-        .status()
-        .unwrap();
-    assert!(killed.success(), "no field_estimator process to kill");
+    kill_node(&out_dir, "field_estimator");
     let out = wait_with_timeout(child, Duration::from_secs(180), "asv launch");
     ok(&out, "asv launch");
     let s = summary(&out_dir);
