@@ -144,6 +144,16 @@ pub fn run(args: EvalArgs) -> Result<()> {
         .context("progress bar template")?,
     );
     let started = std::time::Instant::now();
+    // The ensemble is read and set up once; each episode gets a copy.
+    let ensemble = if models.iter().any(|m| m == "ensemble") {
+        let dir = std::path::Path::new(&fe.weights_dir);
+        Some(
+            field_estimator::ensemble::Ensemble::load(dir)
+                .with_context(|| format!("the ensemble in {}", dir.display()))?,
+        )
+    } else {
+        None
+    };
     // One episode per task: rayon otherwise runs a run of episodes as one sequential piece that
     // the other core cannot take from, and the last such piece ran alone for minutes.
     let runs: Vec<Run> = jobs
@@ -154,10 +164,11 @@ pub fn run(args: EvalArgs) -> Result<()> {
             let seed = seed_base + e;
             let scenario = sensor_sim::generate(&sim.scenario, seed)?;
             let mut sensor = episode::sensor_for(seed, sim.sensor.noise_std);
-            let mut m = field_estimator::build(&FieldEstimatorParams {
+            let params = FieldEstimatorParams {
                 model: model.clone(),
                 ..fe.clone()
-            })?;
+            };
+            let mut m = field_estimator::build_with(&params, ensemble.as_ref())?;
             let mut p = planner::build(&PlannerParams {
                 algorithm: policy.clone(),
                 seed: episode::planner_seed(pp.seed, seed),

@@ -111,6 +111,20 @@ pub fn average_per_cell(samples: &[Sample], size: usize) -> Vec<Sample> {
 
 /// Builds the model that `params.model` names.
 pub fn build(params: &FieldEstimatorParams) -> Result<Box<dyn FieldModel>, ModelError> {
+    build_with(params, None)
+}
+
+/// As [`build`], with the ensemble already loaded from `params.weights_dir` (a clone of it, for
+/// runs of many episodes that would otherwise read the files and set up the members each time).
+pub fn build_with(
+    params: &FieldEstimatorParams,
+    loaded: Option<&ensemble::Ensemble>,
+) -> Result<Box<dyn FieldModel>, ModelError> {
+    if params.model == "ensemble"
+        && let Some(e) = loaded
+    {
+        return Ok(Box::new(e.clone()));
+    }
     match params.model.as_str() {
         "gp" => Ok(Box::new(gp::GaussianProcess::new(params.gp.clone()))),
         "myopic" => Ok(Box::new(myopic::Myopic::new(params.myopic.clone()))),

@@ -1,6 +1,6 @@
-//! The 3x3 convolution (padding 1, stride 1) of the U-Net on channel planes, shared by the
-//! inference path ([`super::fast`]) and the training path (candle custom ops with their backward
-//! pass, [`conv3x3_op`]).
+//! The 3x3 convolution (padding 1, stride 1) of the U-Net on channel planes as im2col products:
+//! the training path's (candle custom ops with their backward pass, [`conv3x3_op`]) and the
+//! inference path's ([`super::fast`]) for layers that [`super::direct`] does not take.
 //!
 //! An image is `cin` contiguous planes of `h x w` pixels, i.e. a column-major (pixels x cin)
 //! matrix. The convolution runs in chunks of image rows: per chunk, the im2col matrix (chunk

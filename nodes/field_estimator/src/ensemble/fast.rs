@@ -4,16 +4,18 @@
 //! BatchNorm is folded into the preceding convolution (`w' = w g / sqrt(v + eps)`,
 //! `b' = (b - m) g / sqrt(v + eps) + beta`), so each block is two (conv3x3 + bias + ReLU). An
 //! activation is a (pixels x channels) column-major matrix: one contiguous plane per channel. A
-//! 3x3 convolution is [`super::conv::conv_window`] (im2col in cache-sized chunks of rows times
-//! the folded weights, in parallel, bias and ReLU on each chunk while it is in cache); the 2x2
-//! stride-2 transposed convolution is a (pixels x in) x (in x 4 out) product and a pixel shuffle.
-//! The products go through nalgebra to `matrixmultiply`'s packed f32 kernels (AVX-512 where the
-//! CPU has it). At full resolution only the grid's window is computed past the last
+//! 3x3 convolution is [`super::direct::conv_direct`] (vectors of output pixels, bias and ReLU
+//! applied as they are stored, rows in parallel), or [`super::conv::conv_window`] (im2col times
+//! the folded weights) when the output channels are not a multiple of 8; the 2x2 stride-2
+//! transposed convolution is a (pixels x in) x (in x 4 out) product and a pixel shuffle. The
+//! products go through nalgebra to `matrixmultiply`'s packed f32 kernels (AVX-512 where the CPU
+//! has it). At full resolution only the grid's window is computed past the last
 //! upsampling, not the zero padding around it ([`FastUNet::forward_window_until`]). A forward
 //! pass can be stopped between two blocks. Measured against
 //! candle and ONNX Runtime in BENCHMARKS.md; checked against candle's forward in the tests.
 
 use super::conv::{conv_window, weight_matrix};
+use super::direct::{DirectWeights, conv_direct};
 use super::unet::{LOG_VAR_MAX, LOG_VAR_MIN, UNet};
 use crate::Stop;
 use candle_core::{DType, Result, Tensor};
@@ -38,6 +40,9 @@ struct ConvBnRelu {
     /// (9 cin x cout): row `shift * cin + channel`, shift = 3 dr + dc.
     w: DMatrix<f32>,
     b: Vec<f32>,
+    /// The same weights for [`conv_direct`] (`None` if the output channels are not a multiple
+    /// of its group).
+    direct: Option<DirectWeights>,
 }
 
 impl ConvBnRelu {
@@ -62,10 +67,16 @@ impl ConvBnRelu {
         for (o, mut column) in folded.column_iter_mut().enumerate() {
             column *= scale[o];
         }
-        let b = (0..cout)
+        let b: Vec<f32> = (0..cout)
             .map(|o| (bias[o] - mean[o]) * scale[o] + beta[o])
             .collect();
-        Ok(ConvBnRelu { cin, w: folded, b })
+        let direct = DirectWeights::new(&folded, &b);
+        Ok(ConvBnRelu {
+            cin,
+            w: folded,
+            b,
+            direct,
+        })
     }
 
     fn forward(&self, x: &Planes) -> Planes {
@@ -74,11 +85,17 @@ impl ConvBnRelu {
 
     /// The output pixels in rows and columns `[a, b)` only.
     fn forward_window(&self, x: &Planes, (a, b): (usize, usize)) -> Planes {
+        let window = ((a, b), (a, b));
+        if let Some(direct) = &self.direct
+            && let Some(data) = conv_direct(x.data.as_slice(), (x.side, x.side), window, direct)
+        {
+            return Planes { side: b - a, data };
+        }
         let data = conv_window(
             x.data.as_slice(),
             self.cin,
             (x.side, x.side),
-            ((a, b), (a, b)),
+            window,
             &self.w,
             Some(&self.b),
         );

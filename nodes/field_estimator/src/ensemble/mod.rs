@@ -8,6 +8,7 @@
 
 pub mod channel;
 pub mod conv;
+pub mod direct;
 pub mod fast;
 pub mod train;
 pub mod unet;
@@ -150,7 +151,9 @@ pub fn crop(t: &Tensor, size: usize) -> Result<Tensor, candle_core::Error> {
     t.narrow(2, offset, size)?.narrow(3, offset, size)
 }
 
-/// The Deep Ensemble field model.
+/// The Deep Ensemble field model. A clone shares the candle members' tensors and copies the
+/// inference path's weights (a few ms): cheaper than loading the files again.
+#[derive(Clone)]
 pub struct Ensemble {
     cfg: UNetConfig,
     members: Vec<UNet>,
