@@ -103,18 +103,20 @@ pub fn run(args: EvalArgs) -> Result<()> {
     if models.is_empty() || policies.is_empty() || args.episodes == 0 {
         bail!("need at least one model, one policy and one episode");
     }
-    // Check every name before the long run starts.
+    // Check every name before the long run starts. The ensemble is read and set up here, once:
+    // each episode gets a copy.
+    let mut ensemble = None;
     for m in &models {
         asv_runtime::NodeParams::validate(&FieldEstimatorParams {
             model: m.clone(),
             ..fe.clone()
         })
         .with_context(|| format!("model `{m}`"))?;
-        if m == "ensemble" {
-            field_estimator::build(&FieldEstimatorParams {
-                model: m.clone(),
-                ..fe.clone()
-            })?;
+        if m == "ensemble" && ensemble.is_none() {
+            let dir = std::path::Path::new(&fe.weights_dir);
+            let loaded = field_estimator::ensemble::Ensemble::load(dir)
+                .with_context(|| format!("model `{m}`: the weights in {}", dir.display()))?;
+            ensemble = Some(loaded);
         }
     }
     for p in &policies {
@@ -144,16 +146,6 @@ pub fn run(args: EvalArgs) -> Result<()> {
         .context("progress bar template")?,
     );
     let started = std::time::Instant::now();
-    // The ensemble is read and set up once; each episode gets a copy.
-    let ensemble = if models.iter().any(|m| m == "ensemble") {
-        let dir = std::path::Path::new(&fe.weights_dir);
-        Some(
-            field_estimator::ensemble::Ensemble::load(dir)
-                .with_context(|| format!("the ensemble in {}", dir.display()))?,
-        )
-    } else {
-        None
-    };
     // One episode per task: rayon otherwise runs a run of episodes as one sequential piece that
     // the other core cannot take from, and the last such piece ran alone for minutes.
     let runs: Vec<Run> = jobs

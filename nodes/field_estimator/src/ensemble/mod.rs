@@ -151,14 +151,14 @@ pub fn crop(t: &Tensor, size: usize) -> Result<Tensor, candle_core::Error> {
     t.narrow(2, offset, size)?.narrow(3, offset, size)
 }
 
-/// The Deep Ensemble field model. A clone shares the candle members' tensors and copies the
-/// inference path's weights (a few ms): cheaper than loading the files again.
+/// The Deep Ensemble field model. A clone shares the weights (the candle members' tensors and the
+/// inference path's layers): nothing is copied or read again.
 #[derive(Clone)]
 pub struct Ensemble {
     cfg: UNetConfig,
     members: Vec<UNet>,
     /// The members on the inference path.
-    fast: Vec<FastUNet>,
+    fast: std::sync::Arc<[FastUNet]>,
 }
 
 impl Ensemble {
@@ -170,7 +170,8 @@ impl Ensemble {
         let fast = members
             .iter()
             .map(FastUNet::new)
-            .collect::<Result<_, _>>()?;
+            .collect::<Result<Vec<_>, _>>()?
+            .into();
         Ok(Ensemble { cfg, members, fast })
     }
 
