@@ -346,19 +346,19 @@ pub fn predict(t: &Training, h: &Hyper, size: usize) -> Result<(Vec<f32>, Vec<f3
             }
         }
     }
-    flush(&mut w);
+    linalg::flush_tiny(w.as_mut_slice());
     let gm = DMatrix::from_fn(size, half, |r, p| g[(2 * r).abs_diff(p)]);
     let mut gw = &gm * &w;
-    flush(&mut gw);
+    linalg::flush_tiny(gw.as_mut_slice());
     let explained = &gw * gm.transpose();
     let mut z = DMatrix::<f64>::zeros(size, size);
     for (&(r, c), &alpha) in t.cells.iter().zip(f.alpha.iter()) {
         z[(r, c)] = alpha;
     }
-    flush(&mut z);
+    linalg::flush_tiny(z.as_mut_slice());
     let em = DMatrix::from_fn(size, size, |r, a| e[r.abs_diff(a)]);
     let mut ez = &em * &z;
-    flush(&mut ez);
+    linalg::flush_tiny(ez.as_mut_slice());
     let mean_norm = &ez * em.transpose();
     let s2 = t.y_std * t.y_std;
     let c2 = h.constant * h.constant;
@@ -373,15 +373,6 @@ pub fn predict(t: &Training, h: &Hyper, size: usize) -> Result<(Vec<f32>, Vec<f3
         }
     }
     Ok((mean, var))
-}
-
-/// Sets the entries of `m` below [`linalg::TINY`] in magnitude to zero.
-fn flush(m: &mut DMatrix<f64>) {
-    for v in m.as_mut_slice() {
-        if v.abs() < linalg::TINY {
-            *v = 0.0;
-        }
-    }
 }
 
 /// Negative LML for L-BFGS over unconstrained coordinates `u` ([`theta_of`]): every point L-BFGS

@@ -33,7 +33,8 @@ pub fn cholesky_and_inverse(a: &DMatrix<f64>) -> Option<(DMatrix<f64>, DMatrix<f
 /// magnitude below those values' rounding error.
 pub const TINY: f64 = 1e-80;
 
-fn flush_tiny(values: &mut [f64]) {
+/// Sets the entries below [`TINY`] in magnitude to zero.
+pub fn flush_tiny(values: &mut [f64]) {
     for v in values {
         // A select, not a branch: the loop vectorises.
         *v = if v.abs() < TINY { 0.0 } else { *v };
