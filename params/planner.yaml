@@ -5,7 +5,9 @@ planner:
   ros__parameters:
     algorithm: mcts              # eps_greedy | value_greedy | uncertainty_greedy | mcts | orienteering
     budget_cells: 300.0          # Euclidean path length of a mission [cells]
-    uncertainty_source: epistemic  # epistemic variance (paper) | total_std: sqrt(epi + ale) (code)
+    uncertainty_source: total_std  # the map the planners maximise: epistemic_variance
+                                 # (paper) | epistemic_std | total_std: sqrt(epi + ale) (authors' code)
+    sensor_sampling: track_length  # must equal sensor_sim's sensor.sampling (scenario.yaml)
     seed: 0                      # seed of the planners' random choices
     state_file: ""               # node: mission checkpoint, resumed after a restart ("": none)
     watchdog:                    # node: a segment that does not complete (a waypoint or reading lost)
@@ -28,9 +30,14 @@ planner:
       radius_max_cells: 4.0
       radius_epsilon: 0.001
       radius_scale: map_mean     # sigma / mean sigma | absolute (literal: r = r_max whenever sigma < 1)
+      radius_from: uncertainty   # sigma from the uncertainty map | information_map (authors' code:
+                                 # zero at observed cells, so the vessel's own cell steps at r_max)
+      rollout: greedy            # greedy (towards the most informative cell) | random (authors' code)
+      final_choice: most_visited # most_visited | best_mean (authors' code)
       rollout_cutoff: 0.01       # depth = budget left, cut where gamma^depth < this
       tree_reuse: true
-      rebuild_threshold: 0.0001  # rebuild when mean |change| of the information map exceeds this
+      rebuild_threshold: 0.0001  # rebuild when mean |change| of the rebuild_on map exceeds this
+      rebuild_on: information_map  # the normalised information map | uncertainty (the raw map: before 2026-12-17)
     orienteering:
       horizon_cells: 30.0
       actuation_cells: 5.0       # path followed before replanning

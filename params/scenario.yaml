@@ -32,6 +32,8 @@ sensor_sim:
       raster_sigma_cells: 1.5      # Gaussian filter of the particle counts
     sensor:
       noise_std: 0.1               # the paper; the authors' code used 0.01
+      sampling: track_length       # readings along a move: track_length (one per cell of path) |
+                                   # cells_touched (every cell touched) | longer_axis (authors' code)
     seed: 8589934592               # scenario of the node's mission: the first held-out test seed (2^33)
     time_scale: 100.0              # /clock: sim seconds per wall second (live)
     clock_rate_hz: 50.0            # /clock ticks per wall second (live)

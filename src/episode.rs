@@ -6,7 +6,7 @@
 use anyhow::{Context, Result};
 use field_estimator::{FieldMaps, FieldModel, Sample};
 use planner::{Cell, Maps, Mission, Planner};
-use sensor_sim::{Field, Sensor};
+use sensor_sim::{Field, Sampling, Sensor};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -130,10 +130,13 @@ fn record(
     }
 }
 
-/// Runs one mission on `truth` from `start` with `budget_cells` of path.
+/// Runs one mission on `truth` from `start` with `budget_cells` of path, the moves read as
+/// `sampling` says.
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     truth: &Field,
     sensor: &mut Sensor,
+    sampling: Sampling,
     model: &mut dyn FieldModel,
     planner: &mut dyn Planner,
     start: Cell,
@@ -141,7 +144,7 @@ pub fn run(
     on_step: &mut dyn FnMut(&StepRecord, f64),
 ) -> Result<Episode> {
     let n = truth.size;
-    let mut mission = Mission::new(n, start, budget_cells)?;
+    let mut mission = Mission::new(n, start, budget_cells, sampling)?;
     let mut samples: Vec<Sample> = Vec::new();
     let t0 = Instant::now();
     let mut maps = model

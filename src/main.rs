@@ -4,6 +4,7 @@
 mod cli;
 mod episode;
 mod plot;
+mod stats;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

@@ -86,7 +86,7 @@ fn policy_mask(
     scenario: &sensor_sim::Scenario,
     algorithm: &str,
     budget_cells: f64,
-    noise_std: f64,
+    sensor: &sensor_sim::SensorParams,
     rng: &mut SimRng,
 ) -> Result<Vec<u8>> {
     let field = &scenario.field;
@@ -95,13 +95,15 @@ fn policy_mask(
     let params = planner::PlannerParams {
         algorithm: algorithm.into(),
         seed: scenario.seed,
+        sensor_sampling: sensor.sampling,
         ..Default::default()
     };
     let mut planner = planner::build(&params)?;
-    let mut sensor = crate::episode::sensor_for(scenario.seed, noise_std);
+    let mut reader = crate::episode::sensor_for(scenario.seed, sensor.noise_std);
     let episode = crate::episode::run(
         field,
-        &mut sensor,
+        &mut reader,
+        sensor.sampling,
         &mut model,
         planner.as_mut(),
         crate::episode::start_cell(n),
@@ -113,7 +115,7 @@ fn policy_mask(
     let upto = 1 + ((rng.uniform() * segments as f64) as usize).min(segments.saturating_sub(1));
     let mut mask = vec![0u8; n * n];
     for leg in episode.path[..=upto.min(segments)].windows(2) {
-        for (r, c) in sensor_sim::cells_crossed(leg[0], leg[1]) {
+        for (r, c) in sensor.sampling.cells(leg[0], leg[1]) {
             if scenario.land.water[r * n + c] {
                 mask[r * n + c] = 1;
             }
@@ -191,7 +193,7 @@ pub fn run(args: DatasetArgs) -> Result<()> {
                         &scenario,
                         MASK_POLICIES[turn / kinds.len() % MASK_POLICIES.len()],
                         args.policy_budget_cells,
-                        params.sensor.noise_std,
+                        &params.sensor,
                         &mut rng,
                     )?),
                 }

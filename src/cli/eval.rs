@@ -5,6 +5,7 @@ use crate::episode::{self, Episode};
 use crate::plot::{
     LinePanel, MapPicture, Series, write_boxplot_png, write_lines_png, write_panels_png,
 };
+use crate::stats::{Ratio, Statistic, mean_std, median, over_distance, paired_ratio};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use field_estimator::FieldEstimatorParams;
@@ -72,21 +73,53 @@ fn list(text: &str) -> Vec<String> {
         .collect()
 }
 
-/// Mean and (population) standard deviation.
-fn mean_std(v: &[f64]) -> (f64, f64) {
-    if v.is_empty() {
-        return (f64::NAN, f64::NAN);
-    }
-    let m = v.iter().sum::<f64>() / v.len() as f64;
-    (
-        m,
-        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt(),
-    )
+/// One claim of the paper: a ratio between two groups of paired episodes.
+struct Claim {
+    what: &'static str,
+    /// The paper's figure, as the ratio (a relative difference r means 1 + r).
+    paper: f64,
+    /// The same ratio from our episodes.
+    ours: Ratio,
+    /// How the ratio reads: a relative difference of nRMSE, or a cost factor.
+    kind: ClaimKind,
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+#[derive(Clone, Copy, PartialEq)]
+enum ClaimKind {
+    /// `statistic(a) / statistic(b) - 1`, in percent.
+    Relative,
+    /// `statistic(a) / statistic(b)`, a factor.
+    Factor,
+}
+
+impl Claim {
+    fn row(&self) -> String {
+        match self.kind {
+            ClaimKind::Relative => format!(
+                "| {} | {:+.1} % | {:+.1} % ± {:.1} | {:+.1} points |",
+                self.what,
+                100.0 * (self.paper - 1.0),
+                100.0 * (self.ours.value - 1.0),
+                100.0 * self.ours.se,
+                100.0 * (self.ours.value - self.paper)
+            ),
+            ClaimKind::Factor => format!(
+                "| {} | {:.1}x | {:.1}x ± {:.1} | {:.2} of the paper's |",
+                self.what,
+                self.paper,
+                self.ours.value,
+                self.ours.se,
+                self.ours.value / self.paper
+            ),
+        }
+    }
+
+    fn json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "claim": self.what, "paper_ratio": self.paper,
+            "ours_ratio": self.ours.value, "ours_ratio_se": self.ours.se,
+        })
+    }
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
@@ -170,6 +203,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
             let result = episode::run(
                 &scenario.field,
                 &mut sensor,
+                sim.sensor.sampling,
                 m.as_mut(),
                 p.as_mut(),
                 episode::start_cell(n),
@@ -218,15 +252,28 @@ pub fn run(args: EvalArgs) -> Result<()> {
             results.push(serde_json::json!({
                 "model": m, "policy": p,
                 "nrmse_mean": nm, "nrmse_std": ns, "iou_mean": im, "iou_std": is,
-                "plan_ms_median": median(all(&|s| s.plan_ms)),
-                "model_ms_median": median(all(&|s| s.model_ms)),
+                "nrmse_median": median(&last(&|s| s.nrmse)),
+                "iou_median": median(&last(&|s| s.iou)),
+                "plan_ms_median": median(&all(&|s| s.plan_ms)),
+                "model_ms_median": median(&all(&|s| s.model_ms)),
                 "n": mine.len(),
             }));
         }
     }
+    let claims = claims(&runs, &models, &policies);
+    let table1: Vec<serde_json::Value> = models
+        .iter()
+        .map(|m| {
+            let v = pooled(&runs, m, &policies, &|s| s.nrmse);
+            let (mean, std) = mean_std(&v);
+            serde_json::json!({"model": m, "nrmse_median": median(&v), "nrmse_mean": mean, "nrmse_std": std, "n": v.len()})
+        })
+        .collect();
     let summary = serde_json::json!({
         "episodes": args.episodes, "seed_base": seed_base, "budget": pp.budget_cells,
-        "results": results,
+        "sensor_sampling": sim.sensor.sampling, "uncertainty_source": pp.uncertainty_source,
+        "results": results, "table1": table1,
+        "claims": claims.iter().map(Claim::json).collect::<Vec<_>>(),
     });
     super::write_file(
         &args.out.join("summary.json"),
@@ -275,7 +322,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     };
     let mut md = format!(
         "# Evaluation\n\n{} episodes per pair (seeds {seed_base}..{}), budget {} cells, {:.0} s wall.\n\n\
-         ## Table I: normalised RMSE per model (all policies)\n\n| model | ours | paper |\n|---|---|---|\n",
+         ## Table I: normalised RMSE per model (all policies)\n\n| model | median | mean ± std | paper (median ± std) |\n|---|---|---|---|\n",
         args.episodes,
         seed_base + args.episodes - 1,
         pp.budget_cells,
@@ -286,9 +333,11 @@ pub fn run(args: EvalArgs) -> Result<()> {
             .iter()
             .find(|(k, _)| k == m)
             .map_or("-", |(_, v)| v);
+        let v = finals(m, None, &|s| s.nrmse);
         md.push_str(&format!(
-            "| {m} | {} | {paper} |\n",
-            fmt(&finals(m, None, &|s| s.nrmse))
+            "| {m} | {:.4} | {} | {paper} |\n",
+            median(&v),
+            fmt(&v)
         ));
     }
     let table_model = if models.iter().any(|m| m == "ensemble") {
@@ -313,12 +362,27 @@ pub fn run(args: EvalArgs) -> Result<()> {
         ));
     }
     md.push_str(
-        "\nMeans ± population standard deviations (numpy's default) of each episode's final nRMSE \
-         (RMSE over unobserved cells divided by its value at the first decision) and IoU (tau = \
-         0.05). Table I pools all episodes of all policies. The paper's Table I ensemble value \
-         (0.1568) is not the mean of its own Table II (0.2932), so even a faithful reproduction \
-         cannot match both.\n",
+        "\nEach episode's final nRMSE (RMSE over unobserved cells divided by its value at the first \
+         decision) and IoU (tau = 0.05); ± is the population standard deviation (numpy's default). \
+         Table I pools all episodes of all policies and, as the paper's (its plotting script takes \
+         the median), leads with the median; Table II reports means, as the paper's does. The \
+         paper's Table I ensemble value (0.1568) is not the mean of its own Table II (0.2932).\n",
     );
+    if !claims.is_empty() {
+        md.push_str(
+            "\n## The paper's claims\n\n| claim | paper | ours ± SE | ours - paper |\n|---|---|---|---|\n",
+        );
+        for c in &claims {
+            md.push_str(&c.row());
+            md.push('\n');
+        }
+        md.push_str(&format!(
+            "\nEach claim is a ratio of two groups of episodes paired by scenario (and policy, for \
+             Table I); SE: the standard deviation of that ratio over {} bootstrap resamples of the \
+             pairs (seeded). Relative differences: ratio - 1.\n",
+            crate::stats::BOOTSTRAP
+        ));
+    }
     super::write_file(&args.out.join("table.md"), md.as_bytes())?;
 
     // Figures.
@@ -329,11 +393,11 @@ pub fn run(args: EvalArgs) -> Result<()> {
         &args.out.join("boxplot.png"),
     )?;
     let panel = |name: &str, y_max, metric| LinePanel {
-        title: format!("{name} over decisions ({table_model}, mean ± 1 std)"),
-        x_desc: "decision step".into(),
+        title: format!("{name} over distance ({table_model}, mean ± 1 std)"),
+        x_desc: "distance travelled [cells of the budget]".into(),
         y_desc: name.into(),
         y_max,
-        series: step_curves(&runs, table_model, &policies, metric),
+        series: distance_curves(&runs, table_model, &policies, pp.budget_cells, metric),
     };
     write_lines_png(
         &[
@@ -390,30 +454,161 @@ fn final_nrmse_groups(
         .collect()
 }
 
-/// Per policy and decision step: mean and std of a metric over the episodes that reached it.
-fn step_curves(
+/// Per policy and cell of distance travelled: mean and std of a metric over all episodes, each
+/// holding its value from its last decision on to the end of the budget ([`over_distance`]), so
+/// that policies with short and long steps compare at the same distance.
+fn distance_curves(
     runs: &[Run],
     model: &str,
     policies: &[String],
+    budget_cells: f64,
     metric: fn(&episode::StepRecord) -> f64,
 ) -> Vec<Series> {
+    let until = budget_cells.ceil().max(0.0) as usize;
     policies
         .iter()
         .map(|p| {
             let eps: Vec<Vec<f64>> = runs
                 .iter()
                 .filter(|r| r.model == model && &r.policy == p)
-                .map(|r| r.result.steps.iter().map(metric).collect())
+                .map(|r| {
+                    let points: Vec<(f64, f64)> = r
+                        .result
+                        .steps
+                        .iter()
+                        .map(|s| (s.distance_cells, metric(s)))
+                        .collect();
+                    over_distance(&points, until)
+                })
                 .collect();
-            let len = eps.iter().map(Vec::len).max().unwrap_or(0);
-            let points = (0..len)
-                .map(|k| {
-                    let v: Vec<f64> = eps.iter().filter_map(|e| e.get(k).copied()).collect();
+            let points = (0..=until)
+                .map(|d| {
+                    let v: Vec<f64> = eps.iter().map(|e| e[d]).collect();
                     let (m, s) = mean_std(&v);
-                    (k as f64, m, s)
+                    (d as f64, m, s)
                 })
                 .collect();
             (p.clone(), points)
         })
         .collect()
+}
+
+/// Final values of a metric of `model`'s episodes over `policies`, policy by policy, each in
+/// episode order (so two models' vectors pair episode by episode).
+fn pooled(
+    runs: &[Run],
+    model: &str,
+    policies: &[String],
+    metric: &dyn Fn(&episode::StepRecord) -> f64,
+) -> Vec<f64> {
+    policies
+        .iter()
+        .flat_map(|p| {
+            let mut mine: Vec<&Run> = runs
+                .iter()
+                .filter(|r| r.model == model && &r.policy == p)
+                .collect();
+            mine.sort_by_key(|r| r.episode);
+            mine.into_iter()
+                .filter_map(|r| r.result.steps.last().map(metric))
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+/// Mean planning time per decision of each of `model` + `policy`'s episodes, in episode order.
+fn plan_ms_per_episode(runs: &[Run], model: &str, policy: &str) -> Vec<f64> {
+    let mut mine: Vec<&Run> = runs
+        .iter()
+        .filter(|r| r.model == model && r.policy == policy)
+        .collect();
+    mine.sort_by_key(|r| r.episode);
+    mine.iter()
+        .map(|r| {
+            let decisions = r.result.steps.len().saturating_sub(1);
+            let v: Vec<f64> = r.result.steps[..decisions]
+                .iter()
+                .map(|s| s.plan_ms)
+                .collect();
+            mean_std(&v).0
+        })
+        .collect()
+}
+
+/// The paper's claims that the models and policies of this run can test.
+fn claims(runs: &[Run], models: &[String], policies: &[String]) -> Vec<Claim> {
+    let has = |list: &[String], k: &str| list.iter().any(|x| x == k);
+    let nrmse = |s: &episode::StepRecord| s.nrmse;
+    let mut out = Vec::new();
+    if has(models, "ensemble") {
+        let ens = pooled(runs, "ensemble", policies, &nrmse);
+        for (other, paper, label_median, label_mean) in [
+            (
+                "gp",
+                0.1568 / 0.9350,
+                "ensemble vs GP, Table I median nRMSE",
+                "ensemble vs GP, Table I mean nRMSE",
+            ),
+            (
+                "myopic",
+                0.1568 / 0.6243,
+                "ensemble vs myopic, Table I median nRMSE",
+                "ensemble vs myopic, Table I mean nRMSE",
+            ),
+        ] {
+            if has(models, other) {
+                let base = pooled(runs, other, policies, &nrmse);
+                for (label, stat, seed) in [
+                    (label_median, Statistic::Median, 11),
+                    (label_mean, Statistic::Mean, 12),
+                ] {
+                    out.push(Claim {
+                        what: label,
+                        paper,
+                        ours: paired_ratio(&ens, &base, stat, seed),
+                        kind: ClaimKind::Relative,
+                    });
+                }
+            }
+        }
+        let one = |p: &str| pooled(runs, "ensemble", &[p.to_owned()], &nrmse);
+        if has(policies, "uncertainty_greedy") {
+            let greedy = one("uncertainty_greedy");
+            for (p, paper, label) in [
+                (
+                    "orienteering",
+                    0.1434 / 0.2097,
+                    "orienteering vs uncertainty greedy, ensemble, mean nRMSE",
+                ),
+                (
+                    "mcts",
+                    0.1561 / 0.2097,
+                    "MCTS vs uncertainty greedy, ensemble, mean nRMSE",
+                ),
+            ] {
+                if has(policies, p) {
+                    out.push(Claim {
+                        what: label,
+                        paper,
+                        ours: paired_ratio(&one(p), &greedy, Statistic::Mean, 13),
+                        kind: ClaimKind::Relative,
+                    });
+                }
+            }
+        }
+        if has(policies, "orienteering") && has(policies, "mcts") {
+            out.push(Claim {
+                what: "planning time per decision, orienteering / MCTS (ensemble, means)",
+                paper: 10.0,
+                ours: paired_ratio(
+                    &plan_ms_per_episode(runs, "ensemble", "orienteering"),
+                    &plan_ms_per_episode(runs, "ensemble", "mcts"),
+                    Statistic::Mean,
+                    14,
+                ),
+                kind: ClaimKind::Factor,
+            });
+        }
+    }
+    out
 }

@@ -114,6 +114,7 @@ impl NodeSet {
         let (x, y) = frame.centre(episode::start_cell(frame.size));
         wf.start_x_m = x;
         wf.start_y_m = y;
+        super::same_sampling(&sim, &pp)?;
         sim.validate().context("sensor_sim parameters")?;
         fe.validate().context("field_estimator parameters")?;
         pp.validate().context("planner parameters")?;

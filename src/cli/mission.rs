@@ -47,6 +47,7 @@ pub fn run(args: MissionArgs) -> Result<()> {
     let ep = episode::run(
         &scenario.field,
         &mut sensor,
+        sim.sensor.sampling,
         model.as_mut(),
         planner.as_mut(),
         start,

@@ -46,11 +46,27 @@ pub struct MissionParams {
 }
 
 pub fn load_mission_params(dir: &Path) -> Result<MissionParams> {
-    Ok(MissionParams {
+    let p = MissionParams {
         sim: load_or_default(&dir.join("scenario.yaml"))?,
         field_estimator: load_or_default(&dir.join("field_estimator.yaml"))?,
         planner: load_or_default(&dir.join("planner.yaml"))?,
-    })
+    };
+    same_sampling(&p.sim, &p.planner)?;
+    Ok(p)
+}
+
+/// The sensor reads a move where the planner expects it to (the planner counts a segment's
+/// readings before deciding): sensor_sim's `sensor.sampling` and the planner's
+/// `sensor_sampling` must agree.
+pub fn same_sampling(sim: &SensorSimParams, planner: &planner::PlannerParams) -> Result<()> {
+    if sim.sensor.sampling != planner.sensor_sampling {
+        anyhow::bail!(
+            "sensor_sim's sensor.sampling is {:?} but the planner's sensor_sampling is {:?}: set both to the same value",
+            sim.sensor.sampling,
+            planner.sensor_sampling
+        );
+    }
+    Ok(())
 }
 
 /// The options that choose one mission, shared by `asv mission` (in process) and `asv launch`

@@ -171,7 +171,7 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
     }
 
     let mut model = field_estimator::build(&fe)?;
-    let mut mission = Mission::new(n, start, pp.budget_cells)?;
+    let mut mission = Mission::new(n, start, pp.budget_cells, pp.sensor_sampling)?;
     let mut planner: Option<(String, Box<dyn Planner>)> = None;
     let prior = model.estimate(&[], n)?;
     let first = episode::rmse_unobserved(&truth, &prior.mean, mission.observed());

@@ -138,18 +138,14 @@ impl PlanRequest<'_> {
         Ok(())
     }
 
-    /// The map the planners maximise: epistemic variance (the paper) or total std (the code).
+    /// The map the planners maximise ([`UncertaintySource`]).
     pub fn utility(&self, source: UncertaintySource) -> Vec<f32> {
-        match source {
-            UncertaintySource::Epistemic => self.maps.epistemic.to_vec(),
-            UncertaintySource::TotalStd => self
-                .maps
-                .epistemic
-                .iter()
-                .zip(self.maps.aleatoric)
-                .map(|(e, a)| (e + a).sqrt())
-                .collect(),
-        }
+        self.maps
+            .epistemic
+            .iter()
+            .zip(self.maps.aleatoric)
+            .map(|(&e, &a)| source.value(e, a))
+            .collect()
     }
 }
 

@@ -24,11 +24,10 @@ use std::time::Duration;
 
 fn main() -> std::process::ExitCode {
     let guard: ChangeGuard<PlannerParams> = Arc::new(|_, name: &str| {
-        if name == "budget_cells" {
-            Err(
-                "`budget_cells` is fixed once the mission runs; restart the planner to change it"
-                    .into(),
-            )
+        if name == "budget_cells" || name == "sensor_sampling" {
+            Err(format!(
+                "`{name}` is fixed once the mission runs; restart the planner to change it"
+            ))
         } else {
             Ok(())
         }
@@ -160,8 +159,13 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
         }
         Some(Err(e)) => return Err(e),
         Some(Ok(None)) | None => {
-            let m =
-                Mission::new(frame.size, start, params.budget_cells).map_err(|e| e.to_string())?;
+            let m = Mission::new(
+                frame.size,
+                start,
+                params.budget_cells,
+                params.sensor_sampling,
+            )
+            .map_err(|e| e.to_string())?;
             let log = MissionLog::new(&m, params.budget_cells);
             (m, log, 0)
         }
@@ -356,8 +360,8 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
                 .collect(),
         };
         plan_pub.publish(path).map_err(|e| e.to_string())?;
-        let crossed = mission.move_to(waypoint).map_err(|e| e.to_string())?;
-        expected += crossed.len() as u64;
+        let read = mission.move_to(waypoint).map_err(|e| e.to_string())?;
+        expected += read.len() as u64;
         target = Some(waypoint);
         log.moves.push(waypoint);
         if let Some(path) = &checkpoint {

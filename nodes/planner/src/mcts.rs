@@ -7,13 +7,15 @@
 //! visits on that path. Selection is UCT (c = 1.414) on the discounted return (gamma = 0.8)
 //! normalised among siblings, expansion adds all children of a node at its first visit, the rollout
 //! follows the uncertainty-greedy heuristic (the neighbour move of highest reward) until the budget is
-//! spent or gamma^depth falls below `rollout_cutoff`. The tree lives in one arena reused across
-//! calls; after the executed move it is re-rooted on that child unless the map changed by more than
-//! `rebuild_threshold`. Visited cells are tracked with per-simulation stamps, so a simulation
+//! spent or gamma^depth falls below `rollout_cutoff`; the plan follows the most visited children.
+//! The tree lives in one arena reused across calls; after the executed move it is re-rooted on that
+//! child unless the information map changed by more than `rebuild_threshold` on average. The
+//! authors' code's rules are options: the radius read off the information map (so the vessel's
+//! own, observed cell always steps at r_max), random rollouts, the final choice by mean value. Visited cells are tracked with per-simulation stamps, so a simulation
 //! allocates nothing.
 
 use crate::candidates::dilate3;
-use crate::params::{MctsParams, RadiusScale};
+use crate::params::{FinalChoice, MctsParams, RadiusFrom, RadiusScale, RebuildOn, Rollout};
 use crate::{Cell, Plan, PlanError, PlanRequest, Planner, PlannerParams, UncertaintySource};
 use sensor_sim::for_each_cell_crossed;
 use sensor_sim::rng::SimRng;
@@ -154,9 +156,10 @@ pub struct Mcts {
     /// The cell the last plan asked the vessel to move to (where the next call's root should be).
     expected_next: Option<Cell>,
     info: Vec<f32>,
-    /// The raw uncertainty map of this call and of the call that built the tree.
-    utility: Vec<f32>,
-    last_utility: Vec<f32>,
+    /// The map the rebuild test compares (`rebuild_on`) of this call, and of the call that
+    /// built the tree.
+    compared: Vec<f32>,
+    last_compared: Vec<f32>,
     /// Cell the vessel came from into the root (excluded from the root's moves).
     root_prev: u32,
     /// Rollout goal per coarse cell.
@@ -183,8 +186,8 @@ impl Mcts {
             root: NONE,
             expected_next: None,
             info: Vec::new(),
-            utility: Vec::new(),
-            last_utility: Vec::new(),
+            compared: Vec::new(),
+            last_compared: Vec::new(),
             root_prev: NONE,
             goals: Vec::new(),
             radius: Vec::new(),
@@ -231,17 +234,17 @@ impl Mcts {
         } else {
             info.iter_mut().for_each(|v| *v = 0.0);
         }
+        // sigma: the std behind the utility (epistemic variance -> its square root), or the
+        // information map itself (the authors' code: zero at and next to observed cells).
+        let sigma: Vec<f64> = match self.p.radius_from {
+            RadiusFrom::Uncertainty => utility.iter().map(|&u| self.source.std_of(u)).collect(),
+            RadiusFrom::InformationMap => info.iter().map(|&v| f64::from(v)).collect(),
+        };
+        self.compared = match self.p.rebuild_on {
+            RebuildOn::InformationMap => info.clone(),
+            RebuildOn::Uncertainty => utility,
+        };
         self.info = info;
-        self.utility = utility.clone();
-
-        // sigma: the std behind the utility (epistemic variance -> its square root).
-        let sigma: Vec<f64> = utility
-            .iter()
-            .map(|&u| match self.source {
-                UncertaintySource::Epistemic => f64::from(u).sqrt(),
-                UncertaintySource::TotalStd => f64::from(u),
-            })
-            .collect();
         let scale = match self.p.radius_scale {
             RadiusScale::Absolute => 1.0,
             RadiusScale::MapMean => {
@@ -259,18 +262,20 @@ impl Mcts {
             .collect();
     }
 
-    /// Mean absolute change of the uncertainty since the tree was built (the authors' test).
+    /// Mean absolute change of the compared map since the tree was built (the authors' test, by
+    /// default on the normalised map their threshold is meant for: on a raw epistemic variance of
+    /// about 1e-4 the threshold 1e-4 would hardly ever rebuild).
     fn mean_abs_change(&self) -> f64 {
-        if self.last_utility.len() != self.utility.len() {
+        if self.last_compared.len() != self.compared.len() {
             return f64::INFINITY;
         }
         let total: f64 = self
-            .utility
+            .compared
             .iter()
-            .zip(&self.last_utility)
+            .zip(&self.last_compared)
             .map(|(a, b)| f64::from((a - b).abs()))
             .sum();
-        total / self.utility.len().max(1) as f64
+        total / self.compared.len().max(1) as f64
     }
 
     fn next_stamp(&mut self) {
@@ -416,6 +421,30 @@ impl Mcts {
         let mut weight = 1.0;
         let mut total = 0.0;
         while weight >= self.p.rollout_cutoff {
+            if self.p.rollout == Rollout::Random {
+                let left = Budget::new(budget);
+                let mut moves = [(0u32, 0.0f64); 8];
+                let mut count = 0;
+                for d in DIRECTIONS {
+                    if let Some(m) = self.action(at, prev, d, &left) {
+                        moves[count] = m;
+                        count += 1;
+                    }
+                }
+                if count == 0 {
+                    break;
+                }
+                let (target, length) =
+                    moves[((self.rng.uniform() * count as f64) as usize).min(count - 1)];
+                let g = self.gain(at, target);
+                self.visit(at, target);
+                total += weight * f64::from(g);
+                weight *= self.p.discount;
+                budget -= length;
+                prev = at;
+                at = target;
+                continue;
+            }
             let offset = (self.rng.uniform() * 8.0) as usize;
             let here = self.cell_distance(at, goal);
             let mut best: Option<(f64, f32, u32, f64)> = None;
@@ -502,10 +531,13 @@ impl Mcts {
             .filter(|&c| self.nodes[c as usize].visits > 0)
             .max_by(|&a, &b| {
                 let (na, nb) = (&self.nodes[a as usize], &self.nodes[b as usize]);
-                na.visits
-                    .cmp(&nb.visits)
-                    .then(self.q(na).total_cmp(&self.q(nb)))
-                    .then(b.cmp(&a))
+                let (visits, value) =
+                    (na.visits.cmp(&nb.visits), self.q(na).total_cmp(&self.q(nb)));
+                match self.p.final_choice {
+                    FinalChoice::MostVisited => visits.then(value),
+                    FinalChoice::BestMean => value.then(visits),
+                }
+                .then(b.cmp(&a))
             })
     }
 }
@@ -579,7 +611,7 @@ impl Planner for Mcts {
         }
         self.expected_next = waypoints.first().copied();
         if !self.reused {
-            self.last_utility = std::mem::take(&mut self.utility);
+            self.last_compared = std::mem::take(&mut self.compared);
         }
         Ok(Plan { waypoints })
     }
@@ -588,7 +620,7 @@ impl Planner for Mcts {
         self.nodes.clear();
         self.root = NONE;
         self.expected_next = None;
-        self.last_utility.clear();
+        self.last_compared.clear();
         self.root_prev = NONE;
         self.rng = SimRng::new(self.seed);
     }

@@ -1,9 +1,9 @@
 //! Mission semantics shared by every harness (the authors' code): the vessel starts at a cell,
-//! moves in straight lines between cells, measures every cell it crosses (the start cell excluded)
-//! and stops when its Euclidean path length reaches the budget.
+//! moves in straight lines between cells, is read along each move as the sensor's [`Sampling`]
+//! says (the start cell excluded) and stops when its Euclidean path length reaches the budget.
 
 use crate::{Cell, Maps, PlanError, PlanRequest, distance};
-use sensor_sim::cells_crossed;
+use sensor_sim::Sampling;
 
 /// The vessel's start: the map centre (the authors' cell (50, 50)).
 pub fn start_cell(size: usize) -> Cell {
@@ -25,12 +25,19 @@ pub struct Mission {
     observed: Vec<bool>,
     travelled: f64,
     budget: f64,
+    sampling: Sampling,
 }
 
 impl Mission {
-    /// A mission on a `size x size` grid starting at `start` with `budget_cells` of path. The start
-    /// cell is not measured (as in the authors' code): the first reading comes with the first move.
-    pub fn new(size: usize, start: Cell, budget_cells: f64) -> Result<Self, PlanError> {
+    /// A mission on a `size x size` grid starting at `start` with `budget_cells` of path, read
+    /// along each move as `sampling` says. The start cell is not measured (as in the authors'
+    /// code): the first reading comes with the first move.
+    pub fn new(
+        size: usize,
+        start: Cell,
+        budget_cells: f64,
+        sampling: Sampling,
+    ) -> Result<Self, PlanError> {
         if start.0 >= size || start.1 >= size {
             return Err(PlanError::OutsideMap { cell: start, size });
         }
@@ -43,6 +50,7 @@ impl Mission {
             observed: vec![false; size * size],
             travelled: 0.0,
             budget: budget_cells,
+            sampling,
         })
     }
 
@@ -85,8 +93,13 @@ impl Mission {
         }
     }
 
-    /// Moves straight to `target` and returns the cells crossed (to be measured), `target`
-    /// included. A target outside the map or beyond the budget left is an error and the vessel
+    /// How the moves are read.
+    pub fn sampling(&self) -> Sampling {
+        self.sampling
+    }
+
+    /// Moves straight to `target` and returns the cells read on the way, in order (`target`
+    /// included; with [`Sampling::TrackLength`] a cell may come twice). A target outside the map or beyond the budget left is an error and the vessel
     /// stays where it is.
     pub fn move_to(&mut self, target: Cell) -> Result<Vec<Cell>, PlanError> {
         if target.0 >= self.size || target.1 >= self.size {
@@ -103,7 +116,7 @@ impl Mission {
                 budget_left: self.budget_left(),
             });
         }
-        let cells = cells_crossed(self.position, target);
+        let cells = self.sampling.cells(self.position, target);
         for &(r, c) in &cells {
             self.observed[r * self.size + c] = true;
         }
@@ -121,7 +134,14 @@ pub struct MissionLog {
     pub size: usize,
     pub budget_cells: f64,
     pub start: Cell,
+    /// How the moves were read (a log of before this field: every cell touched).
+    #[serde(default = "touched")]
+    pub sampling: Sampling,
     pub moves: Vec<Cell>,
+}
+
+fn touched() -> Sampling {
+    Sampling::CellsTouched
 }
 
 impl MissionLog {
@@ -130,13 +150,14 @@ impl MissionLog {
             size: mission.size(),
             budget_cells,
             start: mission.position(),
+            sampling: mission.sampling(),
             moves: Vec::new(),
         }
     }
 
     /// The mission after every logged move, and the readings those moves produce.
     pub fn replay(&self) -> Result<(Mission, usize), PlanError> {
-        let mut m = Mission::new(self.size, self.start, self.budget_cells)?;
+        let mut m = Mission::new(self.size, self.start, self.budget_cells, self.sampling)?;
         let mut readings = 0;
         for &c in &self.moves {
             readings += m.move_to(c)?.len();
@@ -151,7 +172,7 @@ mod tests {
 
     #[test]
     fn a_replayed_log_is_the_mission() {
-        let mut m = Mission::new(100, (50, 50), 30.0).unwrap();
+        let mut m = Mission::new(100, (50, 50), 30.0, Sampling::TrackLength).unwrap();
         let mut log = MissionLog::new(&m, 30.0);
         let mut readings = 0;
         for t in [(50, 57), (44, 60), (44, 61)] {
@@ -166,8 +187,24 @@ mod tests {
     }
 
     #[test]
+    fn the_sampling_decides_the_readings_and_an_old_log_reads_every_cell_touched() {
+        for (sampling, count) in [
+            (Sampling::TrackLength, 4),
+            (Sampling::CellsTouched, 3),
+            (Sampling::LongerAxis, 3),
+        ] {
+            let mut m = Mission::new(100, (50, 50), 10.0, sampling).unwrap();
+            assert_eq!(m.move_to((53, 53)).unwrap().len(), count, "{sampling:?}");
+        }
+        let old = r#"{"size": 100, "budget_cells": 30.0, "start": [50, 50], "moves": [[53, 53]]}"#;
+        let log: MissionLog = serde_json::from_str(old).unwrap();
+        assert_eq!(log.sampling, Sampling::CellsTouched);
+        assert_eq!(log.replay().unwrap().1, 3);
+    }
+
+    #[test]
     fn moves_measure_crossed_cells_and_spend_the_budget() {
-        let mut m = Mission::new(100, (50, 50), 10.0).unwrap();
+        let mut m = Mission::new(100, (50, 50), 10.0, Sampling::CellsTouched).unwrap();
         let cells = m.move_to((50, 53)).unwrap();
         assert_eq!(cells, vec![(50, 51), (50, 52), (50, 53)]);
         assert!(!m.observed()[50 * 100 + 50] && m.observed()[50 * 100 + 53]);
@@ -184,7 +221,7 @@ mod tests {
         m.move_to((57, 53)).unwrap();
         assert_eq!(m.budget_left(), 0.0);
         assert!(m.finished());
-        assert!(Mission::new(100, (0, 100), 1.0).is_err());
-        assert!(Mission::new(100, (0, 0), f64::NAN).is_err());
+        assert!(Mission::new(100, (0, 100), 1.0, Sampling::TrackLength).is_err());
+        assert!(Mission::new(100, (0, 0), f64::NAN, Sampling::TrackLength).is_err());
     }
 }

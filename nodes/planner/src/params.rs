@@ -17,11 +17,35 @@ pub const ALGORITHMS: [&str; 5] = [
 #[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum UncertaintySource {
-    /// Epistemic variance (the paper).
+    /// Epistemic variance (the paper's text; `epistemic` in parameter files before this name).
+    #[serde(alias = "epistemic")]
+    EpistemicVariance,
+    /// Epistemic standard deviation: the same ordering of cells as the variance, but sums over
+    /// cells (the lookahead planners' rewards) weigh the many moderately uncertain cells more.
+    EpistemicStd,
+    /// Total standard deviation sqrt(epistemic + aleatoric) (the authors' code; the default,
+    /// chosen on held-out scenarios beyond the first 100: RESULTS.md, the ablation).
     #[default]
-    Epistemic,
-    /// Total standard deviation sqrt(epistemic + aleatoric) (the authors' code).
     TotalStd,
+}
+
+impl UncertaintySource {
+    /// The uncertainty of a cell from its epistemic and aleatoric variances.
+    pub fn value(self, epistemic: f32, aleatoric: f32) -> f32 {
+        match self {
+            UncertaintySource::EpistemicVariance => epistemic,
+            UncertaintySource::EpistemicStd => epistemic.sqrt(),
+            UncertaintySource::TotalStd => (epistemic + aleatoric).sqrt(),
+        }
+    }
+
+    /// The standard deviation behind a value of [`Self::value`] (the adaptive radius reads it).
+    pub fn std_of(self, value: f32) -> f64 {
+        match self {
+            UncertaintySource::EpistemicVariance => f64::from(value).sqrt(),
+            UncertaintySource::EpistemicStd | UncertaintySource::TotalStd => f64::from(value),
+        }
+    }
 }
 
 /// Candidate selection shared by the greedy planners.
@@ -82,6 +106,53 @@ pub enum RadiusScale {
     Absolute,
 }
 
+/// What the adaptive branching radius reads.
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum RadiusFrom {
+    /// The standard deviation of the uncertainty map at the node's cell (the paper).
+    #[default]
+    Uncertainty,
+    /// The normalised information map (the authors' code): zero at and next to observed cells,
+    /// so the vessel's own cell always steps at `radius_max_cells`.
+    InformationMap,
+}
+
+/// How a rollout moves.
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Rollout {
+    /// The uncertainty-greedy heuristic: the move of highest information, pulled towards the most
+    /// informative cell within 30 cells.
+    #[default]
+    Greedy,
+    /// A uniformly random move (the authors' code).
+    Random,
+}
+
+/// Which map the tree-rebuild test compares between calls.
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum RebuildOn {
+    /// The normalised information map, in [0, 1] (what the authors' threshold 1e-4 is for).
+    #[default]
+    InformationMap,
+    /// The raw uncertainty map (this project before 2026-12-17: on an epistemic variance of about
+    /// 1e-4 the threshold hardly ever triggers, so stale trees are reused; kept for the ablation).
+    Uncertainty,
+}
+
+/// Which child of the root the plan takes (and so the waypoint executed).
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum FinalChoice {
+    /// The most visited child (ties: the best mean value).
+    #[default]
+    MostVisited,
+    /// The child of best mean value (the authors' code).
+    BestMean,
+}
+
 /// Monte Carlo Tree Search with uncertainty-adaptive branching.
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 #[serde(default, deny_unknown_fields)]
@@ -100,13 +171,22 @@ pub struct MctsParams {
     pub radius_epsilon: f64,
     /// How sigma enters the radius equation.
     pub radius_scale: RadiusScale,
+    /// What sigma is: the uncertainty map or the information map.
+    pub radius_from: RadiusFrom,
+    /// How rollouts move.
+    pub rollout: Rollout,
+    /// How the plan picks a child at each level.
+    pub final_choice: FinalChoice,
     /// Depth is the remaining budget, but a rollout stops where gamma^depth falls below this:
     /// the rest is worth less than this fraction of one step's reward.
     pub rollout_cutoff: f64,
     /// Keep the subtree of the executed action for the next call.
     pub tree_reuse: bool,
-    /// Rebuild the tree when the mean absolute change of the information map exceeds this.
+    /// Rebuild the tree when the mean absolute change of the `rebuild_on` map since the tree was
+    /// built exceeds this.
     pub rebuild_threshold: f64,
+    /// The map the rebuild test compares.
+    pub rebuild_on: RebuildOn,
 }
 
 impl Default for MctsParams {
@@ -119,9 +199,13 @@ impl Default for MctsParams {
             radius_max_cells: 4.0,
             radius_epsilon: 1e-3,
             radius_scale: RadiusScale::MapMean,
+            radius_from: RadiusFrom::Uncertainty,
+            rollout: Rollout::Greedy,
+            final_choice: FinalChoice::MostVisited,
             rollout_cutoff: 0.01,
             tree_reuse: true,
             rebuild_threshold: 1e-4,
+            rebuild_on: RebuildOn::InformationMap,
         }
     }
 }
@@ -185,6 +269,9 @@ pub struct PlannerParams {
     pub budget_cells: f64,
     /// The map the planners maximise.
     pub uncertainty_source: UncertaintySource,
+    /// Where the sensor reads along a move: the same as sensor_sim's `sensor.sampling` (the
+    /// planner counts the readings a segment gives before it decides; `asv` refuses a mismatch).
+    pub sensor_sampling: sensor_sim::Sampling,
     /// Seed of the planners' random choices.
     pub seed: u64,
     /// The planner node checkpoints its mission here after every decision and resumes from it
@@ -203,7 +290,8 @@ impl Default for PlannerParams {
         PlannerParams {
             algorithm: "mcts".into(),
             budget_cells: 300.0,
-            uncertainty_source: UncertaintySource::Epistemic,
+            uncertainty_source: UncertaintySource::default(),
+            sensor_sampling: sensor_sim::Sampling::default(),
             seed: 0,
             state_file: String::new(),
             watchdog: WatchdogParams::default(),

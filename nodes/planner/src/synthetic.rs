@@ -47,7 +47,7 @@ pub fn mid_mission(seed: u64, legs: usize) -> Result<SyntheticMaps, PlanError> {
     let n = 100;
     let params = ScenarioParams::default();
     let field = generate(&params, seed).map_or_else(|_| vec![0.0; n * n], |s| s.field.data);
-    let mut mission = Mission::new(n, (50, 50), 300.0)?;
+    let mut mission = Mission::new(n, (50, 50), 300.0, sensor_sim::Sampling::CellsTouched)?;
     let mut rng = SimRng::new(seed ^ 0x9e37_79b9);
     for _ in 0..legs {
         let (r, c) = mission.position();

@@ -66,7 +66,7 @@ proptest! {
 /// Runs a mission with `algorithm` on fixed maps (the model does not learn) and returns it.
 fn run_mission(p: &PlannerParams, m: &SyntheticMaps, budget: f64) -> Mission {
     let mut planner = build(p).unwrap();
-    let mut mission = Mission::new(m.size, (50, 50), budget).unwrap();
+    let mut mission = Mission::new(m.size, (50, 50), budget, p.sensor_sampling).unwrap();
     let mut step = 0;
     while !mission.finished() {
         let plan = planner.plan(&request(m, &mission, step)).unwrap();
@@ -96,7 +96,7 @@ fn one_hot_spot() -> SyntheticMaps {
         mean: vec![0.0; n * n],
         epistemic: hot_spot(n, (75, 70), 4.0),
         aleatoric: vec![0.0; n * n],
-        mission: Mission::new(n, (50, 50), 300.0).unwrap(),
+        mission: Mission::new(n, (50, 50), 300.0, sensor_sim::Sampling::CellsTouched).unwrap(),
     }
 }
 
@@ -219,20 +219,67 @@ fn mcts_with_more_simulations_collects_at_least_as_much_on_average() {
 }
 
 #[test]
-fn mcts_reuses_its_tree_only_when_the_map_barely_changed() {
+fn mcts_reuses_its_tree_only_when_the_normalised_map_barely_changed() {
+    use planner::Planner;
+    use planner::params::RebuildOn;
     let m = mid_mission(7, 1).unwrap();
-    // Same map after the move: reuse. A map that moved (every variance halved): rebuild.
-    for (scale, expect_reuse) in [(1.0f32, true), (0.5, false)] {
-        let mut mcts = planner::mcts::Mcts::new(&params("mcts", 0));
-        use planner::Planner;
+    let n = m.size;
+    // After the move: the same map, every variance halved (the same normalised information
+    // map, so the same tree is still right), or a new hot spot (a different target).
+    let same = |_: &mut Vec<f32>| {};
+    let halved = |e: &mut Vec<f32>| e.iter_mut().for_each(|v| *v *= 0.5);
+    let hot = |e: &mut Vec<f32>| {
+        let spot = hot_spot(n, (10, 85), 5.0);
+        let top = e.iter().copied().fold(0.0f32, f32::max);
+        e.iter_mut()
+            .zip(&spot)
+            .for_each(|(v, s)| *v += 2.0 * top * s);
+    };
+    let cases: [(&str, &dyn Fn(&mut Vec<f32>), RebuildOn, bool); 4] = [
+        ("same", &same, RebuildOn::InformationMap, true),
+        ("halved", &halved, RebuildOn::InformationMap, true),
+        ("hot spot", &hot, RebuildOn::InformationMap, false),
+        // The raw map's test sees the scale, not the shape.
+        ("halved, raw map", &halved, RebuildOn::Uncertainty, false),
+    ];
+    for (name, change, rebuild_on, expect_reuse) in cases {
+        let mut p = params("mcts", 0);
+        p.mcts.rebuild_on = rebuild_on;
+        let mut mcts = planner::mcts::Mcts::new(&p);
         let mut mission = m.mission.clone();
         let plan = mcts.plan(&request(&m, &mission, 0)).unwrap();
         mission.move_to(plan.waypoints[0]).unwrap();
         let mut after = m.clone();
-        after.epistemic.iter_mut().for_each(|v| *v *= scale);
+        change(&mut after.epistemic);
         mcts.plan(&request(&after, &mission, 1)).unwrap();
-        assert_eq!(mcts.reused_tree(), expect_reuse, "scale {scale}");
+        assert_eq!(mcts.reused_tree(), expect_reuse, "{name}");
     }
+}
+
+#[test]
+fn the_authors_mcts_rules_plan_validly_and_change_the_plan() {
+    use planner::params::{FinalChoice, RadiusFrom, Rollout};
+    let m = mid_mission(3, 2).unwrap();
+    let req = m.request(2);
+    let ours = build(&params("mcts", 5)).unwrap().plan(&req).unwrap();
+    let mut authors = params("mcts", 5);
+    authors.mcts.radius_from = RadiusFrom::InformationMap;
+    authors.mcts.rollout = Rollout::Random;
+    authors.mcts.final_choice = FinalChoice::BestMean;
+    let theirs = build(&authors).unwrap().plan(&req).unwrap();
+    assert_ne!(ours, theirs);
+    // The vessel's own cell is observed, so its information is zero and the first step is the
+    // longest: r_max = 4 cells along an axis or a diagonal.
+    let (r, c) = theirs.waypoints[0];
+    let (dr, dc) = (r.abs_diff(req.position.0), c.abs_diff(req.position.1));
+    assert_eq!(
+        dr.max(dc),
+        4,
+        "{:?} -> {:?}",
+        req.position,
+        theirs.waypoints[0]
+    );
+    assert!(path_length(req.position, &theirs.waypoints) <= req.budget_left + 1e-6);
 }
 
 #[test]

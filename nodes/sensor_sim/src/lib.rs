@@ -16,6 +16,8 @@ pub mod tide;
 
 pub use field::{Field, LandMask};
 pub use params::{LandMaskKind, ScenarioParams, SensorParams, SensorSimParams};
-pub use sensor::{Sensor, SensorError, cells_crossed, for_each_cell_crossed};
+pub use sensor::{
+    Sampling, Sensor, SensorError, cells_crossed, for_each_cell_crossed, for_each_sample,
+};
 pub use spill::{Scenario, ScenarioError, Simulation, generate};
 pub use split::Split;

@@ -62,7 +62,7 @@ async fn run(mut ctx: NodeContext<SensorSimParams>) -> Result<(), String> {
     );
 
     let mut sensor = sensor_sim::sensor::sensor_for(p.seed, p.sensor.noise_std);
-    let mut survey = Survey::new(frame);
+    let mut survey = Survey::new(frame, p.sensor.sampling);
     let mut sequence = 0u64;
     let mut sim_s = 0.0f64;
     let mut rate = p.clock_rate_hz;

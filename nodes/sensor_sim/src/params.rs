@@ -184,11 +184,18 @@ impl ScenarioParams {
 pub struct SensorParams {
     /// Noise standard deviation [normalised concentration] (paper 0.1; authors' code 0.01).
     pub noise_std: f64,
+    /// Where a straight move is read: `track_length` (one reading per cell length of track, a
+    /// sensor at a fixed rate), `cells_touched` (every cell the segment touches) or `longer_axis`
+    /// (max(|dr|, |dc|) cells, the authors' code). The planner's `sensor_sampling` must agree.
+    pub sampling: crate::Sampling,
 }
 
 impl Default for SensorParams {
     fn default() -> Self {
-        SensorParams { noise_std: 0.1 }
+        SensorParams {
+            noise_std: 0.1,
+            sampling: crate::Sampling::TrackLength,
+        }
     }
 }
 

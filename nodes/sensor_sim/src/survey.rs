@@ -1,9 +1,9 @@
-//! Which cells the vessel has crossed, from its waypoints and its odometry: the sensor node reads
-//! each cell of a straight segment as the vessel passes the cell's centre, in the same order as
-//! the in-process mission (`cells_crossed` of the segment), so both read the same noise stream.
+//! Which cells the vessel has read, from its waypoints and its odometry: the sensor node reads
+//! each sample of a straight segment ([`Sampling`]) as the vessel passes the point where it is
+//! taken, in the same order as the in-process mission, so both read the same noise stream.
 //! Pure: positions in, cells out.
 
-use crate::sensor::cells_crossed;
+use crate::sensor::{Sampling, for_each_sample};
 use asv_runtime::grid::GridFrame;
 use std::collections::VecDeque;
 
@@ -16,6 +16,7 @@ const SLACK_M: f64 = 1e-6;
 #[derive(Debug, Clone)]
 pub struct Survey {
     frame: GridFrame,
+    sampling: Sampling,
     /// The cell the current segment starts from (the last waypoint, or the start).
     anchor: Option<Cell>,
     /// A waypoint received before the first position.
@@ -27,9 +28,10 @@ pub struct Survey {
 }
 
 impl Survey {
-    pub fn new(frame: GridFrame) -> Self {
+    pub fn new(frame: GridFrame, sampling: Sampling) -> Self {
         Survey {
             frame,
+            sampling,
             anchor: None,
             waiting: VecDeque::new(),
             from_xy: (0.0, 0.0),
@@ -90,10 +92,11 @@ impl Survey {
         } else {
             (0.0, 0.0)
         };
-        self.pending = cells_crossed(from, target)
-            .into_iter()
-            .map(|c| (c, self.along(self.frame.centre(c))))
-            .collect();
+        let mut pending = VecDeque::new();
+        for_each_sample(from, target, self.sampling, |c, t| {
+            pending.push_back((c, t * len))
+        });
+        self.pending = pending;
         self.anchor = Some(target);
     }
 
@@ -122,6 +125,7 @@ impl Survey {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sensor::cells_crossed;
 
     const F: GridFrame = GridFrame {
         size: 100,
@@ -130,7 +134,7 @@ mod tests {
 
     #[test]
     fn cells_are_read_in_segment_order_as_the_vessel_passes_them() {
-        let mut s = Survey::new(F);
+        let mut s = Survey::new(F, Sampling::CellsTouched);
         let start = F.centre((50, 50));
         assert!(s.on_position(start.0, start.1).is_empty());
         assert!(s.on_waypoint((50, 50 + 10)).is_empty());
@@ -146,7 +150,7 @@ mod tests {
     #[test]
     fn any_split_of_a_segment_reads_what_the_mission_reads() {
         for (from, to) in [((50, 50), (57, 41)), ((10, 3), (10, 3)), ((0, 0), (99, 98))] {
-            let mut s = Survey::new(F);
+            let mut s = Survey::new(F, Sampling::CellsTouched);
             let a = F.centre(from);
             s.on_position(a.0, a.1);
             let mut read = s.on_waypoint(to);
@@ -156,12 +160,26 @@ mod tests {
                 read.extend(s.on_position(a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1)));
             }
             assert_eq!(read, cells_crossed(from, to), "{from:?} -> {to:?}");
+            for sampling in [Sampling::TrackLength, Sampling::LongerAxis] {
+                let mut s = Survey::new(F, sampling);
+                s.on_position(a.0, a.1);
+                let mut read = s.on_waypoint(to);
+                for k in 1..=37 {
+                    let t = f64::from(k) / 37.0;
+                    read.extend(s.on_position(a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1)));
+                }
+                assert_eq!(
+                    read,
+                    sampling.cells(from, to),
+                    "{sampling:?} {from:?} -> {to:?}"
+                );
+            }
         }
     }
 
     #[test]
     fn an_early_turn_and_a_waypoint_before_the_first_position_lose_nothing() {
-        let mut s = Survey::new(F);
+        let mut s = Survey::new(F, Sampling::CellsTouched);
         assert!(s.on_waypoint((50, 53)).is_empty());
         let a = F.centre((50, 50));
         assert!(s.on_position(a.0, a.1).is_empty());
@@ -175,7 +193,7 @@ mod tests {
 
     #[test]
     fn a_repeated_waypoint_changes_nothing() {
-        let mut s = Survey::new(F);
+        let mut s = Survey::new(F, Sampling::CellsTouched);
         let a = F.centre((50, 50));
         s.on_position(a.0, a.1);
         s.on_waypoint((50, 56));

@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# The ablation of RESULTS.md: each change of the fair-race work (planner signal, MCTS rebuild test,
+# sensor sampling, the authors' MCTS rules) on its own on top of the settings before it, and the
+# new defaults together, on 30 held-out test scenarios beyond the first 100 (seeds 2^33 + 100 ..
+# 2^33 + 129), the shipped ensemble, the three uncertainty-driven policies.
+# Usage: results/ablation/run.sh [OUT] (default /tmp/ablation); then results/ablation/table.py OUT.
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+out="${1:-/tmp/ablation}"
+mkdir -p "$out"
+asv=target/release/asv
+seed_base=$(( (1 << 33) + 100 ))
+
+# run_eval NAME PARAMS_DIR: the ensemble and the three policies on the 30 scenarios.
+run_eval() {
+    if [ -e "$out/$1/summary.json" ]; then
+        echo "ablation: $1 done already"
+        return
+    fi
+    echo "ablation: $1"
+    "$asv" eval --params "$2" --models ensemble --policies uncertainty_greedy,orienteering,mcts \
+        --episodes 30 --seed-base "$seed_base" --out "$out/$1" > "$out/$1.log" 2>&1
+}
+
+# variant NAME [KEY=VALUE ...]: the settings before this work (the paper's epistemic variance,
+# every cell touched, MCTS's rebuild test on the raw map) with each KEY (a YAML key, unique in
+# its file) set to VALUE.
+variant() {
+    local name=$1 dir="$out/params_$1"
+    shift
+    rm -rf "$dir"
+    cp -r params "$dir"
+    for kv in uncertainty_source=epistemic_variance sampling=cells_touched \
+        sensor_sampling=cells_touched rebuild_on=uncertainty "$@"; do
+        local key=${kv%%=*} value=${kv#*=}
+        sed -i -E "s/^( +)${key}: [^ #]+/\1${key}: ${value}/" "$dir"/*.yaml
+    done
+    run_eval "$name" "$dir"
+}
+
+variant before
+variant signal_epistemic_std uncertainty_source=epistemic_std
+variant signal_total_std uncertainty_source=total_std
+variant rebuild_on_information_map rebuild_on=information_map
+variant sampling_track_length sampling=track_length sensor_sampling=track_length
+variant sampling_longer_axis sampling=longer_axis sensor_sampling=longer_axis
+variant mcts_radius_from_information radius_from=information_map
+variant mcts_random_rollouts rollout=random
+variant mcts_best_mean final_choice=best_mean
+variant mcts_authors_rules radius_from=information_map rollout=random final_choice=best_mean
+# Everything the shipped parameter files say now, together.
+run_eval defaults_together params
