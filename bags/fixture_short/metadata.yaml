@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 8
   storage_identifier: mcap
   duration:
-    nanoseconds: 2638921636
+    nanoseconds: 2487376799
   starting_time:
-    nanoseconds_since_epoch: 1797079118525342503
-  message_count: 345
+    nanoseconds_since_epoch: 1797550719839103164
+  message_count: 339
   topics_with_message_count:
     - topic_metadata:
         name: /clock
@@ -20,7 +20,7 @@ rosbag2_bagfile_information:
         serialization_format: cdr
         offered_qos_profiles: "- history: 1\n  depth: 1000\n  reliability: 1\n  durability: 2\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
         type_description_hash: RIHS01_fd3bde3397cf7945a64f3b49e1d68a10923c998b10f6ddbe6f3f6527807fcf0a
-      message_count: 21
+      message_count: 19
     - topic_metadata:
         name: /asv/ground_truth
         type: grid_map_msgs/msg/GridMap
@@ -34,21 +34,21 @@ rosbag2_bagfile_information:
         serialization_format: cdr
         offered_qos_profiles: "- history: 1\n  depth: 1\n  reliability: 1\n  durability: 1\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
         type_description_hash: RIHS01_343b0e72887541beda6b035cc053f2d6fffaad9d6dcb2773c15a808dfca31fde
-      message_count: 22
+      message_count: 20
     - topic_metadata:
         name: /asv/map_info
         type: asv_msgs/msg/MapInfo
         serialization_format: cdr
         offered_qos_profiles: "- history: 1\n  depth: 1\n  reliability: 1\n  durability: 1\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
         type_description_hash: RIHS01_5e2b2ea19054f6c2e616a3876b2207cb9ccc693c9e53b5d0818f134fca901667
-      message_count: 22
+      message_count: 20
     - topic_metadata:
         name: /asv/odom
         type: nav_msgs/msg/Odometry
         serialization_format: cdr
         offered_qos_profiles: "- history: 1\n  depth: 10\n  reliability: 1\n  durability: 2\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
         type_description_hash: RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
-      message_count: 125
+      message_count: 124
     - topic_metadata:
         name: /asv/waypoint
         type: geometry_msgs/msg/PoseStamped
@@ -76,7 +76,7 @@ rosbag2_bagfile_information:
         serialization_format: cdr
         offered_qos_profiles: "- history: 1\n  depth: 10\n  reliability: 1\n  durability: 2\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
         type_description_hash: RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-      message_count: 7
+      message_count: 8
     - topic_metadata:
         name: /parameter_events
         type: rcl_interfaces/msg/ParameterEvent
@@ -91,9 +91,9 @@ rosbag2_bagfile_information:
   files:
     - path: fixture_short.mcap
       starting_time:
-        nanoseconds_since_epoch: 1797079118525342503
+        nanoseconds_since_epoch: 1797550719839103164
       duration:
-        nanoseconds: 2638921636
-      message_count: 345
+        nanoseconds: 2487376799
+      message_count: 339
   custom_data: ~
   ros_distro: jazzy

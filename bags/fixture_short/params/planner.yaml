@@ -2,9 +2,13 @@ planner:
   ros__parameters:
     algorithm: value_greedy
     budget_cells: 20.0
-    uncertainty_source: epistemic
+    uncertainty_source: total_std
+    sensor_sampling: track_length
     seed: 0
     state_file: bags/fixture_short/planner_state.json
+    watchdog:
+      resend_after_s: 2.0
+      decide_after_s: 30.0
     greedy:
       radius_cells: 30.0
     eps_greedy:
@@ -22,9 +26,13 @@ planner:
       radius_max_cells: 4.0
       radius_epsilon: 0.001
       radius_scale: map_mean
+      radius_from: uncertainty
+      rollout: greedy
+      final_choice: most_visited
       rollout_cutoff: 0.01
       tree_reuse: true
       rebuild_threshold: 0.0001
+      rebuild_on: information_map
     orienteering:
       horizon_cells: 30.0
       actuation_cells: 5.0

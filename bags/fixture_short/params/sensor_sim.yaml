@@ -25,6 +25,7 @@ sensor_sim:
       raster_sigma_cells: 1.5
     sensor:
       noise_std: 0.1
+      sampling: track_length
     seed: 8589934592
     time_scale: 100.0
     clock_rate_hz: 50.0
