@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 8
   storage_identifier: mcap
   duration:
-    nanoseconds: 2487376799
+    nanoseconds: 2488868552
   starting_time:
-    nanoseconds_since_epoch: 1797550719839103164
-  message_count: 339
+    nanoseconds_since_epoch: 1797552106514125374
+  message_count: 343
   topics_with_message_count:
     - topic_metadata:
         name: /clock
@@ -48,28 +48,28 @@ rosbag2_bagfile_information:
         serialization_format: cdr
         offered_qos_profiles: "- history: 1\n  depth: 10\n  reliability: 1\n  durability: 2\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
         type_description_hash: RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
-      message_count: 124
+      message_count: 125
     - topic_metadata:
         name: /asv/waypoint
         type: geometry_msgs/msg/PoseStamped
         serialization_format: cdr
         offered_qos_profiles: "- history: 1\n  depth: 10\n  reliability: 1\n  durability: 2\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
         type_description_hash: RIHS01_10f3786d7d40fd2b54367835614bff85d4ad3b5dab62bf8bca0cc232d73b4cd8
-      message_count: 7
+      message_count: 8
     - topic_metadata:
         name: /asv/plan
         type: nav_msgs/msg/Path
         serialization_format: cdr
         offered_qos_profiles: "- history: 1\n  depth: 10\n  reliability: 1\n  durability: 2\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
         type_description_hash: RIHS01_1957a5bb3cee5da65c4e52e52b65a93df227efce4c20f8458b36e73066ca334b
-      message_count: 7
+      message_count: 8
     - topic_metadata:
         name: /asv/status
         type: asv_msgs/msg/MissionStatus
         serialization_format: cdr
         offered_qos_profiles: "- history: 1\n  depth: 100\n  reliability: 1\n  durability: 2\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n  lifespan:\n    sec: 9223372036\n    nsec: 854775807\n  liveliness: 1\n  liveliness_lease_duration:\n    sec: 9223372036\n    nsec: 854775807\n  avoid_ros_namespace_conventions: false"
         type_description_hash: RIHS01_e9a82097a88412c15dc7ece91b914d03cecfa6f686a426d1fe8b2eba313f6809
-      message_count: 8
+      message_count: 9
     - topic_metadata:
         name: /asv/arrival
         type: geometry_msgs/msg/PoseStamped
@@ -91,9 +91,9 @@ rosbag2_bagfile_information:
   files:
     - path: fixture_short.mcap
       starting_time:
-        nanoseconds_since_epoch: 1797550719839103164
+        nanoseconds_since_epoch: 1797552106514125374
       duration:
-        nanoseconds: 2487376799
-      message_count: 339
+        nanoseconds: 2488868552
+      message_count: 343
   custom_data: ~
   ros_distro: jazzy
