@@ -50,3 +50,18 @@ variant mcts_best_mean final_choice=best_mean
 variant mcts_authors_rules radius_from=information_map rollout=random final_choice=best_mean
 # Everything the shipped parameter files say now, together.
 run_eval defaults_together params
+
+# Candidates for MCTS's defaults, each on top of the shipped parameter files (decided here, on
+# scenarios beyond the first 100, never on the first 100).
+candidate() {
+    local name=$1 dir="$out/params_$1"
+    shift
+    rm -rf "$dir"
+    cp -r params "$dir"
+    for kv in "$@"; do
+        local key=${kv%%=*} value=${kv#*=}
+        sed -i -E "s/^( +)${key}: [^ #]+/\1${key}: ${value}/" "$dir"/*.yaml
+    done
+    run_eval "$name" "$dir"
+}
+candidate mcts_radius_absolute radius_scale=absolute

@@ -229,22 +229,44 @@ fn mcts_reuses_its_tree_only_when_the_normalised_map_barely_changed() {
     let same = |_: &mut Vec<f32>| {};
     let halved = |e: &mut Vec<f32>| e.iter_mut().for_each(|v| *v *= 0.5);
     let hot = |e: &mut Vec<f32>| {
-        let spot = hot_spot(n, (10, 85), 5.0);
+        // hot_spot peaks at 0.051: a new maximum of about 4x the old one, 10 cells wide.
+        let spot = hot_spot(n, (10, 85), 10.0);
         let top = e.iter().copied().fold(0.0f32, f32::max);
         e.iter_mut()
             .zip(&spot)
-            .for_each(|(v, s)| *v += 2.0 * top * s);
+            .for_each(|(v, s)| *v += 60.0 * top * s);
     };
-    let cases: [(&str, &dyn Fn(&mut Vec<f32>), RebuildOn, bool); 4] = [
-        ("same", &same, RebuildOn::InformationMap, true),
-        ("halved", &halved, RebuildOn::InformationMap, true),
-        ("hot spot", &hot, RebuildOn::InformationMap, false),
+    // The move itself zeroes the information of the cells it read and of their neighbours
+    // (about 1e-3 of the normalised map on average here), so the tests on the information map
+    // use a threshold above that: with the default 1e-4 the tree is rebuilt after nearly every
+    // move.
+    type Change<'a> = &'a dyn Fn(&mut Vec<f32>);
+    let cases: [(&str, Change, RebuildOn, f64, bool); 5] = [
+        ("same", &same, RebuildOn::InformationMap, 1e-2, true),
+        ("halved", &halved, RebuildOn::InformationMap, 1e-2, true),
+        ("hot spot", &hot, RebuildOn::InformationMap, 1e-2, false),
+        (
+            "same, default threshold",
+            &same,
+            RebuildOn::InformationMap,
+            1e-4,
+            false,
+        ),
         // The raw map's test sees the scale, not the shape.
-        ("halved, raw map", &halved, RebuildOn::Uncertainty, false),
+        (
+            "halved, raw map",
+            &halved,
+            RebuildOn::Uncertainty,
+            1e-4,
+            false,
+        ),
     ];
-    for (name, change, rebuild_on, expect_reuse) in cases {
+    for (name, change, rebuild_on, threshold, expect_reuse) in cases {
         let mut p = params("mcts", 0);
+        // The epistemic variance itself, so that halving it leaves the normalised map as it is.
+        p.uncertainty_source = planner::UncertaintySource::EpistemicVariance;
         p.mcts.rebuild_on = rebuild_on;
+        p.mcts.rebuild_threshold = threshold;
         let mut mcts = planner::mcts::Mcts::new(&p);
         let mut mission = m.mission.clone();
         let plan = mcts.plan(&request(&m, &mission, 0)).unwrap();
