@@ -104,7 +104,7 @@ impl Claim {
                 100.0 * (self.ours.value - self.paper)
             ),
             ClaimKind::Factor => format!(
-                "| {} | {:.1}x | {:.1}x ± {:.1} | {:.2} of the paper's |",
+                "| {} | {:.1}x | {:.3}x ± {:.3} | {:.4} of the paper's |",
                 self.what,
                 self.paper,
                 self.ours.value,
