@@ -11,7 +11,8 @@
 //! The tree lives in one arena reused across calls; after the executed move it is re-rooted on that
 //! child unless the information map changed by more than `rebuild_threshold` on average. The
 //! authors' code's rules are options: the radius read off the information map (so the vessel's
-//! own, observed cell always steps at r_max), random rollouts, the final choice by mean value. Visited cells are tracked with per-simulation stamps, so a simulation
+//! own, observed cell always steps at r_max), random rollouts, the final choice by mean value.
+//! Visited cells are tracked with per-simulation stamps, so a simulation
 //! allocates nothing.
 
 use crate::candidates::dilate3;
@@ -408,7 +409,8 @@ impl Mcts {
         best.1
     }
 
-    /// Uncertainty-greedy rollout from node `id`; returns the discounted return after it.
+    /// Rollout from node `id` (`mcts.rollout`: greedy or random); returns the discounted return
+    /// after it.
     fn rollout(&mut self, id: u32) -> f64 {
         let node = &self.nodes[id as usize];
         let mut at = node.cell;
@@ -421,47 +423,12 @@ impl Mcts {
         let mut weight = 1.0;
         let mut total = 0.0;
         while weight >= self.p.rollout_cutoff {
-            if self.p.rollout == Rollout::Random {
-                let left = Budget::new(budget);
-                let mut moves = [(0u32, 0.0f64); 8];
-                let mut count = 0;
-                for d in DIRECTIONS {
-                    if let Some(m) = self.action(at, prev, d, &left) {
-                        moves[count] = m;
-                        count += 1;
-                    }
-                }
-                if count == 0 {
-                    break;
-                }
-                let (target, length) =
-                    moves[((self.rng.uniform() * count as f64) as usize).min(count - 1)];
-                let g = self.gain(at, target);
-                self.visit(at, target);
-                total += weight * f64::from(g);
-                weight *= self.p.discount;
-                budget -= length;
-                prev = at;
-                at = target;
-                continue;
-            }
-            let offset = (self.rng.uniform() * 8.0) as usize;
-            let here = self.cell_distance(at, goal);
-            let mut best: Option<(f64, f32, u32, f64)> = None;
             let left = Budget::new(budget);
-            for k in 0..8 {
-                let d = DIRECTIONS[(offset + k) % 8];
-                if let Some((target, length)) = self.action(at, prev, d, &left) {
-                    let g = self.gain(at, target);
-                    // Information now, plus a pull towards the goal across flat regions.
-                    let score =
-                        f64::from(g) + GOAL_PULL * (here - self.cell_distance(target, goal));
-                    if best.is_none_or(|(bs, _, _, _)| score > bs) {
-                        best = Some((score, g, target, length));
-                    }
-                }
-            }
-            let Some((_, g, target, length)) = best else {
+            let choice = match self.p.rollout {
+                Rollout::Random => self.random_move(at, prev, &left),
+                Rollout::Greedy => self.greedy_move(at, prev, goal, &left),
+            };
+            let Some((g, target, length)) = choice else {
                 break;
             };
             self.visit(at, target);
@@ -472,6 +439,48 @@ impl Mcts {
             at = target;
         }
         total
+    }
+
+    /// A rollout's uniformly random move from `at`: (information gained, target, length).
+    fn random_move(&mut self, at: u32, prev: u32, left: &Budget) -> Option<(f32, u32, f64)> {
+        let mut moves = [(0u32, 0.0f64); 8];
+        let mut count = 0;
+        for d in DIRECTIONS {
+            if let Some(m) = self.action(at, prev, d, left) {
+                moves[count] = m;
+                count += 1;
+            }
+        }
+        if count == 0 {
+            return None;
+        }
+        let (target, length) = moves[((self.rng.uniform() * count as f64) as usize).min(count - 1)];
+        Some((self.gain(at, target), target, length))
+    }
+
+    /// A rollout's uncertainty-greedy move from `at`: the most information now plus a pull
+    /// towards `goal` across flat regions, directions tried from a random offset (ties: the first).
+    fn greedy_move(
+        &mut self,
+        at: u32,
+        prev: u32,
+        goal: u32,
+        left: &Budget,
+    ) -> Option<(f32, u32, f64)> {
+        let offset = (self.rng.uniform() * 8.0) as usize;
+        let here = self.cell_distance(at, goal);
+        let mut best: Option<(f64, f32, u32, f64)> = None;
+        for k in 0..8 {
+            let d = DIRECTIONS[(offset + k) % 8];
+            if let Some((target, length)) = self.action(at, prev, d, left) {
+                let g = self.gain(at, target);
+                let score = f64::from(g) + GOAL_PULL * (here - self.cell_distance(target, goal));
+                if best.is_none_or(|(bs, _, _, _)| score > bs) {
+                    best = Some((score, g, target, length));
+                }
+            }
+        }
+        best.map(|(_, g, target, length)| (g, target, length))
     }
 
     fn cell_distance(&self, a: u32, b: u32) -> f64 {
