@@ -310,12 +310,6 @@ pub fn run(args: EvalArgs) -> Result<()> {
     super::write_file(&args.out.join("episodes.csv"), csv.as_bytes())?;
 
     // table.md
-    let finals = |m: &str, p: Option<&str>, f: &dyn Fn(&episode::StepRecord) -> f64| -> Vec<f64> {
-        runs.iter()
-            .filter(|r| r.model == m && p.is_none_or(|p| r.policy == p))
-            .filter_map(|r| r.result.steps.last().map(f))
-            .collect()
-    };
     let fmt = |v: &[f64]| {
         let (m, s) = mean_std(v);
         format!("{m:.4} ± {s:.4}")
@@ -333,7 +327,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
             .iter()
             .find(|(k, _)| k == m)
             .map_or("-", |(_, v)| v);
-        let v = finals(m, None, &|s| s.nrmse);
+        let v = pooled(&runs, m, &policies, &|s| s.nrmse);
         md.push_str(&format!(
             "| {m} | {:.4} | {} | {paper} |\n",
             median(&v),
@@ -357,8 +351,8 @@ pub fn run(args: EvalArgs) -> Result<()> {
         let pi = if table_model == "ensemble" { pi } else { "-" };
         md.push_str(&format!(
             "| {p} | {} | {pn} | {} | {pi} |\n",
-            fmt(&finals(table_model, Some(p), &|s| s.nrmse)),
-            fmt(&finals(table_model, Some(p), &|s| s.iou))
+            fmt(&pooled(&runs, table_model, std::slice::from_ref(p), &|s| s.nrmse)),
+            fmt(&pooled(&runs, table_model, std::slice::from_ref(p), &|s| s.iou))
         ));
     }
     md.push_str(
