@@ -6,18 +6,24 @@ mod common;
 
 use candle_core::{DType, Device, Tensor};
 use field_estimator::Sample;
-use field_estimator::ensemble::{UNetConfig, encode, init_member, save_weights};
+use field_estimator::ensemble::{UNetConfig, Upsample, encode, init_member, save_weights};
 use sensor_sim::rng::SimRng;
 use serde_json::json;
 
 #[test]
 fn member_forward_matches_numpy() {
-    let cfg = UNetConfig {
-        base_channels: 3,
-        depth: 2,
-        padded_size: 16,
-    };
-    let (varmap, net) = init_member(&cfg, 11, 0.3, -2.0, DType::F32).unwrap();
+    for upsample in [Upsample::NearestConv, Upsample::Transposed] {
+        member_matches_numpy(&UNetConfig {
+            base_channels: 3,
+            depth: 2,
+            padded_size: 16,
+            upsample,
+        });
+    }
+}
+
+fn member_matches_numpy(cfg: &UNetConfig) {
+    let (varmap, net) = init_member(cfg, 11, 0.3, -2.0, DType::F32).unwrap();
     // Give every parameter and running statistic non-trivial values, so each layer matters.
     let mut rng = SimRng::new(2);
     for var in varmap.all_vars() {

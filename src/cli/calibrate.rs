@@ -1,13 +1,15 @@
 //! `asv calibrate`: how well each field model's uncertainty matches its errors, on held-out
 //! validation scenarios with mission-like sparse observations: RMSE, Gaussian NLL, ECE over
 //! confidence levels, UCE over variance bins and the Spearman correlation between epistemic std
-//! and absolute error, as a table and a reliability diagram.
+//! and absolute error, as a table and a reliability diagram; and each model's epistemic map with
+//! no readings at all (`prior_epistemic.png`, with its [`roughness`]: a grid printed by the
+//! network shows there first).
 
 use super::write_file;
-use crate::plot::{LinePanel, write_lines_png};
+use crate::plot::{LinePanel, MapPicture, write_lines_png, write_panels_png};
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use field_estimator::{FieldEstimatorParams, Sample};
+use field_estimator::{FieldEstimatorParams, Sample, roughness};
 use indicatif::{ProgressBar, ProgressStyle};
 use sensor_sim::dataset::{MaskKind, random_mask};
 use sensor_sim::rng::SimRng;
@@ -30,10 +32,24 @@ pub struct CalibrateArgs {
     coverage_min: f64,
     #[arg(long, default_value_t = 0.03)]
     coverage_max: f64,
-    /// Output directory: calibration.json, calibration.md, reliability.png.
+    /// Output directory: calibration.json, calibration.md, reliability.png, prior_epistemic.png.
     #[arg(long)]
     out: PathBuf,
+    /// Also fit one factor on each model's variance (the one with the lowest ECE) on other
+    /// validation scenarios (seeds from FIT_START on), and report the models with it beside them.
+    #[arg(long)]
+    fit_scale: bool,
+    /// With --fit-scale: store the ensemble's factor in its ensemble.json (`variance_scale`,
+    /// multiplied into the one already there), so every estimate applies it.
+    #[arg(long, requires = "fit_scale")]
+    write_scale: bool,
 }
+
+/// Index (in the validation partition) of the first scenario the variance factor is fitted on,
+/// far from the scenarios the report is computed on.
+const FIT_START: u64 = 1_000_000;
+/// Factors tried by --fit-scale: 10^-3 .. 10^1, 40 per decade.
+const SCALE_STEPS: (i32, i32, f64) = (-120, 40, 40.0);
 
 /// Central-interval confidence levels of the ECE and the reliability diagram.
 const LEVELS: [f64; 9] = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9];
@@ -136,6 +152,52 @@ struct Pool {
 }
 
 impl Pool {
+    /// ECE (mean |coverage - level| over [`LEVELS`]) with the variances multiplied by `scale`.
+    fn ece(&self, scale: f64) -> f64 {
+        let n = self.err.len().max(1) as f64;
+        LEVELS
+            .iter()
+            .map(|&p| {
+                let z = probit(0.5 + p / 2.0);
+                let inside = self
+                    .err
+                    .iter()
+                    .zip(&self.var)
+                    .filter(|(e, v)| e.abs() <= z * (*v * scale).sqrt())
+                    .count() as f64;
+                (inside / n - p).abs()
+            })
+            .sum::<f64>()
+            / LEVELS.len() as f64
+    }
+
+    /// The factor on the variances with the lowest ECE (the smallest such, on a log grid).
+    fn fit_scale(&self) -> f64 {
+        let (lo, hi, per_decade) = SCALE_STEPS;
+        (lo..=hi)
+            .map(|k| 10f64.powf(f64::from(k) / per_decade))
+            .map(|s| (s, self.ece(s)))
+            .fold(
+                (1.0, f64::INFINITY),
+                |best, (s, e)| if e < best.1 { (s, e) } else { best },
+            )
+            .0
+    }
+
+    /// The pool with every variance multiplied by `scale`.
+    fn scaled(&self, scale: f64) -> Pool {
+        Pool {
+            err: self.err.clone(),
+            var: self
+                .var
+                .iter()
+                .map(|v| (v * scale).max(MIN_VARIANCE))
+                .collect(),
+            epi_std: self.epi_std.clone(),
+            ms: self.ms,
+        }
+    }
+
     fn metrics(&self) -> serde_json::Value {
         let n = self.err.len().max(1) as f64;
         let rmse = (self.err.iter().map(|e| e * e).sum::<f64>() / n).sqrt();
@@ -214,68 +276,67 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         asv_runtime::NodeParams::validate(&fe).with_context(|| format!("model `{m}`"))?;
         built.push(field_estimator::build(&fe)?);
     }
-    let mut pools: Vec<Pool> = models.iter().map(|_| Pool::default()).collect();
-    let bar = ProgressBar::new(args.maps * models.len() as u64).with_style(
-        ProgressStyle::with_template(
-            "calibrate [{bar:40}] {pos}/{len} maps x models {msg} eta {eta}",
-        )
-        .context("progress bar template")?,
-    );
-    for i in 0..args.maps {
-        let seed = Split::Val.base() + i;
-        let scenario = sensor_sim::generate(&p.sim.scenario, seed)?;
-        let n = scenario.field.size;
-        let mut rng = SimRng::new(seed ^ 0x6361_6c69_6200_0000);
-        let kind = if i % 2 == 0 {
-            MaskKind::Path
-        } else {
-            MaskKind::Scatter
-        };
-        let coverage = rng.uniform_in(args.coverage_min, args.coverage_max);
-        let mask = random_mask(&scenario.land, kind, coverage, 30.0, &mut rng);
-        let mut sensor = sensor_for(seed, p.sim.sensor.noise_std);
-        let mut samples = Vec::new();
-        for (c, _) in mask.iter().enumerate().filter(|(_, m)| **m == 1) {
-            let (r, col) = (c / n, c % n);
-            samples.push(Sample {
-                cell: (r, col),
-                value: sensor.read(&scenario.field, r, col)?,
-            });
-        }
-        for ((model, pool), name) in built.iter_mut().zip(&mut pools).zip(&models) {
-            bar.set_message(format!("scenario {i}, {name}"));
-            let t0 = std::time::Instant::now();
-            let maps = model.estimate(&samples, n)?;
-            pool.ms += t0.elapsed().as_secs_f64() * 1e3 / args.maps as f64;
-            for (c, &seen) in mask.iter().enumerate() {
-                if seen == 1 || !scenario.land.water[c] {
-                    continue;
-                }
-                pool.err
-                    .push(f64::from(scenario.field.data[c] - maps.mean[c]));
-                pool.var.push(
-                    (f64::from(maps.epistemic[c]) + f64::from(maps.aleatoric[c])).max(MIN_VARIANCE),
-                );
-                pool.epi_std
-                    .push(f64::from(maps.epistemic[c]).max(0.0).sqrt());
-            }
-            bar.inc(1);
+    let size = p.sim.scenario.grid_cells as usize;
+    let priors = prior_maps(&mut built, &models, size);
+    let pools = pool_errors(&mut built, &models, &p, (0, args.maps), &args)?;
+    let fitted: Vec<Option<f64>> = if args.fit_scale {
+        let fit = pool_errors(&mut built, &models, &p, (FIT_START, args.maps), &args)?;
+        fit.iter().map(|pool| Some(pool.fit_scale())).collect()
+    } else {
+        models.iter().map(|_| None).collect()
+    };
+    let mut rows: Vec<(String, Pool, Option<f64>)> = Vec::new();
+    for ((name, pool), scale) in models.iter().zip(pools).zip(&fitted) {
+        let after = scale.map(|s| pool.scaled(s));
+        rows.push((name.clone(), pool, None));
+        if let (Some(s), Some(after)) = (scale, after) {
+            rows.push((format!("{name} x {s:.3} (fitted)"), after, Some(*s)));
         }
     }
-    bar.finish();
-    let results: Vec<serde_json::Value> = models
+    let prior_of = |row: &str| {
+        let i = models
+            .iter()
+            .position(|m| row == m || row.starts_with(&format!("{m} x ")));
+        match i.map(|i| &priors[i]) {
+            Some(Ok((_, r))) => serde_json::json!(r),
+            Some(Err(e)) => serde_json::json!({ "error": e }),
+            None => serde_json::Value::Null,
+        }
+    };
+    let results: Vec<serde_json::Value> = rows
         .iter()
-        .zip(&pools)
-        .map(|(m, pool)| {
+        .map(|(name, pool, scale)| {
             let mut v = pool.metrics();
-            v["model"] = serde_json::json!(m);
+            v["model"] = serde_json::json!(name);
+            v["variance_scale"] = serde_json::json!(scale.unwrap_or(1.0));
+            v["prior_epistemic_roughness"] = prior_of(name);
             v
         })
         .collect();
+    if args.write_scale {
+        let i = models
+            .iter()
+            .position(|m| m == "ensemble")
+            .context("--write-scale needs the ensemble among --models")?;
+        let s = fitted[i].context("no fitted factor for the ensemble")?;
+        let file = PathBuf::from(&p.field_estimator.weights_dir).join("ensemble.json");
+        let text = std::fs::read_to_string(&file)
+            .with_context(|| format!("cannot read {}", file.display()))?;
+        let mut manifest: field_estimator::ensemble::EnsembleManifest =
+            serde_json::from_str(&text).with_context(|| format!("{}", file.display()))?;
+        manifest.variance_scale *= s;
+        write_file(&file, serde_json::to_string_pretty(&manifest)?.as_bytes())?;
+        eprintln!(
+            "wrote variance_scale {:.4} into {}",
+            manifest.variance_scale,
+            file.display()
+        );
+    }
     let summary = serde_json::json!({
         "split": "val",
         "maps": args.maps,
         "seed_base": Split::Val.base(),
+        "fit_seed_base": args.fit_scale.then(|| Split::Val.base() + FIT_START),
         "coverage": [args.coverage_min, args.coverage_max],
         "results": results,
     });
@@ -285,7 +346,7 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
     )?;
     let mut md = format!(
         "# Calibration on {} validation scenarios (coverage {:.0}-{:.0} % of the water, noise std {})\n\n\
-         | model | RMSE | NLL | ECE | UCE | Spearman(epistemic std, abs error) | ms per map |\n|---|---|---|---|---|---|---|\n",
+         | model | RMSE | NLL | ECE | UCE | Spearman(epistemic std, abs error) | ms per map | roughness of the no-data epistemic map |\n|---|---|---|---|---|---|---|---|\n",
         args.maps,
         args.coverage_min * 100.0,
         args.coverage_max * 100.0,
@@ -293,7 +354,7 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
     );
     for r in &results {
         md.push_str(&format!(
-            "| {} | {:.4} | {:.3} | {:.3} | {:.5} | {:.3} | {:.1} |\n",
+            "| {} | {:.4} | {:.3} | {:.3} | {:.5} | {:.3} | {:.1} | {} |\n",
             r["model"].as_str().unwrap_or(""),
             r["rmse"].as_f64().unwrap_or(f64::NAN),
             r["nll"].as_f64().unwrap_or(f64::NAN),
@@ -303,6 +364,10 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
                 .as_f64()
                 .unwrap_or(f64::NAN),
             r["model_ms_per_map"].as_f64().unwrap_or(f64::NAN),
+            match r["prior_epistemic_roughness"].as_f64() {
+                Some(v) => format!("{v:.3}"),
+                None => format!("n/a ({})", r["prior_epistemic_roughness"]),
+            },
         ));
     }
     write_file(&args.out.join("calibration.md"), md.as_bytes())?;
@@ -331,8 +396,112 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         }],
         &args.out.join("reliability.png"),
     )?;
+    let pics: Vec<MapPicture> = priors
+        .iter()
+        .zip(&models)
+        .filter_map(|(prior, name)| {
+            let (map, r) = prior.as_ref().ok()?;
+            Some(MapPicture {
+                title: format!("{name}: epistemic, no readings (roughness {r:.3})"),
+                size,
+                values: map,
+                water: None,
+                marker: None,
+                arrow: None,
+                observed: &[],
+                path: &[],
+                colour_bar_label: "epistemic variance / its maximum".into(),
+            })
+        })
+        .collect();
+    if !pics.is_empty() {
+        write_panels_png(&pics, pics.len(), &args.out.join("prior_epistemic.png"))?;
+    }
     print!("{md}");
     Ok(())
+}
+
+/// Errors and variances of each model over the unobserved water cells of validation scenarios
+/// `first .. first + count`, each with a mission-like mask (path and scatter in turn).
+fn pool_errors(
+    built: &mut [Box<dyn field_estimator::FieldModel>],
+    models: &[String],
+    p: &super::MissionParams,
+    (first, count): (u64, u64),
+    args: &CalibrateArgs,
+) -> Result<Vec<Pool>> {
+    let mut pools: Vec<Pool> = models.iter().map(|_| Pool::default()).collect();
+    let bar = ProgressBar::new(count * models.len() as u64).with_style(
+        ProgressStyle::with_template(
+            "calibrate [{bar:40}] {pos}/{len} maps x models {msg} eta {eta}",
+        )
+        .context("progress bar template")?,
+    );
+    for i in 0..count {
+        let seed = Split::Val.base() + first + i;
+        let scenario = sensor_sim::generate(&p.sim.scenario, seed)?;
+        let n = scenario.field.size;
+        let mut rng = SimRng::new(seed ^ 0x6361_6c69_6200_0000);
+        let kind = if i % 2 == 0 {
+            MaskKind::Path
+        } else {
+            MaskKind::Scatter
+        };
+        let coverage = rng.uniform_in(args.coverage_min, args.coverage_max);
+        let mask = random_mask(&scenario.land, kind, coverage, 30.0, &mut rng);
+        let mut sensor = sensor_for(seed, p.sim.sensor.noise_std);
+        let mut samples = Vec::new();
+        for (c, _) in mask.iter().enumerate().filter(|(_, m)| **m == 1) {
+            let (r, col) = (c / n, c % n);
+            samples.push(Sample {
+                cell: (r, col),
+                value: sensor.read(&scenario.field, r, col)?,
+            });
+        }
+        for ((model, pool), name) in built.iter_mut().zip(&mut pools).zip(models) {
+            bar.set_message(format!("scenario {i}, {name}"));
+            let t0 = std::time::Instant::now();
+            let maps = model.estimate(&samples, n)?;
+            pool.ms += t0.elapsed().as_secs_f64() * 1e3 / count as f64;
+            for (c, &seen) in mask.iter().enumerate() {
+                if seen == 1 || !scenario.land.water[c] {
+                    continue;
+                }
+                pool.err
+                    .push(f64::from(scenario.field.data[c] - maps.mean[c]));
+                pool.var.push(
+                    (f64::from(maps.epistemic[c]) + f64::from(maps.aleatoric[c])).max(MIN_VARIANCE),
+                );
+                pool.epi_std
+                    .push(f64::from(maps.epistemic[c]).max(0.0).sqrt());
+            }
+            bar.inc(1);
+        }
+    }
+    bar.finish();
+    Ok(pools)
+}
+
+/// Each model's epistemic map with no readings, scaled by its maximum, and its roughness; a model
+/// that cannot estimate without readings, or gives a constant map, says why.
+fn prior_maps(
+    models: &mut [Box<dyn field_estimator::FieldModel>],
+    names: &[String],
+    size: usize,
+) -> Vec<std::result::Result<(Vec<f32>, f64), String>> {
+    models
+        .iter_mut()
+        .zip(names)
+        .map(|(model, name)| {
+            let maps = model
+                .estimate(&[], size)
+                .map_err(|e| format!("{name} without readings: {e}"))?;
+            let top = maps.epistemic.iter().copied().fold(0.0f32, f32::max);
+            let r = roughness(&maps.epistemic, size)
+                .ok_or_else(|| format!("{name}: the no-data epistemic map is constant"))?;
+            Ok((maps.epistemic.iter().map(|v| v / top).collect(), r))
+        })
+        .collect()
 }
 
 #[cfg(test)]

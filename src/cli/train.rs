@@ -4,11 +4,36 @@ use super::write_file;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use field_estimator::ensemble::train::{EpochReport, TrainConfig, TrainData, train_member};
-use field_estimator::ensemble::{EnsembleManifest, MANIFEST_FORMAT, UNetConfig, save_weights_as};
+use field_estimator::ensemble::{
+    EnsembleManifest, MANIFEST_FORMAT, UNetConfig, Upsample, save_weights_as,
+};
 use indicatif::{ProgressBar, ProgressStyle};
 use sensor_sim::dataset::{read_npy_f32, read_npy_u8};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// `--upsample` values.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum UpsampleArg {
+    NearestConv,
+    Transposed,
+}
+
+impl UpsampleArg {
+    fn name(self) -> &'static str {
+        match self {
+            UpsampleArg::NearestConv => "nearest-conv",
+            UpsampleArg::Transposed => "transposed",
+        }
+    }
+
+    fn kind(self) -> Upsample {
+        match self {
+            UpsampleArg::NearestConv => Upsample::NearestConv,
+            UpsampleArg::Transposed => Upsample::Transposed,
+        }
+    }
+}
 
 #[derive(Args)]
 pub struct TrainArgs {
@@ -36,6 +61,10 @@ pub struct TrainArgs {
     /// Encoder levels (the paper: 5).
     #[arg(long, default_value_t = 5)]
     depth: usize,
+    /// The decoder's upsampling: nearest-conv (nearest-neighbour 2x then conv3x3-BN-ReLU) or
+    /// transposed (2x2 stride-2 transposed convolution, the first shipped weights).
+    #[arg(long, value_enum, default_value_t = UpsampleArg::NearestConv)]
+    upsample: UpsampleArg,
     /// Sensor noise added to the training inputs (the paper: 0.1).
     #[arg(long, default_value_t = 0.1)]
     noise_std: f64,
@@ -87,6 +116,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
         base_channels: args.base_channels,
         depth: args.depth,
         padded_size: n.div_ceil(1 << args.depth) * (1 << args.depth),
+        upsample: args.upsample.kind(),
     };
     let tc = TrainConfig {
         epochs: args.epochs,
@@ -165,6 +195,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
                 format: MANIFEST_FORMAT.into(),
                 unet: cfg.clone(),
                 members: (0..args.members).map(member_file).collect(),
+                variance_scale: 1.0,
             };
             write_file(
                 &args.out.join("ensemble.json"),
@@ -345,6 +376,7 @@ fn run_members(args: &TrainArgs, members: &[usize]) -> Result<()> {
                 .args(["--learning-rate", &args.learning_rate.to_string()])
                 .args(["--base-channels", &args.base_channels.to_string()])
                 .args(["--depth", &args.depth.to_string()])
+                .args(["--upsample", args.upsample.name()])
                 .args(["--noise-std", &args.noise_std.to_string()])
                 .args(["--seed", &args.seed.to_string(), "--plain"]);
             if let Some(n) = args.max_fields {

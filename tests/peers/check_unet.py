@@ -1,8 +1,9 @@
 """A U-Net member's forward pass recomputed in numpy from its safetensors file (tests/peer_unet.rs).
 
 Reads the weights with a minimal safetensors parser (8-byte header length, JSON header, raw
-little-endian data), runs conv3x3 / BatchNorm (eval) / ReLU / 2x2 max-pool / 2x2 transposed conv /
-concat / 1x1 heads / log-variance clamp in float64, and compares every output with ours: absolute
+little-endian data), runs conv3x3 / BatchNorm (eval) / ReLU / 2x2 max-pool / the decoder's
+upsampling (nearest-neighbour 2x + conv3x3-BN-ReLU where the file has `up.L.conv`, else the first
+format's 2x2 transposed conv) / concat / 1x1 heads / log-variance clamp in float64, and compares every output with ours: absolute
 tolerance 1e-4 on values of order 1 (our float32 against float64).
 """
 
@@ -63,6 +64,14 @@ def tconv(x, w, b):
     return y + b[:, None, None]
 
 
+def upsample(x, p, level):
+    name = f"up.{level}"
+    if f"{name}.tconv.weight" in p:
+        return tconv(x, p[f"{name}.tconv.weight"], p[f"{name}.tconv.bias"])
+    x = x.repeat(2, axis=1).repeat(2, axis=2)
+    return np.maximum(bn(conv2d(x, p[f"{name}.conv.weight"], p[f"{name}.conv.bias"], 1), p, f"{name}.bn"), 0)
+
+
 def main():
     d = json.load(open(sys.argv[1]))
     p = load_safetensors(d["weights"])
@@ -75,7 +84,7 @@ def main():
         x = pool(x)
     x = block(x, p, "bottleneck")
     for level in reversed(range(depth)):
-        up = tconv(x, p[f"up.{level}.tconv.weight"], p[f"up.{level}.tconv.bias"])
+        up = upsample(x, p, level)
         x = block(np.concatenate([up, skips[level]], axis=0), p, f"up.{level}.block")
     mean = conv2d(x, p["head_mean.weight"], p["head_mean.bias"], 0)[0]
     log_var = np.clip(conv2d(x, p["head_log_var.weight"], p["head_log_var.bias"], 0)[0], -9, 3)

@@ -1,5 +1,5 @@
 """The ensemble on ONNX Runtime, for benches/ensemble_vs_onnx.rs: builds each member's U-Net as an
-ONNX graph (Conv, BatchNormalization, Relu, MaxPool, ConvTranspose, Concat, Clip: the same
+ONNX graph (Conv, BatchNormalization, Relu, MaxPool, Resize (nearest) or ConvTranspose, Concat, Clip: the same
 architecture as nodes/field_estimator/src/ensemble/unet.rs) with the weights read from our
 safetensors files, runs the 5-member forward on the bench's input, and prints as JSON the median
 seconds of `repeats` runs and the largest difference between its ensemble maps and ours.
@@ -57,9 +57,17 @@ def member_graph(weights, depth, padded):
         h = h + ".pool"
     h = block("bottleneck", h)
     for level in reversed(range(depth)):
-        t = f"up.{level}.tconv"
-        nodes.append(helper.make_node("ConvTranspose", [h, init(f"{t}.weight"), init(f"{t}.bias")], [t + ".out"], kernel_shape=[2, 2], strides=[2, 2]))
-        nodes.append(helper.make_node("Concat", [t + ".out", skips[level]], [t + ".cat"], axis=1))
+        t = f"up.{level}"
+        if f"{t}.tconv.weight" in weights:
+            c = f"{t}.tconv"
+            nodes.append(helper.make_node("ConvTranspose", [h, init(f"{c}.weight"), init(f"{c}.bias")], [t + ".out"], kernel_shape=[2, 2], strides=[2, 2]))
+            up = t + ".out"
+        else:  # nearest-neighbour 2x, then conv3x3 - BatchNorm - ReLU
+            scales = numpy_helper.from_array(np.array([1, 1, 2, 2], np.float32), t + ".scales")
+            inits.append(scales)
+            nodes.append(helper.make_node("Resize", [h, "", t + ".scales"], [t + ".resized"], mode="nearest", coordinate_transformation_mode="asymmetric", nearest_mode="floor"))
+            up = bn_relu(f"{t}.bn", conv(f"{t}.conv", t + ".resized", 1))
+        nodes.append(helper.make_node("Concat", [up, skips[level]], [t + ".cat"], axis=1))
         h = block(f"up.{level}.block", t + ".cat")
     mean = conv("head_mean", h, 0)
     lv = conv("head_log_var", h, 0)

@@ -109,6 +109,37 @@ pub fn average_per_cell(samples: &[Sample], size: usize) -> Vec<Sample> {
         .collect()
 }
 
+/// How much of a map's variation is cell to cell rather than smooth: the RMS of the map minus
+/// its 3x3 mean, over the RMS of the map minus its mean, on the cells at least one cell from the
+/// edge (`size x size`, row-major). About 0.94 for white noise, near 0 for a smooth map; a grid
+/// or checkerboard printed by the network's upsampling shows as a large value on a map that
+/// should be smooth (the epistemic map without readings). `None` for a constant map or one
+/// smaller than 3 x 3.
+pub fn roughness(map: &[f32], size: usize) -> Option<f64> {
+    if size < 3 || map.len() != size * size {
+        return None;
+    }
+    let at = |r: usize, c: usize| f64::from(map[r * size + c]);
+    let (mut values, mut residuals) = (Vec::new(), Vec::new());
+    for r in 1..size - 1 {
+        for c in 1..size - 1 {
+            let mut local = 0.0;
+            for dr in 0..3 {
+                for dc in 0..3 {
+                    local += at(r + dr - 1, c + dc - 1);
+                }
+            }
+            values.push(at(r, c));
+            residuals.push(at(r, c) - local / 9.0);
+        }
+    }
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let spread = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let rough = (residuals.iter().map(|v| v * v).sum::<f64>() / n).sqrt();
+    (spread > 0.0 && spread.is_finite()).then(|| rough / spread)
+}
+
 /// Builds the model that `params.model` names.
 pub fn build(params: &FieldEstimatorParams) -> Result<Box<dyn FieldModel>, ModelError> {
     build_with(params, None)
@@ -232,5 +263,30 @@ mod tests {
         assert_eq!(rejected, 0);
         assert_eq!(good.len(), 1);
         assert!((good[0].value - 0.6).abs() < 1e-6);
+    }
+
+    #[test]
+    fn roughness_tells_a_grid_from_a_smooth_map() {
+        let n = 40;
+        let smooth: Vec<f32> = (0..n * n)
+            .map(|i| ((i / n) as f32 / 10.0).sin() + ((i % n) as f32 / 13.0).cos())
+            .collect();
+        // The same map with a period-4 grid of lines on top, a tenth of its range.
+        let grid: Vec<f32> = smooth
+            .iter()
+            .enumerate()
+            .map(|(i, v)| {
+                v + if (i / n) % 4 == 0 || (i % n) % 4 == 0 {
+                    0.3
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let (s, g) = (roughness(&smooth, n).unwrap(), roughness(&grid, n).unwrap());
+        assert!(s < 0.02, "smooth {s}");
+        assert!(g > 0.15, "grid {g}");
+        assert_eq!(roughness(&vec![0.5; n * n], n), None);
+        assert_eq!(roughness(&smooth, n + 1), None);
     }
 }

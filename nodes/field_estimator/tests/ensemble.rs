@@ -8,8 +8,8 @@ use candle_core::{Module, ModuleT};
 use field_estimator::ensemble::train::{TrainConfig, TrainData, nll, train_member};
 use field_estimator::ensemble::unet::{conv3x3, max_pool_2x2, tconv2x2};
 use field_estimator::ensemble::{
-    Ensemble, EnsembleError, EnsembleManifest, MANIFEST_FORMAT, UNetConfig, combine, init_member,
-    save_weights,
+    Ensemble, EnsembleError, EnsembleManifest, MANIFEST_FORMAT, UNetConfig, Upsample, combine,
+    init_member, save_weights,
 };
 use field_estimator::{FieldModel, ModelError, Sample};
 use sensor_sim::rng::SimRng;
@@ -19,6 +19,7 @@ fn small() -> UNetConfig {
         base_channels: 2,
         depth: 2,
         padded_size: 8,
+        upsample: Upsample::NearestConv,
     }
 }
 
@@ -213,7 +214,12 @@ fn initial_weights_come_from_the_seed() {
 #[test]
 fn the_paper_and_default_networks_have_their_sizes() {
     let default = param_count(&UNetConfig::default());
-    assert!((1_900_000..2_000_000).contains(&default), "{default}");
+    assert!((2_100_000..2_250_000).contains(&default), "{default}");
+    let first = param_count(&UNetConfig {
+        upsample: Upsample::Transposed,
+        ..UNetConfig::default()
+    });
+    assert!((1_900_000..2_000_000).contains(&first), "{first}");
     let paper = param_count(&UNetConfig::paper());
     assert!((30_000_000..32_000_000).contains(&paper), "{paper}");
 }
@@ -248,6 +254,7 @@ fn write_ensemble(dir: &std::path::Path, cfg: &UNetConfig, members: usize) {
         format: MANIFEST_FORMAT.into(),
         unet: cfg.clone(),
         members: files,
+        variance_scale: 1.0,
     };
     std::fs::write(
         dir.join("ensemble.json"),
@@ -257,11 +264,67 @@ fn write_ensemble(dir: &std::path::Path, cfg: &UNetConfig, members: usize) {
 }
 
 #[test]
+fn a_first_format_manifest_loads_and_the_variance_scale_applies() {
+    let cfg = UNetConfig {
+        base_channels: 2,
+        depth: 2,
+        padded_size: 16,
+        upsample: Upsample::Transposed,
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    write_ensemble(d, &cfg, 3);
+    // The first shipped manifests have neither `upsample` nor `variance_scale`.
+    let file = d.join("ensemble.json");
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    v["unet"].as_object_mut().unwrap().remove("upsample");
+    v.as_object_mut().unwrap().remove("variance_scale");
+    std::fs::write(&file, v.to_string()).unwrap();
+    let samples = [Sample {
+        cell: (3, 4),
+        value: 0.7,
+    }];
+    let mut first = Ensemble::load(d).unwrap();
+    assert_eq!(first.variance_scale(), 1.0);
+    let a = first.estimate(&samples, 12).unwrap();
+    v["variance_scale"] = serde_json::json!(2.5);
+    std::fs::write(&file, v.to_string()).unwrap();
+    let b = Ensemble::load(d).unwrap().estimate(&samples, 12).unwrap();
+    assert_eq!(a.mean, b.mean);
+    for (x, y) in a
+        .epistemic
+        .iter()
+        .zip(&b.epistemic)
+        .chain(a.aleatoric.iter().zip(&b.aleatoric))
+    {
+        assert!((2.5 * x - y).abs() <= 1e-6 * y.abs().max(1e-12), "{x} {y}");
+    }
+    assert!(a.epistemic.iter().any(|&x| x > 0.0));
+    for bad in [serde_json::json!(-1.0), serde_json::json!(0.0)] {
+        v["variance_scale"] = bad;
+        std::fs::write(&file, v.to_string()).unwrap();
+        let err = Ensemble::load(d).err().unwrap().to_string();
+        assert!(
+            err.contains("ensemble.json") && err.contains("variance_scale"),
+            "{err}"
+        );
+    }
+    // A nearest-conv manifest over first-format weights names the tensor it misses.
+    v["variance_scale"] = serde_json::json!(1.0);
+    v["unet"]["upsample"] = serde_json::json!("nearest_conv");
+    std::fs::write(&file, v.to_string()).unwrap();
+    let err = Ensemble::load(d).err().unwrap().to_string();
+    assert!(err.contains("up.") && err.contains("member_0"), "{err}");
+}
+
+#[test]
 fn weights_load_and_bad_files_are_named() {
     let cfg = UNetConfig {
         base_channels: 2,
         depth: 2,
         padded_size: 16,
+        upsample: Upsample::NearestConv,
     };
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
@@ -356,6 +419,7 @@ fn a_short_training_run_beats_predicting_the_mean() {
         base_channels: 4,
         depth: 2,
         padded_size: 16,
+        upsample: Upsample::NearestConv,
     };
     let tc = TrainConfig {
         epochs: 6,
@@ -421,26 +485,33 @@ fn random_member(cfg: &UNetConfig, seed: u64) -> field_estimator::ensemble::UNet
 
 #[test]
 fn the_inference_path_computes_what_the_candle_network_computes() {
-    for cfg in [
-        small(),
-        UNetConfig {
-            base_channels: 4,
-            depth: 3,
-            padded_size: 32,
-        },
-        // Large enough that the widest convolutions run in several chunks of rows.
-        UNetConfig {
-            base_channels: 8,
-            depth: 2,
-            padded_size: 128,
-        },
-        // No levels: the window is cut out of the bottleneck's output.
-        UNetConfig {
-            base_channels: 2,
-            depth: 0,
-            padded_size: 8,
-        },
-    ] {
+    let kinds = [Upsample::NearestConv, Upsample::Transposed];
+    for cfg in kinds.into_iter().flat_map(|upsample| {
+        [
+            small(),
+            UNetConfig {
+                base_channels: 4,
+                depth: 3,
+                padded_size: 32,
+                upsample,
+            },
+            // Large enough that the widest convolutions run in several chunks of rows.
+            UNetConfig {
+                base_channels: 8,
+                depth: 2,
+                padded_size: 128,
+                upsample,
+            },
+            // No levels: the window is cut out of the bottleneck's output.
+            UNetConfig {
+                base_channels: 2,
+                depth: 0,
+                padded_size: 8,
+                upsample,
+            },
+        ]
+        .map(|cfg| UNetConfig { upsample, ..cfg })
+    }) {
         let net = random_member(&cfg, 7);
         let fast = field_estimator::ensemble::FastUNet::new(&net).unwrap();
         let p = cfg.padded_size;
@@ -524,6 +595,7 @@ fn the_ensemble_s_maps_are_the_statistics_of_its_candle_members() {
         base_channels: 2,
         depth: 2,
         padded_size: 16,
+        upsample: Upsample::NearestConv,
     };
     let members: Vec<_> = (0..3).map(|k| random_member(&cfg, k)).collect();
     let mut ens = Ensemble::from_members(cfg.clone(), members.clone()).unwrap();
@@ -568,6 +640,7 @@ fn an_estimate_gives_up_when_it_is_superseded_and_only_then() {
         base_channels: 2,
         depth: 2,
         padded_size: 16,
+        upsample: Upsample::NearestConv,
     };
     let members: Vec<_> = (0..3).map(|k| random_member(&cfg, k)).collect();
     let mut ens = Ensemble::from_members(cfg, members).unwrap();
@@ -601,6 +674,7 @@ fn an_empty_ensemble_and_a_padding_that_does_not_fit_the_depth_are_errors() {
         base_channels: 2,
         depth: 2,
         padded_size: 10,
+        upsample: Upsample::NearestConv,
     };
     let (_, net) = init_member(&cfg, 0, 0.0, 0.0, DType::F32).unwrap();
     let err = Ensemble::from_members(cfg, vec![net])

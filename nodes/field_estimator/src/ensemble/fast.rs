@@ -6,8 +6,9 @@
 //! activation is a (pixels x channels) column-major matrix: one contiguous plane per channel. A
 //! 3x3 convolution is [`super::direct::conv_direct`] (vectors of output pixels, bias and ReLU
 //! applied as they are stored, rows in parallel), or [`super::conv::conv_window`] (im2col times
-//! the folded weights) when the output channels are not a multiple of 8; the 2x2 stride-2
-//! transposed convolution is a (pixels x in) x (in x 4 out) product and a pixel shuffle. The
+//! the folded weights) when the output channels are not a multiple of 8; the decoder's
+//! upsampling is a nearest-neighbour copy then such a convolution, or (the first format) a 2x2
+//! stride-2 transposed convolution as a (pixels x in) x (in x 4 out) product and a pixel shuffle. The
 //! products go through nalgebra to `matrixmultiply`'s packed f32 kernels (AVX-512 where the CPU
 //! has it). At full resolution only the grid's window is computed past the last
 //! upsampling, not the zero padding around it ([`FastUNet::forward_window_until`]). A forward
@@ -16,7 +17,7 @@
 
 use super::conv::{conv_window, weight_matrix};
 use super::direct::{DirectWeights, conv_direct};
-use super::unet::{LOG_VAR_MAX, LOG_VAR_MIN, UNet};
+use super::unet::{LOG_VAR_MAX, LOG_VAR_MIN, UNet, UpParts};
 use crate::Stop;
 use candle_core::{DType, Result, Tensor};
 use candle_nn::{BatchNorm, Conv2d, ConvTranspose2d};
@@ -196,6 +197,46 @@ impl FastTConv {
     }
 }
 
+/// Nearest-neighbour upsampling by 2.
+fn nearest_2x(x: &Planes) -> Planes {
+    let (side, out_side) = (x.side, 2 * x.side);
+    let mut data = DMatrix::zeros(out_side * out_side, x.data.ncols());
+    for (src, mut dst) in x.data.column_iter().zip(data.column_iter_mut()) {
+        for r in 0..out_side {
+            for c in 0..out_side {
+                dst[r * out_side + c] = src[(r / 2) * side + c / 2];
+            }
+        }
+    }
+    Planes {
+        side: out_side,
+        data,
+    }
+}
+
+/// A decoder's upsampling step.
+#[derive(Debug, Clone)]
+enum FastUp {
+    Transposed(FastTConv),
+    NearestConv(ConvBnRelu),
+}
+
+impl FastUp {
+    fn new(parts: &UpParts) -> Result<Self> {
+        Ok(match parts {
+            UpParts::Transposed(t) => FastUp::Transposed(FastTConv::new(t)?),
+            UpParts::NearestConv(conv, bn) => FastUp::NearestConv(ConvBnRelu::new(conv, bn)?),
+        })
+    }
+
+    fn forward(&self, x: &Planes) -> Planes {
+        match self {
+            FastUp::Transposed(t) => t.forward(x),
+            FastUp::NearestConv(conv) => conv.forward(&nearest_2x(x)),
+        }
+    }
+}
+
 /// A 1x1 convolution to one channel.
 #[derive(Debug, Clone)]
 struct Head {
@@ -242,7 +283,7 @@ pub struct FastUNet {
     padded: usize,
     down: Vec<FastBlock>,
     bottleneck: FastBlock,
-    up: Vec<(FastTConv, FastBlock)>,
+    up: Vec<(FastUp, FastBlock)>,
     head_mean: Head,
     head_log_var: Head,
 }
@@ -271,7 +312,7 @@ impl FastUNet {
             up: parts
                 .up
                 .iter()
-                .map(|(t, b)| Ok((FastTConv::new(t)?, block(b)?)))
+                .map(|(u, b)| Ok((FastUp::new(u)?, block(b)?)))
                 .collect::<Result<_>>()?,
             head_mean: Head::new(parts.head_mean)?,
             head_log_var: Head::new(parts.head_log_var)?,
@@ -342,9 +383,9 @@ impl FastUNet {
             h = crop(&h, (o, s));
         }
         let levels = self.up.len();
-        for (level, ((tconv, block), skip)) in self.up.iter().zip(skips.iter().rev()).enumerate() {
+        for (level, ((step, block), skip)) in self.up.iter().zip(skips.iter().rev()).enumerate() {
             check()?;
-            let up = tconv.forward(&h);
+            let up = step.forward(&h);
             let pixels = up.data.nrows();
             let (cu, cs) = (up.data.ncols(), skip.data.ncols());
             let mut cat = Vec::with_capacity(pixels * (cu + cs));

@@ -21,7 +21,7 @@ use rayon::prelude::*;
 use sensor_sim::rng::SimRng;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-pub use unet::{UNet, UNetConfig};
+pub use unet::{UNet, UNetConfig, Upsample};
 
 /// What a weights directory holds: the member shape and the member files.
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
@@ -31,6 +31,15 @@ pub struct EnsembleManifest {
     pub unet: UNetConfig,
     /// Member weight files, relative to the manifest.
     pub members: Vec<String>,
+    /// Post-hoc recalibration: both variance maps are multiplied by it (fitted on validation
+    /// scenarios by `asv calibrate --fit-scale`; 1 = as trained). One factor for both keeps the
+    /// planners' min-max normalised maps, and so their decisions, unchanged.
+    #[serde(default = "unit_scale")]
+    pub variance_scale: f64,
+}
+
+fn unit_scale() -> f64 {
+    1.0
 }
 
 /// The manifest's `format` value.
@@ -159,6 +168,8 @@ pub struct Ensemble {
     members: Vec<UNet>,
     /// The members on the inference path.
     fast: std::sync::Arc<[FastUNet]>,
+    /// Factor on both variance maps ([`EnsembleManifest::variance_scale`]).
+    variance_scale: f32,
 }
 
 impl Ensemble {
@@ -172,7 +183,28 @@ impl Ensemble {
             .map(FastUNet::new)
             .collect::<Result<Vec<_>, _>>()?
             .into();
-        Ok(Ensemble { cfg, members, fast })
+        Ok(Ensemble {
+            cfg,
+            members,
+            fast,
+            variance_scale: 1.0,
+        })
+    }
+
+    /// The same ensemble with both variance maps multiplied by `scale` (finite, > 0).
+    pub fn with_variance_scale(mut self, scale: f64) -> Result<Self, EnsembleError> {
+        if !(scale.is_finite() && scale > 0.0) {
+            return Err(EnsembleError::Candle(candle_core::Error::Msg(format!(
+                "variance scale {scale} is not a finite positive number"
+            ))));
+        }
+        self.variance_scale = scale as f32;
+        Ok(self)
+    }
+
+    /// The factor on both variance maps.
+    pub fn variance_scale(&self) -> f64 {
+        f64::from(self.variance_scale)
     }
 
     /// The members as candle networks (training, reference checks).
@@ -197,6 +229,15 @@ impl Ensemble {
                 path: manifest_path.clone(),
                 reason: e.to_string(),
             })?;
+        if !(manifest.variance_scale.is_finite() && manifest.variance_scale > 0.0) {
+            return Err(EnsembleError::Manifest {
+                path: manifest_path,
+                reason: format!(
+                    "variance_scale {} is not a finite positive number",
+                    manifest.variance_scale
+                ),
+            });
+        }
         if manifest.format != MANIFEST_FORMAT || manifest.members.is_empty() {
             return Err(EnsembleError::Manifest {
                 path: manifest_path,
@@ -214,7 +255,7 @@ impl Ensemble {
             load_weights(&varmap, &path)?;
             members.push(net);
         }
-        Ensemble::from_members(manifest.unet, members)
+        Ensemble::from_members(manifest.unet, members)?.with_variance_scale(manifest.variance_scale)
     }
 }
 
@@ -354,12 +395,13 @@ impl FieldModel for Ensemble {
         for i in 0..cells {
             let m = outputs.iter().map(|(mu, _)| mu[i]).sum::<f32>() / k;
             mean[i] = m;
-            epistemic[i] = outputs
+            let spread = outputs
                 .iter()
                 .map(|(mu, _)| (mu[i] - m).powi(2))
-                .sum::<f32>()
-                / k;
-            aleatoric[i] = outputs.iter().map(|(_, lv)| lv[i].exp()).sum::<f32>() / k;
+                .sum::<f32>();
+            epistemic[i] = self.variance_scale * spread / k;
+            aleatoric[i] =
+                self.variance_scale * outputs.iter().map(|(_, lv)| lv[i].exp()).sum::<f32>() / k;
         }
         Ok(FieldMaps {
             size,

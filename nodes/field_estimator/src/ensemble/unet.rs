@@ -1,10 +1,15 @@
 //! One Deep Ensemble member: a U-Net from [mask, values] to a mean and a log-variance map.
 //!
 //! Encoder: `depth` levels of (conv3x3 - BatchNorm - ReLU) x 2 then a 2x2 max-pool, channels
-//! base, 2 base, ..., 2^(depth-1) base; a bottleneck block of 2^depth base channels; decoder:
-//! 2x2 stride-2 transposed convolutions halving the channels, concatenated with the encoder's skip,
-//! then a block; two 1x1 heads. The paper's network is base 32, depth 5 (bottleneck 1024); the
-//! default here is base 8, depth 5 (about 1.95 M parameters), which trains on a 2-core CPU.
+//! base, 2 base, ..., 2^(depth-1) base; a bottleneck block of 2^depth base channels; decoder: an
+//! upsampling step halving the channels, concatenated with the encoder's skip, then a block; two
+//! 1x1 heads. The upsampling step is [`Upsample::NearestConv`] (nearest-neighbour 2x, then
+//! conv3x3 - BatchNorm - ReLU) for new networks, or the original U-Net's 2x2 stride-2 transposed
+//! convolution ([`Upsample::Transposed`], the first shipped weights): each of its four output
+//! phases has weights of its own, which printed a regular grid into the ensemble's epistemic map
+//! (Odena, Dumoulin and Olah, "Deconvolution and Checkerboard Artifacts", 2016). The paper's network is base 32, depth 5 (bottleneck 1024); the
+//! default here is base 8, depth 5 with nearest-conv upsampling (about 2.17 M parameters), which
+//! trains on a 2-core CPU.
 //!
 //! The max-pool is a reshape and two `max` reductions, not candle's `max_pool2d`: candle 0.11.1's
 //! max_pool2d backward scales a unique maximum's gradient by 1/4 (see the finite-difference test).
@@ -27,6 +32,27 @@ pub struct UNetConfig {
     pub depth: usize,
     /// Input side after zero padding (a multiple of 2^depth; 100 -> 128 for depth 5).
     pub padded_size: usize,
+    /// The decoder's upsampling step. A manifest without it is the first shipped format
+    /// (`transposed`).
+    #[serde(default = "Upsample::first_format")]
+    pub upsample: Upsample,
+}
+
+/// How the decoder doubles the resolution.
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Upsample {
+    /// 2x2 stride-2 transposed convolution (weights `up.L.tconv`).
+    Transposed,
+    /// Nearest-neighbour 2x, then conv3x3 - BatchNorm - ReLU (weights `up.L.conv`, `up.L.bn`):
+    /// every output pixel is made by the same weights, so no grid of period 2^L.
+    NearestConv,
+}
+
+impl Upsample {
+    fn first_format() -> Self {
+        Upsample::Transposed
+    }
 }
 
 impl Default for UNetConfig {
@@ -35,17 +61,20 @@ impl Default for UNetConfig {
             base_channels: 8,
             depth: 5,
             padded_size: 128,
+            upsample: Upsample::NearestConv,
         }
     }
 }
 
 impl UNetConfig {
-    /// The paper's network: base 32, depth 5, bottleneck 1024 (about 31 M parameters).
+    /// The paper's network: base 32, depth 5, bottleneck 1024, transposed-convolution
+    /// upsampling (about 31 M parameters).
     pub fn paper() -> Self {
         UNetConfig {
             base_channels: 32,
             depth: 5,
             padded_size: 128,
+            upsample: Upsample::Transposed,
         }
     }
 }
@@ -66,9 +95,65 @@ pub struct BlockParts<'a> {
 pub struct UNetParts<'a> {
     pub down: Vec<BlockParts<'a>>,
     pub bottleneck: BlockParts<'a>,
-    pub up: Vec<(&'a ConvTranspose2d, BlockParts<'a>)>,
+    pub up: Vec<(UpParts<'a>, BlockParts<'a>)>,
     pub head_mean: &'a Conv2d,
     pub head_log_var: &'a Conv2d,
+}
+
+/// The layers of a decoder's upsampling step.
+pub enum UpParts<'a> {
+    Transposed(&'a ConvTranspose2d),
+    NearestConv(&'a Conv2d, &'a BatchNorm),
+}
+
+/// A decoder's upsampling step.
+#[derive(Debug, Clone)]
+enum Up {
+    Transposed(ConvTranspose2d),
+    NearestConv(Conv2d, BatchNorm),
+}
+
+impl Up {
+    fn new(vb: VarBuilder, kind: Upsample, cin: usize, cout: usize) -> Result<Self> {
+        Ok(match kind {
+            Upsample::Transposed => Up::Transposed(candle_nn::conv_transpose2d(
+                cin,
+                cout,
+                2,
+                ConvTranspose2dConfig {
+                    stride: 2,
+                    ..Default::default()
+                },
+                vb.pp("tconv"),
+            )?),
+            Upsample::NearestConv => {
+                let cfg = Conv2dConfig {
+                    padding: 1,
+                    ..Default::default()
+                };
+                Up::NearestConv(
+                    candle_nn::conv2d(cin, cout, 3, cfg, vb.pp("conv"))?,
+                    candle_nn::batch_norm(cout, BatchNormConfig::default(), vb.pp("bn"))?,
+                )
+            }
+        })
+    }
+
+    fn parts(&self) -> UpParts<'_> {
+        match self {
+            Up::Transposed(t) => UpParts::Transposed(t),
+            Up::NearestConv(c, bn) => UpParts::NearestConv(c, bn),
+        }
+    }
+
+    fn forward_t(&self, x: &Tensor, train: bool) -> Result<Tensor> {
+        match self {
+            Up::Transposed(t) => tconv2x2(x, t),
+            Up::NearestConv(conv, bn) => {
+                normalise(bn, &conv3x3(&nearest_2x(x)?, conv)?, train)?.relu()
+            }
+        }
+    }
 }
 
 /// (conv3x3 - BN - ReLU) x 2.
@@ -160,6 +245,15 @@ pub fn tconv2x2(x: &Tensor, tconv: &ConvTranspose2d) -> Result<Tensor> {
     }
 }
 
+/// Nearest-neighbour upsampling by 2 (every pixel becomes a 2x2 block) as a broadcast: its
+/// gradient sums each block.
+pub fn nearest_2x(x: &Tensor) -> Result<Tensor> {
+    let (b, c, h, w) = x.dims4()?;
+    x.reshape((b, c, h, 1, w, 1))?
+        .broadcast_as((b, c, h, 2, w, 2))?
+        .reshape((b, c, 2 * h, 2 * w))
+}
+
 /// 2x2 max-pool with stride 2 as reshape + max: its gradient goes to the maximum of each window
 /// (to every tied maximum), unlike candle 0.11.1's max_pool2d backward.
 pub fn max_pool_2x2(x: &Tensor) -> Result<Tensor> {
@@ -175,7 +269,7 @@ pub struct UNet {
     cfg: UNetConfig,
     down: Vec<Block>,
     bottleneck: Block,
-    up: Vec<(ConvTranspose2d, Block)>,
+    up: Vec<(Up, Block)>,
     head_mean: Conv2d,
     head_log_var: Conv2d,
 }
@@ -194,18 +288,9 @@ impl UNet {
         let mut up = Vec::new();
         for level in (0..cfg.depth).rev() {
             let cout = b << level;
-            let tconv = candle_nn::conv_transpose2d(
-                cout * 2,
-                cout,
-                2,
-                ConvTranspose2dConfig {
-                    stride: 2,
-                    ..Default::default()
-                },
-                vb.pp(format!("up.{level}.tconv")),
-            )?;
+            let step = Up::new(vb.pp(format!("up.{level}")), cfg.upsample, cout * 2, cout)?;
             let block = Block::new(vb.pp(format!("up.{level}.block")), cout * 2, cout)?;
-            up.push((tconv, block));
+            up.push((step, block));
         }
         let one = Conv2dConfig::default();
         Ok(UNet {
@@ -227,7 +312,11 @@ impl UNet {
         UNetParts {
             down: self.down.iter().map(Block::parts).collect(),
             bottleneck: self.bottleneck.parts(),
-            up: self.up.iter().map(|(t, b)| (t, b.parts())).collect(),
+            up: self
+                .up
+                .iter()
+                .map(|(u, b)| (u.parts(), b.parts()))
+                .collect(),
             head_mean: &self.head_mean,
             head_log_var: &self.head_log_var,
         }
@@ -243,8 +332,8 @@ impl UNet {
             h = max_pool_2x2(&h)?;
         }
         h = self.bottleneck.forward_t(&h, train)?;
-        for ((tconv, block), skip) in self.up.iter().zip(skips.iter().rev()) {
-            let upsampled = tconv2x2(&h, tconv)?;
+        for ((step, block), skip) in self.up.iter().zip(skips.iter().rev()) {
+            let upsampled = step.forward_t(&h, train)?;
             h = block.forward_t(&Tensor::cat(&[&upsampled, skip], 1)?, train)?;
         }
         let mean = self.head_mean.forward(&h)?;
