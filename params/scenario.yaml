@@ -30,6 +30,11 @@ sensor_sim:
       land_mask: open              # open (the paper) | border (authors' code, 8 cells) | port
       land_border_cells: 8
       raster_sigma_cells: 1.5      # Gaussian filter of the particle counts
+      origin: anywhere             # spill source: anywhere (within the margin) | diagonal (row = column,
+                                   # the authors' generator)
+      wind_direction: uniform      # uniform per scenario | fixed (wind_direction_deg: one angle per
+      wind_direction_deg: 45.0     # dataset, as the authors' generator) [deg ccw from east, blowing to]
+      tide: per_scenario           # per_scenario (orientation, phase drawn) | fixed (orientation 0, phase 0)
     sensor:
       noise_std: 0.1               # the paper; the authors' code used 0.01
       sampling: track_length       # readings along a move: track_length (one per cell of path) |

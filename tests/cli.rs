@@ -264,6 +264,68 @@ fn the_shipped_parameter_file_is_valid_and_gives_the_defaults() {
 }
 
 #[test]
+fn the_authors_code_preset_loads_and_holds_the_authors_settings() {
+    use planner::params::{FinalChoice, RadiusFrom, Rollout};
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("params/authors_code");
+    let sim: sensor_sim::SensorSimParams =
+        asv_runtime::params::load_file(&dir.join("scenario.yaml")).unwrap();
+    let sc = &sim.scenario;
+    assert_eq!(sc.origin, sensor_sim::OriginKind::Diagonal);
+    assert_eq!(sc.wind_direction, sensor_sim::WindDirection::Fixed);
+    assert_eq!(sc.wind_speed_min_mps, sc.wind_speed_max_mps);
+    assert_eq!(sc.tide, sensor_sim::TideDraw::Fixed);
+    assert_eq!(sc.tide_speed_min_mps, sc.tide_speed_max_mps);
+    assert_eq!(sc.land_mask, sensor_sim::LandMaskKind::Border);
+    assert_eq!(sim.sensor.noise_std, 0.01);
+    assert_eq!(sim.sensor.sampling, sensor_sim::Sampling::LongerAxis);
+    let pl: planner::PlannerParams =
+        asv_runtime::params::load_file(&dir.join("planner.yaml")).unwrap();
+    assert_eq!(pl.sensor_sampling, sim.sensor.sampling);
+    assert_eq!(pl.uncertainty_source, planner::UncertaintySource::TotalStd);
+    assert!(pl.eps_greedy.inverted && pl.value_greedy.times_uncertainty);
+    assert_eq!(pl.orienteering.starts, 1);
+    assert_eq!(pl.mcts.radius_from, RadiusFrom::InformationMap);
+    assert_eq!(pl.mcts.rollout, Rollout::Random);
+    assert_eq!(pl.mcts.final_choice, FinalChoice::BestMean);
+    let fe: field_estimator::FieldEstimatorParams =
+        asv_runtime::params::load_file(&dir.join("field_estimator.yaml")).unwrap();
+    assert_ne!(
+        fe.weights_dir, "models/ensemble",
+        "each preset has its own ensemble"
+    );
+    // The other keys are the paper preset's: only what the comments name differs.
+    let paper: planner::PlannerParams = asv_runtime::params::load_file(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("params/planner.yaml"),
+    )
+    .unwrap();
+    assert_eq!(pl.mcts.simulations, paper.mcts.simulations);
+    assert_eq!(pl.budget_cells, paper.budget_cells);
+    // A mission runs on the preset (a baseline model: the preset's ensemble is trained apart).
+    let out = tempfile::tempdir().unwrap();
+    let run = asv()
+        .args([
+            "mission",
+            "--model",
+            "myopic",
+            "--planner",
+            "value_greedy",
+            "--budget",
+            "20",
+        ])
+        .arg("--params")
+        .arg(&dir)
+        .arg("--out")
+        .arg(out.path())
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+}
+
+#[test]
 fn train_writes_a_loadable_ensemble_and_resumes() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();

@@ -15,7 +15,10 @@ pub mod survey;
 pub mod tide;
 
 pub use field::{Field, LandMask};
-pub use params::{LandMaskKind, ScenarioParams, SensorParams, SensorSimParams};
+pub use params::{
+    LandMaskKind, OriginKind, ScenarioParams, SensorParams, SensorSimParams, TideDraw,
+    WindDirection,
+};
 pub use sensor::{
     Sampling, Sensor, SensorError, cells_crossed, for_each_cell_crossed, for_each_sample,
 };

@@ -16,6 +16,41 @@ pub enum LandMaskKind {
     Port,
 }
 
+/// Where a scenario's spill source is drawn.
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum OriginKind {
+    /// Any water cell at least `spill_margin_cells` from the edge.
+    #[default]
+    Anywhere,
+    /// The cells of the main diagonal (row = column) within that margin, as the authors'
+    /// generator drew its origins.
+    Diagonal,
+}
+
+/// How a scenario's wind direction is chosen.
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum WindDirection {
+    /// Drawn uniformly per scenario.
+    #[default]
+    Uniform,
+    /// `wind_direction_deg` for every scenario (the authors' generator: one angle per dataset).
+    Fixed,
+}
+
+/// How a scenario's tide is chosen.
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum TideDraw {
+    /// Orientation of the stream function and phase drawn per scenario.
+    #[default]
+    PerScenario,
+    /// Orientation 0 and phase 0 for every scenario (the authors' generator: one tide); the
+    /// speed is still drawn in [tide_speed_min_mps, tide_speed_max_mps] (equal bounds fix it).
+    Fixed,
+}
+
 /// The oil-spill scenario generator: a Lagrangian particle model after the authors' generator,
 /// in physical units. One scenario = one seed; only the last frame is the ground truth.
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
@@ -65,6 +100,14 @@ pub struct ScenarioParams {
     pub land_border_cells: u32,
     /// Standard deviation of the Gaussian filter applied to the particle counts [cells].
     pub raster_sigma_cells: f64,
+    /// Where the source is drawn: anywhere (within the margin) or on the main diagonal.
+    pub origin: OriginKind,
+    /// Wind direction: uniform per scenario or fixed.
+    pub wind_direction: WindDirection,
+    /// The fixed wind direction [deg, counterclockwise from east, the way the wind blows to].
+    pub wind_direction_deg: f64,
+    /// Tide: drawn per scenario or fixed.
+    pub tide: TideDraw,
 }
 
 impl Default for ScenarioParams {
@@ -92,6 +135,10 @@ impl Default for ScenarioParams {
             land_mask: LandMaskKind::Open,
             land_border_cells: 8,
             raster_sigma_cells: 1.5,
+            origin: OriginKind::Anywhere,
+            wind_direction: WindDirection::Uniform,
+            wind_direction_deg: 45.0,
+            tide: TideDraw::PerScenario,
         }
     }
 }
@@ -173,6 +220,12 @@ impl ScenarioParams {
             self.raster_sigma_cells,
             0.0,
             50.0,
+        )?;
+        in_range(
+            "scenario.wind_direction_deg",
+            self.wind_direction_deg,
+            -360.0,
+            360.0,
         )?;
         Ok(())
     }

@@ -10,7 +10,7 @@
 
 use crate::field::{Field, LandMask};
 use crate::land::land_mask;
-use crate::params::ScenarioParams;
+use crate::params::{OriginKind, ScenarioParams, TideDraw, WindDirection};
 use crate::raster::rasterise;
 use crate::rng::SimRng;
 use crate::tide::{TideField, modulation};
@@ -80,6 +80,7 @@ impl Simulation {
         let candidates: Vec<(usize, usize)> = (margin..n - margin)
             .flat_map(|r| (margin..n - margin).map(move |c| (r, c)))
             .filter(|&(r, c)| land.is_water(r, c))
+            .filter(|&(r, c)| params.origin == OriginKind::Anywhere || r == c)
             .collect();
         if candidates.is_empty() {
             return Err(ScenarioError::NoWater {
@@ -89,16 +90,29 @@ impl Simulation {
         let origin_cell = candidates
             [((rng.uniform() * candidates.len() as f64) as usize).min(candidates.len() - 1)];
         let wind_speed = rng.uniform_in(params.wind_speed_min_mps, params.wind_speed_max_mps);
-        let wind_dir = rng.uniform_in(0.0, 2.0 * std::f64::consts::PI);
+        // Every draw is made whatever the options, in the same order, so an option does not move
+        // a scenario's other draws.
+        let wind_drawn = rng.uniform_in(0.0, 2.0 * std::f64::consts::PI);
+        let wind_dir = match params.wind_direction {
+            WindDirection::Uniform => wind_drawn,
+            WindDirection::Fixed => params.wind_direction_deg.to_radians(),
+        };
+        let tide_speed_mps = rng.uniform_in(params.tide_speed_min_mps, params.tide_speed_max_mps);
+        let phase_drawn = rng.uniform_in(0.0, 2.0 * std::f64::consts::PI);
+        let orientation_drawn = (rng.uniform() * 8.0) as u8;
+        let (tide_phase_rad, tide_orientation) = match params.tide {
+            TideDraw::PerScenario => (phase_drawn, orientation_drawn),
+            TideDraw::Fixed => (0.0, 0),
+        };
         let draw = ScenarioDraw {
             origin_cell,
             wind_mps: (
                 wind_speed * libm::cos(wind_dir),
                 wind_speed * libm::sin(wind_dir),
             ),
-            tide_speed_mps: rng.uniform_in(params.tide_speed_min_mps, params.tide_speed_max_mps),
-            tide_phase_rad: rng.uniform_in(0.0, 2.0 * std::f64::consts::PI),
-            tide_orientation: (rng.uniform() * 8.0) as u8,
+            tide_speed_mps,
+            tide_phase_rad,
+            tide_orientation,
             steps: rng.int_in(params.steps_min, params.steps_max),
         };
         let tide = TideField::rosenbrock(

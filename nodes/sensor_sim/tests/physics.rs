@@ -259,3 +259,43 @@ fn bad_parameters_are_errors_naming_the_key() {
         assert!(err.contains(key), "{key}: {err}");
     }
 }
+
+#[test]
+fn the_authors_family_has_origins_on_the_diagonal_one_wind_and_one_tide() {
+    use sensor_sim::{OriginKind, TideDraw, WindDirection};
+    let quick = ScenarioParams {
+        steps_min: 1,
+        steps_max: 3,
+        initial_particles: 10,
+        ..ScenarioParams::default()
+    };
+    let family = ScenarioParams {
+        origin: OriginKind::Diagonal,
+        wind_direction: WindDirection::Fixed,
+        wind_direction_deg: 30.0,
+        wind_speed_min_mps: 2.0,
+        wind_speed_max_mps: 2.0,
+        tide: TideDraw::Fixed,
+        ..quick.clone()
+    };
+    let mut origins = std::collections::BTreeSet::new();
+    let mut default_off_diagonal = 0;
+    for seed in 0..30 {
+        let d = Simulation::new(&family, seed).unwrap().draw().clone();
+        let base = Simulation::new(&quick, seed).unwrap().draw().clone();
+        assert_eq!(d.origin_cell.0, d.origin_cell.1, "seed {seed}");
+        assert!((10..90).contains(&d.origin_cell.0), "{:?}", d.origin_cell);
+        origins.insert(d.origin_cell);
+        let (cos, sin) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
+        assert!(
+            (d.wind_mps.0 - 2.0 * cos).abs() < 1e-12 && (d.wind_mps.1 - 2.0 * sin).abs() < 1e-12
+        );
+        assert_eq!((d.tide_phase_rad, d.tide_orientation), (0.0, 0));
+        // The options replace draws; they do not move the others.
+        assert_eq!(d.steps, base.steps);
+        assert_eq!(d.tide_speed_mps, base.tide_speed_mps);
+        default_off_diagonal += usize::from(base.origin_cell.0 != base.origin_cell.1);
+    }
+    assert!(origins.len() >= 15, "{} distinct origins", origins.len());
+    assert!(default_off_diagonal >= 25, "{default_off_diagonal}");
+}

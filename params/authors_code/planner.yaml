@@ -1,0 +1,46 @@
+# Parameters of the planner node. ROS 2 parameter-file form; nested keys are the dotted ROS
+# parameter names (mcts.simulations). Every key is optional; an unknown key is an error.
+# The authors' code preset: each choice of the authors' code where it differs from the paper's text.
+planner:
+  ros__parameters:
+    algorithm: mcts              # eps_greedy | value_greedy | uncertainty_greedy | mcts | orienteering
+    budget_cells: 300.0          # Euclidean path length of a mission [cells]
+    uncertainty_source: total_std  # the map the planners maximise: epistemic_variance
+                                 # (paper) | epistemic_std | total_std: sqrt(epi + ale) (authors' code)
+    sensor_sampling: longer_axis   # must equal sensor_sim's sensor.sampling (scenario.yaml)
+    seed: 0                      # seed of the planners' random choices
+    state_file: ""               # node: mission checkpoint, resumed after a restart ("": none)
+    watchdog:                    # node: a segment that does not complete (a waypoint or reading lost)
+      resend_after_s: 2.0        # no progress this long [wall s]: the waypoint is sent again (then 2x, 4x, ...)
+      decide_after_s: 30.0       # arrived, map short of readings this long [wall s]: decide on it
+    greedy:
+      radius_cells: 30.0         # candidates within this distance (eps/value/uncertainty greedy)
+    eps_greedy:
+      epsilon_start: 0.10        # linear decay to epsilon_end over decay_steps decisions
+      epsilon_end: 0.01
+      decay_steps: 100
+      inverted: true             # true: the authors' code (random with probability 1 - epsilon)
+    value_greedy:
+      times_uncertainty: true    # true: the authors' code (argmax of mean x uncertainty)
+    mcts:
+      simulations: 2000
+      exploration_c: 1.414       # UCT constant
+      discount: 0.8
+      radius_min_cells: 1.0      # adaptive branching radius bounds (paper eq. adaptive_radius)
+      radius_max_cells: 4.0
+      radius_epsilon: 0.001
+      radius_scale: map_mean     # sigma / mean sigma | absolute (literal: r = r_max whenever sigma < 1)
+      radius_from: information_map  # sigma from the uncertainty map | information_map (authors' code:
+                                 # zero at observed cells, so the vessel's own cell steps at r_max)
+      rollout: random            # greedy (towards the most informative cell) | random (authors' code)
+      final_choice: best_mean    # most_visited | best_mean (authors' code)
+      rollout_cutoff: 0.01       # depth = budget left, cut where gamma^depth < this
+      tree_reuse: true
+      rebuild_threshold: 0.0001  # rebuild when mean |change| of the rebuild_on map exceeds this
+      rebuild_on: information_map  # the normalised information map | uncertainty (the raw map: before 2026-12-17)
+    orienteering:
+      horizon_cells: 30.0
+      actuation_cells: 5.0       # path followed before replanning
+      subgrid_step_cells: 2      # candidate sub-grid
+      starts: 1                  # greedy constructions (authors' experiments: 1)
+      max_iterations: 200        # hill-climbing moves
