@@ -205,6 +205,12 @@ impl Mcts {
         self.reused
     }
 
+    /// Visits of the last call's root: the simulations run through it, this call's and (a
+    /// reused tree) earlier ones' (for tests and logs).
+    pub fn root_visits(&self) -> u32 {
+        self.nodes.get(self.root as usize).map_or(0, |n| n.visits)
+    }
+
     /// Nodes in the arena (for tests and benchmarks).
     pub fn tree_size(&self) -> usize {
         self.nodes.len()

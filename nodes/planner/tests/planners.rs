@@ -192,6 +192,21 @@ fn orienteering_follows_its_plan_for_the_actuation_horizon_then_replans() {
 }
 
 #[test]
+fn mcts_runs_exactly_its_simulations_through_a_new_tree() {
+    use planner::Planner;
+    for sims in [1, 37, 500] {
+        let m = mid_mission(3, 2).unwrap();
+        let mut p = params("mcts", 0);
+        p.mcts.simulations = sims;
+        p.mcts.tree_reuse = false;
+        let mut mcts = planner::mcts::Mcts::new(&p);
+        mcts.plan(&m.request(2)).unwrap();
+        assert!(!mcts.reused_tree());
+        assert_eq!(mcts.root_visits(), sims);
+    }
+}
+
+#[test]
 fn mcts_with_more_simulations_collects_at_least_as_much_on_average() {
     // 24 fixed maps, a 30-cell mission each, 30 vs 300 simulations per decision. The statistic
     // is the paired difference of the uncertainty collected; the test fails if the mean difference
@@ -212,6 +227,7 @@ fn mcts_with_more_simulations_collects_at_least_as_much_on_average() {
     let mean = diffs.iter().sum::<f64>() / n;
     let sd = (diffs.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
     let se = sd / n.sqrt();
+    println!("300 - 30 simulations: mean {mean:.4}, se {se:.4}");
     assert!(
         mean >= -2.0 * se,
         "more simulations did worse: mean {mean:.4}, se {se:.4}"
