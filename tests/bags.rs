@@ -39,7 +39,24 @@ fn the_fixture_is_reproduced_and_what_ifs_are_answered() {
     assert_eq!(r["decisions"], summary["decisions"]);
     assert_eq!(r["same_waypoint"], summary["decisions"], "{r}");
     assert_eq!(r["max_mean_difference"], 0.0);
+    assert_eq!(
+        r["maps_compared"], summary["decisions"],
+        "every decision's map compared"
+    );
     assert_eq!(r["reproduces_the_recording"], true);
+    assert!(tmp.path().join("same/reevaluation.png").is_file());
+
+    // Naming the recorded model and planner changes nothing: still reproduced.
+    let (model, planner) = (
+        summary["model"].as_str().unwrap(),
+        summary["planner"].as_str().unwrap(),
+    );
+    reevaluate(
+        &["--model", model, "--planner", planner],
+        &tmp.path().join("named"),
+    );
+    let named = json(&tmp.path().join("named/reevaluation.json"));
+    assert_eq!(named["reproduces_the_recording"], true, "{named}");
     assert!(tmp.path().join("same/reevaluation.png").is_file());
 
     reevaluate(
@@ -48,6 +65,8 @@ fn the_fixture_is_reproduced_and_what_ifs_are_answered() {
     );
     let w = json(&tmp.path().join("whatif/reevaluation.json"));
     assert_eq!(w["model"], "gp");
+    // Another model gives other maps (and so, here, other decisions): seen, not assumed.
+    assert!(w["max_mean_difference"].as_f64().unwrap() > 0.01, "{w}");
     assert_eq!(w["reproduces_the_recording"], false);
     let steps = w["steps"].as_array().unwrap();
     assert_eq!(steps.len() as u64, summary["decisions"].as_u64().unwrap());
@@ -139,17 +158,20 @@ fn damaged_and_foreign_files_get_clear_answers() {
     let corrupt = tmp.path().join("corrupt.mcap");
     std::fs::write(&corrupt, &bad).unwrap();
     let (good, text, err) = info(&corrupt);
-    assert!(good || err.contains("corrupt.mcap"), "{err}");
-    if good {
-        let v: Value = serde_json::from_str(&text).unwrap();
-        let got: u64 = v["topics"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|t| t["count"].as_u64().unwrap())
-            .sum();
-        assert!(got <= total);
-    }
+    // Read up to the damaged chunk, and said so: its checksum no longer matches.
+    assert!(good, "{err}");
+    let v: Value = serde_json::from_str(&text).unwrap();
+    let got: u64 = v["topics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["count"].as_u64().unwrap())
+        .sum();
+    let damage = v["damage"].as_str().unwrap_or("");
+    assert!(
+        got < total && damage.to_lowercase().contains("crc"),
+        "{got} of {total} messages, damage {damage:?}"
+    );
 
     // Not a bag at all, and a missing one.
     let junk = tmp.path().join("notes.mcap");

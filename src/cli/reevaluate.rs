@@ -177,7 +177,7 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
     let first = episode::rmse_unobserved(&truth, &prior.mean, mission.observed());
     let normaliser = if first > 0.0 { first } else { 1.0 };
     let mut rows = Vec::new();
-    let (mut agree, mut max_diff) = (0usize, 0.0f32);
+    let (mut agree, mut max_diff, mut compared) = (0usize, 0.0f32, 0usize);
     for (k, status) in decisions.iter().enumerate() {
         let count = usize::try_from(status.observation_count)
             .unwrap_or(usize::MAX)
@@ -222,6 +222,7 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
         });
         if let Some(d) = diff {
             max_diff = max_diff.max(d);
+            compared += 1;
         }
         let nrmse = episode::rmse_unobserved(&truth, &maps.mean, mission.observed()) / normaliser;
         let rec_nrmse = rec_map
@@ -242,7 +243,6 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
         mission.move_to(recorded)?;
     }
     let total = decisions.len();
-    let same = args.model.is_none() && args.planner.is_none();
     let summary = serde_json::json!({
         "bag": report.file,
         "recorded_model": recorded_model,
@@ -251,7 +251,10 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
         "decisions": total,
         "same_waypoint": agree,
         "max_mean_difference": max_diff,
-        "reproduces_the_recording": same && agree == total && max_diff <= 1e-5,
+        // Decisions whose recorded map (the one with the same reading count) was found: a step
+        // without one compares no map, so it cannot count as reproduced.
+        "maps_compared": compared,
+        "reproduces_the_recording": agree == total && compared == total && max_diff <= 1e-5,
         "steps": rows,
     });
     write_file(
@@ -296,11 +299,12 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
         }],
         &args.out.join("reevaluation.png"),
     )?;
-    if same {
+    let reproduced = summary["reproduces_the_recording"] == true;
+    if args.model.is_none() && args.planner.is_none() {
         println!(
-            "{}: {agree}/{total} waypoints identical, largest map difference {max_diff:.2e} -> {}",
+            "{}: {agree}/{total} waypoints identical, {compared}/{total} maps compared, largest map difference {max_diff:.2e} -> {}",
             report.file,
-            if agree == total && max_diff <= 1e-5 {
+            if reproduced {
                 "the recording is reproduced"
             } else {
                 "NOT reproduced"

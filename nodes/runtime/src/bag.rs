@@ -345,9 +345,11 @@ pub fn read_bytes(
     // Chunks that claim an absurd size would make the decoder try to allocate it: read only up to
     // the first such chunk.
     let (usable, mut damage) = sane_prefix(bytes);
+    // Chunk CRCs checked: flipped bytes inside a compressed chunk can still decompress, to
+    // wrong messages.
     let stream = mcap::MessageStream::new_with_options(
         &bytes[..usable],
-        enumset::EnumSet::only(mcap::read::Options::IgnoreEndMagic),
+        mcap::read::Options::IgnoreEndMagic | mcap::read::Options::ValidateChunkCrcs,
     )
     .map_err(mcap_err(path))?;
     let mut stream = stream.fuse();
