@@ -539,7 +539,7 @@ fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
     let last = heard["maps"].as_array().unwrap().last().unwrap();
     assert_eq!(
         last["layers"],
-        serde_json::json!(["mean", "epistemic", "aleatoric", "observations"])
+        serde_json::json!(["mean", "epistemic", "aleatoric", "observations", "rejected"])
     );
     assert_eq!(last["len"]["mean"], 10_000);
     for (layer, sum) in s["final_map_layer_sums"].as_object().unwrap() {
@@ -550,7 +550,9 @@ fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
         );
     }
 
-    // 2. Observations written by Cyclone reach our field_estimator, which maps them.
+    // 2. Observations written by Cyclone reach our field_estimator, which maps them; a NaN
+    // reading is counted as rejected, not as an observation, and a repeated sequence number
+    // keeps the first reading.
     let nodes = tmp.path().join("nodes");
     std::fs::create_dir_all(&nodes).unwrap();
     let spawn = |node: &str| {
@@ -572,6 +574,16 @@ fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
+    let maps = Command::new(common::python())
+        .arg(&peer)
+        .args(["listen", "--namespace", "/asv", "--seconds", "60"])
+        .args(["--min-observations", "1000000"])
+        .env("ROS_DOMAIN_ID", (domain + 1).to_string())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(2));
     let published = Command::new(common::python())
         .arg(&peer)
         .args([
@@ -582,6 +594,7 @@ fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
             "7",
             "--seconds",
             "30",
+            "--bad",
         ])
         .env("ROS_DOMAIN_ID", (domain + 1).to_string())
         .output()
@@ -589,20 +602,37 @@ fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
     ok(&published, "cyclone publisher");
     let p: Value = serde_json::from_slice(&published.stdout).unwrap();
     assert_eq!(p["matched"], true, "{p}");
-    std::thread::sleep(Duration::from_secs(2));
-    let _ = Command::new("kill")
-        .args(["-INT", &echo.id().to_string()])
-        .status();
+    std::thread::sleep(Duration::from_secs(3));
+    for child in [&echo, &maps] {
+        let _ = Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status();
+    }
     let infos = wait_with_timeout(echo, Duration::from_secs(70), "asv topic echo");
+    let maps = wait_with_timeout(maps, Duration::from_secs(70), "cyclone map listener");
     let _ = sim.kill();
     let _ = fe.kill();
     let _ = (sim.wait(), fe.wait());
-    let counts: Vec<u64> = String::from_utf8_lossy(&infos.stdout)
+    let infos: Vec<Value> = String::from_utf8_lossy(&infos.stdout)
         .lines()
         .filter_map(|l| serde_json::from_str::<Value>(l).ok())
-        .filter_map(|v| v["observation_count"].as_u64())
         .collect();
-    assert_eq!(counts.last(), Some(&7), "map_info counts: {counts:?}");
+    let last = infos.last().unwrap_or_else(|| panic!("no map_info"));
+    // 7 good readings and the NaN one; the repeat is no new reading.
+    assert_eq!(last["observation_count"], 8, "{infos:?}");
+    assert_eq!(
+        last["rejected_count"], 2,
+        "the NaN reading and the repeat: {last}"
+    );
+    ok(&maps, "cyclone map listener");
+    let heard: Value = serde_json::from_slice(&maps.stdout).unwrap();
+    let map = heard["maps"].as_array().unwrap().last().unwrap();
+    assert_eq!(map["sums"]["observations"], 7.0, "{map}");
+    assert_eq!(map["sums"]["rejected"], 1.0, "{map}");
+    // Every kept reading is 0.5 (the repeat's 0.9 was not taken), and the baseline model of this
+    // launch interpolates between readings: nothing above 0.5.
+    let top = map["max"]["mean"].as_f64().unwrap();
+    assert!((top - 0.5).abs() < 1e-6, "largest mean {top}");
 }
 
 /// Two network namespaces joined by a veth pair, both made (and removed) by the test, so nothing

@@ -677,8 +677,7 @@ async fn watch(
                 last_obs = Some(Instant::now());
             }
             m = map_sub.next() => {
-                let counts = w.frame.layer(&m, "observations")?;
-                let count = counts.iter().map(|c| f64::from(*c)).sum::<f64>().round() as u64;
+                let count = w.frame.readings(&m)?;
                 w.mean = w.frame.layer(&m, "mean")?;
                 w.map_count = count;
                 w.map_sums = m

@@ -76,10 +76,6 @@ impl Recorded {
     }
 }
 
-fn layer_sum(frame: &GridFrame, m: &GridMap, name: &str) -> Result<Vec<f32>> {
-    Ok(frame.layer(m, name)?)
-}
-
 pub fn run(args: ReevaluateArgs) -> Result<()> {
     let mut rec = Recorded::default();
     let report = bag::read(&args.bag, |m| rec.take(m))?;
@@ -152,9 +148,8 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
         .collect();
     let mut recorded_maps: Vec<RecordedMap> = Vec::new();
     for m in &rec.maps {
-        let counts = layer_sum(&frame, m, "observations")?;
         recorded_maps.push(RecordedMap {
-            count: counts.iter().map(|c| f64::from(*c)).sum::<f64>().round() as u64,
+            count: frame.readings(m)?,
             mean: frame.layer(m, "mean")?,
         });
     }

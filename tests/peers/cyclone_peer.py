@@ -13,14 +13,17 @@ Subcommands:
       minimums are met; print one JSON object on stdout:
       {"observations": [[seq, x, y, value], ...],
        "maps": [{"layers": [...], "stamp": [sec, nanosec], "resolution": r,
-                 "length_x": lx, "sums": {layer: sum}, "len": {layer: n}}, ...],
+                 "length_x": lx, "sums": {layer: sum}, "max": {layer: max},
+                 "len": {layer: n}}, ...],
        "waypoints": [[x, y], ...]}
 
   publish --namespace /asv --count K --seconds S [--maps M --waypoints W]
       Write K observations (sequence 0..K-1, cell centres of row 50, columns
       51..51+K-1 on a 25 m grid, value 0.5, noise_std 0.1, frame "map") once a
       subscriber has matched (waits up to S seconds), keep the participant
-      alive 2 s, print {"published": K, "matched": bool}.  --maps/--waypoints
+      alive 2 s, print {"published": K, "matched": bool}.  --bad: then a reading
+      whose value is NaN (sequence K, column 51+K) and a repeat of sequence 0 with
+      the value 0.9 (a receiver keeps the first).  --maps/--waypoints
       (default 0) additionally publish test GridMaps / PoseStamped waypoints;
       they exist only for self-testing ``listen``.
 
@@ -238,21 +241,26 @@ def cmd_listen(args):
         got = False
         for o in _valid(r_obs.take(N=1000)):
             got = True
+            v = float(o.value)
             observations.append([int(o.sequence), float(o.position.x),
-                                 float(o.position.y), float(o.value)])
+                                 float(o.position.y), v if math.isfinite(v) else None])
         for m in _valid(r_map.take(N=100)):
             got = True
-            sums, lens = {}, {}
+            sums, lens, tops = {}, {}, {}
             for i, layer in enumerate(m.layers):
                 d = list(m.data[i].data) if i < len(m.data) else []
-                sums[layer] = float(math.fsum(d))
+                total = float(math.fsum(d))
+                sums[layer] = total if math.isfinite(total) else None
                 lens[layer] = len(d)
+                top = float(max(d)) if d else None
+                tops[layer] = top if top is not None and math.isfinite(top) else None
             maps.append({
                 "layers": list(m.layers),
                 "stamp": [int(m.header.stamp.sec), int(m.header.stamp.nanosec)],
                 "resolution": float(m.info.resolution),
                 "length_x": float(m.info.length_x),
                 "sums": sums,
+                "max": tops,
                 "len": lens,
             })
         for w in _valid(r_wp.take(N=100)):
@@ -276,7 +284,9 @@ def cmd_listen(args):
             time.sleep(0.01)
 
     log(f"received {len(observations)} observations, {len(maps)} maps, {len(waypoints)} waypoints")
-    print(json.dumps({"observations": observations, "maps": maps, "waypoints": waypoints}),
+    # Strict JSON: a value that is not finite is written as null.
+    print(json.dumps({"observations": observations, "maps": maps, "waypoints": waypoints},
+                     allow_nan=False),
           flush=True)
     return 0
 
@@ -337,6 +347,15 @@ def cmd_publish(args):
             value=0.5,
             noise_std=0.1,
         ))
+    if args.bad:
+        x, y = cell_centre(50, 51 + args.count)
+        w_obs.write(Observation(header=Header(stamp=now_stamp(), frame_id="map"),
+                                sequence=args.count, position=Point(x=x, y=y, z=0.0),
+                                value=float("nan"), noise_std=0.1))
+        x, y = cell_centre(50, 51)
+        w_obs.write(Observation(header=Header(stamp=now_stamp(), frame_id="map"),
+                                sequence=0, position=Point(x=x, y=y, z=0.0),
+                                value=0.9, noise_std=0.1))
     for k in range(args.maps):
         n = 4 * 4
         layers = ["mean", "variance"]
@@ -383,6 +402,7 @@ def main(argv=None):
     pp.add_argument("--namespace", default="/asv")
     pp.add_argument("--count", type=int, required=True)
     pp.add_argument("--seconds", type=float, required=True)
+    pp.add_argument("--bad", action="store_true")
     pp.add_argument("--maps", type=int, default=0, help=argparse.SUPPRESS)
     pp.add_argument("--waypoints", type=int, default=0, help=argparse.SUPPRESS)
 

@@ -1,6 +1,9 @@
 //! The `field_estimator` node: collects every observation (in sequence order) and, after each
 //! batch of new ones, publishes the model's estimate as a grid_map_msgs/GridMap with layers
-//! `mean`, `epistemic`, `aleatoric` and `observations` (readings per cell), plus its MapInfo.
+//! `mean`, `epistemic`, `aleatoric`, `observations` (usable readings per cell) and `rejected`
+//! (readings per cell that no model can use: a value that is not finite), plus its MapInfo. A
+//! sequence number that arrives again is a duplicate: the first reading is kept, the repeat is
+//! counted in MapInfo's `rejected_count` and nowhere else.
 //! The parameter `model` (ensemble | gp | myopic), like every other, can change live: the model is
 //! rebuilt and the map recomputed from all observations so far.
 //!
@@ -15,7 +18,7 @@ use asv_msgs::msg::{MapInfo, Observation};
 use asv_msgs::std_msgs::Header;
 use asv_msgs::topics;
 use asv_runtime::NodeContext;
-use asv_runtime::grid::{FRAME, GridFrame};
+use asv_runtime::grid::{FRAME, GridFrame, OBSERVATIONS, REJECTED};
 use field_estimator::{FieldEstimatorParams, ModelError, Sample};
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -71,9 +74,9 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> Result<(), String> {
 
     let mut params = ctx.params.get();
     let mut model = field_estimator::build(&params).map_err(|e| e.to_string())?;
-    // Readings by sequence number (duplicates of a sequence number are dropped).
+    // Readings by sequence number (a repeated sequence number: the first reading is kept).
     let mut readings: BTreeMap<u64, Sample> = BTreeMap::new();
-    let mut off_grid = 0u64;
+    let (mut off_grid, mut duplicates) = (0u64, 0u64);
     let mut last_stamp = Time::default();
     let mut dirty = true;
     let mut rebuild = false;
@@ -128,12 +131,7 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> Result<(), String> {
                     break 'estimate;
                 }
             };
-            let mut counts = vec![0f32; frame.size * frame.size];
-            for s in &samples {
-                if s.cell.0 < frame.size && s.cell.1 < frame.size {
-                    counts[s.cell.0 * frame.size + s.cell.1] += 1.0;
-                }
-            }
+            let (counts, unusable) = reading_layers(&samples, frame.size);
             // A unique stamp per map, so that a map and its MapInfo pair up.
             let mut stamp = clock.now();
             if stamp <= last_stamp {
@@ -146,7 +144,7 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> Result<(), String> {
                     frame_id: FRAME.into(),
                 },
                 observation_count: samples.len() as u64,
-                rejected_count: maps.rejected as u64 + off_grid,
+                rejected_count: maps.rejected as u64 + off_grid + duplicates,
                 model: model.name().into(),
                 model_ms,
             };
@@ -156,7 +154,8 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> Result<(), String> {
                     ("mean", &maps.mean),
                     ("epistemic", &maps.epistemic),
                     ("aleatoric", &maps.aleatoric),
-                    ("observations", &counts),
+                    (OBSERVATIONS, &counts),
+                    (REJECTED, &unusable),
                 ],
             );
             map_pub.publish(map).map_err(|e| e.to_string())?;
@@ -187,22 +186,50 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> Result<(), String> {
                 );
                 continue;
             };
-            if readings
-                .insert(
-                    o.sequence,
-                    Sample {
+            match readings.entry(o.sequence) {
+                std::collections::btree_map::Entry::Vacant(slot) => {
+                    if !o.value.is_finite() {
+                        tracing::warn!(
+                            "observation {} has the value {}: counted as rejected, not used",
+                            o.sequence,
+                            o.value
+                        );
+                    }
+                    slot.insert(Sample {
                         cell,
                         value: o.value,
-                    },
-                )
-                .is_some()
-            {
-                tracing::warn!(
-                    "observation {} arrived twice: the later one is used",
-                    o.sequence
-                );
+                    });
+                    dirty = true;
+                }
+                std::collections::btree_map::Entry::Occupied(first) => {
+                    duplicates += 1;
+                    tracing::warn!(
+                        "observation {} arrived again (value {}, first {}): the first is kept",
+                        o.sequence,
+                        o.value,
+                        first.get().value
+                    );
+                }
             }
-            dirty = true;
         }
     }
+}
+
+/// The `observations` and `rejected` layers: per cell, the readings a model can use (a finite
+/// value) and the ones it cannot.
+fn reading_layers(samples: &[Sample], size: usize) -> (Vec<f32>, Vec<f32>) {
+    let mut used = vec![0f32; size * size];
+    let mut unusable = vec![0f32; size * size];
+    for s in samples
+        .iter()
+        .filter(|s| s.cell.0 < size && s.cell.1 < size)
+    {
+        let layer = if s.value.is_finite() {
+            &mut used
+        } else {
+            &mut unusable
+        };
+        layer[s.cell.0 * size + s.cell.1] += 1.0;
+    }
+    (used, unusable)
 }

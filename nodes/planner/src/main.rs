@@ -1,6 +1,6 @@
 //! The `planner` node: the receding-horizon decision loop over DDS. It decides only when the
 //! vessel has reached its last waypoint and the map contains every observation of that segment
-//! (the map's `observations` layer counts them), so the mission is the in-process one whatever
+//! (the map's `observations` and `rejected` layers count them: [`GridFrame::readings`]), so the mission is the in-process one whatever
 //! the latencies; a segment that stalls (a waypoint or readings lost) is handled by the
 //! [`planner::watchdog`]. Publishes the next waypoint, the candidate trajectory and the mission
 //! status.
@@ -46,15 +46,13 @@ struct Estimate {
 
 fn decode(map: &GridMap) -> Result<Estimate, String> {
     let frame = GridFrame::of(map).map_err(|e| e.to_string())?;
-    let counts = frame
-        .layer(map, "observations")
-        .map_err(|e| e.to_string())?;
+    let observations = frame.readings(map).map_err(|e| e.to_string())?;
     Ok(Estimate {
         frame,
         mean: frame.layer(map, "mean").map_err(|e| e.to_string())?,
         epistemic: frame.layer(map, "epistemic").map_err(|e| e.to_string())?,
         aleatoric: frame.layer(map, "aleatoric").map_err(|e| e.to_string())?,
-        observations: counts.iter().map(|c| f64::from(*c)).sum::<f64>().round() as u64,
+        observations,
     })
 }
 

@@ -148,7 +148,26 @@ impl GridFrame {
         }
         Ok(data.iter().rev().copied().collect())
     }
+
+    /// Readings a field estimator's map was made from: the sums of its `observations` layer
+    /// (usable readings per cell) and of its `rejected` layer (readings it could not use, a NaN
+    /// value; absent in maps recorded before 2026-12-18).
+    pub fn readings(&self, map: &GridMap) -> Result<u64, GridError> {
+        let sum = |v: Vec<f32>| v.iter().map(|c| f64::from(*c)).sum::<f64>();
+        let used = sum(self.layer(map, OBSERVATIONS)?);
+        let rejected = match self.layer(map, REJECTED) {
+            Ok(v) => sum(v),
+            Err(GridError::MissingLayer(..)) => 0.0,
+            Err(e) => return Err(e),
+        };
+        Ok((used + rejected).round() as u64)
+    }
 }
+
+/// The layer of a field estimator's map that counts the usable readings per cell.
+pub const OBSERVATIONS: &str = "observations";
+/// The layer that counts, per cell, the readings the estimator could not use (not finite).
+pub const REJECTED: &str = "rejected";
 
 #[cfg(test)]
 mod tests {
