@@ -1,9 +1,10 @@
 """Our GP against scikit-learn's GaussianProcessRegressor on the same data (tests/peer_gp.rs).
 
 At fixed hyperparameters: log marginal likelihood and its gradient (relative 1e-6), predictive mean
-and std on the grid (absolute 1e-4). Fitted: our optimiser reaches a log marginal likelihood at
-least as good as scikit-learn's (C x RBF + White, the authors' initial values and bounds,
-2 restarts), to 1e-6 relative.
+and std on the grid (absolute 1e-4). Fitted: scikit-learn evaluates the likelihood at the
+hyperparameters our optimiser found (within the bounds; equal to the one we report, 1e-6 relative),
+and that likelihood is at least scikit-learn's own fit's (C x RBF + White, the authors' initial
+values and bounds, 2 restarts), to 1e-6 relative.
 """
 
 import json
@@ -41,11 +42,19 @@ def main():
     default = ConstantKernel(1.0, (1e-3, 1e3)) * RBF(10.0, (1e-3, 1e4)) + WhiteKernel(0.1, (1e-5, 0.1))
     fitted = GaussianProcessRegressor(kernel=default, normalize_y=True, n_restarts_optimizer=2, random_state=0).fit(X, y)
     theirs = fitted.log_marginal_likelihood_value_
-    if d["fitted_lml"] < theirs - 1e-6 * abs(theirs):
-        failures.append(f"our fit reaches lml {d['fitted_lml']:.6f} < sklearn's {theirs:.6f} ({fitted.kernel_})")
+    c, ls, noise = d["fitted"]
+    bounds = [(c, 1e-3, 1e3), (ls, 1e-3, 1e4), (noise, 1e-5, 0.1)]
+    if not all(lo * (1 - 1e-9) <= v <= hi * (1 + 1e-9) for v, lo, hi in bounds):
+        failures.append(f"our fitted hyperparameters {d['fitted']} leave the bounds")
+    # scikit-learn's own likelihood at our hyperparameters (theta is their log).
+    ours = fixed.log_marginal_likelihood(np.log([c, ls, noise]))
+    if not np.isclose(ours, d["fitted_lml"], rtol=1e-6, atol=0):
+        failures.append(f"at our fit sklearn computes lml {ours!r}, we report {d['fitted_lml']!r}")
+    if ours < theirs - 1e-6 * abs(theirs):
+        failures.append(f"our fit reaches lml {ours:.6f} < sklearn's {theirs:.6f} ({fitted.kernel_})")
     print(
         f"n={len(y)}: lml {lml:.6f}, max |mean diff| {dm:.1e}, max |std diff| {ds:.1e}; "
-        f"fitted lml ours {d['fitted_lml']:.6f} vs sklearn {theirs:.6f}"
+        f"fitted lml ours (as sklearn computes it) {ours:.6f} vs sklearn {theirs:.6f}"
     )
     for f in failures:
         print("FAIL", f)
