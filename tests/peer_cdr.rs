@@ -313,7 +313,8 @@ fn rosbags_and_mcap_ros2_agree_with_our_bytes_for_every_type() {
     std::fs::write(&file, serde_json::to_vec(&samples).unwrap()).unwrap();
     let out = common::run_peer("check_cdr.py", &[file.as_os_str()]);
     assert!(
-        out.contains(&format!("{0}/{0} samples agree", samples.len())),
+        out.contains(&format!("{0}/{0} samples agree", samples.len()))
+            && out.contains("2/2 of our copies of upstream definitions"),
         "{out}"
     );
 }

@@ -2,7 +2,9 @@
 
 Reads samples written by tests/peer_cdr.rs: for every message, the type name, our schema text,
 our field values (JSON) and our CDR bytes. Two independent implementations judge them:
-  * rosbags (its own ROS 2 Humble type store; custom types registered from our .msg files):
+  * rosbags (its own ROS 2 Humble type store; grid_map_msgs registered from the upstream
+    definition written out below, not from our copy; asv_msgs from our .msg files, which are
+    their definition: what a ROS 2 system builds with rosidl):
     decodes our bytes to the same values and re-encodes them to the same bytes; its generated
     message definition lists the same fields in the same order as our schema text;
   * mcap-ros2-support: parses our schema text, decodes our bytes to the same values and
@@ -20,9 +22,21 @@ from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 
 ROOT = Path(__file__).resolve().parents[2]
+# grid_map_msgs as upstream defines it (ANYbotics/grid_map, ROS 2 branch: GridMap.msg at
+# 075e029d, GridMapInfo.msg at d12ab7f0; comments dropped), independent of our copy in
+# msgs/interfaces, which must list the same fields.
+UPSTREAM = {
+    "grid_map_msgs/msg/GridMapInfo": (
+        "float64 resolution\nfloat64 length_x\nfloat64 length_y\ngeometry_msgs/Pose pose\n",
+        ROOT / "msgs/interfaces/grid_map_msgs/msg/GridMapInfo.msg",
+    ),
+    "grid_map_msgs/msg/GridMap": (
+        "std_msgs/Header header\nGridMapInfo info\nstring[] layers\nstring[] basic_layers\n"
+        "std_msgs/Float32MultiArray[] data\nuint16 outer_start_index\nuint16 inner_start_index\n",
+        ROOT / "msgs/interfaces/grid_map_msgs/msg/GridMap.msg",
+    ),
+}
 CUSTOM = {
-    "grid_map_msgs/msg/GridMapInfo": ROOT / "msgs/interfaces/grid_map_msgs/msg/GridMapInfo.msg",
-    "grid_map_msgs/msg/GridMap": ROOT / "msgs/interfaces/grid_map_msgs/msg/GridMap.msg",
     "asv_msgs/msg/Observation": ROOT / "msgs/msg/Observation.msg",
     "asv_msgs/msg/MissionStatus": ROOT / "msgs/msg/MissionStatus.msg",
     "asv_msgs/msg/MapInfo": ROOT / "msgs/msg/MapInfo.msg",
@@ -100,6 +114,13 @@ def main():
     samples = json.loads(Path(sys.argv[1]).read_text())
     store = get_typestore(Stores.ROS2_HUMBLE)
     types = {}
+    upstream_failures = 0
+    for name, (text, ours) in UPSTREAM.items():
+        types.update(get_types_from_msg(text, name))
+        if fields_of(ours.read_text(), name) != fields_of(text, name):
+            print(f"FAIL {ours} differs from upstream {name}")
+            upstream_failures += 1
+    print(f"{len(UPSTREAM) - upstream_failures}/{len(UPSTREAM)} of our copies of upstream definitions list upstream's fields")
     for name, path in CUSTOM.items():
         types.update(get_types_from_msg(path.read_text(), name))
     store.register(types)
@@ -140,7 +161,7 @@ def main():
             print(f"     {e}")
         failures += bool(errors)
     print(f"{len(samples) - failures}/{len(samples)} samples agree with rosbags and mcap-ros2-support")
-    sys.exit(1 if failures else 0)
+    sys.exit(1 if failures or upstream_failures else 0)
 
 
 if __name__ == "__main__":
