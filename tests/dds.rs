@@ -64,8 +64,12 @@ fn wait_with_timeout(mut child: Child, limit: Duration, what: &str) -> Output {
 }
 
 fn launch(domain: u16, out: &Path, extra: &[&str]) -> Child {
+    launch_model(domain, out, "myopic", extra)
+}
+
+fn launch_model(domain: u16, out: &Path, model: &str, extra: &[&str]) -> Child {
     asv(domain)
-        .args(["launch", "--model", "myopic", "--timeout-s", "150", "--out"])
+        .args(["launch", "--model", model, "--timeout-s", "150", "--out"])
         .arg(out)
         .arg("--bin-dir")
         .arg(bin_dir())
@@ -162,6 +166,69 @@ fn a_mission_through_the_nodes_is_the_in_process_mission() {
     assert!(tmp.path().join("launch/mission.png").is_file());
     assert!(tmp.path().join("launch/params/planner.yaml").is_file());
     check_bag(&tmp.path().join("launch"), &l);
+}
+
+/// The default path (the shipped ensemble and MCTS, tree reuse across decisions, the estimator
+/// giving up superseded maps) and the GP through the four node processes: the same path, readings
+/// and maps as the in-process mission, and `asv reevaluate` of the bag reproduces every decision.
+#[test]
+fn the_default_path_and_the_gp_through_the_nodes_are_the_in_process_missions() {
+    let tmp = tempfile::tempdir().unwrap();
+    let seed = ((1u64 << 33) + 11).to_string();
+    // Budgets for a few decisions each (MCTS steps 1-4 cells, uncertainty greedy up to 30).
+    let runs = [
+        ("ensemble", "mcts", "15"),
+        ("gp", "uncertainty_greedy", "45"),
+    ];
+    for (k, (model, planner, budget)) in runs.into_iter().enumerate() {
+        let args = ["--planner", planner, "--budget", budget, "--seed", &seed];
+        let dir = tmp.path().join(model);
+        let child = launch_model(131 + k as u16, &dir.join("launch"), model, &args);
+        ok(
+            &wait_with_timeout(child, Duration::from_secs(240), "asv launch"),
+            "asv launch",
+        );
+        let inproc = common::asv()
+            .args(["mission", "--model", model])
+            .args(args)
+            .arg("--out")
+            .arg(dir.join("mission"))
+            .output()
+            .unwrap();
+        ok(&inproc, "asv mission");
+        let (l, m) = (summary(&dir.join("launch")), summary(&dir.join("mission")));
+        assert!(l["decisions"].as_u64().unwrap() >= 3, "{model}: {l}");
+        assert_eq!(l["path"], m["path"], "{model}: every waypoint");
+        assert_eq!(l["observations"], m["observations"], "{model}");
+        for key in ["final_nrmse", "final_iou", "final_rmse"] {
+            let (a, b) = (l[key].as_f64().unwrap(), m[key].as_f64().unwrap());
+            assert!(
+                (a - b).abs() <= 1e-6 * b.abs().max(1.0),
+                "{model} {key}: launch {a} vs in process {b}"
+            );
+        }
+        for layer in ["mean", "epistemic", "aleatoric"] {
+            let ours = l["final_map_layer_sums"][layer].as_f64().unwrap();
+            let theirs = m["final_map_layer_sums"][layer].as_f64().unwrap();
+            assert!(
+                (ours - theirs).abs() <= 1e-5 * theirs.abs().max(1.0),
+                "{model} {layer}: launch {ours} vs in process {theirs}"
+            );
+        }
+        let re = common::asv()
+            .arg("reevaluate")
+            .arg(dir.join("launch"))
+            .arg("--out")
+            .arg(dir.join("re"))
+            .output()
+            .unwrap();
+        ok(&re, "asv reevaluate");
+        let r: Value =
+            serde_json::from_slice(&std::fs::read(dir.join("re/reevaluation.json")).unwrap())
+                .unwrap();
+        assert_eq!(r["decisions"], l["decisions"], "{model}");
+        assert_eq!(r["reproduces_the_recording"], true, "{model}: {r}");
+    }
 }
 
 /// The bag of a launch, read by the independent readers: every message decodes, the three

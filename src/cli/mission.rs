@@ -84,6 +84,12 @@ pub fn run(args: MissionArgs) -> Result<()> {
         "final_iou": last.iou,
         "plan_ms_median": median(&|s| s.plan_ms),
         "model_ms_median": median(&|s| s.model_ms),
+        "path": ep.path,
+        "final_map_layer_sums": {
+            "mean": layer_sum(&ep.maps.mean),
+            "epistemic": layer_sum(&ep.maps.epistemic),
+            "aleatoric": layer_sum(&ep.maps.aleatoric),
+        },
     });
     write_file(
         &args.out.join("summary.json"),
@@ -183,4 +189,9 @@ pub fn run(args: MissionArgs) -> Result<()> {
         args.out.display()
     );
     Ok(())
+}
+
+/// The sum of a map's values (as `asv launch` reports each layer of the last map).
+fn layer_sum(values: &[f32]) -> f64 {
+    values.iter().map(|&v| f64::from(v)).sum()
 }
