@@ -5,6 +5,7 @@
 mod common;
 
 use common::asv;
+use serde_json::Value;
 use std::path::Path;
 
 fn stderr_of(args: &[&str], cwd: &Path) -> (bool, String) {
@@ -578,4 +579,94 @@ fn a_small_evaluation_has_its_files_schema_and_is_deterministic() {
     for png in ["boxplot.png", "curves.png", "trajectories.png"] {
         assert!(is_png(&a.join(png)), "{png}");
     }
+}
+
+#[test]
+fn calibrate_fits_a_variance_scale_that_the_ensemble_then_applies() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    // A copy of the shipped ensemble and parameter files that point at it.
+    let models = d.join("models");
+    std::fs::create_dir_all(&models).unwrap();
+    for e in std::fs::read_dir(root.join("models/ensemble")).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, models.join(p.file_name().unwrap())).unwrap();
+    }
+    let params = d.join("params");
+    std::fs::create_dir_all(&params).unwrap();
+    for f in ["scenario.yaml", "planner.yaml", "waypoint_follower.yaml"] {
+        std::fs::copy(root.join("params").join(f), params.join(f)).unwrap();
+    }
+    let fe = std::fs::read_to_string(root.join("params/field_estimator.yaml"))
+        .unwrap()
+        .replace(
+            "weights_dir: models/ensemble",
+            &format!("weights_dir: {}", models.display()),
+        );
+    std::fs::write(params.join("field_estimator.yaml"), fe).unwrap();
+    let calibrate = |out: &str, extra: &[&str]| -> Value {
+        let o = asv()
+            .args(["calibrate", "--models", "ensemble,myopic", "--maps", "2"])
+            .args(extra)
+            .arg("--params")
+            .arg(&params)
+            .arg("--out")
+            .arg(d.join(out))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        for f in ["calibration.md", "reliability.png", "prior_epistemic.png"] {
+            assert!(d.join(out).join(f).is_file(), "{out}/{f}");
+        }
+        serde_json::from_slice(&std::fs::read(d.join(out).join("calibration.json")).unwrap())
+            .unwrap()
+    };
+    let fit = calibrate("fit", &["--fit-scale", "--write-scale"]);
+    let rows = fit["results"].as_array().unwrap();
+    let names: Vec<&str> = rows.iter().map(|r| r["model"].as_str().unwrap()).collect();
+    assert_eq!(names.len(), 4, "{names:?}");
+    let fitted = &rows[1];
+    assert!(names[1].starts_with("ensemble x ") && names[1].ends_with("(fitted)"));
+    let scale = fitted["variance_scale"].as_f64().unwrap();
+    assert!((1e-3..=10.0).contains(&scale), "{scale}");
+    let rough = rows[0]["prior_epistemic_roughness"].as_f64().unwrap();
+    assert!((0.0..2.0).contains(&rough), "{rough}");
+    // The factor is stored in the ensemble's manifest ...
+    let manifest: Value =
+        serde_json::from_slice(&std::fs::read(models.join("ensemble.json")).unwrap()).unwrap();
+    let stored = manifest["variance_scale"].as_f64().unwrap();
+    assert!(
+        (stored - scale).abs() <= 1e-12 * scale,
+        "{stored} vs {scale}"
+    );
+    // ... and applied by every estimate: the ensemble as loaded now is the fitted row.
+    let again = calibrate("again", &[]);
+    let now = &again["results"][0];
+    for key in ["ece", "nll", "uce"] {
+        let (a, b) = (now[key].as_f64().unwrap(), fitted[key].as_f64().unwrap());
+        assert!(
+            (a - b).abs() <= 1e-3 * b.abs().max(1e-3),
+            "{key}: {a} vs {b}"
+        );
+    }
+    // --write-scale without the ensemble is refused, naming what is missing.
+    let o = asv()
+        .args([
+            "calibrate",
+            "--models",
+            "myopic",
+            "--maps",
+            "1",
+            "--fit-scale",
+            "--write-scale",
+        ])
+        .arg("--params")
+        .arg(&params)
+        .arg("--out")
+        .arg(d.join("bad"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("ensemble"), "{err}");
 }
