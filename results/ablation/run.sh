@@ -3,16 +3,22 @@
 # sensor sampling, the authors' MCTS rules) on its own on top of the settings before it, and the
 # new defaults together, on 30 held-out test scenarios beyond the first 100 (seeds 2^33 + 100 ..
 # 2^33 + 129), the shipped ensemble, the three uncertainty-driven policies.
-# Usage: results/ablation/run.sh [OUT] (default /tmp/ablation); then results/ablation/table.py OUT.
+# Usage: results/ablation/run.sh [OUT [NAME ...]] (default /tmp/ablation; NAMEs: only those
+# variants); then results/ablation/table.py OUT.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 out="${1:-/tmp/ablation}"
+shift || true
+only=("$@")
 mkdir -p "$out"
 asv=target/release/asv
 seed_base=$(( (1 << 33) + 100 ))
 
 # run_eval NAME PARAMS_DIR: the ensemble and the three policies on the 30 scenarios.
 run_eval() {
+    if [ ${#only[@]} -gt 0 ] && [[ ! " ${only[*]} " =~ " $1 " ]]; then
+        return
+    fi
     if [ -e "$out/$1/summary.json" ]; then
         echo "ablation: $1 done already"
         return
@@ -65,3 +71,12 @@ candidate() {
     run_eval "$name" "$dir"
 }
 candidate mcts_radius_absolute radius_scale=absolute
+
+# The epistemic map's issue (16), each on top of the shipped parameter files: the first shipped
+# ensemble (transposed-convolution upsampling, 2,000 maps) kept in FIRST_ENSEMBLE (a directory)
+# against the shipped one, and MCTS settings tried on the shipped ensemble.
+if [ -n "${FIRST_ENSEMBLE:-}" ]; then
+    candidate first_ensemble "weights_dir=${FIRST_ENSEMBLE//\//\\/}"
+fi
+candidate mcts_radius_max_8 radius_max_cells=8.0
+candidate mcts_discount_0.9 discount=0.9

@@ -12,7 +12,7 @@ order = [
     "before", "signal_epistemic_std", "signal_total_std", "rebuild_on_information_map",
     "sampling_track_length", "sampling_longer_axis", "mcts_radius_from_information",
     "mcts_random_rollouts", "mcts_best_mean", "mcts_authors_rules", "defaults_together",
-    "mcts_radius_absolute",
+    "mcts_radius_absolute", "first_ensemble", "mcts_radius_max_8", "mcts_discount_0.9",
 ]
 print("| variant | uncertainty greedy | orienteering | MCTS | orienteering vs greedy | MCTS vs greedy | MCTS IoU | MCTS plan ms |")
 print("|---|---|---|---|---|---|---|---|")
