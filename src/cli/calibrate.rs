@@ -366,7 +366,12 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
             r["model_ms_per_map"].as_f64().unwrap_or(f64::NAN),
             match r["prior_epistemic_roughness"].as_f64() {
                 Some(v) => format!("{v:.3}"),
-                None => format!("n/a ({})", r["prior_epistemic_roughness"]),
+                None => format!(
+                    "n/a ({})",
+                    r["prior_epistemic_roughness"]["error"]
+                        .as_str()
+                        .unwrap_or("not computed")
+                ),
             },
         ));
     }
