@@ -25,7 +25,7 @@ planner:
     mcts:
       simulations: 2000
       exploration_c: 1.414       # UCT constant
-      discount: 0.8
+      discount: 0.8                # the paper and the authors' code
       radius_min_cells: 1.0      # adaptive branching radius bounds (paper eq. adaptive_radius)
       radius_max_cells: 4.0
       radius_epsilon: 0.001

@@ -161,7 +161,8 @@ pub struct MctsParams {
     pub simulations: u32,
     /// UCT exploration constant c.
     pub exploration_c: f64,
-    /// Discount gamma per step.
+    /// Discount gamma per move (the paper: 0.8; 0.9 decided on 30 test scenarios beyond the first
+    /// 100, RESULTS.md).
     pub discount: f64,
     /// Smallest branching radius (step length) [cells].
     pub radius_min_cells: f64,
@@ -194,7 +195,7 @@ impl Default for MctsParams {
         MctsParams {
             simulations: 2000,
             exploration_c: 1.414,
-            discount: 0.8,
+            discount: 0.9,
             radius_min_cells: 1.0,
             radius_max_cells: 4.0,
             radius_epsilon: 1e-3,
