@@ -12,6 +12,16 @@ fn fixture() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("bags/fixture_short")
 }
 
+/// Messages a `bag info --json` report counts over all topics.
+fn messages(report: &Value) -> u64 {
+    report["topics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["count"].as_u64().unwrap())
+        .sum()
+}
+
 fn json(path: &Path) -> Value {
     serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
 }
@@ -111,12 +121,7 @@ fn damaged_and_foreign_files_get_clear_answers() {
     let (good, text, _) = info(&fixture());
     assert!(good);
     let full: Value = serde_json::from_str(&text).unwrap();
-    let total: u64 = full["topics"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|t| t["count"].as_u64().unwrap())
-        .sum();
+    let total = messages(&full);
     assert!(full["complete"].as_bool().unwrap() && total > 0);
 
     // Cut in half: what is readable, and said so.
@@ -125,12 +130,7 @@ fn damaged_and_foreign_files_get_clear_answers() {
     let (good, text, err) = info(&cut);
     assert!(good, "{err}");
     let half: Value = serde_json::from_str(&text).unwrap();
-    let got: u64 = half["topics"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|t| t["count"].as_u64().unwrap())
-        .sum();
+    let got = messages(&half);
     assert!(
         !half["complete"].as_bool().unwrap() && got < total,
         "{half}"
@@ -161,12 +161,7 @@ fn damaged_and_foreign_files_get_clear_answers() {
     // Read up to the damaged chunk, and said so: its checksum no longer matches.
     assert!(good, "{err}");
     let v: Value = serde_json::from_str(&text).unwrap();
-    let got: u64 = v["topics"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|t| t["count"].as_u64().unwrap())
-        .sum();
+    let got = messages(&v);
     let damage = v["damage"].as_str().unwrap_or("");
     assert!(
         got < total && damage.to_lowercase().contains("crc"),

@@ -622,6 +622,10 @@ fn calibrate_fits_a_variance_scale_that_the_ensemble_then_applies() {
         serde_json::from_slice(&std::fs::read(d.join(out).join("calibration.json")).unwrap())
             .unwrap()
     };
+    let manifest_of = || -> Value {
+        serde_json::from_slice(&std::fs::read(models.join("ensemble.json")).unwrap()).unwrap()
+    };
+    let shipped = manifest_of()["variance_scale"].as_f64().unwrap_or(1.0);
     let fit = calibrate("fit", &["--fit-scale", "--write-scale"]);
     let rows = fit["results"].as_array().unwrap();
     let names: Vec<&str> = rows.iter().map(|r| r["model"].as_str().unwrap()).collect();
@@ -632,13 +636,11 @@ fn calibrate_fits_a_variance_scale_that_the_ensemble_then_applies() {
     assert!((1e-3..=10.0).contains(&scale), "{scale}");
     let rough = rows[0]["prior_epistemic_roughness"].as_f64().unwrap();
     assert!((0.0..2.0).contains(&rough), "{rough}");
-    // The factor is stored in the ensemble's manifest ...
-    let manifest: Value =
-        serde_json::from_slice(&std::fs::read(models.join("ensemble.json")).unwrap()).unwrap();
-    let stored = manifest["variance_scale"].as_f64().unwrap();
+    // The factor is stored in the ensemble's manifest, times the one it had ...
+    let stored = manifest_of()["variance_scale"].as_f64().unwrap();
     assert!(
-        (stored - scale).abs() <= 1e-12 * scale,
-        "{stored} vs {scale}"
+        (stored - shipped * scale).abs() <= 1e-12 * stored,
+        "{stored} vs {shipped} x {scale}"
     );
     // ... and applied by every estimate: the ensemble as loaded now is the fitted row.
     let again = calibrate("again", &[]);
