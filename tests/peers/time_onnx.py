@@ -113,7 +113,10 @@ def main():
     crop = lambda a: a[0, 0, off : off + size, off : off + size].reshape(-1)
     means = np.stack([crop(o[0]) for o in outs])
     log_vars = np.stack([crop(o[1]) for o in outs])
-    maps = {"mean": means.mean(0), "epistemic": means.var(0), "aleatoric": np.exp(log_vars).mean(0)}
+    # The manifest's post-hoc factor on both variance maps (absent: 1).
+    scale = float(manifest.get("variance_scale", 1.0))
+    maps = {"mean": means.mean(0), "epistemic": scale * means.var(0),
+            "aleatoric": scale * np.exp(log_vars).mean(0)}
     diffs = {k: float(np.max(np.abs(maps[k] - np.array(data[k])))) for k in maps}
     print(json.dumps({"median_s": float(np.median(times)), "max_abs_diff": diffs, "threads": data["threads"]}))
 
