@@ -152,21 +152,31 @@ struct Pool {
 }
 
 impl Pool {
-    /// ECE (mean |coverage - level| over [`LEVELS`]) with the variances multiplied by `scale`.
-    fn ece(&self, scale: f64) -> f64 {
+    /// The fraction of errors inside the central interval of each of [`LEVELS`], with the
+    /// variances multiplied by `scale`.
+    fn coverage(&self, scale: f64) -> Vec<f64> {
         let n = self.err.len().max(1) as f64;
         LEVELS
             .iter()
             .map(|&p| {
                 let z = probit(0.5 + p / 2.0);
-                let inside = self
-                    .err
+                self.err
                     .iter()
                     .zip(&self.var)
                     .filter(|(e, v)| e.abs() <= z * (*v * scale).sqrt())
-                    .count() as f64;
-                (inside / n - p).abs()
+                    .count() as f64
+                    / n
             })
+            .collect()
+    }
+
+    /// ECE: the mean |coverage - level| over [`LEVELS`], the variances multiplied by `scale`.
+    fn ece(&self, scale: f64) -> f64 {
+        let coverage = self.coverage(scale);
+        LEVELS
+            .iter()
+            .zip(&coverage)
+            .map(|(p, c)| (p - c).abs())
             .sum::<f64>()
             / LEVELS.len() as f64
     }
@@ -208,24 +218,8 @@ impl Pool {
             .map(|(e, v)| 0.5 * ((2.0 * std::f64::consts::PI * v).ln() + e * e / v))
             .sum::<f64>()
             / n;
-        let coverage: Vec<f64> = LEVELS
-            .iter()
-            .map(|&p| {
-                let z = probit(0.5 + p / 2.0);
-                self.err
-                    .iter()
-                    .zip(&self.var)
-                    .filter(|(e, v)| e.abs() <= z * v.sqrt())
-                    .count() as f64
-                    / n
-            })
-            .collect();
-        let ece = LEVELS
-            .iter()
-            .zip(&coverage)
-            .map(|(p, c)| (p - c).abs())
-            .sum::<f64>()
-            / LEVELS.len() as f64;
+        let coverage = self.coverage(1.0);
+        let ece = self.ece(1.0);
         // UCE: equal-count bins of predicted variance, |mean variance - mean squared error|.
         let mut order: Vec<usize> = (0..self.err.len()).collect();
         order.sort_by(|&a, &b| self.var[a].total_cmp(&self.var[b]));
@@ -285,31 +279,25 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
     } else {
         models.iter().map(|_| None).collect()
     };
-    let mut rows: Vec<(String, Pool, Option<f64>)> = Vec::new();
-    for ((name, pool), scale) in models.iter().zip(pools).zip(&fitted) {
+    // One row per model as it estimates, and one with its fitted factor: (model, name, pool, factor).
+    let mut rows: Vec<(usize, String, Pool, Option<f64>)> = Vec::new();
+    for (k, ((name, pool), scale)) in models.iter().zip(pools).zip(&fitted).enumerate() {
         let after = scale.map(|s| pool.scaled(s));
-        rows.push((name.clone(), pool, None));
+        rows.push((k, name.clone(), pool, None));
         if let (Some(s), Some(after)) = (scale, after) {
-            rows.push((format!("{name} x {s:.3} (fitted)"), after, Some(*s)));
+            rows.push((k, format!("{name} x {s:.3} (fitted)"), after, Some(*s)));
         }
     }
-    let prior_of = |row: &str| {
-        let i = models
-            .iter()
-            .position(|m| row == m || row.starts_with(&format!("{m} x ")));
-        match i.map(|i| &priors[i]) {
-            Some(Ok((_, r))) => serde_json::json!(r),
-            Some(Err(e)) => serde_json::json!({ "error": e }),
-            None => serde_json::Value::Null,
-        }
-    };
     let results: Vec<serde_json::Value> = rows
         .iter()
-        .map(|(name, pool, scale)| {
+        .map(|(k, name, pool, scale)| {
             let mut v = pool.metrics();
             v["model"] = serde_json::json!(name);
             v["variance_scale"] = serde_json::json!(scale.unwrap_or(1.0));
-            v["prior_epistemic_roughness"] = prior_of(name);
+            v["prior_epistemic_roughness"] = match &priors[*k] {
+                Ok((_, r)) => serde_json::json!(r),
+                Err(e) => serde_json::json!({ "error": e }),
+            };
             v
         })
         .collect();
