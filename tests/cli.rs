@@ -571,11 +571,70 @@ fn a_small_evaluation_has_its_files_schema_and_is_deterministic() {
         }
     }
     assert_eq!(ra, rows(&b));
+    // The aggregation, by hand from episodes.csv: each episode's last row; population std (as
+    // numpy's default); the median of an even count is the mean of the middle two.
+    let finals = |model: &str, policy: Option<&str>| -> Vec<f64> {
+        let mut last: std::collections::BTreeMap<(String, String), f64> = Default::default();
+        for r in &ra {
+            if r[0] == model && policy.is_none_or(|p| r[1] == p) {
+                last.insert((r[1].clone(), r[2].clone()), r[10].parse().unwrap());
+            }
+        }
+        last.into_values().collect()
+    };
+    let by_hand = |v: &[f64]| {
+        let n = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        let std = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
+        let mut s = v.to_vec();
+        s.sort_by(f64::total_cmp);
+        let median = if s.len() % 2 == 1 {
+            s[s.len() / 2]
+        } else {
+            0.5 * (s[s.len() / 2 - 1] + s[s.len() / 2])
+        };
+        (mean, std, median)
+    };
+    let close = |a: &serde_json::Value, b: f64, what: &str| {
+        let a = a.as_f64().unwrap();
+        // episodes.csv holds 6 decimals.
+        assert!((a - b).abs() < 2e-6, "{what}: summary {a}, by hand {b}");
+    };
+    for r in results {
+        let v = finals(r["model"].as_str().unwrap(), r["policy"].as_str());
+        assert_eq!(v.len(), 2);
+        let (mean, std, median) = by_hand(&v);
+        close(&r["nrmse_mean"], mean, "nrmse_mean");
+        close(&r["nrmse_std"], std, "nrmse_std");
+        close(&r["nrmse_median"], median, "nrmse_median");
+    }
+    for t in summary["table1"].as_array().unwrap() {
+        let v = finals(t["model"].as_str().unwrap(), None);
+        assert_eq!(v.len(), 4, "two policies x two episodes pooled");
+        let (mean, std, median) = by_hand(&v);
+        close(&t["nrmse_mean"], mean, "table1 nrmse_mean");
+        close(&t["nrmse_std"], std, "table1 nrmse_std");
+        close(&t["nrmse_median"], median, "table1 nrmse_median");
+    }
+    // Golden values: the summary without timings, stored in tests/golden/eval_small.json, so that
+    // a change on any machine that moves an evaluation is seen. `ASV_GOLDEN_WRITE=1 cargo test
+    // --test cli a_small_evaluation` rewrites it after a deliberate change; say why in the commit.
+    let mut golden = summary.clone();
+    for r in golden["results"].as_array_mut().unwrap() {
+        let r = r.as_object_mut().unwrap();
+        r.remove("plan_ms_median");
+        r.remove("model_ms_median");
+    }
+    let file = root.join("tests/golden/eval_small.json");
+    if std::env::var_os("ASV_GOLDEN_WRITE").is_some() {
+        std::fs::create_dir_all(file.parent().unwrap()).unwrap();
+        std::fs::write(&file, serde_json::to_string_pretty(&golden).unwrap() + "\n").unwrap();
+    }
+    let stored: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+    assert_eq!(stored, golden, "the golden evaluation moved");
     let table = std::fs::read_to_string(a.join("table.md")).unwrap();
-    assert!(
-        table.contains("Table I") && table.contains("0.9350 ± 0.5623"),
-        "{table}"
-    );
+    assert!(table.contains("Table I"), "{table}");
     for png in ["boxplot.png", "curves.png", "trajectories.png"] {
         assert!(is_png(&a.join(png)), "{png}");
     }

@@ -323,6 +323,20 @@ fn a_recorder_killed_with_sigkill_loses_at_most_a_second() {
         .as_nanos() as u64;
     child.kill().unwrap(); // SIGKILL: no footer, no metadata.yaml
     child.wait().unwrap();
+    // The nodes see their launcher gone and stop by themselves (they poll every 250 ms).
+    let nodes_left = || {
+        let left = Command::new("pgrep")
+            .args(["-f"])
+            .arg(out_dir.join("params").to_str().unwrap())
+            .output()
+            .unwrap();
+        String::from_utf8_lossy(&left.stdout).into_owned()
+    };
+    let until = Instant::now() + Duration::from_secs(10);
+    while !nodes_left().is_empty() && Instant::now() < until {
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    assert_eq!(nodes_left(), "", "nodes outlived their SIGKILLed launcher");
     let info = common::asv()
         .args(["bag", "info", "--json"])
         .arg(&out_dir)
@@ -345,6 +359,21 @@ fn a_recorder_killed_with_sigkill_loses_at_most_a_second() {
         .output()
         .unwrap();
     ok(&rec, "asv bag recover");
+    // Recovering again onto the recovered bag is refused and leaves it as it is.
+    let before = std::fs::read(fixed.join("fixed.mcap")).unwrap();
+    let again = common::asv()
+        .args(["bag", "recover"])
+        .arg(&out_dir)
+        .arg("--out")
+        .arg(&fixed)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(
+        !again.status.success() && err.contains("fixed exists"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(fixed.join("fixed.mcap")).unwrap(), before);
     // The recovered bag opens in rosbags and the mcap readers; every message decodes.
     let out = common::run_peer("check_bag.py", &[fixed.as_os_str()]);
     let peers: Value = serde_json::from_str(&out).unwrap();
@@ -1034,4 +1063,129 @@ fn a_restarted_estimator_loses_its_readings_and_the_mission_still_completes() {
         "{last} vs {recorded} recorded"
     );
     assert!(last["step"].as_u64().unwrap() > 3, "{last}");
+}
+
+#[test]
+fn a_running_node_set_is_listed_measured_recorded_and_its_model_swapped() {
+    let domain = 131;
+    let tmp = tempfile::tempdir().unwrap();
+    let out_dir = tmp.path().join("launch");
+    let mut child = launch(
+        domain,
+        &out_dir,
+        // Slow sim time: the mission must outlast the calls below on a loaded machine.
+        &[
+            "--planner",
+            "value_greedy",
+            "--budget",
+            "150",
+            "--time-scale",
+            "30",
+        ],
+    );
+    wait_for_step(domain, &mut child, &out_dir, 1);
+
+    // `asv topic list`: our topics with their ROS 2 types.
+    let list = asv(domain).args(["topic", "list"]).output().unwrap();
+    ok(&list, "asv topic list");
+    let list = String::from_utf8_lossy(&list.stdout);
+    for line in [
+        "/asv/map [grid_map_msgs/msg/GridMap]",
+        "/asv/observations [asv_msgs/msg/Observation]",
+        "/asv/waypoint [geometry_msgs/msg/PoseStamped]",
+        "/clock [rosgraph_msgs/msg/Clock]",
+    ] {
+        assert!(list.lines().any(|l| l == line), "no `{line}` in:\n{list}");
+    }
+    // `asv topic hz`: the simulator's clock ticks at its clock_rate_hz (50).
+    let hz = asv(domain)
+        .args(["topic", "hz", "/clock", "--window-s", "3"])
+        .output()
+        .unwrap();
+    ok(&hz, "asv topic hz");
+    let hz_text = String::from_utf8_lossy(&hz.stdout);
+    let rate: f64 = hz_text
+        .split_whitespace()
+        .nth(1)
+        .and_then(|r| r.parse().ok())
+        .unwrap_or_else(|| panic!("no rate in {hz_text:?}"));
+    assert!((35.0..=55.0).contains(&rate), "{hz_text}");
+    // `asv param list`: every parameter of the estimator, nested ones by their dotted names.
+    let (good, names, err) = param(domain, &["list", "/asv/field_estimator"]);
+    assert!(good, "{err}");
+    let names: Vec<&str> = names.lines().map(str::trim).collect();
+    for n in ["model", "weights_dir", "gp.restarts", "myopic.neighbours"] {
+        assert!(names.contains(&n), "no {n} in {names:?}");
+    }
+    // `asv record` beside the launch's own recorder: a complete bag of the live topics.
+    let rec_dir = tmp.path().join("second");
+    let rec = asv(domain)
+        .args(["record", "--duration-s", "4", "--out"])
+        .arg(&rec_dir)
+        .output()
+        .unwrap();
+    ok(&rec, "asv record");
+    let info = common::asv()
+        .args(["bag", "info", "--json"])
+        .arg(&rec_dir)
+        .output()
+        .unwrap();
+    ok(&info, "asv bag info");
+    let info: Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(info["complete"], true, "{info}");
+    let count = |topic: &str| {
+        info["topics"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|t| t["name"] == topic)
+            .map_or(0, |t| t["count"].as_u64().unwrap())
+    };
+    assert!(count("/clock") > 100, "{info}");
+    assert!(count("/asv/odom") > 0, "{info}");
+
+    // A model that cannot be built is refused by name, and the node keeps the one it has.
+    let corrupt = tmp.path().join("corrupt");
+    std::fs::create_dir(&corrupt).unwrap();
+    std::fs::write(corrupt.join("ensemble.json"), "{ not json").unwrap();
+    let (good, text, err) = param(
+        domain,
+        &[
+            "set",
+            "/asv/field_estimator",
+            "weights_dir",
+            corrupt.to_str().unwrap(),
+        ],
+    );
+    assert!(
+        good,
+        "an unused weights_dir is a value like any: {text} {err}"
+    );
+    let (good, text, err) = param(
+        domain,
+        &["set", "/asv/field_estimator", "model", "ensemble"],
+    );
+    assert!(
+        !good && err.contains("ensemble.json"),
+        "a corrupt ensemble was not refused: {text} {err}"
+    );
+    let (good, value, err) = param(domain, &["get", "/asv/field_estimator", "model"]);
+    assert!(good && value.trim() == "myopic", "{value:?} {err}");
+    // A model that can be built replaces the old one mid-mission.
+    let (good, text, err) = param(domain, &["set", "/asv/field_estimator", "model", "gp"]);
+    assert!(good, "{text} {err}");
+    wait_for_status_where(domain, &mut child, &out_dir, "model gp", |v| {
+        v["active_model"] == "gp"
+    });
+    let out = wait_with_timeout(child, Duration::from_secs(240), "asv launch");
+    ok(&out, "asv launch");
+    let s = summary(&out_dir);
+    let mut models: Vec<&str> = s["statuses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["model"].as_str().unwrap())
+        .collect();
+    models.dedup();
+    assert_eq!(models, ["myopic", "gp"], "{}", s["statuses"]);
 }

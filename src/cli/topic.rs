@@ -214,19 +214,20 @@ async fn echo<M: RosMessage>(sub: Sub<M>, limits: &Limits) -> Result<()> {
 }
 
 async fn hz<M: RosMessage>(sub: Sub<M>, name: &str, window_s: f64) -> Result<()> {
-    let start = Instant::now();
-    let end = start + Duration::from_secs_f64(window_s);
+    let end = Instant::now() + Duration::from_secs_f64(window_s);
     let mut n = 0u64;
-    let mut first: Option<Instant> = None;
+    let mut first_last: Option<(Instant, Instant)> = None;
     while let Ok(_m) =
         tokio::time::timeout(end.saturating_duration_since(Instant::now()), sub.next()).await
     {
-        first.get_or_insert_with(Instant::now);
+        let now = Instant::now();
+        first_last = Some((first_last.map_or(now, |(f, _)| f), now));
         n += 1;
     }
-    match first {
-        Some(f) if n > 1 => {
-            let span = f.elapsed().as_secs_f64();
+    match first_last {
+        // n - 1 intervals between the first message and the last.
+        Some((first, last)) if n > 1 => {
+            let span = (last - first).as_secs_f64();
             println!(
                 "{}: {:.2} Hz ({n} messages in {span:.2} s)",
                 name,

@@ -5,7 +5,8 @@
 //! sequence number that arrives again is a duplicate: the first reading is kept, the repeat is
 //! counted in MapInfo's `rejected_count` and nowhere else.
 //! The parameter `model` (ensemble | gp | myopic), like every other, can change live: the model is
-//! rebuilt and the map recomputed from all observations so far.
+//! rebuilt and the map recomputed from all observations so far. A change whose model cannot be
+//! built (weights missing or corrupt) is refused with the reason, and the node keeps its model.
 //!
 //! A map still being computed when newer observations arrive is given up (between two blocks of
 //! the networks) and computed again with them: nobody wants the older map, and the vessel's
@@ -17,8 +18,8 @@ use asv_msgs::builtin_interfaces::Time;
 use asv_msgs::msg::{MapInfo, Observation};
 use asv_msgs::std_msgs::Header;
 use asv_msgs::topics;
-use asv_runtime::NodeContext;
 use asv_runtime::grid::{FRAME, GridFrame, OBSERVATIONS, REJECTED};
+use asv_runtime::{ChangeGuard, NodeContext};
 use field_estimator::{FieldEstimatorParams, ModelError, Sample};
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -29,7 +30,14 @@ use std::time::{Duration, Instant};
 const SUPERSEDE_WITHIN: Duration = Duration::from_secs(1);
 
 fn main() -> std::process::ExitCode {
-    asv_runtime::node_main(None, run)
+    // Built once here to be refused in the caller's answer, once more by the work loop: a model
+    // is a few hundred milliseconds to load at most, and a change is rare.
+    let guard: ChangeGuard<FieldEstimatorParams> = Arc::new(|_, updated, _| {
+        field_estimator::build(updated)
+            .map(drop)
+            .map_err(|e| format!("cannot build the `{}` model: {e}", updated.model))
+    });
+    asv_runtime::node_main(Some(guard), run)
 }
 
 /// The grid the estimator works on: the ground truth's (it is published before any observation).

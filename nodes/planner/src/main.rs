@@ -23,7 +23,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 fn main() -> std::process::ExitCode {
-    let guard: ChangeGuard<PlannerParams> = Arc::new(|_, name: &str| {
+    let guard: ChangeGuard<PlannerParams> = Arc::new(|_, _, name: &str| {
         if name == "budget_cells" || name == "sensor_sampling" {
             Err(format!(
                 "`{name}` is fixed once the mission runs; restart the planner to change it"

@@ -23,6 +23,8 @@ pub enum BagError {
     Mcap { path: String, reason: String },
     #[error("{0} is neither a bag directory (with one .mcap file) nor an .mcap file")]
     NotABag(String),
+    #[error("{0} already holds a bag; a recording is never overwritten: give another directory")]
+    Exists(String),
 }
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> BagError + '_ {
@@ -88,11 +90,21 @@ impl BagWriter {
     /// Creates the bag directory `dir` (which must not hold a bag yet) and its MCAP file.
     pub fn create(dir: &Path) -> Result<Self, BagError> {
         std::fs::create_dir_all(dir).map_err(io(dir))?;
+        let holds_bag = std::fs::read_dir(dir).map_err(io(dir))?.any(|e| {
+            e.is_ok_and(|e| {
+                let name = e.file_name();
+                let name = name.to_string_lossy();
+                name.ends_with(".mcap") || name == "metadata.yaml"
+            })
+        });
+        if holds_bag {
+            return Err(BagError::Exists(dir.display().to_string()));
+        }
         let name = dir
             .file_name()
             .map_or_else(|| "bag".to_owned(), |n| n.to_string_lossy().into_owned());
         let file = dir.join(format!("{name}.mcap"));
-        let out = File::create(&file).map_err(io(&file))?;
+        let out = File::create_new(&file).map_err(io(&file))?;
         let writer = mcap::WriteOptions::new()
             .profile("ros2")
             .library("asv (mcap 0.26)")
@@ -691,6 +703,17 @@ mod tests {
         assert!(
             yaml.contains("relative_file_paths:\n    - run1.mcap"),
             "{yaml}"
+        );
+        // A second bag in the same directory is refused; the first is untouched.
+        let size = std::fs::metadata(dir.join("run1.mcap")).unwrap().len();
+        let err = BagWriter::create(&dir).err().unwrap().to_string();
+        assert!(
+            err.contains("run1") && err.contains("already holds a bag"),
+            "{err}"
+        );
+        assert_eq!(
+            std::fs::metadata(dir.join("run1.mcap")).unwrap().len(),
+            size
         );
 
         // A writer that dies: the closed chunk survives, the open one is lost.

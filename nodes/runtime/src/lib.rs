@@ -252,21 +252,42 @@ pub fn init_logging() {
 pub const LAUNCHER_PID_ENV: &str = "ASV_LAUNCHER_PID";
 
 /// Resolves once the process named by `ASV_LAUNCHER_PID` has exited (never without it), so that
-/// nodes do not outlive a launcher that was killed before it could stop them.
+/// nodes do not outlive a launcher that was killed before it could stop them. Exited means: no
+/// such process, a zombie (killed, not yet reaped by its parent), or another process that got
+/// the number since (its start time differs).
 async fn launcher_gone() {
-    let Some(pid) = std::env::var(LAUNCHER_PID_ENV)
-        .ok()
-        .and_then(|p| p.parse::<u32>().ok())
-    else {
+    let Ok(text) = std::env::var(LAUNCHER_PID_ENV) else {
         return std::future::pending().await;
     };
-    let proc_dir = PathBuf::from(format!("/proc/{pid}"));
+    let Ok(pid) = text.parse::<u32>() else {
+        tracing::error!("{LAUNCHER_PID_ENV}={text:?} is not a process id: not watching a launcher");
+        return std::future::pending().await;
+    };
+    let started = process_start(pid);
     loop {
-        tokio::time::sleep(std::time::Duration::from_millis(500)).await;
-        if !proc_dir.exists() {
+        if started.is_none() || process_start(pid) != started {
             return;
         }
+        tokio::time::sleep(std::time::Duration::from_millis(250)).await;
     }
+}
+
+/// The start time (clock ticks after boot) of a live process `pid`; `None` when there is none or
+/// it is a zombie.
+fn process_start(pid: u32) -> Option<u64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    stat_start(&stat)
+}
+
+/// Field 22 (start time) of a /proc/PID/stat line, unless field 3 says zombie or dead.
+fn stat_start(stat: &str) -> Option<u64> {
+    // The command name (field 2) is in parentheses and may hold spaces: count from its end.
+    let rest = &stat[stat.rfind(')')? + 1..];
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    if matches!(fields.first(), Some(&("Z" | "X" | "x"))) {
+        return None;
+    }
+    fields.get(19)?.parse().ok()
 }
 
 /// Resolves on SIGINT or SIGTERM with the signal's name.
@@ -288,6 +309,17 @@ pub async fn shutdown_signal() -> &'static str {
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+
+    #[test]
+    fn a_zombie_or_missing_launcher_counts_as_gone() {
+        let live =
+            "4242 (asv launch) S 1 4242 4242 0 -1 4194560 1 0 0 0 3 1 0 0 20 0 9 0 98765 1 2";
+        assert_eq!(stat_start(live), Some(98765));
+        assert_eq!(stat_start(&live.replace(") S", ") Z")), None);
+        assert_eq!(stat_start("garbage"), None);
+        assert!(process_start(std::process::id()).is_some());
+        assert_eq!(process_start(u32::MAX), None);
+    }
 
     #[test]
     fn node_arguments_follow_ros2() {

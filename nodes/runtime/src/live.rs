@@ -155,9 +155,10 @@ impl<P: NodeParams> Clone for LiveParams<P> {
     }
 }
 
-/// Checked before a change is accepted: `Err(reason)` refuses it (in addition to `validate`).
-/// The planner uses it to keep the mission budget fixed once a mission runs.
-pub type ChangeGuard<P> = Arc<dyn Fn(&P, &str) -> Result<(), String> + Send + Sync>;
+/// Checked before a change is accepted, with the parameters now, as they would be, and the name
+/// set: `Err(reason)` refuses it (in addition to `validate`). The planner uses it to keep the
+/// mission budget fixed once a mission runs, the field estimator to refuse a model it cannot build.
+pub type ChangeGuard<P> = Arc<dyn Fn(&P, &P, &str) -> Result<(), String> + Send + Sync>;
 
 impl<P: NodeParams + Send + 'static> LiveParams<P> {
     /// Declares every leaf of `initial` on `options` and wires validation and the change action.
@@ -181,7 +182,7 @@ impl<P: NodeParams + Send + 'static> LiveParams<P> {
                 // Setting a parameter to the value it has is never a change (the node's start
                 // declares every parameter that way).
                 match &validator_guard {
-                    Some(g) if updated != now => g(&now, name),
+                    Some(g) if updated != now => g(&now, &updated, name),
                     _ => Ok(()),
                 }
             }))

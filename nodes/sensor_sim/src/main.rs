@@ -16,7 +16,7 @@ use std::sync::Arc;
 
 fn main() -> std::process::ExitCode {
     // The scenario, its seed and the sensor are the mission: they cannot change under it.
-    let guard: ChangeGuard<SensorSimParams> = Arc::new(|_, name: &str| {
+    let guard: ChangeGuard<SensorSimParams> = Arc::new(|_, _, name: &str| {
         if name == "time_scale" || name == "clock_rate_hz" {
             Ok(())
         } else {
