@@ -207,18 +207,24 @@ fn mcts_runs_exactly_its_simulations_through_a_new_tree() {
 }
 
 #[test]
-fn mcts_with_more_simulations_collects_at_least_as_much_on_average() {
-    // 24 fixed maps, a 30-cell mission each, 30 vs 300 simulations per decision. The statistic
-    // is the paired difference of the uncertainty collected; the test fails if the mean difference
-    // is below -2 standard errors (a one-sided test at about the 2.5 % level).
+fn mcts_with_more_simulations_collects_more_on_average() {
+    // 24 fixed maps, a 30-cell mission each, 10 vs 3,000 simulations per decision, on the
+    // epistemic variance with no aleatoric part (so that the search's objective is the statistic:
+    // the variance of the cells read). The statistic is the paired difference; the test fails
+    // unless the mean is above 2 standard errors (one-sided, about the 2.5 % level): a planner
+    // that ignored its simulation count would differ by exactly 0. (Measured 2026-12-18: +0.0078,
+    // se 0.0030; between 30 and 3,000 the gain is within noise, +0.0017 +- 0.0026: the search
+    // plateaus early, which RESULTS.md discusses.)
     let mut diffs = Vec::new();
     for seed in 0..24 {
         let mut m = mid_mission(seed, 2).unwrap();
+        m.aleatoric = vec![0.0; m.size * m.size];
         m.epistemic = epistemic_from(&m.mean, m.mission.observed(), m.size);
         let mut few = params("mcts", seed);
-        few.mcts.simulations = 30;
+        few.uncertainty_source = planner::UncertaintySource::EpistemicVariance;
+        few.mcts.simulations = 10;
         let mut many = few.clone();
-        many.mcts.simulations = 300;
+        many.mcts.simulations = 3000;
         let a = collected(&m, &run_mission(&few, &m, 30.0));
         let b = collected(&m, &run_mission(&many, &m, 30.0));
         diffs.push(b - a);
@@ -227,10 +233,10 @@ fn mcts_with_more_simulations_collects_at_least_as_much_on_average() {
     let mean = diffs.iter().sum::<f64>() / n;
     let sd = (diffs.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
     let se = sd / n.sqrt();
-    println!("300 - 30 simulations: mean {mean:.4}, se {se:.4}");
+    println!("3000 - 10 simulations: mean {mean:.4}, se {se:.4}");
     assert!(
-        mean >= -2.0 * se,
-        "more simulations did worse: mean {mean:.4}, se {se:.4}"
+        mean > 2.0 * se,
+        "more simulations did not collect more: mean {mean:.4}, se {se:.4}"
     );
 }
 
