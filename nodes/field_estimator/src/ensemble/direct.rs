@@ -9,7 +9,8 @@
 //! loaded, and each output row is computed one to three vectors of pixels at a time: 8
 //! accumulators per vector (one per output channel of a group) take, for every input channel
 //! and each of the nine shifts, one load of the shifted input row per vector and, per output
-//! channel, one broadcast weight and a fused multiply-add per vector. The input is copied once,
+//! channel, one broadcast weight and a fused multiply-add per vector (with AVX2's 16 registers,
+//! half a group a pass: 3 x 8 accumulators do not fit, [`fits_full_group`]). The input is copied once,
 //! into planes with a zero border and rows padded to whole vectors; a window narrower than 16
 //! pixels is spread out instead (its nine shifted copies per channel, all pixels in one row), so
 //! that the vectors stay full.
@@ -23,8 +24,22 @@ use nalgebra::DMatrix;
 use pulp::{Simd, WithSimd};
 use rayon::prelude::*;
 
-/// Output channels per pass over the input (accumulator registers per vector of pixels).
+/// Output channels whose weights are laid out together (accumulator registers per vector of
+/// pixels, where the registers allow: [`fits_full_group`]).
 const GROUP: usize = 8;
+
+/// Output channels per pass where a whole group's accumulators do not fit in the registers.
+const HALF: usize = GROUP / 2;
+
+/// Whether a pass of three vectors of pixels can hold a whole group's 3 x 8 = 24 accumulators,
+/// plus the three input vectors and a weight, in registers: yes with 32 vector registers
+/// (AVX-512: 16 lanes; NEON: 4), no with AVX2's 16 (8 lanes), where the compiler spilled
+/// accumulators to the stack in every multiply-add of the inner loop; there a pass takes half a
+/// group (12 accumulators), and each input vector is loaded twice instead. The scalar fallback
+/// (1 lane) has 16 general registers on x86-64 as well.
+const fn fits_full_group(lanes: usize) -> bool {
+    lanes != 8 && lanes != 1
+}
 
 /// Windows narrower than this are computed as one row of all their pixels ([`spread`]), so
 /// that the vectors are full.
@@ -193,16 +208,11 @@ impl WithSimd for Rows<'_, '_> {
             let planes = &mut out[g * GROUP..(g + 1) * GROUP];
             for r in a..b {
                 let at = (r - a) * width;
-                let mut c = 0;
-                // Three vectors a pass while more than two are left, then two or one.
-                while c + 2 * lanes < width {
-                    group.pass::<S, 3>(simd, r, c, planes, at);
-                    c += 3 * lanes;
-                }
-                if c + lanes < width {
-                    group.pass::<S, 2>(simd, r, c, planes, at);
-                } else if c < width {
-                    group.pass::<S, 1>(simd, r, c, planes, at);
+                if fits_full_group(lanes) {
+                    group.row::<S, GROUP>(simd, r, 0, planes, at);
+                } else {
+                    group.row::<S, HALF>(simd, r, 0, planes, at);
+                    group.row::<S, HALF>(simd, r, HALF, planes, at);
                 }
             }
         }
@@ -219,14 +229,39 @@ struct Group<'a> {
 }
 
 impl Group<'_> {
-    /// Output row `r`, pixels `[c, c + K lanes)` (those inside the window), of the group's
-    /// channels into `planes[o][at + c..]`.
+    /// Output row `r` of the group's channels `[o0, o0 + O)`: three vectors of pixels a pass
+    /// while more than two are left, then two or one.
     #[inline(always)]
-    fn pass<S: Simd, const K: usize>(
+    fn row<S: Simd, const O: usize>(
+        &self,
+        simd: S,
+        r: usize,
+        o0: usize,
+        planes: &mut [&mut [f32]],
+        at: usize,
+    ) {
+        let (lanes, width) = (S::F32_LANES, self.width);
+        let mut c = 0;
+        while c + 2 * lanes < width {
+            self.pass::<S, 3, O>(simd, r, c, o0, planes, at);
+            c += 3 * lanes;
+        }
+        if c + lanes < width {
+            self.pass::<S, 2, O>(simd, r, c, o0, planes, at);
+        } else if c < width {
+            self.pass::<S, 1, O>(simd, r, c, o0, planes, at);
+        }
+    }
+
+    /// Output row `r`, pixels `[c, c + K lanes)` (those inside the window), of the group's
+    /// channels `[o0, o0 + O)` into `planes[o][at + c..]`: K x O accumulators.
+    #[inline(always)]
+    fn pass<S: Simd, const K: usize, const O: usize>(
         &self,
         simd: S,
         r: usize,
         c: usize,
+        o0: usize,
         planes: &mut [&mut [f32]],
         at: usize,
     ) {
@@ -234,7 +269,7 @@ impl Group<'_> {
         let zero = simd.splat_f32s(0.0);
         // What the pass reads of a channel's plane, from its first value.
         let span = shifts[8] + K * lanes;
-        let mut acc = [[zero; GROUP]; K];
+        let mut acc = [[zero; O]; K];
         for (ch, wc) in self.weights.iter().enumerate() {
             let base = ch * self.input.plane + r * self.input.row + c;
             let src = &self.input.data[base..base + span];
@@ -244,7 +279,7 @@ impl Group<'_> {
                     let at = at + k * lanes;
                     S::as_simd_f32s(&src[at..at + lanes]).0[0]
                 });
-                for (o, &wo) in wk.iter().enumerate() {
+                for (o, &wo) in wk[o0..o0 + O].iter().enumerate() {
                     let wo = simd.splat_f32s(wo);
                     for k in 0..K {
                         acc[k][o] = simd.mul_add_f32s(wo, x[k], acc[k][o]);
@@ -252,10 +287,11 @@ impl Group<'_> {
                 }
             }
         }
+        let (bias, planes) = (&self.bias[o0..o0 + O], &mut planes[o0..o0 + O]);
         for (k, acc) in acc.iter().enumerate() {
             let c = c + k * lanes;
             let n = lanes.min(self.width - c);
-            for ((acc, &bo), plane) in acc.iter().zip(self.bias).zip(planes.iter_mut()) {
+            for ((acc, &bo), plane) in acc.iter().zip(bias).zip(planes.iter_mut()) {
                 let v = simd.max_f32s(simd.add_f32s(*acc, simd.splat_f32s(bo)), zero);
                 let dst = &mut plane[at + c..at + c + n];
                 if n == lanes {
