@@ -254,6 +254,23 @@ fn bad_parameters_fail_with_the_key_and_file_named() {
         d,
     );
     assert!(!ok && err.contains("holdout"), "{err}");
+    // A parameter directory that is missing, a file, or holds no parameter file is named, never
+    // run on the defaults (the default `params` is relative to the working directory too).
+    std::fs::create_dir(d.join("empty")).unwrap();
+    for (params, expected) in [
+        (Some("paramz"), "paramz: no such directory"),
+        (Some("unknown.yaml"), "unknown.yaml: is a file"),
+        (Some("empty"), "empty: holds none of the parameter files"),
+        (None, "params: no such directory"),
+    ] {
+        let mut args = vec!["mission", "--budget", "5", "--out", "m"];
+        if let Some(p) = params {
+            args.extend(["--params", p]);
+        }
+        let (ok, err) = stderr_of(&args, d);
+        assert!(!ok && err.contains(expected), "{params:?}: {err}");
+        assert!(!d.join("m").exists(), "{params:?} wrote a mission");
+    }
 }
 
 #[test]
@@ -638,6 +655,18 @@ fn a_small_evaluation_has_its_files_schema_and_is_deterministic() {
     for png in ["boxplot.png", "curves.png", "trajectories.png"] {
         assert!(is_png(&a.join(png)), "{png}");
     }
+    // A second run onto the same output is refused; the first run's files stay.
+    let again = asv()
+        .args(["eval", "--episodes", "1", "--budget", "5", "--out"])
+        .arg(&a)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert!(
+        !again.status.success() && err.contains("already holds a run"),
+        "{err}"
+    );
+    assert_eq!(ra, rows(&a));
 }
 
 #[test]

@@ -1067,7 +1067,7 @@ fn a_restarted_estimator_loses_its_readings_and_the_mission_still_completes() {
 
 #[test]
 fn a_running_node_set_is_listed_measured_recorded_and_its_model_swapped() {
-    let domain = 131;
+    let domain = 140;
     let tmp = tempfile::tempdir().unwrap();
     let out_dir = tmp.path().join("launch");
     let mut child = launch(

@@ -123,6 +123,7 @@ impl Claim {
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
+    super::fresh_out(&args.out, "summary.json")?;
     let super::MissionParams {
         sim,
         field_estimator: fe,

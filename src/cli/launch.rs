@@ -77,6 +77,7 @@ pub struct NodeSet {
 
 fn load<P: NodeParams>(source: &Path, file: &str) -> Result<P> {
     if source.is_dir() {
+        super::check_params_dir(source)?;
         super::load_or_default(&source.join(file))
     } else {
         // One file for all nodes: a node without a section keeps its defaults.

@@ -22,6 +22,7 @@ pub struct MissionArgs {
 }
 
 pub fn run(args: MissionArgs) -> Result<()> {
+    super::fresh_out(&args.out, "summary.json")?;
     let super::MissionParams {
         sim,
         field_estimator: mut fe,

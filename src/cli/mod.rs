@@ -46,6 +46,7 @@ pub struct MissionParams {
 }
 
 pub fn load_mission_params(dir: &Path) -> Result<MissionParams> {
+    check_params_dir(dir)?;
     let p = MissionParams {
         sim: load_or_default(&dir.join("scenario.yaml"))?,
         field_estimator: load_or_default(&dir.join("field_estimator.yaml"))?,
@@ -53,6 +54,51 @@ pub fn load_mission_params(dir: &Path) -> Result<MissionParams> {
     };
     same_sampling(&p.sim, &p.planner)?;
     Ok(p)
+}
+
+/// The parameter files a directory of parameters may hold (`--params DIR`).
+pub const PARAM_FILES: [&str; 4] = [
+    "scenario.yaml",
+    "field_estimator.yaml",
+    "planner.yaml",
+    "waypoint_follower.yaml",
+];
+
+/// `dir` is a directory holding at least one of [`PARAM_FILES`]: a missing or misspelled path, a
+/// file, or an unrelated directory is an error that names it, never a run on the defaults.
+pub fn check_params_dir(dir: &Path) -> Result<()> {
+    let expected = PARAM_FILES.join(", ");
+    if dir.is_file() {
+        anyhow::bail!(
+            "--params {}: is a file; give the directory of parameter files ({expected})",
+            dir.display()
+        );
+    }
+    if !dir.is_dir() {
+        anyhow::bail!(
+            "--params {}: no such directory (the shipped presets are params/ and params/authors_code/ at the repository root)",
+            dir.display()
+        );
+    }
+    if !PARAM_FILES.iter().any(|f| dir.join(f).is_file()) {
+        anyhow::bail!(
+            "--params {}: holds none of the parameter files ({expected})",
+            dir.display()
+        );
+    }
+    Ok(())
+}
+
+/// Refuses an output directory that holds an earlier run (its `marker` file): results are never
+/// overwritten.
+pub fn fresh_out(out: &Path, marker: &str) -> Result<()> {
+    if out.join(marker).exists() {
+        anyhow::bail!(
+            "{} already holds a run ({marker}); choose another --out",
+            out.display()
+        );
+    }
+    Ok(())
 }
 
 /// The sensor reads a move where the planner expects it to (the planner counts a segment's
