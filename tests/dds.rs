@@ -92,6 +92,35 @@ fn kill_node(out: &Path, node: &str) {
     assert!(killed.success(), "no {node} process to kill");
 }
 
+/// `asv bag info --json` of a bag.
+fn bag_info(bag: &Path) -> Value {
+    let info = common::asv()
+        .args(["bag", "info", "--json"])
+        .arg(bag)
+        .output()
+        .unwrap();
+    ok(&info, "asv bag info");
+    serde_json::from_slice(&info.stdout).unwrap()
+}
+
+/// The node processes of the launch in `out` (found by their parameter files) still running
+/// after waiting up to `limit` for them to go: their `pgrep` lines, empty when none.
+fn nodes_left_after(out: &Path, limit: Duration) -> String {
+    let until = Instant::now() + limit;
+    loop {
+        let left = Command::new("pgrep")
+            .args(["-f"])
+            .arg(out.join("params").to_str().unwrap())
+            .output()
+            .unwrap();
+        let left = String::from_utf8_lossy(&left.stdout).into_owned();
+        if left.is_empty() || Instant::now() > until {
+            return left;
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
 fn summary(dir: &Path) -> Value {
     serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap()
 }
@@ -324,26 +353,12 @@ fn a_recorder_killed_with_sigkill_loses_at_most_a_second() {
     child.kill().unwrap(); // SIGKILL: no footer, no metadata.yaml
     child.wait().unwrap();
     // The nodes see their launcher gone and stop by themselves (they poll every 250 ms).
-    let nodes_left = || {
-        let left = Command::new("pgrep")
-            .args(["-f"])
-            .arg(out_dir.join("params").to_str().unwrap())
-            .output()
-            .unwrap();
-        String::from_utf8_lossy(&left.stdout).into_owned()
-    };
-    let until = Instant::now() + Duration::from_secs(10);
-    while !nodes_left().is_empty() && Instant::now() < until {
-        std::thread::sleep(Duration::from_millis(200));
-    }
-    assert_eq!(nodes_left(), "", "nodes outlived their SIGKILLed launcher");
-    let info = common::asv()
-        .args(["bag", "info", "--json"])
-        .arg(&out_dir)
-        .output()
-        .unwrap();
-    ok(&info, "asv bag info");
-    let info: Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(
+        nodes_left_after(&out_dir, Duration::from_secs(10)),
+        "",
+        "nodes outlived their SIGKILLed launcher"
+    );
+    let info = bag_info(&out_dir);
     assert_eq!(info["complete"], false);
     let lost_s = (killed_at as f64 - info["end_ns"].as_f64().unwrap()) * 1e-9;
     assert!(
@@ -988,25 +1003,13 @@ fn an_interrupted_launch_stops_its_nodes_and_finishes_its_bag() {
         "{err}"
     );
     assert!(out_dir.join("metadata.yaml").is_file());
-    let info = common::asv()
-        .args(["bag", "info", "--json"])
-        .arg(&out_dir)
-        .output()
-        .unwrap();
-    ok(&info, "asv bag info");
-    let info: Value = serde_json::from_slice(&info.stdout).unwrap();
+    let info = bag_info(&out_dir);
     assert_eq!(info["complete"], true, "{info}");
     // No node outlives the launcher.
-    std::thread::sleep(Duration::from_secs(1));
-    let left = Command::new("pgrep")
-        .args(["-f"])
-        .arg(out_dir.join("params").to_str().unwrap())
-        .output()
-        .unwrap();
-    assert!(
-        left.stdout.is_empty(),
-        "nodes still running: {}",
-        String::from_utf8_lossy(&left.stdout)
+    assert_eq!(
+        nodes_left_after(&out_dir, Duration::from_secs(5)),
+        "",
+        "nodes still running"
     );
 }
 
@@ -1125,13 +1128,7 @@ fn a_running_node_set_is_listed_measured_recorded_and_its_model_swapped() {
         .output()
         .unwrap();
     ok(&rec, "asv record");
-    let info = common::asv()
-        .args(["bag", "info", "--json"])
-        .arg(&rec_dir)
-        .output()
-        .unwrap();
-    ok(&info, "asv bag info");
-    let info: Value = serde_json::from_slice(&info.stdout).unwrap();
+    let info = bag_info(&rec_dir);
     assert_eq!(info["complete"], true, "{info}");
     let count = |topic: &str| {
         info["topics"]
