@@ -207,7 +207,12 @@ pub fn write_lines_png(panels: &[LinePanel], path: &Path) -> Result<()> {
             let (x0, x1) = points().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
                 (lo.min(p.0), hi.max(p.0))
             });
-            let (x0, x1) = if x0 < x1 { (x0, x1) } else { (0.0, 1.0) };
+            // One x value (a one-epoch training): a unit range around it, not [0, 1].
+            let (x0, x1) = match (x0 < x1, x0.is_finite()) {
+                (true, _) => (x0, x1),
+                (false, true) => (x0 - 0.5, x0 + 0.5),
+                (false, false) => (0.0, 1.0),
+            };
             let top = panel.y_max.unwrap_or_else(|| {
                 points()
                     .map(|p| p.1 + p.2)
@@ -242,6 +247,11 @@ pub fn write_lines_png(panels: &[LinePanel], path: &Path) -> Result<()> {
                     .legend(move |(x, y)| {
                         PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
                     });
+                // Few points (epochs): each one marked, so a single point shows too.
+                if pts.len() <= 20 {
+                    chart
+                        .draw_series(pts.iter().map(|p| Circle::new((p.0, p.1), 3, c.filled())))?;
+                }
             }
             chart
                 .configure_series_labels()

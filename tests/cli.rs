@@ -318,29 +318,53 @@ fn the_authors_code_preset_loads_and_holds_the_authors_settings() {
     .unwrap();
     assert_eq!(pl.mcts.simulations, paper.mcts.simulations);
     assert_eq!(pl.budget_cells, paper.budget_cells);
-    // A mission runs on the preset (a baseline model: the preset's ensemble is trained apart).
-    let out = tempfile::tempdir().unwrap();
-    let run = asv()
-        .args([
-            "mission",
-            "--model",
-            "myopic",
-            "--planner",
-            "value_greedy",
-            "--budget",
-            "20",
-        ])
-        .arg("--params")
-        .arg(&dir)
-        .arg("--out")
-        .arg(out.path())
-        .output()
-        .unwrap();
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
+    // The preset's own ensemble was trained on its own scenario family and noise, on training
+    // seeds only (`dataset.json`: the training data's meta.json, kept beside the weights).
+    let weights = Path::new(env!("CARGO_MANIFEST_DIR")).join(&fe.weights_dir);
+    let read = |f: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(weights.join(f)).unwrap()).unwrap()
+    };
+    let (data, report) = (read("dataset.json"), read("report.json"));
+    assert_eq!(data["split"], "train");
+    let first = data["first_seed"].as_u64().unwrap();
+    let end = first + data["count"].as_u64().unwrap();
+    use sensor_sim::Split;
+    assert_eq!(Split::of_seed(first), Some(Split::Train));
+    assert_eq!(Split::of_seed(end - 1), Some(Split::Train));
+    assert!(end <= Split::Val.base(), "training seeds {first}..{end}");
+    let family: sensor_sim::ScenarioParams =
+        serde_json::from_value(data["params"]["scenario"].clone()).unwrap();
+    assert_eq!(family, sim.scenario, "trained on another scenario family");
+    assert_eq!(
+        report["train"]["noise_std"].as_f64(),
+        Some(sim.sensor.noise_std),
+        "trained for another sensor noise"
     );
+    // A mission runs on the preset, with a baseline and with its ensemble.
+    for model in ["myopic", "ensemble"] {
+        let out = tempfile::tempdir().unwrap();
+        let run = asv()
+            .args([
+                "mission",
+                "--model",
+                model,
+                "--planner",
+                "value_greedy",
+                "--budget",
+                "20",
+            ])
+            .arg("--params")
+            .arg(&dir)
+            .arg("--out")
+            .arg(out.path().join("m"))
+            .output()
+            .unwrap();
+        assert!(
+            run.status.success(),
+            "{model}: {}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+    }
 }
 
 #[test]

@@ -1,4 +1,5 @@
-//! The shipped ensemble (models/ensemble) on its inference path against two independent
+//! The shipped ensembles (models/ensemble, and models/ensemble_authors_code for ONNX Runtime) on
+//! their inference path against two independent
 //! implementations reading the same safetensors files: numpy (tests/peers/check_unet.py, one
 //! member in float64, every output within 1e-4) and ONNX Runtime (tests/peers/time_onnx.py, the
 //! graph the bench times, the ensemble's three maps). A wrong layer, weight or statistic moves the
@@ -15,6 +16,15 @@ use std::path::PathBuf;
 
 fn models() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/ensemble")
+}
+
+/// Every shipped ensemble: the paper preset's and the authors' code preset's.
+fn shipped() -> [PathBuf; 2] {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    [
+        root.join("models/ensemble"),
+        root.join("models/ensemble_authors_code"),
+    ]
 }
 
 /// Readings along a few legs of a held-out scenario.
@@ -60,8 +70,14 @@ fn a_shipped_member_matches_numpy_on_the_inference_path() {
 }
 
 #[test]
-fn the_shipped_ensemble_s_maps_match_onnx_runtime() {
-    let mut ens = Ensemble::load(&models()).unwrap();
+fn the_shipped_ensembles_maps_match_onnx_runtime() {
+    for models in shipped() {
+        maps_match_onnx_runtime(&models);
+    }
+}
+
+fn maps_match_onnx_runtime(models: &std::path::Path) {
+    let mut ens = Ensemble::load(models).unwrap();
     let samples = survey();
     let maps = ens.estimate(&samples, 100).unwrap();
     let padded = ens.networks()[0].config().padded_size;
@@ -72,12 +88,13 @@ fn the_shipped_ensemble_s_maps_match_onnx_runtime() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("onnx.json");
     std::fs::write(&file, data.to_string()).unwrap();
-    let out = common::run_peer("time_onnx.py", &[models().as_os_str(), file.as_os_str()]);
+    let out = common::run_peer("time_onnx.py", &[models.as_os_str(), file.as_os_str()]);
     let theirs: Value = serde_json::from_str(&out).unwrap();
     let diff = |k: &str| theirs["max_abs_diff"][k].as_f64().unwrap();
     let top = |v: &[f32]| v.iter().fold(0f32, |a, &b| a.max(b.abs())) as f64;
     println!(
-        "largest |ONNX Runtime - ours|: mean {:.2e} (of {:.3}), epistemic {:.2e} (of {:.2e}), aleatoric {:.2e} (of {:.2e})",
+        "{}: largest |ONNX Runtime - ours|: mean {:.2e} (of {:.3}), epistemic {:.2e} (of {:.2e}), aleatoric {:.2e} (of {:.2e})",
+        models.display(),
         diff("mean"),
         top(&maps.mean),
         diff("epistemic"),
