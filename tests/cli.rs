@@ -680,16 +680,9 @@ fn a_small_evaluation_has_its_files_schema_and_is_deterministic() {
         assert!(is_png(&a.join(png)), "{png}");
     }
     // A second run onto the same output is refused; the first run's files stay.
-    let again = asv()
-        .args(["eval", "--episodes", "1", "--budget", "5", "--out"])
-        .arg(&a)
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&again.stderr);
-    assert!(
-        !again.status.success() && err.contains("already holds a run"),
-        "{err}"
-    );
+    let out = a.to_str().unwrap();
+    let (good, err) = stderr_of(&["eval", "--episodes", "1", "--out", out], root);
+    assert!(!good && err.contains("already holds a run"), "{err}");
     assert_eq!(ra, rows(&a));
 }
 
