@@ -28,16 +28,56 @@ fn json(path: &Path) -> Value {
 
 /// `asv reevaluate [options] FIXTURE --out OUT`, which must succeed.
 fn reevaluate(options: &[&str], out: &Path) {
+    reevaluate_bag(&fixture(), options, out);
+}
+
+/// `asv reevaluate [options] BAG --out OUT`, which must succeed; returns its stderr.
+fn reevaluate_bag(bag: &Path, options: &[&str], out: &Path) -> String {
     let o = common::asv()
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .arg("reevaluate")
         .args(options)
-        .arg(fixture())
+        .arg(bag)
         .arg("--out")
         .arg(out)
         .output()
         .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{err}");
+    err
+}
+
+/// The fixture rewritten with its first waypoint sent twice, a second apart, as the planner's
+/// watchdog does when the vessel makes no progress.
+fn with_a_resent_waypoint(out: &Path) {
+    use asv_runtime::bag;
+    let mut messages = Vec::new();
+    let report = bag::read(&fixture(), |m| messages.push(m.clone())).unwrap();
+    let mut w = bag::BagWriter::create(out).unwrap();
+    for (name, entries) in &report.metadata {
+        if name != "rosbag2" {
+            w.metadata(name, entries.clone()).unwrap();
+        }
+    }
+    let types = asv_msgs::all_types();
+    let mut ids = std::collections::BTreeMap::new();
+    for t in &report.topics {
+        let info = types.iter().find(|i| i.ros_name() == t.type_name).unwrap();
+        let qos = bag::qos_from_yaml(&t.qos_yaml);
+        ids.insert(t.name.clone(), w.add_topic(&t.name, info, qos).unwrap());
+    }
+    let mut resent = false;
+    for m in &messages {
+        w.write(ids[&m.topic], m.log_ns, m.publish_ns, &m.data)
+            .unwrap();
+        if m.topic.ends_with("/waypoint") && !resent {
+            let later = m.log_ns + 1_000_000_000;
+            w.write(ids[&m.topic], later, later, &m.data).unwrap();
+            resent = true;
+        }
+    }
+    assert!(resent);
+    w.finish().unwrap();
 }
 
 #[test]
@@ -55,6 +95,14 @@ fn the_fixture_is_reproduced_and_what_ifs_are_answered() {
     );
     assert_eq!(r["reproduces_the_recording"], true);
     assert!(tmp.path().join("same/reevaluation.png").is_file());
+
+    // A waypoint the planner sent again is one decision, not two: still reproduced.
+    let resent = tmp.path().join("resent");
+    with_a_resent_waypoint(&resent);
+    reevaluate_bag(&resent, &[], &tmp.path().join("resent_re"));
+    let r = json(&tmp.path().join("resent_re/reevaluation.json"));
+    assert_eq!(r["decisions"], summary["decisions"], "{r}");
+    assert_eq!(r["reproduces_the_recording"], true, "{r}");
 
     // Naming the recorded model and planner changes nothing: still reproduced.
     let (model, planner) = (
@@ -148,6 +196,18 @@ fn damaged_and_foreign_files_get_clear_answers() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // The recovered half keeps the run's parameters: its decisions replay, each reproduced.
+    let err = reevaluate_bag(&fixed, &[], &tmp.path().join("fixed_re"));
+    let r = json(&tmp.path().join("fixed_re/reevaluation.json"));
+    let decisions = r["decisions"].as_u64().unwrap();
+    let all = json(&fixture().join("summary.json"))["decisions"]
+        .as_u64()
+        .unwrap();
+    assert!(
+        decisions > 0 && decisions < all,
+        "{decisions} of {all}: {err}"
+    );
+    assert_eq!(r["same_waypoint"], decisions, "{r}");
 
     // A corrupt chunk: bytes flipped in the middle.
     let mut bad = bytes.clone();

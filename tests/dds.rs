@@ -289,8 +289,11 @@ fn check_bag(dir: &Path, summary: &Value) {
         steps,
         (0..=summary["decisions"].as_u64().unwrap()).collect::<Vec<_>>()
     );
+    // One waypoint per decision; the planner's watchdog may send one again (the same pose).
+    let mut waypoints = m["waypoints"].as_array().unwrap().clone();
+    waypoints.dedup();
     assert_eq!(
-        m["waypoints"].as_array().unwrap().len() as u64,
+        waypoints.len() as u64,
         summary["decisions"].as_u64().unwrap()
     );
     let counts = &m["counts"];

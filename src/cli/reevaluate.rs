@@ -156,7 +156,20 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
     let start = frame
         .cell(wf.start_x_m, wf.start_y_m)
         .context("the recorded start is off the map")?;
-    let decisions: Vec<&MissionStatus> = rec.statuses.iter().filter(|s| !s.finished).collect();
+    let mut decisions: Vec<&MissionStatus> = rec.statuses.iter().filter(|s| !s.finished).collect();
+    // The planner sends a waypoint again when the vessel or the map makes no progress (its
+    // watchdog) and after a respawn; a decision never picks the cell the vessel is in, so a
+    // waypoint equal to the one before it is such a repeat, not a decision.
+    rec.waypoints.dedup();
+    // A recording cut between a decision's status and its waypoint (a killed recorder).
+    if decisions.len() == rec.waypoints.len() + 1 {
+        eprintln!(
+            "warning: the last decision's waypoint is not in {} (the recording was cut); reevaluating the {} decisions before it",
+            report.file,
+            rec.waypoints.len()
+        );
+        decisions.pop();
+    }
     if decisions.len() > rec.waypoints.len() {
         bail!(
             "the bag has {} decisions but {} waypoints",

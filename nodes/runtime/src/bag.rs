@@ -613,6 +613,12 @@ pub fn recover(bag: &Path, out: &Path, types: &[&'static TypeInfo]) -> Result<Ba
         let qos = qos_from_yaml(&t.qos_yaml);
         ids.insert(t.name.clone(), w.add_topic(&t.name, info, qos)?);
     }
+    // The run's metadata (its parameters and seed) comes along; `finish` writes rosbag2's anew.
+    for (name, entries) in &report.metadata {
+        if name != "rosbag2" {
+            w.metadata(name, entries.clone())?;
+        }
+    }
     for m in &messages {
         if let Some(&id) = ids.get(&m.topic) {
             w.write(id, m.log_ns, m.publish_ns, &m.data)?;
@@ -719,6 +725,8 @@ mod tests {
         // A writer that dies: the closed chunk survives, the open one is lost.
         let dir2 = tmp.path().join("run2");
         let mut w = BagWriter::create(&dir2).unwrap();
+        let run = BTreeMap::from([("seed".to_owned(), "7".to_owned())]);
+        w.metadata("asv_run", run.clone()).unwrap();
         let ch = observations(&mut w);
         for i in 0..5 {
             w.write(ch, i, i, &obs(i)).unwrap();
@@ -734,6 +742,8 @@ mod tests {
         recover(&file, &fixed, &asv_msgs::all_types()).unwrap();
         let r = read(&fixed, |_| {}).unwrap();
         assert!(r.complete && r.messages() == 5);
+        assert_eq!(r.metadata["asv_run"], run, "the run's metadata is kept");
+        assert!(r.metadata["rosbag2"]["serialized_metadata"].contains("message_count: 5"));
 
         // Not a bag at all.
         let junk = tmp.path().join("junk.mcap");
