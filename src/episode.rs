@@ -6,7 +6,7 @@
 use anyhow::{Context, Result};
 use field_estimator::{FieldMaps, FieldModel, Sample};
 use planner::{Cell, Maps, Mission, Planner};
-use sensor_sim::{Field, Sampling, Sensor};
+use sensor_sim::{Field, Sampling, Scenario, Sensor};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -130,11 +130,11 @@ fn record(
     }
 }
 
-/// Runs one mission on `truth` from `start` with `budget_cells` of path, the moves read as
-/// `sampling` says.
+/// Runs one mission on `scenario` (its field the truth, its land closed to the vessel) from
+/// `start` with `budget_cells` of path, the moves read as `sampling` says.
 #[allow(clippy::too_many_arguments)]
 pub fn run(
-    truth: &Field,
+    scenario: &Scenario,
     sensor: &mut Sensor,
     sampling: Sampling,
     model: &mut dyn FieldModel,
@@ -143,8 +143,10 @@ pub fn run(
     budget_cells: f64,
     on_step: &mut dyn FnMut(&StepRecord, f64),
 ) -> Result<Episode> {
+    let truth = &scenario.field;
     let n = truth.size;
-    let mut mission = Mission::new(n, start, budget_cells, sampling)?;
+    let mut mission =
+        Mission::new(n, start, budget_cells, sampling)?.with_water(scenario.land.water.clone())?;
     let mut samples: Vec<Sample> = Vec::new();
     let t0 = Instant::now();
     let mut maps = model

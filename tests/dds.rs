@@ -197,6 +197,74 @@ fn a_mission_through_the_nodes_is_the_in_process_mission() {
     check_bag(&tmp.path().join("launch"), &l);
 }
 
+/// A harbour (the `port` land mask: a coast, two piers, an island) through the nodes: the
+/// planner node takes the land from sensor_sim's navigation map, so it flies the in-process
+/// mission's path, none of whose segments enters or crosses land. (The planner that ignored land
+/// took this scenario onto the coast at its third decision.)
+#[test]
+fn land_from_the_navigation_map_is_closed_to_the_vessel_as_in_process() {
+    let tmp = tempfile::tempdir().unwrap();
+    let params = tmp.path().join("params");
+    std::fs::create_dir(&params).unwrap();
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("params");
+    for file in [
+        "scenario.yaml",
+        "field_estimator.yaml",
+        "planner.yaml",
+        "waypoint_follower.yaml",
+    ] {
+        let text = std::fs::read_to_string(shipped.join(file)).unwrap();
+        let text = text.replace("land_mask: open ", "land_mask: port ");
+        std::fs::write(params.join(file), text).unwrap();
+    }
+    let seed = ((1u64 << 33) + 5).to_string();
+    let args = [
+        "--planner",
+        "uncertainty_greedy",
+        "--budget",
+        "150",
+        "--seed",
+        &seed,
+    ];
+    let out = tmp.path().join("launch");
+    let child = launch(
+        141,
+        &out,
+        &[&[params.to_str().unwrap()][..], &args[..]].concat(),
+    );
+    ok(
+        &wait_with_timeout(child, Duration::from_secs(240), "asv launch"),
+        "asv launch",
+    );
+    let inproc = common::asv()
+        .args(["mission", "--model", "myopic"])
+        .arg("--params")
+        .arg(&params)
+        .args(args)
+        .arg("--out")
+        .arg(tmp.path().join("mission"))
+        .output()
+        .unwrap();
+    ok(&inproc, "asv mission");
+    let (l, m) = (summary(&out), summary(&tmp.path().join("mission")));
+    assert_eq!(l["path"], m["path"], "every waypoint");
+    let mut scenario = sensor_sim::ScenarioParams::default();
+    scenario.land_mask = sensor_sim::LandMaskKind::Port;
+    let land = sensor_sim::land::land_mask(&scenario);
+    let path: Vec<(usize, usize)> = serde_json::from_value(l["path"].clone()).unwrap();
+    assert!(path.len() >= 4, "{path:?}");
+    for leg in path.windows(2) {
+        assert_eq!(
+            planner::land_on_the_way(&land.water, land.size, leg[0], leg[1]),
+            None,
+            "the leg {:?} -> {:?} crosses land",
+            leg[0],
+            leg[1]
+        );
+    }
+    check_bag(&out, &l);
+}
+
 /// The default path (the shipped ensemble and MCTS, tree reuse across decisions, the estimator
 /// giving up superseded maps) and the GP through the four node processes: the same path, readings
 /// and maps as the in-process mission, and `asv reevaluate` of the bag reproduces every decision.
@@ -299,6 +367,7 @@ fn check_bag(dir: &Path, summary: &Value) {
     let counts = &m["counts"];
     assert_eq!(counts["/asv/map"], counts["/asv/map_info"]);
     assert_eq!(counts["/asv/ground_truth"], 1);
+    assert_eq!(counts["/asv/navigation_map"], 1);
     assert!(counts["/clock"].as_u64().unwrap() > 0 && counts["/asv/odom"].as_u64().unwrap() > 0);
     assert_eq!(counts, &peers["rosbags_dir_counts"]);
     // Topics that carried nothing have no channel in the readers' eyes.

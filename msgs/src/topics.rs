@@ -106,6 +106,9 @@ pub const CLOCK: Topic<Clock> = Topic::new("/clock", Qos::reliable(1));
 pub const OBSERVATIONS: Topic<Observation> = Topic::new("observations", Qos::reliable(1000));
 /// The scenario's true field, published once (`sensor_sim`; layer `ground_truth`).
 pub const GROUND_TRUTH: Topic<GridMap> = Topic::new("ground_truth", Qos::latched());
+/// Where the vessel may go, published once (`sensor_sim` -> `planner`; layer `water`: 1 for
+/// water, 0 for land, which no planned move enters or crosses).
+pub const NAVIGATION_MAP: Topic<GridMap> = Topic::new("navigation_map", Qos::latched());
 /// The latest estimate: layers `mean`, `epistemic`, `aleatoric` (`field_estimator` -> `planner`).
 pub const MAP: Topic<GridMap> = Topic::new("map", Qos::latched());
 /// What went into the latest map: observation count, model, model time (`field_estimator`).
@@ -127,11 +130,12 @@ pub const PARAMETER_EVENTS: Topic<ParameterEvent> =
     Topic::new("/parameter_events", Qos::reliable(1000));
 
 /// Every topic of the system.
-pub fn all() -> [TopicInfo; 11] {
+pub fn all() -> [TopicInfo; 12] {
     [
         CLOCK.info(),
         OBSERVATIONS.info(),
         GROUND_TRUTH.info(),
+        NAVIGATION_MAP.info(),
         MAP.info(),
         MAP_INFO.info(),
         ODOMETRY.info(),
@@ -154,6 +158,7 @@ pub fn visit_all(v: &mut impl TopicVisitor) {
     v.visit(CLOCK);
     v.visit(OBSERVATIONS);
     v.visit(GROUND_TRUTH);
+    v.visit(NAVIGATION_MAP);
     v.visit(MAP);
     v.visit(MAP_INFO);
     v.visit(ODOMETRY);

@@ -13,6 +13,7 @@ planner:
     watchdog:                    # node: a segment that does not complete (a waypoint or reading lost)
       resend_after_s: 2.0        # no progress this long [wall s]: the waypoint is sent again (then 2x, 4x, ...)
       decide_after_s: 30.0       # arrived, map short of readings this long [wall s]: decide on it
+      navigation_map_s: 10.0     # at the start, wait this long for /asv/navigation_map (land) [wall s]
     greedy:
       radius_cells: 30.0         # candidates within this distance (eps/value/uncertainty greedy)
     eps_greedy:

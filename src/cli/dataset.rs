@@ -101,7 +101,7 @@ fn policy_mask(
     let mut planner = planner::build(&params)?;
     let mut reader = crate::episode::sensor_for(scenario.seed, sensor.noise_std);
     let episode = crate::episode::run(
-        field,
+        scenario,
         &mut reader,
         sensor.sampling,
         &mut model,

@@ -202,7 +202,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
             })?;
             let n = scenario.field.size;
             let result = episode::run(
-                &scenario.field,
+                &scenario,
                 &mut sensor,
                 sim.sensor.sampling,
                 m.as_mut(),

@@ -46,7 +46,7 @@ pub fn run(args: MissionArgs) -> Result<()> {
             .context("progress bar template")?,
     );
     let ep = episode::run(
-        &scenario.field,
+        &scenario,
         &mut sensor,
         sim.sensor.sampling,
         model.as_mut(),

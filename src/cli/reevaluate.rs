@@ -45,6 +45,7 @@ struct RecordedMap {
 #[derive(Default)]
 struct Recorded {
     truth: Option<GridMap>,
+    navigation: Option<GridMap>,
     observations: Vec<Observation>,
     maps: Vec<GridMap>,
     waypoints: Vec<(f64, f64)>,
@@ -57,6 +58,9 @@ impl Recorded {
         let ok = match m.topic.rsplit('/').next().unwrap_or("") {
             "ground_truth" => GridMap::from_cdr(&m.data)
                 .map(|g| self.truth = Some(g))
+                .is_ok(),
+            "navigation_map" => GridMap::from_cdr(&m.data)
+                .map(|g| self.navigation = Some(g))
                 .is_ok(),
             "observations" => Observation::from_cdr(&m.data)
                 .map(|o| self.observations.push(o))
@@ -156,6 +160,18 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
     let start = frame
         .cell(wf.start_x_m, wf.start_y_m)
         .context("the recorded start is off the map")?;
+    // Land, as the planner knew it (a bag recorded before 2026-12-18 has no navigation map: its
+    // planner knew of none either).
+    let water = match &rec.navigation {
+        Some(m) => frame.water(m).context("the recorded navigation map")?,
+        None => {
+            eprintln!(
+                "note: {} has no navigation map; every cell is water, as it was for its planner",
+                report.file
+            );
+            vec![true; n * n]
+        }
+    };
     let mut decisions: Vec<&MissionStatus> = rec.statuses.iter().filter(|s| !s.finished).collect();
     // The planner sends a waypoint again when the vessel or the map makes no progress (its
     // watchdog) and after a respawn; a decision never picks the cell the vessel is in, so a
@@ -179,7 +195,8 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
     }
 
     let mut model = field_estimator::build(&fe)?;
-    let mut mission = Mission::new(n, start, pp.budget_cells, pp.sensor_sampling)?;
+    let mut mission =
+        Mission::new(n, start, pp.budget_cells, pp.sensor_sampling)?.with_water(water)?;
     let mut planner: Option<(String, Box<dyn Planner>)> = None;
     let prior = model.estimate(&[], n)?;
     let first = episode::rmse_unobserved(&truth, &prior.mean, mission.observed());
@@ -255,6 +272,7 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
         "bag": report.file,
         "recorded_model": recorded_model,
         "model": fe.model,
+        "navigation_map": rec.navigation.is_some(),
         "planner": args.planner.clone().unwrap_or_else(|| "as recorded".into()),
         "decisions": total,
         "same_waypoint": agree,

@@ -22,14 +22,16 @@ pub fn dilate3(observed: &[bool], n: usize) -> Vec<bool> {
 /// Cells a greedy planner may pick: unobserved, not next to an observation (3x3 erosion of the
 /// unobserved mask), within `radius_cells` and the budget left. When none is left, the fallback is
 /// every unobserved cell within the budget, and then every cell within the budget; the vessel's own
-/// cell is never a candidate. Empty only when less than one cell of budget is left.
+/// cell is never a candidate, nor a cell whose straight move enters or crosses land. Empty only
+/// when less than one cell of budget is left (or land closes every move).
 pub fn greedy_candidates(req: &PlanRequest, radius_cells: f64) -> Vec<Cell> {
     let n = req.maps.size;
     let near = dilate3(req.observed, n);
     let reach = req.budget_left;
+    let land = req.has_land();
     let within = |cell: Cell, limit: f64| {
         let d = distance(req.position, cell);
-        d > 0.0 && d <= limit + 1e-9
+        d > 0.0 && d <= limit + 1e-9 && (!land || req.navigable(cell))
     };
     let all = || (0..n).flat_map(move |r| (0..n).map(move |c| (r, c)));
     let strict: Vec<Cell> = all()
@@ -75,6 +77,7 @@ mod tests {
         let zeros = vec![0.0f32; n * n];
         let mut observed = vec![false; n * n];
         observed[5 * n + 5] = true;
+        let water = vec![true; n * n];
         let req = PlanRequest {
             maps: Maps {
                 size: n,
@@ -84,6 +87,7 @@ mod tests {
             },
             position: (5, 5),
             observed: &observed,
+            water: &water,
             budget_left: 2.0,
             step: 0,
         };
@@ -104,5 +108,39 @@ mod tests {
             ..req
         };
         assert!(greedy_candidates(&none, 30.0).is_empty());
+    }
+
+    #[test]
+    fn candidates_are_on_water_and_reached_without_crossing_land() {
+        let n = 20;
+        let zeros = vec![0.0f32; n * n];
+        let observed = vec![false; n * n];
+        // A wall of land down column 12, and the land border of row 0.
+        let water: Vec<bool> = (0..n * n).map(|i| i % n != 12 && i / n != 0).collect();
+        let req = PlanRequest {
+            maps: Maps {
+                size: n,
+                mean: &zeros,
+                epistemic: &zeros,
+                aleatoric: &zeros,
+            },
+            position: (10, 10),
+            observed: &observed,
+            water: &water,
+            budget_left: 30.0,
+            step: 0,
+        };
+        let c = greedy_candidates(&req, 30.0);
+        assert!(!c.is_empty());
+        assert!(c.iter().all(|&(r, cc)| cc < 12 && r > 0), "{c:?}");
+        let open = vec![true; n * n];
+        let all = greedy_candidates(
+            &PlanRequest {
+                water: &open,
+                ..req
+            },
+            30.0,
+        );
+        assert!(all.iter().any(|&(_, cc)| cc > 12));
     }
 }

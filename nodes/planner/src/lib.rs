@@ -66,6 +66,22 @@ pub enum PlanError {
         "unknown planner `{0}` (expected one of eps_greedy, value_greedy, uncertainty_greedy, mcts, orienteering)"
     )]
     UnknownPlanner(String),
+    #[error("the move from {from:?} to {to:?} crosses land at {land:?}")]
+    CrossesLand { from: Cell, to: Cell, land: Cell },
+    #[error("the vessel's cell {0:?} is on land")]
+    OnLand(Cell),
+}
+
+/// The first land cell that the straight move from `from` to `to` passes through (`to` included,
+/// `from` not), on the row-major `water` mask of an `n x n` map.
+pub fn land_on_the_way(water: &[bool], n: usize, from: Cell, to: Cell) -> Option<Cell> {
+    let mut land = None;
+    sensor_sim::for_each_cell_crossed(from, to, |(r, c)| {
+        if land.is_none() && !water.get(r * n + c).copied().unwrap_or(false) {
+            land = Some((r, c));
+        }
+    });
+    land
 }
 
 /// The maps a planner reads: the field model's mean, epistemic and aleatoric variance, row-major.
@@ -85,6 +101,8 @@ pub struct PlanRequest<'a> {
     pub position: Cell,
     /// Cells observed so far, row-major.
     pub observed: &'a [bool],
+    /// Navigable cells, row-major: `false` is land, which no move may enter or cross.
+    pub water: &'a [bool],
     /// Path length left [cells].
     pub budget_left: f64,
     /// Decision steps taken so far in this mission.
@@ -105,12 +123,20 @@ impl PlanRequest<'_> {
         if !self.budget_left.is_finite() || self.budget_left < 0.0 {
             return Err(PlanError::InvalidBudget(self.budget_left));
         }
-        if self.observed.len() != n * n {
-            return Err(PlanError::LayerSize {
-                layer: "observed",
-                found: self.observed.len(),
-                expected: n * n,
-            });
+        for (layer, len) in [
+            ("observed", self.observed.len()),
+            ("water", self.water.len()),
+        ] {
+            if len != n * n {
+                return Err(PlanError::LayerSize {
+                    layer,
+                    found: len,
+                    expected: n * n,
+                });
+            }
+        }
+        if !self.water[self.position.0 * n + self.position.1] {
+            return Err(PlanError::OnLand(self.position));
         }
         for (layer, data, variance) in [
             ("mean", self.maps.mean, false),
@@ -136,6 +162,16 @@ impl PlanRequest<'_> {
             }
         }
         Ok(())
+    }
+
+    /// True when some cell is land (an open sea has none, and no move needs checking).
+    pub fn has_land(&self) -> bool {
+        self.water.iter().any(|w| !w)
+    }
+
+    /// True when the straight move from the vessel's cell to `to` stays on water.
+    pub fn navigable(&self, to: Cell) -> bool {
+        land_on_the_way(self.water, self.maps.size, self.position, to).is_none()
     }
 
     /// The map the planners maximise ([`UncertaintySource`]).

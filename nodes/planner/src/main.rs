@@ -15,7 +15,7 @@ use asv_msgs::nav_msgs::Path;
 use asv_msgs::std_msgs::Header;
 use asv_msgs::topics;
 use asv_runtime::grid::{FRAME, GridFrame};
-use asv_runtime::{ChangeGuard, NodeContext};
+use asv_runtime::{ChangeGuard, NodeContext, Sub};
 use planner::mission::MissionLog;
 use planner::watchdog::{Stall, Watchdog};
 use planner::{Cell, Maps, Mission, Planner, PlannerParams};
@@ -95,6 +95,35 @@ fn save(path: &std::path::Path, log: &MissionLog) -> Result<(), String> {
         .map_err(|e| format!("cannot write the checkpoint {}: {e}", path.display()))
 }
 
+/// The water mask of the first valid navigation map on `frame` received within `wait_s`; after
+/// that, every cell is water (said in the log: the planner then knows of no land).
+async fn navigation_map(sub: &Sub<GridMap>, frame: &GridFrame, wait_s: f64) -> Vec<bool> {
+    let receive = async {
+        loop {
+            let map = sub.next().await;
+            match GridFrame::of(&map).map(|f| (f, f.water(&map))) {
+                Ok((f, Ok(water))) if f == *frame => return water,
+                Ok((_, Ok(_))) => tracing::warn!("ignored a navigation map on another grid"),
+                Ok((_, Err(e))) | Err(e) => tracing::warn!("ignored a navigation map: {e}"),
+            }
+        }
+    };
+    match tokio::time::timeout(Duration::from_secs_f64(wait_s), receive).await {
+        Ok(water) => {
+            let land = water.iter().filter(|w| !**w).count();
+            tracing::info!("navigation map: {land} land cells closed to the vessel");
+            water
+        }
+        Err(_) => {
+            tracing::warn!(
+                "no navigation map on {} within {wait_s} s (watchdog.navigation_map_s): planning as if every cell were water",
+                sub.name()
+            );
+            vec![true; frame.size * frame.size]
+        }
+    }
+}
+
 fn pose(frame: &GridFrame, cell: Cell, stamp: Time) -> PoseStamped {
     let (x, y) = frame.centre(cell);
     PoseStamped {
@@ -120,6 +149,9 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
     let arrivals = ctx
         .subscription(topics::ARRIVAL)
         .map_err(|e| e.to_string())?;
+    let navigation = ctx
+        .subscription(topics::NAVIGATION_MAP)
+        .map_err(|e| e.to_string())?;
     let waypoint_pub = ctx.publisher(topics::WAYPOINT).map_err(|e| e.to_string())?;
     let plan_pub = ctx.publisher(topics::PLAN).map_err(|e| e.to_string())?;
     let status_pub = ctx.publisher(topics::STATUS).map_err(|e| e.to_string())?;
@@ -141,6 +173,7 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
         .cell(start_xy.0, start_xy.1)
         .ok_or_else(|| format!("the vessel starts off the map at {start_xy:?}"))?;
     let mut params = ctx.params.get();
+    let water = navigation_map(&navigation, &frame, params.watchdog.navigation_map_s).await;
     let mut planner: Box<dyn Planner> = planner::build(&params).map_err(|e| e.to_string())?;
     let checkpoint =
         (!params.state_file.is_empty()).then(|| std::path::PathBuf::from(&params.state_file));
@@ -174,6 +207,8 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
             log.size, frame.size
         ));
     }
+    // Land is closed to every move from here on (a resumed mission's moves were all on water).
+    mission = mission.with_water(water).map_err(|e| e.to_string())?;
     let mut target: Option<Cell> = log.moves.last().copied();
     let mut step = log.moves.len() as u32;
     if let Some(t) = target {

@@ -166,6 +166,11 @@ pub struct Mcts {
     /// Rollout goal per coarse cell.
     goals: Vec<u32>,
     radius: Vec<u8>,
+    /// Navigable cells of this call, and whether any is land (no move needs checking if not).
+    water: Vec<bool>,
+    has_land: bool,
+    /// The water mask differs from the last call's (a tree built on the old one is not reused).
+    water_changed: bool,
     stamps: Vec<u32>,
     stamp: u32,
     path: Vec<u32>,
@@ -192,6 +197,9 @@ impl Mcts {
             root_prev: NONE,
             goals: Vec::new(),
             radius: Vec::new(),
+            water: Vec::new(),
+            has_land: false,
+            water_changed: true,
             stamps: Vec::new(),
             stamp: 0,
             path: Vec::new(),
@@ -226,10 +234,17 @@ impl Mcts {
         let n = req.maps.size;
         let utility = req.utility(self.source);
         let near = dilate3(req.observed, n);
+        self.has_land = req.has_land();
+        self.water_changed = self.water.as_slice() != req.water;
+        if self.water_changed {
+            self.water = req.water.to_vec();
+        }
+        // Land holds no information to collect (a model's uncertainty there is no target).
         let mut info: Vec<f32> = utility
             .iter()
             .zip(&near)
-            .map(|(&u, &o)| if o { 0.0 } else { u })
+            .zip(req.water)
+            .map(|((&u, &o), &w)| if o || !w { 0.0 } else { u })
             .collect();
         let (lo, hi) = info
             .iter()
@@ -294,7 +309,8 @@ impl Mcts {
     }
 
     /// The move from `at` in direction `d` with the step radius at `at`: target and length, if it
-    /// stays on the map, avoids `prev` and fits the budget.
+    /// stays on the map, avoids `prev` and fits the budget. Towards land it stops at the last water
+    /// cell before the shore (a compass move crosses exactly the cells `at + k d`).
     fn action(&self, at: u32, prev: u32, d: (i32, i32), budget: &Budget) -> Option<(u32, f64)> {
         let n = self.n as i32;
         let [r, c] = self.row_col[at as usize].map(|v| v as i32);
@@ -305,7 +321,14 @@ impl Mcts {
         } else {
             1.0
         };
-        let s = i32::from(self.radius[at as usize]).min(budget.steps[usize::from(diagonal)]);
+        let mut s = i32::from(self.radius[at as usize]).min(budget.steps[usize::from(diagonal)]);
+        if self.has_land {
+            let afloat = |k: i32| {
+                let (tr, tc) = (r + d.0 * k, c + d.1 * k);
+                tr >= 0 && tc >= 0 && tr < n && tc < n && self.water[(tr * n + tc) as usize]
+            };
+            s = (1..=s).take_while(|&k| afloat(k)).last().unwrap_or(0);
+        }
         if s < 1 {
             return None;
         }
@@ -584,6 +607,7 @@ impl Planner for Mcts {
         if self.p.tree_reuse
             && self.root != NONE
             && self.expected_next == Some(req.position)
+            && !self.water_changed
             && self.mean_abs_change() <= self.p.rebuild_threshold
             && self.nodes.len() < 64 * self.p.simulations as usize
         {

@@ -2,7 +2,7 @@
 //! moves in straight lines between cells, is read along each move as the sensor's [`Sampling`]
 //! says (the start cell excluded) and stops when its Euclidean path length reaches the budget.
 
-use crate::{Cell, Maps, PlanError, PlanRequest, distance};
+use crate::{Cell, Maps, PlanError, PlanRequest, distance, land_on_the_way};
 use sensor_sim::Sampling;
 
 /// The vessel's start: the map centre (the authors' cell (50, 50)).
@@ -23,6 +23,8 @@ pub struct Mission {
     size: usize,
     position: Cell,
     observed: Vec<bool>,
+    /// Navigable cells (all of them unless [`Mission::with_water`] says otherwise).
+    water: Vec<bool>,
     travelled: f64,
     budget: f64,
     sampling: Sampling,
@@ -48,14 +50,37 @@ impl Mission {
             size,
             position: start,
             observed: vec![false; size * size],
+            water: vec![true; size * size],
             travelled: 0.0,
             budget: budget_cells,
             sampling,
         })
     }
 
+    /// The mission with land: `water` (row-major, `false` for land) marks the cells a move may
+    /// enter or cross. The vessel's cell must be water.
+    pub fn with_water(mut self, water: Vec<bool>) -> Result<Self, PlanError> {
+        if water.len() != self.size * self.size {
+            return Err(PlanError::LayerSize {
+                layer: "water",
+                found: water.len(),
+                expected: self.size * self.size,
+            });
+        }
+        if !water[self.position.0 * self.size + self.position.1] {
+            return Err(PlanError::OnLand(self.position));
+        }
+        self.water = water;
+        Ok(self)
+    }
+
     pub fn size(&self) -> usize {
         self.size
+    }
+
+    /// Navigable cells, row-major.
+    pub fn water(&self) -> &[bool] {
+        &self.water
     }
 
     pub fn position(&self) -> Cell {
@@ -88,6 +113,7 @@ impl Mission {
             maps,
             position: self.position,
             observed: &self.observed,
+            water: &self.water,
             budget_left: self.budget_left(),
             step,
         }
@@ -99,8 +125,8 @@ impl Mission {
     }
 
     /// Moves straight to `target` and returns the cells read on the way, in order (`target`
-    /// included; with [`Sampling::TrackLength`] a cell may come twice). A target outside the map or beyond the budget left is an error and the vessel
-    /// stays where it is.
+    /// included; with [`Sampling::TrackLength`] a cell may come twice). A target outside the map,
+    /// beyond the budget left or across land is an error and the vessel stays where it is.
     pub fn move_to(&mut self, target: Cell) -> Result<Vec<Cell>, PlanError> {
         if target.0 >= self.size || target.1 >= self.size {
             return Err(PlanError::OutsideMap {
@@ -114,6 +140,13 @@ impl Mission {
             return Err(PlanError::OverBudget {
                 length,
                 budget_left: self.budget_left(),
+            });
+        }
+        if let Some(land) = land_on_the_way(&self.water, self.size, self.position, target) {
+            return Err(PlanError::CrossesLand {
+                from: self.position,
+                to: target,
+                land,
             });
         }
         let cells = self.sampling.cells(self.position, target);
@@ -184,6 +217,34 @@ mod tests {
         assert_eq!(back.replay().unwrap(), (m, readings));
         log.moves.push((0, 0));
         assert!(matches!(log.replay(), Err(PlanError::OverBudget { .. })));
+    }
+
+    #[test]
+    fn no_move_enters_or_crosses_land() {
+        let n = 10;
+        let mut water = vec![true; n * n];
+        water[5 * n + 7] = false;
+        let m = Mission::new(n, (5, 5), 20.0, Sampling::CellsTouched).unwrap();
+        let mut m = m.with_water(water.clone()).unwrap();
+        for target in [(5, 7), (5, 9)] {
+            assert!(matches!(
+                m.move_to(target),
+                Err(PlanError::CrossesLand { land: (5, 7), .. })
+            ));
+        }
+        assert_eq!(m.position(), (5, 5));
+        assert_eq!(m.travelled(), 0.0);
+        m.move_to((7, 9)).unwrap();
+        water[7 * n + 9] = false;
+        let on_land = Mission::new(n, (7, 9), 5.0, Sampling::CellsTouched).unwrap();
+        assert!(matches!(
+            on_land.clone().with_water(water),
+            Err(PlanError::OnLand((7, 9)))
+        ));
+        assert!(matches!(
+            on_land.with_water(vec![true; 3]),
+            Err(PlanError::LayerSize { layer: "water", .. })
+        ));
     }
 
     #[test]

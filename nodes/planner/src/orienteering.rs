@@ -14,7 +14,7 @@ use crate::candidates::{argmax, dilate3, greedy_candidates};
 use crate::params::OrienteeringParams;
 use crate::{
     Cell, Plan, PlanError, PlanRequest, Planner, PlannerParams, UncertaintySource, distance,
-    path_length,
+    land_on_the_way, path_length,
 };
 use sensor_sim::rng::SimRng;
 use sensor_sim::{cells_crossed, for_each_cell_crossed};
@@ -31,10 +31,13 @@ pub struct Orienteering {
     last_rewards: (f64, f64),
 }
 
-/// Reward bookkeeping over one utility map: cells counted once per evaluation via stamps.
+/// Reward bookkeeping over one utility map: cells counted once per evaluation via stamps. A
+/// segment that enters or crosses land (`water`, where the map has any) is worth minus infinity,
+/// so that no construction, insertion or replacement keeps it.
 struct Scorer<'a> {
     n: usize,
     utility: &'a [f32],
+    water: Option<&'a [bool]>,
     stamps: Vec<u32>,
     stamp: u32,
 }
@@ -49,7 +52,9 @@ impl Scorer<'_> {
         let mut sum = 0.0;
         for_each_cell_crossed(a, b, |(r, c)| {
             let i = r * self.n + c;
-            if self.stamps[i] != self.stamp {
+            if self.water.is_some_and(|w| !w[i]) {
+                sum = f64::NEG_INFINITY;
+            } else if self.stamps[i] != self.stamp {
                 sum += f64::from(self.utility[i]);
             }
         });
@@ -60,10 +65,12 @@ impl Scorer<'_> {
     fn take(&mut self, a: Cell, b: Cell) -> f64 {
         let mut sum = 0.0;
         let (n, stamp) = (self.n, self.stamp);
-        let (stamps, utility) = (&mut self.stamps, self.utility);
+        let (stamps, utility, water) = (&mut self.stamps, self.utility, self.water);
         for_each_cell_crossed(a, b, |(r, c)| {
             let i = r * n + c;
-            if stamps[i] != stamp {
+            if water.is_some_and(|w| !w[i]) {
+                sum = f64::NEG_INFINITY;
+            } else if stamps[i] != stamp {
                 stamps[i] = stamp;
                 sum += f64::from(utility[i]);
             }
@@ -252,12 +259,13 @@ impl Orienteering {
             .flat_map(|r| (0..n).step_by(step).map(move |c| (r, c)))
             .filter(|&(r, c)| {
                 let d = distance(req.position, (r, c));
-                !near[r * n + c] && d > 0.0 && d <= horizon + 1e-9
+                !near[r * n + c] && req.water[r * n + c] && d > 0.0 && d <= horizon + 1e-9
             })
             .collect();
         let mut scorer = Scorer {
             n,
             utility: &utility,
+            water: req.has_land().then_some(req.water),
             stamps: vec![0; n * n],
             stamp: 0,
         };
@@ -286,13 +294,8 @@ impl Orienteering {
     /// The plan with a waypoint inserted where the vessel has travelled `actuation_cells` along it
     /// (on a cell the segment crosses), so that executing the first waypoint follows the plan for
     /// the actuation horizon at most.
-    fn split_at_actuation(
-        &self,
-        start: Cell,
-        mut path: Vec<Cell>,
-        left: f64,
-        budget: f64,
-    ) -> Vec<Cell> {
+    fn split_at_actuation(&self, req: &PlanRequest, mut path: Vec<Cell>, left: f64) -> Vec<Cell> {
+        let (start, budget) = (req.position, req.budget_left);
         let Some(&first) = path.first() else {
             return path;
         };
@@ -309,9 +312,11 @@ impl Orienteering {
             .last()
             .or(crossed.first().copied());
         if let Some(cut) = cut.filter(|&c| c != first) {
-            // The detour through a cell centre must still fit the budget.
+            // The detour through a cell centre must still fit the budget and stay on water.
             let longer = distance(start, cut) + distance(cut, first) - distance(start, first);
-            if path_length(start, &path) + longer <= budget + 1e-9 {
+            let afloat = req.navigable(cut)
+                && land_on_the_way(req.water, req.maps.size, cut, first).is_none();
+            if path_length(start, &path) + longer <= budget + 1e-9 && afloat {
                 path.insert(0, cut);
             }
         }
@@ -346,7 +351,7 @@ impl Planner for Orienteering {
         }
         let left = (self.p.actuation_cells - self.followed_cells).max(1.0);
         let current = std::mem::take(&mut self.current);
-        self.current = self.split_at_actuation(req.position, current, left, req.budget_left);
+        self.current = self.split_at_actuation(req, current, left);
         if let Some(&first) = self.current.first() {
             self.followed_cells += distance(req.position, first);
         }

@@ -249,6 +249,10 @@ pub struct WatchdogParams {
     /// The vessel is at its waypoint and the map has lacked the segment's readings for this
     /// long: decide on the map as it is.
     pub decide_after_s: f64,
+    /// At the start, the node waits this long for the navigation map (`navigation_map`: which
+    /// cells are land) before its first decision; without one it plans as if every cell were
+    /// water, and says so.
+    pub navigation_map_s: f64,
 }
 
 impl Default for WatchdogParams {
@@ -256,6 +260,7 @@ impl Default for WatchdogParams {
         WatchdogParams {
             resend_after_s: 2.0,
             decide_after_s: 30.0,
+            navigation_map_s: 10.0,
         }
     }
 }
@@ -328,6 +333,7 @@ impl NodeParams for PlannerParams {
             w.resend_after_s,
             3600.0,
         )?;
+        in_range("watchdog.navigation_map_s", w.navigation_map_s, 0.0, 3600.0)?;
         positive("greedy.radius_cells", self.greedy.radius_cells)?;
         let e = &self.eps_greedy;
         in_range("eps_greedy.epsilon_start", e.epsilon_start, 0.0, 1.0)?;

@@ -89,6 +89,7 @@ impl SyntheticMaps {
             },
             position: self.mission.position(),
             observed: self.mission.observed(),
+            water: self.mission.water(),
             budget_left: self.mission.budget_left(),
             step,
         }

@@ -72,6 +72,7 @@ mod tests {
         WatchdogParams {
             resend_after_s: 2.0,
             decide_after_s: 10.0,
+            navigation_map_s: 0.0,
         }
     }
 

@@ -4,7 +4,8 @@
 
 use planner::synthetic::{SyntheticMaps, epistemic_from, hot_spot, mid_mission};
 use planner::{
-    ALGORITHMS, Maps, Mission, PlanError, PlanRequest, PlannerParams, build, distance, path_length,
+    ALGORITHMS, Maps, Mission, PlanError, PlanRequest, PlannerParams, build, distance,
+    land_on_the_way, path_length,
 };
 use proptest::prelude::*;
 
@@ -29,6 +30,7 @@ fn request<'a>(m: &'a SyntheticMaps, mission: &'a Mission, step: u32) -> PlanReq
         },
         position: mission.position(),
         observed: mission.observed(),
+        water: mission.water(),
         budget_left: mission.budget_left(),
         step,
     }
@@ -114,6 +116,70 @@ fn uncertainty_greedy_mcts_and_orienteering_head_to_the_hot_spot() {
         assert!(
             end < start - 20.0 && seen > 0,
             "{name}: from {start:.1} to {end:.1} cells, {seen} hot cells seen"
+        );
+    }
+}
+
+/// Every planner, a whole mission on a map with an 8-cell land border and an island between the
+/// start and a hot spot of uncertainty, with more uncertainty on the land itself (a model knows
+/// nothing there): no planned segment enters or crosses land, and every planner still collects.
+#[test]
+fn no_planner_enters_or_crosses_land() {
+    let n = 100;
+    let island = |r: usize, c: usize| (56..64).contains(&r) && (56..64).contains(&c);
+    let water: Vec<bool> = (0..n * n)
+        .map(|i| {
+            let (r, c) = (i / n, i % n);
+            (8..n - 8).contains(&r) && (8..n - 8).contains(&c) && !island(r, c)
+        })
+        .collect();
+    let mut epistemic = hot_spot(n, (70, 70), 5.0);
+    for (e, w) in epistemic.iter_mut().zip(&water) {
+        if !w {
+            *e += 0.5;
+        }
+    }
+    let m = SyntheticMaps {
+        size: n,
+        mean: vec![0.0; n * n],
+        epistemic,
+        aleatoric: vec![0.0; n * n],
+        mission: Mission::new(n, (50, 50), 1.0, sensor_sim::Sampling::CellsTouched).unwrap(),
+    };
+    for name in ALGORITHMS {
+        let p = params(name, 3);
+        let mut planner = build(&p).unwrap();
+        let mut mission = Mission::new(n, (50, 50), 120.0, p.sensor_sampling)
+            .unwrap()
+            .with_water(water.clone())
+            .unwrap();
+        let mut step = 0;
+        while !mission.finished() {
+            let plan = planner.plan(&request(&m, &mission, step)).unwrap();
+            let Some(&next) = plan.waypoints.first() else {
+                break;
+            };
+            let mut at = mission.position();
+            for &w in &plan.waypoints {
+                assert_eq!(
+                    land_on_the_way(&water, n, at, w),
+                    None,
+                    "{name}, step {step}: the plan's segment {at:?} -> {w:?} crosses land"
+                );
+                at = w;
+            }
+            mission.move_to(next).unwrap();
+            step += 1;
+            assert!(step < 1000);
+        }
+        let seen = (0..n * n)
+            .filter(|&i| mission.observed()[i] && distance((i / n, i % n), (70, 70)) <= 5.0)
+            .count();
+        let seeks_uncertainty = ["uncertainty_greedy", "mcts", "orienteering"].contains(&name);
+        assert!(
+            mission.travelled() > 100.0 && (seen > 0 || !seeks_uncertainty),
+            "{name}: {:.1} cells travelled, {seen} hot cells seen",
+            mission.travelled()
         );
     }
 }

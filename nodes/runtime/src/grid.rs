@@ -26,6 +26,12 @@ pub enum GridError {
     },
     #[error("the grid map is not a square grid of positive resolution ({0})")]
     Geometry(String),
+    #[error("layer `{layer}` holds {value} at cell {cell:?}; a mask holds only 0 and 1")]
+    NotAMask {
+        layer: String,
+        cell: (usize, usize),
+        value: f32,
+    },
 }
 
 /// A square grid of `size` x `size` cells of `resolution` metres.
@@ -162,8 +168,37 @@ impl GridFrame {
         };
         Ok((used + rejected).round() as u64)
     }
+
+    /// The navigable cells of a navigation map (its [`WATER`] layer), row-major: `true` for
+    /// water. Any value but 0 or 1 is an error that names the cell.
+    pub fn water(&self, map: &GridMap) -> Result<Vec<bool>, GridError> {
+        let layer = self.layer(map, WATER)?;
+        layer
+            .iter()
+            .enumerate()
+            .map(|(i, &value)| {
+                if value == 1.0 || value == 0.0 {
+                    Ok(value == 1.0)
+                } else {
+                    Err(GridError::NotAMask {
+                        layer: WATER.to_owned(),
+                        cell: (i / self.size, i % self.size),
+                        value,
+                    })
+                }
+            })
+            .collect()
+    }
+
+    /// A navigation map of `water` (row-major, `true` for water) in this frame.
+    pub fn navigation_map(&self, water: &[bool]) -> GridMap {
+        let layer: Vec<f32> = water.iter().map(|&w| f32::from(u8::from(w))).collect();
+        self.to_grid_map(Time::default(), &[(WATER, &layer)])
+    }
 }
 
+/// The layer of a navigation map: 1 for water, 0 for land.
+pub const WATER: &str = "water";
 /// The layer of a field estimator's map that counts the usable readings per cell.
 pub const OBSERVATIONS: &str = "observations";
 /// The layer that counts, per cell, the readings the estimator could not use (not finite).
@@ -173,6 +208,23 @@ pub const REJECTED: &str = "rejected";
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+
+    #[test]
+    fn a_navigation_map_round_trips_and_a_bad_mask_is_named() {
+        let f = GridFrame {
+            size: 3,
+            resolution: 25.0,
+        };
+        let water = [true, true, false, true, false, true, true, true, true];
+        let m = f.navigation_map(&water);
+        assert_eq!(f.water(&m).unwrap(), water);
+        let mut bad = m.clone();
+        bad.data[0].data[4] = 0.5;
+        let err = f.water(&bad).unwrap_err().to_string();
+        assert!(err.contains("water") && err.contains("0.5"), "{err}");
+        let err = f.water(&f.to_grid_map(Time::default(), &[("mean", &[0.0; 9])]));
+        assert!(matches!(err, Err(GridError::MissingLayer(..))));
+    }
 
     #[test]
     fn cells_and_layers_round_trip() {

@@ -49,8 +49,14 @@ async fn run(mut ctx: NodeContext<SensorSimParams>) -> Result<(), String> {
     let waypoints = ctx
         .subscription(topics::WAYPOINT)
         .map_err(|e| e.to_string())?;
+    let navigation_pub = ctx
+        .publisher(topics::NAVIGATION_MAP)
+        .map_err(|e| e.to_string())?;
     truth_pub
         .publish(frame.to_grid_map(Time::default(), &[("ground_truth", &truth.data)]))
+        .map_err(|e| e.to_string())?;
+    navigation_pub
+        .publish(frame.navigation_map(&scenario.land.water))
         .map_err(|e| e.to_string())?;
     tracing::info!(
         "scenario {} ({}x{} cells of {} m, {} particles)",
