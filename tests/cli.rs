@@ -255,22 +255,72 @@ fn bad_parameters_fail_with_the_key_and_file_named() {
     );
     assert!(!ok && err.contains("holdout"), "{err}");
     // A parameter directory that is missing, a file, or holds no parameter file is named, never
-    // run on the defaults (the default `params` is relative to the working directory too).
+    // run on the defaults.
     std::fs::create_dir(d.join("empty")).unwrap();
     for (params, expected) in [
-        (Some("paramz"), "paramz: no such directory"),
-        (Some("unknown.yaml"), "unknown.yaml: is a file"),
-        (Some("empty"), "empty: holds none of the parameter files"),
-        (None, "params: no such directory"),
+        ("paramz", "paramz: no such directory"),
+        ("unknown.yaml", "unknown.yaml: is a file"),
+        ("empty", "empty: holds none of the parameter files"),
     ] {
-        let mut args = vec!["mission", "--budget", "5", "--out", "m"];
-        if let Some(p) = params {
-            args.extend(["--params", p]);
-        }
+        let args = ["mission", "--budget", "5", "--out", "m", "--params", params];
         let (ok, err) = stderr_of(&args, d);
         assert!(!ok && err.contains(expected), "{params:?}: {err}");
         assert!(!d.join("m").exists(), "{params:?} wrote a mission");
     }
+}
+
+/// Run from outside the repository, `asv` finds the shipped parameters and weights (the
+/// repository of its executable, or `$ASV_MODELS`) and says so; weights that are nowhere are an
+/// error listing every place looked.
+#[test]
+fn the_shipped_parameters_and_weights_are_found_from_any_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (ok, err) = stderr_of(&["mission", "--budget", "3", "--out", "m"], d);
+    assert!(ok, "{err}");
+    assert!(
+        err.contains("params is not in the working directory; using")
+            && err.contains("weights_dir models/ensemble is not in the working directory"),
+        "{err}"
+    );
+    let s: Value =
+        serde_json::from_slice(&std::fs::read(d.join("m/summary.json")).unwrap()).unwrap();
+    assert_eq!(s["model"], "ensemble", "{s}");
+
+    // Weights under $ASV_MODELS.
+    let models = d.join("vessel_models");
+    std::fs::create_dir(&models).unwrap();
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/ensemble");
+    std::os::unix::fs::symlink(&shipped, models.join("spill_net")).unwrap();
+    let params = d.join("p");
+    std::fs::create_dir(&params).unwrap();
+    std::fs::write(
+        params.join("field_estimator.yaml"),
+        "field_estimator:\n  ros__parameters:\n    weights_dir: models/spill_net\n",
+    )
+    .unwrap();
+    let run = |out: &str, env: &Path| {
+        let o = asv()
+            .args(["mission", "--budget", "3", "--params", "p", "--out", out])
+            .env("ASV_MODELS", env)
+            .current_dir(d)
+            .output()
+            .unwrap();
+        (
+            o.status.success(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (ok, err) = run("m2", &models);
+    assert!(ok && err.contains("vessel_models/spill_net"), "{err}");
+    let (ok, err) = run("m3", &d.join("nowhere"));
+    assert!(
+        !ok && err.contains("no ensemble at weights_dir models/spill_net")
+            && err.contains("nowhere/spill_net")
+            && err.contains("ASV_MODELS"),
+        "{err}"
+    );
+    assert!(!d.join("m3").exists());
 }
 
 #[test]

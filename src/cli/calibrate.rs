@@ -268,7 +268,7 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
             ..p.field_estimator.clone()
         };
         asv_runtime::NodeParams::validate(&fe).with_context(|| format!("model `{m}`"))?;
-        built.push(field_estimator::build(&fe)?);
+        built.push(super::build_model(&fe)?);
     }
     let size = p.sim.scenario.grid_cells as usize;
     let priors = prior_maps(&mut built, &models, size);

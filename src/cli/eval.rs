@@ -147,6 +147,9 @@ pub fn run(args: EvalArgs) -> Result<()> {
         })
         .with_context(|| format!("model `{m}`"))?;
         if m == "ensemble" && ensemble.is_none() {
+            if let Some(why) = super::weights_missing(&fe.weights_dir) {
+                bail!("model `{m}`: {why}");
+            }
             let dir = std::path::Path::new(&fe.weights_dir);
             let loaded = field_estimator::ensemble::Ensemble::load(dir)
                 .with_context(|| format!("model `{m}`: the weights in {}", dir.display()))?;

@@ -98,11 +98,19 @@ impl NodeSet {
     /// Loads the parameters and applies the command line, so that the node set runs the same
     /// mission as `asv mission` with the same options (seeds, start, budget).
     pub fn resolve(args: &LaunchArgs) -> Result<NodeSet> {
-        let mut sim: SensorSimParams = load(&args.params, "scenario.yaml")?;
-        let mut fe: FieldEstimatorParams = load(&args.params, "field_estimator.yaml")?;
-        let mut pp: PlannerParams = load(&args.params, "planner.yaml")?;
-        let mut wf: WaypointFollowerParams = load(&args.params, "waypoint_follower.yaml")?;
+        let source = super::shipped(&args.params, "params");
+        let mut sim: SensorSimParams = load(&source, "scenario.yaml")?;
+        let mut fe: FieldEstimatorParams = load(&source, "field_estimator.yaml")?;
+        let mut pp: PlannerParams = load(&source, "planner.yaml")?;
+        let mut wf: WaypointFollowerParams = load(&source, "waypoint_follower.yaml")?;
         let seed = args.choice.apply(&mut fe, &mut pp);
+        // The node is given the weights where they are (an absolute path when found elsewhere).
+        super::locate_weights(&mut fe);
+        if fe.model == "ensemble"
+            && let Some(why) = super::weights_missing(&fe.weights_dir)
+        {
+            anyhow::bail!(why);
+        }
         sim.seed = seed;
         if let Some(t) = args.time_scale {
             sim.time_scale = t;

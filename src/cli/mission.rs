@@ -33,7 +33,7 @@ pub fn run(args: MissionArgs) -> Result<()> {
     asv_runtime::NodeParams::validate(&pp).context("planner parameters")?;
     let scenario = sensor_sim::generate(&sim.scenario, seed)?;
     let mut sensor = episode::sensor_for(seed, sim.sensor.noise_std);
-    let mut model = field_estimator::build(&fe)?;
+    let mut model = super::build_model(&fe)?;
     let mut planner = planner::build(&PlannerParams {
         seed: episode::planner_seed(pp.seed, seed),
         ..pp.clone()

@@ -14,7 +14,7 @@ pub mod train;
 
 use anyhow::{Context, Result};
 use sensor_sim::SensorSimParams;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// The default parameter file of the simulator.
 pub const DEFAULT_SCENARIO_PARAMS: &str = "params/scenario.yaml";
@@ -24,7 +24,7 @@ pub const DEFAULT_SCENARIO_PARAMS: &str = "params/scenario.yaml";
 pub fn load_sensor_sim_params(path: Option<&Path>) -> Result<SensorSimParams> {
     match path {
         Some(p) => Ok(asv_runtime::params::load_file(p)?),
-        None => load_or_default(Path::new(DEFAULT_SCENARIO_PARAMS)),
+        None => load_or_default(&shipped(Path::new(DEFAULT_SCENARIO_PARAMS), "params")),
     }
 }
 
@@ -46,14 +46,96 @@ pub struct MissionParams {
 }
 
 pub fn load_mission_params(dir: &Path) -> Result<MissionParams> {
+    let dir = &shipped(dir, "params");
     check_params_dir(dir)?;
-    let p = MissionParams {
+    let mut p = MissionParams {
         sim: load_or_default(&dir.join("scenario.yaml"))?,
         field_estimator: load_or_default(&dir.join("field_estimator.yaml"))?,
         planner: load_or_default(&dir.join("planner.yaml"))?,
     };
+    locate_weights(&mut p.field_estimator);
     same_sampling(&p.sim, &p.planner)?;
     Ok(p)
+}
+
+/// The places a relative path to something the repository ships (`params/authors_code`,
+/// `models/ensemble`) is looked for, in order: the working directory; for `models/...`, the
+/// directory `$ASV_MODELS`; the repository that holds the running executable (`target/*/asv`),
+/// then the one it was built from.
+pub fn shipped_candidates(given: &Path) -> Vec<PathBuf> {
+    if given.is_absolute() {
+        return vec![given.to_path_buf()];
+    }
+    let mut out = vec![given.to_path_buf()];
+    if let (Some(models), Ok(rest)) = (std::env::var_os("ASV_MODELS"), given.strip_prefix("models"))
+    {
+        out.push(PathBuf::from(models).join(rest));
+    }
+    let exe_repo = std::env::current_exe().ok().and_then(|exe| {
+        exe.ancestors()
+            .find(|d| d.join("Cargo.toml").is_file() && d.join("params").is_dir())
+            .map(Path::to_path_buf)
+    });
+    let built_in = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    for repo in exe_repo.into_iter().chain([built_in]) {
+        let p = repo.join(given);
+        if !out.contains(&p) {
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// `given` where [`shipped_candidates`] first finds it (said on stderr when that is not the
+/// working directory), or `given` itself when it is nowhere (its user then names it in an error).
+pub fn shipped(given: &Path, what: &str) -> PathBuf {
+    let candidates = shipped_candidates(given);
+    match candidates.iter().position(|p| p.exists()) {
+        Some(0) | None => given.to_path_buf(),
+        Some(i) => {
+            eprintln!(
+                "note: {what} {} is not in the working directory; using {}",
+                given.display(),
+                candidates[i].display()
+            );
+            candidates[i].clone()
+        }
+    }
+}
+
+/// Points `weights_dir` at the shipped weights wherever [`shipped`] finds them.
+pub fn locate_weights(fe: &mut field_estimator::FieldEstimatorParams) {
+    let found = shipped(Path::new(&fe.weights_dir), "weights_dir");
+    fe.weights_dir = found.to_string_lossy().into_owned();
+}
+
+/// Why an ensemble's weights directory cannot be used, when it is not there: every place looked.
+pub fn weights_missing(weights_dir: &str) -> Option<String> {
+    let dir = Path::new(weights_dir);
+    if dir.join("ensemble.json").is_file() {
+        return None;
+    }
+    let looked: Vec<String> = shipped_candidates(dir)
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect();
+    Some(format!(
+        "no ensemble at weights_dir {weights_dir}: looked in {} (set ASV_MODELS to the directory holding the models, or weights_dir to an absolute path)",
+        looked.join(", ")
+    ))
+}
+
+/// The field model `fe` names; an ensemble whose weights are nowhere is an error that says where
+/// they were looked for.
+pub fn build_model(
+    fe: &field_estimator::FieldEstimatorParams,
+) -> Result<Box<dyn field_estimator::FieldModel>> {
+    if fe.model == "ensemble"
+        && let Some(why) = weights_missing(&fe.weights_dir)
+    {
+        anyhow::bail!(why);
+    }
+    Ok(field_estimator::build(fe)?)
 }
 
 /// The parameter files a directory of parameters may hold (`--params DIR`).

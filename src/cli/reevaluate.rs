@@ -121,6 +121,7 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
     if let Some(w) = &args.weights_dir {
         fe.weights_dir.clone_from(w);
     }
+    super::locate_weights(&mut fe);
     asv_runtime::NodeParams::validate(&fe).context("--model")?;
 
     let truth_map = rec.truth.as_ref().context("the bag has no ground truth")?;
@@ -194,7 +195,7 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
         );
     }
 
-    let mut model = field_estimator::build(&fe)?;
+    let mut model = super::build_model(&fe)?;
     let mut mission =
         Mission::new(n, start, pp.budget_cells, pp.sensor_sampling)?.with_water(water)?;
     let mut planner: Option<(String, Box<dyn Planner>)> = None;
