@@ -95,6 +95,20 @@ fn the_fixture_is_reproduced_and_what_ifs_are_answered() {
     );
     assert_eq!(r["reproduces_the_recording"], true);
     assert!(tmp.path().join("same/reevaluation.png").is_file());
+    // Not again onto the same output.
+    let o = common::asv()
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .arg("reevaluate")
+        .arg(fixture())
+        .arg("--out")
+        .arg(tmp.path().join("same"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("already holds a run"),
+        "{err}"
+    );
 
     // A waypoint the planner sent again is one decision, not two: still reproduced.
     let resent = tmp.path().join("resent");

@@ -79,6 +79,21 @@ fn scenario_and_dataset_outputs_are_read_by_numpy() {
     let (_, all) = sensor_sim::dataset::read_npy_f32(&fields).unwrap();
     let (_, single) = sensor_sim::dataset::read_npy_f32(&one).unwrap();
     assert_eq!(&all[..10_000], &single[..]);
+
+    // Neither writes over what is there: the files stay as they were.
+    let again = [
+        vec!["scenario", "--seed", "1", "--out", first.to_str().unwrap()],
+        vec!["dataset", "--split", "val", "--count", "1", "--out", "data"],
+    ];
+    for args in again {
+        let (ok, err) = stderr_of(&args, d);
+        assert!(
+            !ok && (err.contains("exists; choose another --out") || err.contains("already holds")),
+            "{args:?}: {err}"
+        );
+    }
+    assert_eq!(std::fs::read(&first).unwrap(), one);
+    assert_eq!(std::fs::read(data.join("fields.npy")).unwrap(), fields);
 }
 
 #[test]
@@ -826,4 +841,22 @@ fn calibrate_fits_a_variance_scale_that_the_ensemble_then_applies() {
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success() && err.contains("ensemble"), "{err}");
+    // A second calibration onto an earlier one's output is refused; its report stays.
+    let before = std::fs::read(d.join("again/calibration.json")).unwrap();
+    let o = asv()
+        .args(["calibrate", "--models", "myopic", "--maps", "1", "--params"])
+        .arg(&params)
+        .arg("--out")
+        .arg(d.join("again"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("already holds a run"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(d.join("again/calibration.json")).unwrap(),
+        before
+    );
 }

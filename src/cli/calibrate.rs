@@ -245,6 +245,7 @@ impl Pool {
 }
 
 pub fn run(args: CalibrateArgs) -> Result<()> {
+    super::fresh_out(&args.out, "calibration.json")?;
     if args.maps == 0 {
         bail!("--maps must be at least 1");
     }

@@ -81,6 +81,7 @@ impl Recorded {
 }
 
 pub fn run(args: ReevaluateArgs) -> Result<()> {
+    super::fresh_out(&args.out, "reevaluation.json")?;
     let mut rec = Recorded::default();
     let report = bag::read(&args.bag, |m| rec.take(m))?;
     if !report.complete {

@@ -26,6 +26,9 @@ pub fn run(args: ScenarioArgs) -> Result<()> {
             Some("npy" | "png") => {}
             _ => bail!("output {} must end in .npy or .png", out.display()),
         }
+        if out.exists() {
+            bail!("{} exists; choose another --out", out.display());
+        }
     }
     let params = load_sensor_sim_params(args.params.as_deref())?;
     let p = &params.scenario;
