@@ -106,4 +106,7 @@ fn maps_match_onnx_runtime(models: &std::path::Path) {
     assert!(diff("mean") < 1e-4 * top(&maps.mean), "{theirs}");
     assert!(diff("epistemic") < 1e-4 * top(&maps.epistemic), "{theirs}");
     assert!(diff("aleatoric") < 1e-4 * top(&maps.aleatoric), "{theirs}");
+    // Every configuration the bench times computes the same maps.
+    let agree = theirs["configs_agree_to"].as_f64().unwrap();
+    assert!(agree < 1e-5 * top(&maps.mean), "{theirs}");
 }

@@ -152,7 +152,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
             }
             let dir = std::path::Path::new(&fe.weights_dir);
             let loaded = field_estimator::ensemble::Ensemble::load(dir)
-                .with_context(|| format!("model `{m}`: the weights in {}", dir.display()))?;
+                .with_context(|| format!("model `{m}`"))?;
             ensemble = Some(loaded);
         }
     }

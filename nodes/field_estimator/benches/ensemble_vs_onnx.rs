@@ -1,7 +1,9 @@
 //! The shipped ensemble's 5-member forward on one 100x100 input: our inference path, candle's
 //! graph (the path before it) and ONNX Runtime (Python `onnxruntime`, the same architecture with
 //! the same weights read from our safetensors, tests/peers/time_onnx.py) in the same run, with the
-//! ratios; the ONNX Runtime maps are also compared with ours. Two threads each (this VM's cores).
+//! ratios; the ONNX Runtime maps are also compared with ours. Two threads each (this VM's cores);
+//! ONNX Runtime in every reasonable configuration (pools spinning or not, one or two threads,
+//! members in sequence, two at a time or in one graph), each printed, the ratios against its best.
 //! Needs the test venv (`tests/run.sh` creates it) or $ASV_PYTHON.
 
 mod common;
@@ -82,15 +84,29 @@ fn main() {
         .expect("run the ONNX Runtime timing (create the venv with tests/run.sh)");
     let theirs: serde_json::Value = serde_json::from_slice(&out.stdout)
         .unwrap_or_else(|_| panic!("{}", String::from_utf8_lossy(&out.stderr)));
-    let ort = theirs["median_s"].as_f64().unwrap_or(f64::NAN);
+    let ort = theirs["best"]["median_s"].as_f64().unwrap_or(f64::NAN);
     println!(
-        "5-member forward, one 100x100 input ({} readings), median of {repeats} (candle: of 3):",
+        "5-member forward, one 100x100 input ({} readings), median of {repeats} (candle: of 3)",
         samples.len()
     );
-    println!("| path | time | / ONNX Runtime |");
+    println!(
+        "CPU: {}; our direct convolution dispatches to {}",
+        common::cpu_model(),
+        field_estimator::ensemble::direct::simd_level()
+    );
+    let version = theirs["onnxruntime"].as_str().unwrap_or("?");
+    println!("| path | time | / ONNX Runtime at its best |");
     println!("|---|---|---|");
+    for c in theirs["configs"].as_array().into_iter().flatten() {
+        let t = c["median_s"].as_f64().unwrap_or(f64::NAN);
+        let name = c["config"].as_str().unwrap_or("?");
+        println!(
+            "| ONNX Runtime {version}: {name} | {:.1} ms | {:.2}x |",
+            t * 1e3,
+            t / ort
+        );
+    }
     for (name, t) in [
-        ("ONNX Runtime 1.30 (2 threads)", ort),
         ("ours: inference path (2 threads)", ours),
         ("ours, each after 125 ms idle (2 threads)", rested),
         ("candle 0.11.1 graph (2 threads)", candle),
@@ -98,7 +114,9 @@ fn main() {
         println!("| {name} | {:.1} ms | {:.2}x |", t * 1e3, t / ort);
     }
     println!(
-        "largest |ONNX Runtime - ours| in the maps: {}",
+        "ONNX Runtime at its best: {}; its configurations agree to {:.1e}; largest |ONNX Runtime - ours| in the maps: {}",
+        theirs["best"]["config"],
+        theirs["configs_agree_to"].as_f64().unwrap_or(f64::NAN),
         theirs["max_abs_diff"]
     );
 }

@@ -38,6 +38,7 @@ fn samples(n: usize) -> Vec<Sample> {
 fn main() {
     let (root, python) = (common::root(), common::python());
     let repeats = 5;
+    println!("CPU: {}", common::cpu_model());
     println!(
         "| n | ours (median of {repeats}) | scikit-learn (median of {repeats}) | speed-up | LML ours / sklearn |"
     );

@@ -304,6 +304,28 @@ impl Group<'_> {
     }
 }
 
+/// The instruction set the direct convolution dispatches to on this CPU and how it groups its
+/// outputs (for benchmarks, which print it beside every figure).
+pub fn simd_level() -> String {
+    struct Lanes;
+    impl WithSimd for Lanes {
+        type Output = usize;
+        #[inline(always)]
+        fn with_simd<S: Simd>(self, _: S) -> usize {
+            S::F32_LANES
+        }
+    }
+    let lanes = pulp::Arch::new().dispatch(Lanes);
+    let name = match lanes {
+        16 => "x86-v4 (AVX-512)",
+        8 => "x86-v3 (AVX2)",
+        4 => "128-bit (SSE/NEON)",
+        _ => "scalar",
+    };
+    let outputs = if fits_full_group(lanes) { GROUP } else { HALF };
+    format!("{name}, {lanes} f32 lanes, {outputs} outputs per pass")
+}
+
 /// The convolution of one image (`cin` planes of `h x w`, row-major pixels) with `weights`, then
 /// `max(0, y + bias)`, for the output pixels in rows `[r0, r1)` and columns `[c0, c1)` only (the
 /// image zero-padded at its own border): ((r1 - r0)(c1 - c0) x cout), pixels row-major in the
