@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use field_estimator::{FieldMaps, FieldModel, Sample};
 use planner::{Cell, Maps, Mission, Planner};
 use sensor_sim::{Field, Sampling, Scenario, Sensor};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 pub use planner::mission::{planner_seed, start_cell};
@@ -17,7 +17,7 @@ pub use sensor_sim::sensor::sensor_for;
 pub const IOU_THRESHOLD: f32 = 0.05;
 
 /// What happened at one decision.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StepRecord {
     pub step: u32,
     pub position: Cell,

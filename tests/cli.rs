@@ -751,6 +751,157 @@ fn a_small_evaluation_has_its_files_schema_and_is_deterministic() {
     assert_eq!(ra, rows(&a));
 }
 
+/// `asv eval --shard K/N` then `asv eval merge`: the same summary, episodes and tables as the
+/// unsharded run, timings aside; a missing, repeated or foreign shard is refused by name.
+#[test]
+fn two_shards_merged_are_the_unsharded_evaluation() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let eval = |extra: &[&str], out: &str| {
+        let o = asv()
+            .args(["eval", "--models", "gp,myopic", "--policies"])
+            .args([
+                "uncertainty_greedy,value_greedy",
+                "--episodes",
+                "3",
+                "--budget",
+                "12",
+            ])
+            .arg("--params")
+            .arg(root.join("params"))
+            .args(extra)
+            .arg("--out")
+            .arg(d.join(out))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    eval(&[], "whole");
+    eval(&["--shard", "1/2"], "s1");
+    eval(&["--shard", "2/2"], "s2");
+    eval(&["--shard", "2/2", "--seed-base", "8589934700"], "other");
+    let merge = |shards: &[&str], out: &str| {
+        asv()
+            .args(["eval", "merge"])
+            .args(shards.iter().map(|s| d.join(s)))
+            .arg("--out")
+            .arg(d.join(out))
+            .output()
+            .unwrap()
+    };
+    let o = merge(&["s2", "s1"], "merged");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let untimed = |out: &str| {
+        let mut v: Value =
+            serde_json::from_slice(&std::fs::read(d.join(out).join("summary.json")).unwrap())
+                .unwrap();
+        for r in v["results"].as_array_mut().unwrap() {
+            let r = r.as_object_mut().unwrap();
+            r.remove("plan_ms_median");
+            r.remove("model_ms_median");
+        }
+        let csv = std::fs::read_to_string(d.join(out).join("episodes.csv")).unwrap();
+        // The last two columns are plan_ms and model_ms.
+        let rows: Vec<String> = csv
+            .lines()
+            .map(|l| l.rsplitn(3, ',').nth(2).unwrap().to_owned())
+            .collect();
+        let table = std::fs::read_to_string(d.join(out).join("table.md")).unwrap();
+        let table: Vec<String> = table.lines().skip(3).map(String::from).collect();
+        (v, rows, table)
+    };
+    let (whole, merged) = (untimed("whole"), untimed("merged"));
+    assert_eq!(whole.0, merged.0, "summary.json");
+    assert_eq!(whole.1.len(), merged.1.len());
+    assert_eq!(whole.1, merged.1, "episodes.csv");
+    assert_eq!(whole.2, merged.2, "table.md");
+    for png in ["boxplot.png", "curves.png", "trajectories.png"] {
+        assert!(is_png(&d.join("merged").join(png)), "{png}");
+    }
+    for (shards, expected) in [
+        (&["s1"][..], "shard 2/2 is missing"),
+        (&["s1", "s1"][..], "shard 1/2 twice"),
+        (&["s1", "other"][..], "another evaluation"),
+        (&["whole"][..], "not an `asv eval --shard` output"),
+    ] {
+        let o = merge(shards, "bad");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains(expected),
+            "{shards:?}: {err}"
+        );
+        assert!(!d.join("bad/summary.json").exists());
+    }
+    let (ok, err) = stderr_of(&["eval", "--shard", "3/2", "--out", "x"], d);
+    assert!(!ok && err.contains("1 <= K <= N"), "{err}");
+}
+
+/// deploy/slurm_eval.sh under a stand-in `sbatch` (it runs each array task, then the dependent
+/// merge): the shards and their merge come out as a single run's files.
+#[test]
+fn the_slurm_job_array_script_runs_the_shards_and_merges_them() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let bin = d.join("bin");
+    std::fs::create_dir(&bin).unwrap();
+    let fake = bin.join("sbatch");
+    std::fs::write(
+        &fake,
+        r#"#!/usr/bin/env bash
+array=""; wrap=""; parsable=0
+for a in "$@"; do
+  case "$a" in --array=*) array=${a#--array=};; --wrap=*) wrap=${a#--wrap=};; --parsable) parsable=1;; esac
+done
+if [ -n "$array" ]; then
+  for i in $(seq "${array%-*}" "${array#*-}"); do SLURM_ARRAY_TASK_ID=$i bash -c "$wrap" || exit 1; done
+else
+  bash -c "$wrap" || exit 1
+fi
+if [ "$parsable" = 1 ]; then echo 4242; else echo "Submitted batch job 4243"; fi
+"#,
+    )
+    .unwrap();
+    std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap());
+    let out = d.join("eval");
+    let o = std::process::Command::new(root.join("deploy/slurm_eval.sh"))
+        .args([
+            "--models",
+            "gp",
+            "--policies",
+            "uncertainty_greedy,value_greedy",
+        ])
+        .args(["--episodes", "2", "--budget", "12"])
+        .current_dir(root)
+        .env("PATH", path)
+        .env("SHARDS", "3")
+        .env("OUT", &out)
+        .env("ASV", env!("CARGO_BIN_EXE_asv"))
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let summary: Value =
+        serde_json::from_slice(&std::fs::read(out.join("merged/summary.json")).unwrap()).unwrap();
+    let n: Vec<u64> = summary["results"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["n"].as_u64().unwrap())
+        .collect();
+    assert_eq!(n, [2, 2], "{summary}");
+    for k in 1..=3 {
+        assert!(out.join(format!("shard_{k}/runs.jsonl")).is_file());
+    }
+}
+
 #[test]
 fn calibrate_fits_a_variance_scale_that_the_ensemble_then_applies() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));

@@ -1,22 +1,46 @@
 //! `asv eval`: the paper's experiment: every (model, policy) pair over the same held-out
 //! scenarios, in process and in parallel, with Tables I and II and the figures.
 
-use crate::episode::{self, Episode};
+use crate::episode;
 use crate::plot::{
     LinePanel, MapPicture, Series, write_boxplot_png, write_lines_png, write_panels_png,
 };
 use crate::stats::{Ratio, Statistic, mean_std, median, over_distance, paired_ratio};
 use anyhow::{Context, Result, bail};
-use clap::Args;
+use clap::{Args, Subcommand};
 use field_estimator::FieldEstimatorParams;
 use indicatif::{ParallelProgressIterator, ProgressBar, ProgressStyle};
 use planner::PlannerParams;
 use rayon::prelude::*;
 use sensor_sim::Split;
-use std::path::PathBuf;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
 
 #[derive(Args)]
+#[command(args_conflicts_with_subcommands = true)]
 pub struct EvalArgs {
+    #[command(subcommand)]
+    command: Option<EvalCommand>,
+    #[command(flatten)]
+    run: RunArgs,
+}
+
+#[derive(Subcommand)]
+enum EvalCommand {
+    /// Combine the shards of one evaluation (`asv eval --shard K/N`, each in its own --out) into
+    /// the tables, files and figures of the unsharded run.
+    Merge {
+        /// The shards' output directories, all N of them, in any order.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+#[derive(Args)]
+struct RunArgs {
     /// Directory of the parameter files (scenario.yaml, field_estimator.yaml, planner.yaml).
     #[arg(long, default_value = "params")]
     params: PathBuf,
@@ -38,10 +62,57 @@ pub struct EvalArgs {
     /// Path budget [cells] (default: params/planner.yaml, the paper's 300).
     #[arg(long)]
     budget: Option<f64>,
-    /// Output directory.
+    /// Run only shard K of N (1 <= K <= N): every N-th (model, policy, scenario) episode from the
+    /// K-th on, written to --out for `asv eval merge` (a cluster's job array runs the N shards).
+    #[arg(long, value_parser = parse_shard)]
+    shard: Option<(u64, u64)>,
+    /// Output directory (required).
     #[arg(long)]
-    out: PathBuf,
+    out: Option<PathBuf>,
 }
+
+fn parse_shard(text: &str) -> std::result::Result<(u64, u64), String> {
+    let (k, n) = text
+        .split_once('/')
+        .ok_or_else(|| format!("`{text}`: expected K/N, e.g. 3/10"))?;
+    let parse = |v: &str| {
+        v.trim()
+            .parse::<u64>()
+            .map_err(|e| format!("`{text}`: {v}: {e}"))
+    };
+    let (k, n) = (parse(k)?, parse(n)?);
+    if k == 0 || k > n {
+        return Err(format!("`{text}`: need 1 <= K <= N"));
+    }
+    Ok((k, n))
+}
+
+/// What one evaluation is: everything its tables depend on besides its episodes. A shard writes
+/// it (shard.json) beside its episodes, and a merge checks that every shard has the same one.
+#[derive(Serialize, Deserialize, Clone, PartialEq, Debug)]
+struct Setup {
+    models: Vec<String>,
+    policies: Vec<String>,
+    episodes: u64,
+    seed_base: u64,
+    budget: f64,
+    sensor_sampling: sensor_sim::Sampling,
+    uncertainty_source: planner::UncertaintySource,
+    sim: sensor_sim::SensorSimParams,
+    field_estimator: FieldEstimatorParams,
+    planner: PlannerParams,
+}
+
+/// A shard's record of itself (shard.json).
+#[derive(Serialize, Deserialize)]
+struct ShardFile {
+    format: String,
+    shard: (u64, u64),
+    wall_s: f64,
+    setup: Setup,
+}
+
+const SHARD_FORMAT: &str = "asv-eval-shard-1";
 
 /// The paper's Table I (nRMSE per model, mean over policies) and Table II (ensemble per policy).
 const PAPER_MODELS: [(&str, &str); 3] = [
@@ -57,12 +128,17 @@ const PAPER_POLICIES: [(&str, &str, &str); 5] = [
     ("mcts", "0.1561 ± 0.1473", "0.8563 ± 0.1099"),
 ];
 
+/// One episode of the evaluation, as a shard stores it (runs.jsonl: full precision, so that a
+/// merge reproduces the unsharded tables exactly).
+#[derive(Serialize, Deserialize)]
 struct Run {
     model: String,
     policy: String,
     episode: u64,
     seed: u64,
-    result: Episode,
+    steps: Vec<episode::StepRecord>,
+    /// Every position the vessel stopped at, the start first.
+    path: Vec<planner::Cell>,
 }
 
 fn list(text: &str) -> Vec<String> {
@@ -123,7 +199,18 @@ impl Claim {
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
-    super::fresh_out(&args.out, "summary.json")?;
+    match args.command {
+        Some(EvalCommand::Merge { shards, out }) => merge(&shards, &out),
+        None => evaluate(args.run),
+    }
+}
+
+fn evaluate(args: RunArgs) -> Result<()> {
+    let Some(out) = args.out.clone() else {
+        bail!("--out DIR is required: where the evaluation writes its tables and figures");
+    };
+    super::fresh_out(&out, "summary.json")?;
+    super::fresh_out(&out, "shard.json")?;
     let super::MissionParams {
         sim,
         field_estimator: fe,
@@ -167,6 +254,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     if Split::of_seed(seed_base) != Some(Split::Test) {
         eprintln!("warning: seed base {seed_base} is not in the held-out test partition");
     }
+    let (shard, of) = args.shard.unwrap_or((1, 1));
     let jobs: Vec<(String, String, u64)> = models
         .iter()
         .flat_map(|m| {
@@ -174,6 +262,9 @@ pub fn run(args: EvalArgs) -> Result<()> {
                 .iter()
                 .flat_map(move |p| (0..args.episodes).map(move |e| (m.clone(), p.clone(), e)))
         })
+        .enumerate()
+        .filter(|(i, _)| *i as u64 % of == shard - 1)
+        .map(|(_, job)| job)
         .collect();
 
     let bar = ProgressBar::new(jobs.len() as u64).with_style(
@@ -220,27 +311,177 @@ pub fn run(args: EvalArgs) -> Result<()> {
                 policy,
                 episode: e,
                 seed,
-                result,
+                steps: result.steps,
+                path: result.path,
             })
         })
         .collect::<Result<_>>()?;
     bar.finish();
     let wall_s = started.elapsed().as_secs_f64();
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    let setup = Setup {
+        models,
+        policies,
+        episodes: args.episodes,
+        seed_base,
+        budget: pp.budget_cells,
+        sensor_sampling: sim.sensor.sampling,
+        uncertainty_source: pp.uncertainty_source,
+        sim,
+        field_estimator: fe,
+        planner: pp,
+    };
+    if args.shard.is_some() {
+        return write_shard(&out, (shard, of), wall_s, setup, &runs);
+    }
+    report(&setup, &runs, &format!("{wall_s:.0} s wall"), &out)
+}
+
+/// A shard's output: shard.json (the setup) and runs.jsonl (one episode per line).
+fn write_shard(
+    out: &Path,
+    shard: (u64, u64),
+    wall_s: f64,
+    setup: Setup,
+    runs: &[Run],
+) -> Result<()> {
+    let mut lines = String::new();
+    for r in runs {
+        lines.push_str(&serde_json::to_string(r)?);
+        lines.push('\n');
+    }
+    super::write_file(&out.join("runs.jsonl"), lines.as_bytes())?;
+    let file = ShardFile {
+        format: SHARD_FORMAT.into(),
+        shard,
+        wall_s,
+        setup,
+    };
+    super::write_file(
+        &out.join("shard.json"),
+        serde_json::to_string_pretty(&file)?.as_bytes(),
+    )?;
+    println!(
+        "shard {}/{}: {} episodes in {wall_s:.0} s; wrote {} (combine the shards with `asv eval merge`)",
+        shard.0,
+        shard.1,
+        runs.len(),
+        out.display()
+    );
+    Ok(())
+}
+
+/// `asv eval merge`: every shard of one evaluation, each once, with the same setup; their
+/// episodes in the unsharded run's order, then its report.
+fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
+    super::fresh_out(out, "summary.json")?;
+    let mut shards: Vec<(ShardFile, Vec<Run>, &PathBuf)> = Vec::new();
+    for dir in dirs {
+        let path = dir.join("shard.json");
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("{}: not an `asv eval --shard` output", dir.display()))?;
+        let file: ShardFile = serde_json::from_str(&text)
+            .with_context(|| format!("{} is not a shard record", path.display()))?;
+        if file.format != SHARD_FORMAT {
+            bail!(
+                "{}: format {}, expected {SHARD_FORMAT}",
+                path.display(),
+                file.format
+            );
+        }
+        let path = dir.join("runs.jsonl");
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let runs = text
+            .lines()
+            .enumerate()
+            .map(|(i, l)| {
+                serde_json::from_str::<Run>(l)
+                    .with_context(|| format!("{} line {}", path.display(), i + 1))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        shards.push((file, runs, dir));
+    }
+    let Some((first, _, first_dir)) = shards.first() else {
+        bail!("no shards to merge");
+    };
+    let (setup, of) = (first.setup.clone(), first.shard.1);
+    // Shards may run on machines that keep the weights at other paths: the rest must agree.
+    let comparable = |s: &Setup| {
+        let mut s = s.clone();
+        s.field_estimator.weights_dir.clear();
+        s
+    };
+    let mut seen = vec![None; of as usize];
+    for (file, _, dir) in &shards {
+        if comparable(&file.setup) != comparable(&setup) || file.shard.1 != of {
+            bail!(
+                "{} is a shard of another evaluation than {} (its models, policies, scenarios or parameters differ)",
+                dir.display(),
+                first_dir.display()
+            );
+        }
+        let k = file.shard.0 as usize - 1;
+        if let Some(other) = seen[k].replace(dir) {
+            bail!(
+                "shard {}/{of} twice: {} and {}",
+                k + 1,
+                other.display(),
+                dir.display()
+            );
+        }
+    }
+    if let Some(k) = seen.iter().position(Option::is_none) {
+        bail!("shard {}/{of} is missing", k + 1);
+    }
+    let index = |r: &Run| {
+        let m = setup.models.iter().position(|x| *x == r.model);
+        let p = setup.policies.iter().position(|x| *x == r.policy);
+        (m, p, r.episode)
+    };
+    let expected = setup.models.len() * setup.policies.len() * setup.episodes as usize;
+    let mut runs: Vec<Run> = shards.into_iter().flat_map(|(_, runs, _)| runs).collect();
+    runs.sort_by_key(index);
+    let complete = runs.len() == expected
+        && runs.iter().enumerate().all(|(i, r)| {
+            let (m, p, e) = index(r);
+            let per_model = setup.policies.len() * setup.episodes as usize;
+            m.zip(p)
+                .is_some_and(|(m, p)| m * per_model + p * setup.episodes as usize + e as usize == i)
+        });
+    if !complete {
+        bail!(
+            "the shards hold {} episodes, not the {expected} distinct ones of their evaluation",
+            runs.len()
+        );
+    }
+    let wall: Vec<f64> = dirs
+        .iter()
+        .filter_map(|d| std::fs::read_to_string(d.join("shard.json")).ok())
+        .filter_map(|t| serde_json::from_str::<ShardFile>(&t).ok())
+        .map(|f| f.wall_s)
+        .collect();
+    let total: f64 = wall.iter().sum();
+    let longest = wall.iter().fold(0.0f64, |a, &b| a.max(b));
+    let timing = format!("{of} shards, {total:.0} s wall in all, the longest {longest:.0} s");
+    report(&setup, &runs, &timing, out)
+}
+
+/// The tables, files and figures of an evaluation from its episodes.
+fn report(setup: &Setup, runs: &[Run], timing: &str, out: &Path) -> Result<()> {
+    let (models, policies) = (&setup.models, &setup.policies);
+    let (seed_base, episodes) = (setup.seed_base, setup.episodes);
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
 
     // summary.json
     let mut results = Vec::new();
-    for m in &models {
-        for p in &policies {
+    for m in models {
+        for p in policies {
             let mine: Vec<&Run> = runs
                 .iter()
                 .filter(|r| &r.model == m && &r.policy == p)
                 .collect();
             let last = |f: &dyn Fn(&episode::StepRecord) -> f64| -> Vec<f64> {
-                mine.iter()
-                    .filter_map(|r| r.result.steps.last().map(f))
-                    .collect()
+                mine.iter().filter_map(|r| r.steps.last().map(f)).collect()
             };
             let (nm, ns) = mean_std(&last(&|s| s.nrmse));
             let (im, is) = mean_std(&last(&|s| s.iou));
@@ -248,8 +489,8 @@ pub fn run(args: EvalArgs) -> Result<()> {
             let all = |f: &dyn Fn(&episode::StepRecord) -> f64| -> Vec<f64> {
                 mine.iter()
                     .flat_map(|r| {
-                        let decisions = r.result.steps.len().saturating_sub(1);
-                        r.result.steps[..decisions].iter().map(f)
+                        let decisions = r.steps.len().saturating_sub(1);
+                        r.steps[..decisions].iter().map(f)
                     })
                     .collect()
             };
@@ -264,23 +505,23 @@ pub fn run(args: EvalArgs) -> Result<()> {
             }));
         }
     }
-    let claims = claims(&runs, &models, &policies);
+    let claims = claims(runs, models, policies);
     let table1: Vec<serde_json::Value> = models
         .iter()
         .map(|m| {
-            let v = pooled(&runs, m, &policies, &|s| s.nrmse);
+            let v = pooled(runs, m, policies, &|s| s.nrmse);
             let (mean, std) = mean_std(&v);
             serde_json::json!({"model": m, "nrmse_median": median(&v), "nrmse_mean": mean, "nrmse_std": std, "n": v.len()})
         })
         .collect();
     let summary = serde_json::json!({
-        "episodes": args.episodes, "seed_base": seed_base, "budget": pp.budget_cells,
-        "sensor_sampling": sim.sensor.sampling, "uncertainty_source": pp.uncertainty_source,
+        "episodes": episodes, "seed_base": seed_base, "budget": setup.budget,
+        "sensor_sampling": setup.sensor_sampling, "uncertainty_source": setup.uncertainty_source,
         "results": results, "table1": table1,
         "claims": claims.iter().map(Claim::json).collect::<Vec<_>>(),
     });
     super::write_file(
-        &args.out.join("summary.json"),
+        &out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
 
@@ -288,8 +529,8 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let mut csv = String::from(
         "model,policy,episode,seed,step,row,col,distance_cells,observations,rmse,nrmse,iou,nll,within_2_sigma,plan_ms,model_ms\n",
     );
-    for r in &runs {
-        for s in &r.result.steps {
+    for r in runs {
+        for s in &r.steps {
             csv.push_str(&format!(
                 "{},{},{},{},{},{},{},{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.3},{:.3}\n",
                 r.model,
@@ -311,7 +552,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
             ));
         }
     }
-    super::write_file(&args.out.join("episodes.csv"), csv.as_bytes())?;
+    super::write_file(&out.join("episodes.csv"), csv.as_bytes())?;
 
     // table.md
     let fmt = |v: &[f64]| {
@@ -319,19 +560,18 @@ pub fn run(args: EvalArgs) -> Result<()> {
         format!("{m:.4} ± {s:.4}")
     };
     let mut md = format!(
-        "# Evaluation\n\n{} episodes per pair (seeds {seed_base}..{}), budget {} cells, {:.0} s wall.\n\n\
+        "# Evaluation\n\n{} episodes per pair (seeds {seed_base}..{}), budget {} cells, {timing}.\n\n\
          ## Table I: normalised RMSE per model (all policies)\n\n| model | median | mean ± std | paper (median ± std) |\n|---|---|---|---|\n",
-        args.episodes,
-        seed_base + args.episodes - 1,
-        pp.budget_cells,
-        wall_s
+        episodes,
+        seed_base + episodes - 1,
+        setup.budget,
     );
-    for m in &models {
+    for m in models {
         let paper = PAPER_MODELS
             .iter()
             .find(|(k, _)| k == m)
             .map_or("-", |(_, v)| v);
-        let v = pooled(&runs, m, &policies, &|s| s.nrmse);
+        let v = pooled(runs, m, policies, &|s| s.nrmse);
         md.push_str(&format!(
             "| {m} | {:.4} | {} | {paper} |\n",
             median(&v),
@@ -346,7 +586,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     md.push_str(&format!(
         "\n## Table II: per policy, model `{table_model}`\n\n| policy | nRMSE | paper nRMSE | IoU | paper IoU |\n|---|---|---|---|---|\n"
     ));
-    for p in &policies {
+    for p in policies {
         let (pn, pi) = PAPER_POLICIES
             .iter()
             .find(|(k, _, _)| k == p)
@@ -355,8 +595,8 @@ pub fn run(args: EvalArgs) -> Result<()> {
         let pi = if table_model == "ensemble" { pi } else { "-" };
         md.push_str(&format!(
             "| {p} | {} | {pn} | {} | {pi} |\n",
-            fmt(&pooled(&runs, table_model, std::slice::from_ref(p), &|s| s.nrmse)),
-            fmt(&pooled(&runs, table_model, std::slice::from_ref(p), &|s| s.iou))
+            fmt(&pooled(runs, table_model, std::slice::from_ref(p), &|s| s.nrmse)),
+            fmt(&pooled(runs, table_model, std::slice::from_ref(p), &|s| s.iou))
         ));
     }
     md.push_str(
@@ -381,30 +621,30 @@ pub fn run(args: EvalArgs) -> Result<()> {
             crate::stats::BOOTSTRAP
         ));
     }
-    super::write_file(&args.out.join("table.md"), md.as_bytes())?;
+    super::write_file(&out.join("table.md"), md.as_bytes())?;
 
     // Figures.
     write_boxplot_png(
         "Final normalised RMSE per model / policy",
         "final nRMSE",
-        &final_nrmse_groups(&runs, &models, &policies),
-        &args.out.join("boxplot.png"),
+        &final_nrmse_groups(runs, models, policies),
+        &out.join("boxplot.png"),
     )?;
     let panel = |name: &str, y_max, metric| LinePanel {
         title: format!("{name} over distance ({table_model}, mean ± 1 std)"),
         x_desc: "distance travelled [cells of the budget]".into(),
         y_desc: name.into(),
         y_max,
-        series: distance_curves(&runs, table_model, &policies, pp.budget_cells, metric),
+        series: distance_curves(runs, table_model, policies, setup.budget, metric),
     };
     write_lines_png(
         &[
             panel("nRMSE", None, |s| s.nrmse),
             panel("IoU", Some(1.0), |s| s.iou),
         ],
-        &args.out.join("curves.png"),
+        &out.join("curves.png"),
     )?;
-    let scenario = sensor_sim::generate(&sim.scenario, seed_base)?;
+    let scenario = sensor_sim::generate(&setup.sim.scenario, seed_base)?;
     let pics: Vec<MapPicture> = policies
         .iter()
         .filter_map(|p| {
@@ -413,7 +653,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
                 .map(|r| MapPicture {
                     title: format!(
                         "{p}: nRMSE {:.3}",
-                        r.result.steps.last().map_or(f64::NAN, |s| s.nrmse)
+                        r.steps.last().map_or(f64::NAN, |s| s.nrmse)
                     ),
                     size: scenario.field.size,
                     values: &scenario.field.data,
@@ -421,14 +661,14 @@ pub fn run(args: EvalArgs) -> Result<()> {
                     marker: None,
                     arrow: None,
                     observed: &[],
-                    path: &r.result.path,
+                    path: &r.path,
                     colour_bar_label: String::new(),
                 })
         })
         .collect();
-    write_panels_png(&pics, 3, &args.out.join("trajectories.png"))?;
+    write_panels_png(&pics, 3, &out.join("trajectories.png"))?;
     print!("{md}");
-    println!("wrote {}", args.out.display());
+    println!("wrote {}", out.display());
     Ok(())
 }
 
@@ -445,7 +685,7 @@ fn final_nrmse_groups(
             let v = runs
                 .iter()
                 .filter(|r| &r.model == m && &r.policy == p)
-                .filter_map(|r| r.result.steps.last().map(|s| s.nrmse as f32))
+                .filter_map(|r| r.steps.last().map(|s| s.nrmse as f32))
                 .collect();
             (format!("{m}/{p}"), v)
         })
@@ -471,7 +711,6 @@ fn distance_curves(
                 .filter(|r| r.model == model && &r.policy == p)
                 .map(|r| {
                     let points: Vec<(f64, f64)> = r
-                        .result
                         .steps
                         .iter()
                         .map(|s| (s.distance_cells, metric(s)))
@@ -508,7 +747,7 @@ fn pooled(
                 .collect();
             mine.sort_by_key(|r| r.episode);
             mine.into_iter()
-                .filter_map(|r| r.result.steps.last().map(metric))
+                .filter_map(|r| r.steps.last().map(metric))
                 .collect::<Vec<_>>()
         })
         .collect()
@@ -523,11 +762,8 @@ fn plan_ms_per_episode(runs: &[Run], model: &str, policy: &str) -> Vec<f64> {
     mine.sort_by_key(|r| r.episode);
     mine.iter()
         .map(|r| {
-            let decisions = r.result.steps.len().saturating_sub(1);
-            let v: Vec<f64> = r.result.steps[..decisions]
-                .iter()
-                .map(|s| s.plan_ms)
-                .collect();
+            let decisions = r.steps.len().saturating_sub(1);
+            let v: Vec<f64> = r.steps[..decisions].iter().map(|s| s.plan_ms).collect();
             mean_std(&v).0
         })
         .collect()
