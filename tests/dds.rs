@@ -248,9 +248,10 @@ fn land_from_the_navigation_map_is_closed_to_the_vessel_as_in_process() {
     ok(&inproc, "asv mission");
     let (l, m) = (summary(&out), summary(&tmp.path().join("mission")));
     assert_eq!(l["path"], m["path"], "every waypoint");
-    let mut scenario = sensor_sim::ScenarioParams::default();
-    scenario.land_mask = sensor_sim::LandMaskKind::Port;
-    let land = sensor_sim::land::land_mask(&scenario);
+    let land = sensor_sim::land::land_mask(&sensor_sim::ScenarioParams {
+        land_mask: sensor_sim::LandMaskKind::Port,
+        ..Default::default()
+    });
     let path: Vec<(usize, usize)> = serde_json::from_value(l["path"].clone()).unwrap();
     assert!(path.len() >= 4, "{path:?}");
     for leg in path.windows(2) {
