@@ -104,10 +104,12 @@ where
             .iter()
             .map(|&(r, c)| (c as f64 + 0.5, r as f64 + 0.5))
             .collect();
-        chart.draw_series(std::iter::once(PathElement::new(
-            line,
-            WHITE.stroke_width(2),
-        )))?;
+        // One element per segment: plotters joins a wide polyline with mitres, which at a
+        // sharp reversal of the path shoot a long spike across the map.
+        chart.draw_series(
+            line.windows(2)
+                .map(|seg| PathElement::new(seg.to_vec(), WHITE.stroke_width(2))),
+        )?;
         if let Some(&(r, c)) = pic.path.last() {
             chart.draw_series(std::iter::once(Circle::new(
                 (c as f64 + 0.5, r as f64 + 0.5),
