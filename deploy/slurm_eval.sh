@@ -15,7 +15,8 @@ ASV=${ASV:-$PWD/target/release/asv}
 CPUS=${CPUS:-2}
 [ -x "$ASV" ] || { echo "no asv executable at $ASV (cargo build --release -p asv)" >&2; exit 1; }
 mkdir -p "$OUT/logs"
-extra=$(printf ' %q' "$@")
+extra=""
+if [ $# -gt 0 ]; then extra=$(printf ' %q' "$@"); fi
 array=$(sbatch --parsable --array=1-"$SHARDS" --cpus-per-task="$CPUS" \
     --job-name=asv-eval --output="$OUT/logs/shard_%a.log" \
     --wrap="cd $(printf %q "$PWD") && RAYON_NUM_THREADS=$CPUS $(printf %q "$ASV") eval --shard \${SLURM_ARRAY_TASK_ID}/$SHARDS --out $(printf %q "$OUT")/shard_\${SLURM_ARRAY_TASK_ID}$extra")

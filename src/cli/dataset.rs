@@ -77,14 +77,17 @@ fn parse_kinds(names: &[String]) -> Result<Vec<Kind>> {
 }
 
 /// The policies that policy masks come from, in turn.
-const MASK_POLICIES: [&str; 2] = ["value_greedy", "eps_greedy"];
+const MASK_POLICIES: [planner::Algorithm; 2] = [
+    planner::Algorithm::ValueGreedy,
+    planner::Algorithm::EpsGreedy,
+];
 
 /// A policy mask: the mission of `algorithm` on the myopic model over the scenario, from the usual
 /// start, and the water cells its vessel read up to a random one of its decisions (drawn from
 /// `rng`, so that sparse and dense masks both occur).
 fn policy_mask(
     scenario: &sensor_sim::Scenario,
-    algorithm: &str,
+    algorithm: planner::Algorithm,
     budget_cells: f64,
     sensor: &sensor_sim::SensorParams,
     rng: &mut SimRng,
@@ -93,12 +96,12 @@ fn policy_mask(
     let n = field.size;
     let mut model = field_estimator::myopic::Myopic::new(Default::default());
     let params = planner::PlannerParams {
-        algorithm: algorithm.into(),
+        algorithm,
         seed: scenario.seed,
         sensor_sampling: sensor.sampling,
         ..Default::default()
     };
-    let mut planner = planner::build(&params)?;
+    let mut planner = planner::build(&params);
     let mut reader = crate::episode::sensor_for(scenario.seed, sensor.noise_std);
     let episode = crate::episode::run(
         scenario,

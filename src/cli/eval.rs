@@ -243,9 +243,14 @@ fn evaluate(args: RunArgs) -> Result<()> {
             ensemble = Some(loaded);
         }
     }
-    for p in &policies {
+    let algorithms = policies
+        .iter()
+        .map(|p| p.parse::<planner::Algorithm>())
+        .collect::<Result<Vec<_>, _>>()
+        .context("--policies")?;
+    for (p, &algorithm) in policies.iter().zip(&algorithms) {
         asv_runtime::NodeParams::validate(&PlannerParams {
-            algorithm: p.clone(),
+            algorithm,
             ..pp.clone()
         })
         .with_context(|| format!("policy `{p}`"))?;
@@ -290,10 +295,10 @@ fn evaluate(args: RunArgs) -> Result<()> {
             };
             let mut m = field_estimator::build_with(&params, ensemble.as_ref())?;
             let mut p = planner::build(&PlannerParams {
-                algorithm: policy.clone(),
+                algorithm: policy.parse()?,
                 seed: episode::planner_seed(pp.seed, seed),
                 ..pp.clone()
-            })?;
+            });
             let n = scenario.field.size;
             let result = episode::run(
                 &scenario,
@@ -388,6 +393,10 @@ fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
                 file.format
             );
         }
+        let (k, n) = file.shard;
+        if k == 0 || k > n {
+            bail!("{}: shard {k}/{n} (need 1 <= K <= N)", path.display());
+        }
         let path = dir.join("runs.jsonl");
         let text = std::fs::read_to_string(&path)
             .with_context(|| format!("cannot read {}", path.display()))?;
@@ -413,7 +422,16 @@ fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
     };
     let mut seen = vec![None; of as usize];
     for (file, _, dir) in &shards {
-        if comparable(&file.setup) != comparable(&setup) || file.shard.1 != of {
+        if file.shard.1 != of {
+            bail!(
+                "{} is shard {}/{} but {} is one of {of}",
+                dir.display(),
+                file.shard.0,
+                file.shard.1,
+                first_dir.display()
+            );
+        }
+        if comparable(&file.setup) != comparable(&setup) {
             bail!(
                 "{} is a shard of another evaluation than {} (its models, policies, scenarios or parameters differ)",
                 dir.display(),
@@ -439,14 +457,18 @@ fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
         (m, p, r.episode)
     };
     let expected = setup.models.len() * setup.policies.len() * setup.episodes as usize;
+    let wall: Vec<f64> = shards.iter().map(|(file, _, _)| file.wall_s).collect();
     let mut runs: Vec<Run> = shards.into_iter().flat_map(|(_, runs, _)| runs).collect();
     runs.sort_by_key(index);
     let complete = runs.len() == expected
         && runs.iter().enumerate().all(|(i, r)| {
             let (m, p, e) = index(r);
             let per_model = setup.policies.len() * setup.episodes as usize;
-            m.zip(p)
-                .is_some_and(|(m, p)| m * per_model + p * setup.episodes as usize + e as usize == i)
+            e < setup.episodes
+                && r.seed == setup.seed_base + e
+                && m.zip(p).is_some_and(|(m, p)| {
+                    m * per_model + p * setup.episodes as usize + e as usize == i
+                })
         });
     if !complete {
         bail!(
@@ -454,12 +476,6 @@ fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
             runs.len()
         );
     }
-    let wall: Vec<f64> = dirs
-        .iter()
-        .filter_map(|d| std::fs::read_to_string(d.join("shard.json")).ok())
-        .filter_map(|t| serde_json::from_str::<ShardFile>(&t).ok())
-        .map(|f| f.wall_s)
-        .collect();
     let total: f64 = wall.iter().sum();
     let longest = wall.iter().fold(0.0f64, |a, &b| a.max(b));
     let timing = format!("{of} shards, {total:.0} s wall in all, the longest {longest:.0} s");

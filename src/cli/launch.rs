@@ -106,7 +106,10 @@ impl NodeSet {
         let seed = args.choice.apply(&mut fe, &mut pp);
         // The node is given the weights where they are (an absolute path when found elsewhere).
         super::locate_weights(&mut fe);
-        if fe.model == "ensemble"
+        // An estimator started elsewhere (`--nodes` without it) has weights of its own.
+        let here = args.nodes.is_empty() || args.nodes.iter().any(|n| n == "field_estimator");
+        if here
+            && fe.model == "ensemble"
             && let Some(why) = super::weights_missing(&fe.weights_dir)
         {
             anyhow::bail!(why);

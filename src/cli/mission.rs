@@ -37,7 +37,7 @@ pub fn run(args: MissionArgs) -> Result<()> {
     let mut planner = planner::build(&PlannerParams {
         seed: episode::planner_seed(pp.seed, seed),
         ..pp.clone()
-    })?;
+    });
     let n = scenario.field.size;
     let start = episode::start_cell(n);
 

@@ -89,8 +89,13 @@ pub fn shipped_candidates(given: &Path) -> Vec<PathBuf> {
 /// `given` where [`shipped_candidates`] first finds it (said on stderr when that is not the
 /// working directory), or `given` itself when it is nowhere (its user then names it in an error).
 pub fn shipped(given: &Path, what: &str) -> PathBuf {
+    shipped_where(given, what, Path::exists)
+}
+
+/// [`shipped`], a candidate counting as found when `holds` says so.
+fn shipped_where(given: &Path, what: &str, holds: impl Fn(&Path) -> bool) -> PathBuf {
     let candidates = shipped_candidates(given);
-    match candidates.iter().position(|p| p.exists()) {
+    match candidates.iter().position(|p| holds(p)) {
         Some(0) | None => given.to_path_buf(),
         Some(i) => {
             eprintln!(
@@ -103,9 +108,12 @@ pub fn shipped(given: &Path, what: &str) -> PathBuf {
     }
 }
 
-/// Points `weights_dir` at the shipped weights wherever [`shipped`] finds them.
+/// Points `weights_dir` at the first candidate of [`shipped_candidates`] that holds an ensemble
+/// (an `ensemble.json`: an empty or half-written directory here does not hide the shipped one).
 pub fn locate_weights(fe: &mut field_estimator::FieldEstimatorParams) {
-    let found = shipped(Path::new(&fe.weights_dir), "weights_dir");
+    let found = shipped_where(Path::new(&fe.weights_dir), "weights_dir", |p| {
+        p.join("ensemble.json").is_file()
+    });
     fe.weights_dir = found.to_string_lossy().into_owned();
 }
 
@@ -210,7 +218,7 @@ pub struct MissionChoice {
     /// Planner: eps_greedy, value_greedy, uncertainty_greedy, mcts, orienteering (default: the
     /// parameter files).
     #[arg(long)]
-    pub planner: Option<String>,
+    pub planner: Option<planner::Algorithm>,
     /// Path budget [cells] (default: the parameter files, the paper's 300).
     #[arg(long)]
     pub budget: Option<f64>,
@@ -226,8 +234,8 @@ impl MissionChoice {
         if let Some(m) = &self.model {
             fe.model.clone_from(m);
         }
-        if let Some(p) = &self.planner {
-            pp.algorithm.clone_from(p);
+        if let Some(p) = self.planner {
+            pp.algorithm = p;
         }
         if let Some(b) = self.budget {
             pp.budget_cells = b;

@@ -27,7 +27,7 @@ pub struct ReevaluateArgs {
     model: Option<String>,
     /// Planner to use instead of the recorded one(s).
     #[arg(long)]
-    planner: Option<String>,
+    planner: Option<planner::Algorithm>,
     /// Weights directory for the ensemble (default: the recorded one).
     #[arg(long)]
     weights_dir: Option<String>,
@@ -174,16 +174,29 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
             vec![true; n * n]
         }
     };
-    let mut decisions: Vec<&MissionStatus> = rec.statuses.iter().filter(|s| !s.finished).collect();
+    // One decision per step: a planner killed after publishing a decision's status but before
+    // checkpointing its move decides that step again when respawned; the last status counts.
+    let mut decisions: Vec<&MissionStatus> = Vec::new();
+    for s in rec.statuses.iter().filter(|s| !s.finished) {
+        match decisions.last_mut() {
+            Some(last) if last.step == s.step => *last = s,
+            _ => decisions.push(s),
+        }
+    }
     // The planner sends a waypoint again when the vessel or the map makes no progress (its
     // watchdog) and after a respawn; a decision never picks the cell the vessel is in, so a
     // waypoint equal to the one before it is such a repeat, not a decision.
     rec.waypoints.dedup();
-    // A recording cut between a decision's status and its waypoint (a killed recorder).
+    // The recording (or the planner) stopped between a decision's status and its waypoint.
     if decisions.len() == rec.waypoints.len() + 1 {
         eprintln!(
-            "warning: the last decision's waypoint is not in {} (the recording was cut); reevaluating the {} decisions before it",
+            "warning: the last decision has no waypoint in {}{}; reevaluating the {} decisions before it",
             report.file,
+            if report.complete {
+                ""
+            } else {
+                " (the recording was cut)"
+            },
             rec.waypoints.len()
         );
         decisions.pop();
@@ -199,7 +212,7 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
     let mut model = super::build_model(&fe)?;
     let mut mission =
         Mission::new(n, start, pp.budget_cells, pp.sensor_sampling)?.with_water(water)?;
-    let mut planner: Option<(String, Box<dyn Planner>)> = None;
+    let mut planner: Option<(planner::Algorithm, Box<dyn Planner>)> = None;
     let prior = model.estimate(&[], n)?;
     let first = episode::rmse_unobserved(&truth, &prior.mean, mission.observed());
     let normaliser = if first > 0.0 { first } else { 1.0 };
@@ -210,16 +223,19 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
             .unwrap_or(usize::MAX)
             .min(samples.len());
         let maps = model.estimate(&samples[..count], n)?;
-        let algorithm = args
-            .planner
-            .clone()
-            .unwrap_or_else(|| status.active_planner.clone());
+        let algorithm: planner::Algorithm = match &args.planner {
+            Some(a) => *a,
+            None => status
+                .active_planner
+                .parse()
+                .with_context(|| format!("decision {k}'s status in {}", report.file))?,
+        };
         if planner.as_ref().is_none_or(|(a, _)| *a != algorithm) {
             let p = PlannerParams {
-                algorithm: algorithm.clone(),
+                algorithm,
                 ..pp.clone()
             };
-            planner = Some((algorithm.clone(), planner::build(&p)?));
+            planner = Some((algorithm, planner::build(&p)));
         }
         let Some((_, p)) = planner.as_mut() else {
             unreachable!()
@@ -275,7 +291,7 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
         "recorded_model": recorded_model,
         "model": fe.model,
         "navigation_map": rec.navigation.is_some(),
-        "planner": args.planner.clone().unwrap_or_else(|| "as recorded".into()),
+        "planner": args.planner.map_or_else(|| "as recorded".into(), |a| a.to_string()),
         "decisions": total,
         "same_waypoint": agree,
         "max_mean_difference": max_diff,
@@ -343,7 +359,8 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
             "{}: model {} / planner {} would have chosen the recorded waypoint at {agree} of {total} decisions (largest difference of the mean maps {max_diff:.3}); wrote {}",
             report.file,
             fe.model,
-            args.planner.as_deref().unwrap_or("as recorded"),
+            args.planner
+                .map_or_else(|| "as recorded".into(), |a| a.to_string()),
             args.out.display()
         );
     }

@@ -11,15 +11,15 @@ fn planners(c: &mut Criterion) {
     let req = maps.request(8);
     let mut group = c.benchmark_group("plan_call");
     group.sample_size(20);
-    for name in ALGORITHMS {
+    for algorithm in ALGORITHMS {
         let params = PlannerParams {
-            algorithm: name.into(),
+            algorithm,
             ..PlannerParams::default()
         };
-        group.bench_function(name, |b| {
+        group.bench_function(algorithm.name(), |b| {
             b.iter(|| {
                 // A fresh planner per call: no tree reuse, no plan kept from a previous call.
-                let mut planner = build(&params).expect("known planner");
+                let mut planner = build(&params);
                 black_box(planner.plan(black_box(&req)).expect("valid request"))
             })
         });

@@ -16,7 +16,7 @@ pub mod value_greedy;
 pub mod watchdog;
 
 pub use mission::Mission;
-pub use params::{ALGORITHMS, PlannerParams, UncertaintySource, WatchdogParams};
+pub use params::{ALGORITHMS, Algorithm, PlannerParams, UncertaintySource, WatchdogParams};
 
 /// A grid cell as (row, col); row = y (north), col = x (east).
 pub type Cell = (usize, usize);
@@ -62,9 +62,7 @@ pub enum PlanError {
     InvalidBudget(f64),
     #[error("a move of {length:.3} cells exceeds the {budget_left:.3} cells of budget left")]
     OverBudget { length: f64, budget_left: f64 },
-    #[error(
-        "unknown planner `{0}` (expected one of eps_greedy, value_greedy, uncertainty_greedy, mcts, orienteering)"
-    )]
+    #[error("unknown planner `{0}` (expected one of {list})", list = Algorithm::names())]
     UnknownPlanner(String),
     #[error("the move from {from:?} to {to:?} crosses land at {land:?}")]
     CrossesLand { from: Cell, to: Cell, land: Cell },
@@ -197,7 +195,8 @@ pub trait Planner: Send {
     fn name(&self) -> &'static str;
 
     /// A trajectory from `req.position` within `req.budget_left`. An empty plan means no cell is
-    /// within reach (less than one cell of budget left); otherwise it is never empty.
+    /// within reach (less than one cell of budget left, or land closes every move); otherwise it is
+    /// never empty.
     fn plan(&mut self, req: &PlanRequest) -> Result<Plan, PlanError>;
 
     /// Forgets state carried between calls (a new mission, a model or planner swap).
@@ -205,13 +204,14 @@ pub trait Planner: Send {
 }
 
 /// Builds the planner that `params.algorithm` names.
-pub fn build(params: &PlannerParams) -> Result<Box<dyn Planner>, PlanError> {
-    Ok(match params.algorithm.as_str() {
-        "eps_greedy" => Box::new(eps_greedy::EpsGreedy::new(params)),
-        "value_greedy" => Box::new(value_greedy::ValueGreedy::new(params)),
-        "uncertainty_greedy" => Box::new(uncertainty_greedy::UncertaintyGreedy::new(params)),
-        "mcts" => Box::new(mcts::Mcts::new(params)),
-        "orienteering" => Box::new(orienteering::Orienteering::new(params)),
-        other => return Err(PlanError::UnknownPlanner(other.to_owned())),
-    })
+pub fn build(params: &PlannerParams) -> Box<dyn Planner> {
+    match params.algorithm {
+        Algorithm::EpsGreedy => Box::new(eps_greedy::EpsGreedy::new(params)),
+        Algorithm::ValueGreedy => Box::new(value_greedy::ValueGreedy::new(params)),
+        Algorithm::UncertaintyGreedy => {
+            Box::new(uncertainty_greedy::UncertaintyGreedy::new(params))
+        }
+        Algorithm::Mcts => Box::new(mcts::Mcts::new(params)),
+        Algorithm::Orienteering => Box::new(orienteering::Orienteering::new(params)),
+    }
 }

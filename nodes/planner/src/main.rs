@@ -174,7 +174,7 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
         .ok_or_else(|| format!("the vessel starts off the map at {start_xy:?}"))?;
     let mut params = ctx.params.get();
     let water = navigation_map(&navigation, &frame, params.watchdog.navigation_map_s).await;
-    let mut planner: Box<dyn Planner> = planner::build(&params).map_err(|e| e.to_string())?;
+    let mut planner: Box<dyn Planner> = planner::build(&params);
     let checkpoint =
         (!params.state_file.is_empty()).then(|| std::path::PathBuf::from(&params.state_file));
     // A restarted planner resumes the mission of its checkpoint; otherwise a new one starts here.
@@ -255,6 +255,25 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
                     Err(e) => tracing::warn!("ignored a map: {e}"),
                 },
                 i = infos.next() => model = i.model,
+                m = navigation.next() => {
+                    // A navigation map that comes late (or changes) counts from the next decision.
+                    let water = GridFrame::of(&m)
+                        .map_err(|e| e.to_string())
+                        .and_then(|f| if f == frame { f.water(&m).map_err(|e| e.to_string()) } else { Err("it is on another grid".into()) });
+                    match water {
+                        Ok(w) if w.as_slice() != mission.water() => {
+                            match mission.clone().with_water(w) {
+                                Ok(m) => {
+                                    tracing::info!("step {step}: a new navigation map");
+                                    mission = m;
+                                }
+                                Err(e) => tracing::warn!("ignored a navigation map: {e}"),
+                            }
+                        }
+                        Ok(_) => {}
+                        Err(e) => tracing::warn!("ignored a navigation map: {e}"),
+                    }
+                }
                 a = arrivals.next() => {
                     let p = a.pose.position;
                     if target.is_some() && frame.cell(p.x, p.y) == target {
@@ -308,21 +327,17 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
             model = i.model;
         }
         if std::mem::take(&mut rebuild) || ctx.params.take_change() {
+            // The parameters were validated when set: every value builds a planner.
             let now = ctx.params.get();
-            match planner::build(&now) {
-                Ok(p) => {
-                    if now.algorithm != params.algorithm {
-                        tracing::info!(
-                            "step {step}: planner {} -> {}",
-                            params.algorithm,
-                            now.algorithm
-                        );
-                    }
-                    planner = p;
-                    params = now;
-                }
-                Err(e) => tracing::error!("kept planner {}: {e}", params.algorithm),
+            if now.algorithm != params.algorithm {
+                tracing::info!(
+                    "step {step}: planner {} -> {}",
+                    params.algorithm,
+                    now.algorithm
+                );
             }
+            planner = planner::build(&now);
+            params = now;
         }
         let stamp = clock.now();
         let active = planner.name();

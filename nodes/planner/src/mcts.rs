@@ -322,13 +322,6 @@ impl Mcts {
             1.0
         };
         let mut s = i32::from(self.radius[at as usize]).min(budget.steps[usize::from(diagonal)]);
-        if self.has_land {
-            let afloat = |k: i32| {
-                let (tr, tc) = (r + d.0 * k, c + d.1 * k);
-                tr >= 0 && tc >= 0 && tr < n && tc < n && self.water[(tr * n + tc) as usize]
-            };
-            s = (1..=s).take_while(|&k| afloat(k)).last().unwrap_or(0);
-        }
         if s < 1 {
             return None;
         }
@@ -336,6 +329,15 @@ impl Mcts {
         if tr < 0 || tc < 0 || tr >= n || tc >= n {
             return None;
         }
+        if self.has_land {
+            // Every cell of the move is on the map (its end is); stop before the first land cell.
+            let afloat = |k: i32| self.water[((r + d.0 * k) * n + c + d.1 * k) as usize];
+            s = (1..=s).take_while(|&k| afloat(k)).last().unwrap_or(0);
+            if s < 1 {
+                return None;
+            }
+        }
+        let (tr, tc) = (r + d.0 * s, c + d.1 * s);
         let target = (tr * n + tc) as u32;
         if target == prev {
             return None;
@@ -647,6 +649,12 @@ impl Planner for Mcts {
         while let Some(child) = self.best_child(id) {
             waypoints.push(self.cell(self.nodes[child as usize].cell));
             id = child;
+        }
+        if waypoints.is_empty() && req.budget_left >= 1.0 {
+            // No compass move from here (the head of an inlet, land on every side but the way
+            // back): the uncertainty-greedy choice, which may go back.
+            waypoints =
+                crate::uncertainty_greedy::choose(req, GOAL_RADIUS as f64, self.source).waypoints;
         }
         self.expected_next = waypoints.first().copied();
         if !self.reused {

@@ -4,14 +4,76 @@
 use asv_runtime::params::{InvalidParam, NodeParams, in_range, non_negative, positive};
 use serde::{Deserialize, Serialize};
 
-/// Names of the planners the node can run.
-pub const ALGORITHMS: [&str; 5] = [
-    "eps_greedy",
-    "value_greedy",
-    "uncertainty_greedy",
-    "mcts",
-    "orienteering",
+/// The planners the node can run, by the names the `algorithm` parameter gives them (serde and
+/// `FromStr` read those names, `Display` writes them): the one list of them.
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[serde(try_from = "String", into = "String")]
+pub enum Algorithm {
+    EpsGreedy,
+    ValueGreedy,
+    UncertaintyGreedy,
+    #[default]
+    Mcts,
+    Orienteering,
+}
+
+/// Every planner (the order of the tables' rows).
+pub const ALGORITHMS: [Algorithm; 5] = [
+    Algorithm::EpsGreedy,
+    Algorithm::ValueGreedy,
+    Algorithm::UncertaintyGreedy,
+    Algorithm::Mcts,
+    Algorithm::Orienteering,
 ];
+
+impl Algorithm {
+    /// Its parameter value (`mcts`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Algorithm::EpsGreedy => "eps_greedy",
+            Algorithm::ValueGreedy => "value_greedy",
+            Algorithm::UncertaintyGreedy => "uncertainty_greedy",
+            Algorithm::Mcts => "mcts",
+            Algorithm::Orienteering => "orienteering",
+        }
+    }
+
+    /// Every name, comma-separated (for error messages).
+    pub fn names() -> String {
+        ALGORITHMS.map(Algorithm::name).join(", ")
+    }
+}
+
+impl std::fmt::Display for Algorithm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl TryFrom<String> for Algorithm {
+    type Error = crate::PlanError;
+
+    fn try_from(s: String) -> Result<Self, Self::Error> {
+        s.parse()
+    }
+}
+
+impl From<Algorithm> for String {
+    fn from(a: Algorithm) -> String {
+        a.name().to_owned()
+    }
+}
+
+impl std::str::FromStr for Algorithm {
+    type Err = crate::PlanError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        ALGORITHMS
+            .into_iter()
+            .find(|a| a.name() == s)
+            .ok_or_else(|| crate::PlanError::UnknownPlanner(s.to_owned()))
+    }
+}
 
 /// Which uncertainty map the planners maximise.
 #[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -269,8 +331,8 @@ impl Default for WatchdogParams {
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct PlannerParams {
-    /// Planning algorithm, one of [`ALGORITHMS`].
-    pub algorithm: String,
+    /// Planning algorithm.
+    pub algorithm: Algorithm,
     /// Path-length budget of the mission [cells] (the paper: 300).
     pub budget_cells: f64,
     /// The map the planners maximise.
@@ -294,7 +356,7 @@ pub struct PlannerParams {
 impl Default for PlannerParams {
     fn default() -> Self {
         PlannerParams {
-            algorithm: "mcts".into(),
+            algorithm: Algorithm::default(),
             budget_cells: 300.0,
             uncertainty_source: UncertaintySource::default(),
             sensor_sampling: sensor_sim::Sampling::default(),
@@ -314,16 +376,6 @@ impl NodeParams for PlannerParams {
     const NODE: &'static str = "planner";
 
     fn validate(&self) -> Result<(), InvalidParam> {
-        if !ALGORITHMS.contains(&self.algorithm.as_str()) {
-            return Err(InvalidParam::new(
-                "algorithm",
-                format!(
-                    "unknown planner `{}` (expected one of {})",
-                    self.algorithm,
-                    ALGORITHMS.join(", ")
-                ),
-            ));
-        }
         non_negative("budget_cells", self.budget_cells)?;
         let w = &self.watchdog;
         in_range("watchdog.resend_after_s", w.resend_after_s, 0.1, 3600.0)?;
@@ -376,11 +428,20 @@ mod tests {
 
     #[test]
     fn unknown_planner_and_bad_numbers_are_refused_by_key() {
-        let p = PlannerParams {
-            algorithm: "astar".into(),
-            ..PlannerParams::default()
-        };
-        assert!(p.validate().unwrap_err().to_string().contains("astar"));
+        let err = "astar".parse::<Algorithm>().unwrap_err().to_string();
+        assert!(
+            err.contains("astar") && err.contains("orienteering"),
+            "{err}"
+        );
+        for a in ALGORITHMS {
+            assert_eq!(a.name().parse::<Algorithm>().unwrap(), a);
+            assert_eq!(serde_json::to_string(&a).unwrap(), format!("\"{a}\""));
+        }
+        let yaml = "planner:\n  ros__parameters:\n    algorithm: astar\n";
+        let err = asv_runtime::params::from_yaml_str::<PlannerParams>(yaml, "p.yaml")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("astar") && err.contains("algorithm"), "{err}");
         let p = PlannerParams {
             budget_cells: -1.0,
             ..PlannerParams::default()

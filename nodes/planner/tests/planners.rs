@@ -10,9 +10,9 @@ use planner::{
 use proptest::prelude::*;
 
 /// Parameters with a light MCTS so that debug-build tests stay fast.
-fn params(algorithm: &str, seed: u64) -> PlannerParams {
+fn params(algorithm: impl std::fmt::Display, seed: u64) -> PlannerParams {
     let mut p = PlannerParams {
-        algorithm: algorithm.into(),
+        algorithm: algorithm.to_string().parse().unwrap(),
         seed,
         ..PlannerParams::default()
     };
@@ -49,8 +49,8 @@ proptest! {
         let m = mid_mission(map_seed, legs).unwrap();
         let req = PlanRequest { budget_left: budget, ..m.request(legs as u32) };
         for name in ALGORITHMS {
-            let a = build(&params(name, planner_seed)).unwrap().plan(&req).unwrap();
-            let b = build(&params(name, planner_seed)).unwrap().plan(&req).unwrap();
+            let a = build(&params(name, planner_seed)).plan(&req).unwrap();
+            let b = build(&params(name, planner_seed)).plan(&req).unwrap();
             prop_assert_eq!(&a, &b, "{} is not reproducible", name);
             prop_assert!(a.waypoints.iter().all(|&(r, c)| r < 100 && c < 100), "{}", name);
             let length = path_length(req.position, &a.waypoints);
@@ -67,7 +67,7 @@ proptest! {
 
 /// Runs a mission with `algorithm` on fixed maps (the model does not learn) and returns it.
 fn run_mission(p: &PlannerParams, m: &SyntheticMaps, budget: f64) -> Mission {
-    let mut planner = build(p).unwrap();
+    let mut planner = build(p);
     let mut mission = Mission::new(m.size, (50, 50), budget, p.sensor_sampling).unwrap();
     let mut step = 0;
     while !mission.finished() {
@@ -148,7 +148,7 @@ fn no_planner_enters_or_crosses_land() {
     };
     for name in ALGORITHMS {
         let p = params(name, 3);
-        let mut planner = build(&p).unwrap();
+        let mut planner = build(&p);
         let mut mission = Mission::new(n, (50, 50), 120.0, p.sensor_sampling)
             .unwrap()
             .with_water(water.clone())
@@ -175,7 +175,8 @@ fn no_planner_enters_or_crosses_land() {
         let seen = (0..n * n)
             .filter(|&i| mission.observed()[i] && distance((i / n, i % n), (70, 70)) <= 5.0)
             .count();
-        let seeks_uncertainty = ["uncertainty_greedy", "mcts", "orienteering"].contains(&name);
+        let seeks_uncertainty =
+            ["uncertainty_greedy", "mcts", "orienteering"].contains(&name.name());
         assert!(
             mission.travelled() > 100.0 && (seen > 0 || !seeks_uncertainty),
             "{name}: {:.1} cells travelled, {seen} hot cells seen",
@@ -188,7 +189,7 @@ fn no_planner_enters_or_crosses_land() {
 fn value_greedy_goes_to_the_highest_mean() {
     let mut m = one_hot_spot();
     m.mean = hot_spot(100, (35, 30), 3.0);
-    let mut planner = build(&params("value_greedy", 0)).unwrap();
+    let mut planner = build(&params("value_greedy", 0));
     let plan = planner.plan(&m.request(0)).unwrap();
     assert!(
         distance(plan.waypoints[0], (35, 30)) < 2.0,
@@ -201,13 +202,12 @@ fn value_greedy_goes_to_the_highest_mean() {
 fn epsilon_greedy_explores_at_the_rate_it_says() {
     let m = mid_mission(3, 3).unwrap();
     let exploit = build(&params("uncertainty_greedy", 0))
-        .unwrap()
         .plan(&m.request(0))
         .unwrap();
     let count = |inverted: bool| {
         let mut p = params("eps_greedy", 9);
         p.eps_greedy.inverted = inverted;
-        let mut planner = build(&p).unwrap();
+        let mut planner = build(&p);
         (0..400)
             .filter(|_| planner.plan(&m.request(0)).unwrap() != exploit)
             .count()
@@ -242,7 +242,7 @@ fn orienteering_improves_on_its_greedy_construction() {
 fn orienteering_follows_its_plan_for_the_actuation_horizon_then_replans() {
     let m = mid_mission(5, 2).unwrap();
     let p = params("orienteering", 0);
-    let mut o = build(&p).unwrap();
+    let mut o = build(&p);
     let mut mission = m.mission.clone();
     let first = o.plan(&request(&m, &mission, 0)).unwrap();
     assert!(distance(mission.position(), first.waypoints[0]) <= 5.0 + 1e-9);
@@ -371,12 +371,12 @@ fn the_authors_mcts_rules_plan_validly_and_change_the_plan() {
     use planner::params::{FinalChoice, RadiusFrom, Rollout};
     let m = mid_mission(3, 2).unwrap();
     let req = m.request(2);
-    let ours = build(&params("mcts", 5)).unwrap().plan(&req).unwrap();
+    let ours = build(&params("mcts", 5)).plan(&req).unwrap();
     let mut authors = params("mcts", 5);
     authors.mcts.radius_from = RadiusFrom::InformationMap;
     authors.mcts.rollout = Rollout::Random;
     authors.mcts.final_choice = FinalChoice::BestMean;
-    let theirs = build(&authors).unwrap().plan(&req).unwrap();
+    let theirs = build(&authors).plan(&req).unwrap();
     assert_ne!(ours, theirs);
     // The vessel's own cell is observed, so its information is zero and the first step is the
     // longest: r_max = 4 cells along an axis or a diagonal.
@@ -401,7 +401,7 @@ fn bad_maps_positions_and_budgets_are_errors_or_no_ops() {
     negative[99] = -0.5;
     let short = vec![0.0f32; 10];
     for name in ALGORITHMS {
-        let mut planner = build(&params(name, 0)).unwrap();
+        let mut planner = build(&params(name, 0));
         let base = m.request(0);
         let with = |epi| with_epistemic(base, epi);
         let err = planner.plan(&with(&nan)).unwrap_err();
@@ -445,7 +445,7 @@ fn bad_maps_positions_and_budgets_are_errors_or_no_ops() {
         assert!(planner.plan(&zero).unwrap().waypoints.is_empty(), "{name}");
     }
     assert!(matches!(
-        build(&params("astar", 0)),
+        "astar".parse::<planner::Algorithm>(),
         Err(PlanError::UnknownPlanner(_))
     ));
 }
