@@ -154,7 +154,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
         };
         if v["identity"] != identity {
             bail!(
-                "{} was trained with other data or settings ({}); use --restart to retrain it or                  another --out",
+                "{} was trained with other data or settings ({}); use --restart to retrain it or another --out",
                 log.display(),
                 v["identity"]
             );
