@@ -71,6 +71,30 @@ mod tests {
     use super::*;
     use crate::Maps;
 
+    /// A request on maps that are `zeros` throughout.
+    fn flat<'a>(
+        n: usize,
+        zeros: &'a [f32],
+        observed: &'a [bool],
+        water: &'a [bool],
+        position: Cell,
+        budget_left: f64,
+    ) -> PlanRequest<'a> {
+        PlanRequest {
+            maps: Maps {
+                size: n,
+                mean: zeros,
+                epistemic: zeros,
+                aleatoric: zeros,
+            },
+            position,
+            observed,
+            water,
+            budget_left,
+            step: 0,
+        }
+    }
+
     #[test]
     fn candidates_skip_observations_and_their_neighbours_then_fall_back() {
         let n = 10;
@@ -78,19 +102,7 @@ mod tests {
         let mut observed = vec![false; n * n];
         observed[5 * n + 5] = true;
         let water = vec![true; n * n];
-        let req = PlanRequest {
-            maps: Maps {
-                size: n,
-                mean: &zeros,
-                epistemic: &zeros,
-                aleatoric: &zeros,
-            },
-            position: (5, 5),
-            observed: &observed,
-            water: &water,
-            budget_left: 2.0,
-            step: 0,
-        };
+        let req = flat(n, &zeros, &observed, &water, (5, 5), 2.0);
         let c = greedy_candidates(&req, 30.0);
         assert!(
             c.iter()
@@ -117,19 +129,7 @@ mod tests {
         let observed = vec![false; n * n];
         // A wall of land down column 12, and the land border of row 0.
         let water: Vec<bool> = (0..n * n).map(|i| i % n != 12 && i / n != 0).collect();
-        let req = PlanRequest {
-            maps: Maps {
-                size: n,
-                mean: &zeros,
-                epistemic: &zeros,
-                aleatoric: &zeros,
-            },
-            position: (10, 10),
-            observed: &observed,
-            water: &water,
-            budget_left: 30.0,
-            step: 0,
-        };
+        let req = flat(n, &zeros, &observed, &water, (10, 10), 30.0);
         let c = greedy_candidates(&req, 30.0);
         assert!(!c.is_empty());
         assert!(c.iter().all(|&(r, cc)| cc < 12 && r > 0), "{c:?}");
