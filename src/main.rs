@@ -2,9 +2,7 @@
 //! node cores and the runtime).
 
 mod cli;
-mod episode;
 mod plot;
-mod stats;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

@@ -360,7 +360,7 @@ fn the_authors_code_preset_loads_and_holds_the_authors_settings() {
     assert_eq!(sc.tide_speed_min_mps, sc.tide_speed_max_mps);
     assert_eq!(sc.land_mask, sensor_sim::LandMaskKind::Border);
     assert_eq!(sim.sensor.noise_std, 0.01);
-    assert_eq!(sim.sensor.sampling, sensor_sim::Sampling::LongerAxis);
+    assert_eq!(sim.sensor.sampling, asv_core::Sampling::LongerAxis);
     let pl: planner::PlannerParams =
         asv_runtime::params::load_file(&dir.join("planner.yaml")).unwrap();
     assert_eq!(pl.sensor_sampling, sim.sensor.sampling);
@@ -393,7 +393,7 @@ fn the_authors_code_preset_loads_and_holds_the_authors_settings() {
     assert_eq!(data["split"], "train");
     let first = data["first_seed"].as_u64().unwrap();
     let end = first + data["count"].as_u64().unwrap();
-    use sensor_sim::Split;
+    use asv_core::Split;
     assert_eq!(Split::of_seed(first), Some(Split::Train));
     assert_eq!(Split::of_seed(end - 1), Some(Split::Train));
     assert!(end <= Split::Val.base(), "training seeds {first}..{end}");
@@ -509,7 +509,7 @@ fn train_writes_a_loadable_ensemble_and_resumes() {
 
     // The field estimator loads it by its weights_dir parameter and produces finite maps.
     let params = field_estimator::FieldEstimatorParams {
-        model: "ensemble".into(),
+        model: field_estimator::ModelKind::Ensemble,
         weights_dir: models.display().to_string(),
         ..Default::default()
     };

@@ -4,9 +4,10 @@
 
 mod common;
 
+use asv_core::{Split, cells_crossed};
 use field_estimator::Sample;
 use field_estimator::gp::{GpParams, Hyper, fit, log_marginal_likelihood, predict, training};
-use sensor_sim::{ScenarioParams, Sensor, Split, cells_crossed, generate};
+use sensor_sim::{ScenarioParams, Sensor, generate};
 use serde_json::json;
 
 #[test]

@@ -8,9 +8,10 @@
 
 mod common;
 
+use asv_core::{Split, cells_crossed};
 use field_estimator::ensemble::{Ensemble, FastUNet, encode_planes};
 use field_estimator::{FieldModel, Sample};
-use sensor_sim::{ScenarioParams, Sensor, Split, cells_crossed, generate};
+use sensor_sim::{ScenarioParams, Sensor, generate};
 use serde_json::{Value, json};
 use std::path::PathBuf;
 

@@ -4,10 +4,10 @@
 
 mod common;
 
+use asv_core::rng::SimRng;
 use candle_core::{DType, Device, Tensor};
 use field_estimator::Sample;
 use field_estimator::ensemble::{UNetConfig, Upsample, encode, init_member, save_weights};
-use sensor_sim::rng::SimRng;
 use serde_json::json;
 
 #[test]

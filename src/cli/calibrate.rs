@@ -8,12 +8,12 @@
 use super::write_file;
 use crate::plot::{LinePanel, MapPicture, write_lines_png, write_panels_png};
 use anyhow::{Context, Result, bail};
+use asv_core::Split;
+use asv_core::rng::SimRng;
 use clap::Args;
 use field_estimator::{FieldEstimatorParams, Sample, roughness};
 use indicatif::{ProgressBar, ProgressStyle};
 use sensor_sim::dataset::{MaskKind, random_mask};
-use sensor_sim::rng::SimRng;
-use sensor_sim::{Split, sensor::sensor_for};
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -265,10 +265,10 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
     let mut built = Vec::new();
     for m in &models {
         let fe = FieldEstimatorParams {
-            model: m.clone(),
+            model: m.parse().with_context(|| format!("model `{m}`"))?,
             ..p.field_estimator.clone()
         };
-        asv_runtime::NodeParams::validate(&fe).with_context(|| format!("model `{m}`"))?;
+        asv_core::NodeParams::validate(&fe).with_context(|| format!("model `{m}`"))?;
         built.push(super::build_model(&fe)?);
     }
     let size = p.sim.scenario.grid_cells as usize;
@@ -420,7 +420,7 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
 fn pool_errors(
     built: &mut [Box<dyn field_estimator::FieldModel>],
     models: &[String],
-    p: &super::MissionParams,
+    p: &asv_mission::MissionSetup,
     (first, count): (u64, u64),
     args: &CalibrateArgs,
 ) -> Result<Vec<Pool>> {
@@ -433,7 +433,7 @@ fn pool_errors(
     );
     for i in 0..count {
         let seed = Split::Val.base() + first + i;
-        let scenario = sensor_sim::generate(&p.sim.scenario, seed)?;
+        let scenario = p.scenario(seed)?;
         let n = scenario.field.size;
         let mut rng = SimRng::new(seed ^ 0x6361_6c69_6200_0000);
         let kind = if i % 2 == 0 {
@@ -443,7 +443,7 @@ fn pool_errors(
         };
         let coverage = rng.uniform_in(args.coverage_min, args.coverage_max);
         let mask = random_mask(&scenario.land, kind, coverage, 30.0, &mut rng);
-        let mut sensor = sensor_for(seed, p.sim.sensor.noise_std);
+        let mut sensor = p.sensor(seed);
         let mut samples = Vec::new();
         for (c, _) in mask.iter().enumerate().filter(|(_, m)| **m == 1) {
             let (r, col) = (c / n, c % n);

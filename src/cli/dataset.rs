@@ -3,12 +3,14 @@
 use super::{load_sensor_sim_params, write_file};
 use crate::plot::{MapPicture, write_map_png};
 use anyhow::{Context, Result, bail};
+use asv_core::Split;
+use asv_core::rng::SimRng;
+use asv_mission::MissionSetup;
 use clap::Args;
 use indicatif::{ParallelProgressIterator, ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use sensor_sim::dataset::{MaskKind, npy_bytes, random_mask};
-use sensor_sim::rng::SimRng;
-use sensor_sim::{Split, land::land_mask};
+use sensor_sim::land::land_mask;
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -95,21 +97,30 @@ fn policy_mask(
     let field = &scenario.field;
     let n = field.size;
     let mut model = field_estimator::myopic::Myopic::new(Default::default());
-    let params = planner::PlannerParams {
-        algorithm,
-        seed: scenario.seed,
-        sensor_sampling: sensor.sampling,
-        ..Default::default()
+    let mut setup = MissionSetup {
+        planner: planner::PlannerParams {
+            algorithm,
+            sensor_sampling: sensor.sampling,
+            budget_cells,
+            ..Default::default()
+        },
+        ..MissionSetup::default()
     };
-    let mut planner = planner::build(&params);
-    let mut reader = crate::episode::sensor_for(scenario.seed, sensor.noise_std);
-    let episode = crate::episode::run(
+    setup.sim.sensor = sensor.clone();
+    // The planner draws from the scenario's own seed, not from `MissionSetup::planner_params`:
+    // that one counts from the test partition's start, where every training and validation
+    // scenario would get the same planner stream (and the shipped training data were drawn so).
+    let mut planner = planner::build(&planner::PlannerParams {
+        seed: scenario.seed,
+        ..setup.planner.clone()
+    });
+    let episode = asv_mission::episode::run(
         scenario,
-        &mut reader,
+        &mut setup.sensor(scenario.seed),
         sensor.sampling,
         &mut model,
         planner.as_mut(),
-        crate::episode::start_cell(n),
+        MissionSetup::start(n),
         budget_cells,
         &mut |_, _| {},
     )

@@ -1,18 +1,18 @@
 //! `asv eval`: the paper's experiment: every (model, policy) pair over the same held-out
 //! scenarios, in process and in parallel, with Tables I and II and the figures.
 
-use crate::episode;
 use crate::plot::{
     LinePanel, MapPicture, Series, write_boxplot_png, write_lines_png, write_panels_png,
 };
-use crate::stats::{Ratio, Statistic, mean_std, median, over_distance, paired_ratio};
 use anyhow::{Context, Result, bail};
+use asv_core::Split;
+use asv_mission::stats::{Ratio, Statistic, mean_std, median, over_distance, paired_ratio};
+use asv_mission::{MissionSetup, episode};
 use clap::{Args, Subcommand};
-use field_estimator::FieldEstimatorParams;
+use field_estimator::{FieldEstimatorParams, ModelKind};
 use indicatif::{ParallelProgressIterator, ProgressBar, ProgressStyle};
 use planner::PlannerParams;
 use rayon::prelude::*;
-use sensor_sim::Split;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -96,7 +96,7 @@ struct Setup {
     episodes: u64,
     seed_base: u64,
     budget: f64,
-    sensor_sampling: sensor_sim::Sampling,
+    sensor_sampling: asv_core::Sampling,
     uncertainty_source: planner::UncertaintySource,
     sim: sensor_sim::SensorSimParams,
     field_estimator: FieldEstimatorParams,
@@ -211,14 +211,11 @@ fn evaluate(args: RunArgs) -> Result<()> {
     };
     super::fresh_out(&out, "summary.json")?;
     super::fresh_out(&out, "shard.json")?;
-    let super::MissionParams {
-        sim,
-        field_estimator: fe,
-        planner: mut pp,
-    } = super::load_mission_params(&args.params)?;
+    let mut mission = super::load_mission_params(&args.params)?;
     if let Some(b) = args.budget {
-        pp.budget_cells = b;
+        mission.planner.budget_cells = b;
     }
+    let (fe, pp) = (&mission.field_estimator, &mission.planner);
     let models = list(&args.models);
     let policies = list(&args.policies);
     if models.is_empty() || policies.is_empty() || args.episodes == 0 {
@@ -228,11 +225,7 @@ fn evaluate(args: RunArgs) -> Result<()> {
     // each episode gets a copy.
     let mut ensemble = None;
     for m in &models {
-        asv_runtime::NodeParams::validate(&FieldEstimatorParams {
-            model: m.clone(),
-            ..fe.clone()
-        })
-        .with_context(|| format!("model `{m}`"))?;
+        m.parse::<ModelKind>()?;
         if m == "ensemble" && ensemble.is_none() {
             if let Some(why) = super::weights_missing(&fe.weights_dir) {
                 bail!("model `{m}`: {why}");
@@ -249,7 +242,7 @@ fn evaluate(args: RunArgs) -> Result<()> {
         .collect::<Result<Vec<_>, _>>()
         .context("--policies")?;
     for (p, &algorithm) in policies.iter().zip(&algorithms) {
-        asv_runtime::NodeParams::validate(&PlannerParams {
+        asv_core::NodeParams::validate(&PlannerParams {
             algorithm,
             ..pp.clone()
         })
@@ -287,30 +280,22 @@ fn evaluate(args: RunArgs) -> Result<()> {
         .progress_with(bar.clone())
         .map(|(model, policy, e)| -> Result<Run> {
             let seed = seed_base + e;
-            let scenario = sensor_sim::generate(&sim.scenario, seed)?;
-            let mut sensor = episode::sensor_for(seed, sim.sensor.noise_std);
-            let params = FieldEstimatorParams {
-                model: model.clone(),
-                ..fe.clone()
+            let pair = MissionSetup {
+                field_estimator: FieldEstimatorParams {
+                    model: model.parse()?,
+                    ..mission.field_estimator.clone()
+                },
+                planner: PlannerParams {
+                    algorithm: policy.parse()?,
+                    ..mission.planner.clone()
+                },
+                ..mission.clone()
             };
-            let mut m = field_estimator::build_with(&params, ensemble.as_ref())?;
-            let mut p = planner::build(&PlannerParams {
-                algorithm: policy.parse()?,
-                seed: episode::planner_seed(pp.seed, seed),
-                ..pp.clone()
-            });
-            let n = scenario.field.size;
-            let result = episode::run(
-                &scenario,
-                &mut sensor,
-                sim.sensor.sampling,
-                m.as_mut(),
-                p.as_mut(),
-                episode::start_cell(n),
-                pp.budget_cells,
-                &mut |_, _| {},
-            )
-            .with_context(|| format!("{model} + {policy}, scenario {seed}"))?;
+            let scenario = pair.scenario(seed)?;
+            let mut m = field_estimator::build_with(&pair.field_estimator, ensemble.as_ref())?;
+            let result = pair
+                .run(&scenario, m.as_mut(), &mut |_, _| {})
+                .with_context(|| format!("{model} + {policy}, scenario {seed}"))?;
             Ok(Run {
                 model,
                 policy,
@@ -329,11 +314,11 @@ fn evaluate(args: RunArgs) -> Result<()> {
         episodes: args.episodes,
         seed_base,
         budget: pp.budget_cells,
-        sensor_sampling: sim.sensor.sampling,
+        sensor_sampling: mission.sim.sensor.sampling,
         uncertainty_source: pp.uncertainty_source,
-        sim,
-        field_estimator: fe,
-        planner: pp,
+        sim: mission.sim.clone(),
+        field_estimator: fe.clone(),
+        planner: pp.clone(),
     };
     if args.shard.is_some() {
         return write_shard(&out, (shard, of), wall_s, setup, &runs);
@@ -634,7 +619,7 @@ fn report(setup: &Setup, runs: &[Run], timing: &str, out: &Path) -> Result<()> {
             "\nEach claim is a ratio of two groups of episodes paired by scenario (and policy, for \
              Table I); SE: the standard deviation of that ratio over {} bootstrap resamples of the \
              pairs (seeded). Relative differences: ratio - 1.\n",
-            crate::stats::BOOTSTRAP
+            asv_mission::stats::BOOTSTRAP
         ));
     }
     super::write_file(&out.join("table.md"), md.as_bytes())?;

@@ -3,14 +3,15 @@
 //! does in process) and times every stage.
 
 use super::write_file;
-use crate::episode;
 use crate::plot::{MapPicture, write_map_png};
 use anyhow::{Context, Result, bail};
+use asv_core::NodeParams;
+use asv_core::grid::GridFrame;
+use asv_mission::{MissionSetup, episode};
 use asv_msgs::topics;
-use asv_runtime::grid::GridFrame;
-use asv_runtime::{NodeParams, Sub};
+use asv_runtime::Sub;
 use clap::Args;
-use field_estimator::FieldEstimatorParams;
+use field_estimator::{FieldEstimatorParams, ModelKind};
 use indicatif::{ProgressBar, ProgressStyle};
 use planner::PlannerParams;
 use sensor_sim::SensorSimParams;
@@ -109,7 +110,7 @@ impl NodeSet {
         // An estimator started elsewhere (`--nodes` without it) has weights of its own.
         let here = args.nodes.is_empty() || args.nodes.iter().any(|n| n == "field_estimator");
         if here
-            && fe.model == "ensemble"
+            && fe.model == ModelKind::Ensemble
             && let Some(why) = super::weights_missing(&fe.weights_dir)
         {
             anyhow::bail!(why);
@@ -118,23 +119,26 @@ impl NodeSet {
         if let Some(t) = args.time_scale {
             sim.time_scale = t;
         }
-        pp.seed = episode::planner_seed(pp.seed, seed);
-        let frame = GridFrame {
-            size: sim.scenario.grid_cells as usize,
-            resolution: sim.scenario.cell_size_m,
-        };
-        let (x, y) = frame.centre(episode::start_cell(frame.size));
-        wf.start_x_m = x;
-        wf.start_y_m = y;
-        super::same_sampling(&sim, &pp)?;
-        sim.validate().context("sensor_sim parameters")?;
-        fe.validate().context("field_estimator parameters")?;
-        pp.validate().context("planner parameters")?;
-        wf.validate().context("waypoint_follower parameters")?;
-        Ok(NodeSet {
+        // The nodes get what the in-process mission of this seed would use.
+        let mut setup = MissionSetup {
             sim,
             field_estimator: fe,
             planner: pp,
+        };
+        setup.planner = setup.planner_params(seed);
+        let frame = GridFrame {
+            size: setup.sim.scenario.grid_cells as usize,
+            resolution: setup.sim.scenario.cell_size_m,
+        };
+        let (x, y) = frame.centre(MissionSetup::start(frame.size));
+        wf.start_x_m = x;
+        wf.start_y_m = y;
+        setup.validate()?;
+        wf.validate().context("waypoint_follower parameters")?;
+        Ok(NodeSet {
+            sim: setup.sim,
+            field_estimator: setup.field_estimator,
+            planner: setup.planner,
             follower: wf,
         })
     }
@@ -660,7 +664,7 @@ async fn watch(
         map_sums: serde_json::Map::new(),
         decisions: Vec::new(),
         history: Vec::new(),
-        path: vec![episode::start_cell(n)],
+        path: vec![MissionSetup::start(n)],
         model_ms: Vec::new(),
         obs_to_map_ms: Vec::new(),
         map_to_waypoint_ms: Vec::new(),
@@ -780,7 +784,7 @@ async fn watch(
             size: n,
             values: &w.truth,
             water: Some(&scenario.land.water),
-            marker: Some((episode::start_cell(n), "start".into())),
+            marker: Some((MissionSetup::start(n), "start".into())),
             arrow: None,
             observed: &observed,
             path: &w.path,

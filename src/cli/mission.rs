@@ -1,12 +1,11 @@
 //! `asv mission`: one mission in process (no DDS), with its metrics and pictures.
 
 use super::write_file;
-use crate::episode;
 use crate::plot::{MapPicture, write_map_png};
 use anyhow::{Context, Result};
+use asv_mission::{MissionSetup, episode};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use planner::PlannerParams;
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -23,44 +22,27 @@ pub struct MissionArgs {
 
 pub fn run(args: MissionArgs) -> Result<()> {
     super::fresh_out(&args.out, "summary.json")?;
-    let super::MissionParams {
-        sim,
-        field_estimator: mut fe,
-        planner: mut pp,
-    } = super::load_mission_params(&args.params)?;
-    let seed = args.choice.apply(&mut fe, &mut pp);
-    asv_runtime::NodeParams::validate(&fe).context("field estimator parameters")?;
-    asv_runtime::NodeParams::validate(&pp).context("planner parameters")?;
-    let scenario = sensor_sim::generate(&sim.scenario, seed)?;
-    let mut sensor = episode::sensor_for(seed, sim.sensor.noise_std);
-    let mut model = super::build_model(&fe)?;
-    let mut planner = planner::build(&PlannerParams {
-        seed: episode::planner_seed(pp.seed, seed),
-        ..pp.clone()
-    });
+    let mut setup = super::load_mission_params(&args.params)?;
+    let seed = args
+        .choice
+        .apply(&mut setup.field_estimator, &mut setup.planner);
+    setup.validate()?;
+    let scenario = setup.scenario(seed)?;
+    let mut model = super::build_model(&setup.field_estimator)?;
     let n = scenario.field.size;
-    let start = episode::start_cell(n);
+    let start = MissionSetup::start(n);
 
     let bar = ProgressBar::new(1000).with_style(
         ProgressStyle::with_template("mission [{bar:40}] {percent}% of the budget {msg} eta {eta}")
             .context("progress bar template")?,
     );
-    let ep = episode::run(
-        &scenario,
-        &mut sensor,
-        sim.sensor.sampling,
-        model.as_mut(),
-        planner.as_mut(),
-        start,
-        pp.budget_cells,
-        &mut |rec, fraction| {
-            bar.set_position((fraction * 1000.0) as u64);
-            bar.set_message(format!(
-                "step {} nRMSE {:.3} IoU {:.3}",
-                rec.step, rec.nrmse, rec.iou
-            ));
-        },
-    )?;
+    let ep = setup.run(&scenario, model.as_mut(), &mut |rec, fraction| {
+        bar.set_position((fraction * 1000.0) as u64);
+        bar.set_message(format!(
+            "step {} nRMSE {:.3} IoU {:.3}",
+            rec.step, rec.nrmse, rec.iou
+        ));
+    })?;
     bar.finish();
 
     let last = ep
@@ -74,9 +56,9 @@ pub fn run(args: MissionArgs) -> Result<()> {
     };
     let summary = serde_json::json!({
         "seed": seed,
-        "model": fe.model,
-        "planner": pp.algorithm,
-        "budget_cells": pp.budget_cells,
+        "model": setup.field_estimator.model,
+        "planner": setup.planner.algorithm,
+        "budget_cells": setup.planner.budget_cells,
         "decisions": ep.steps.len() - 1,
         "observations": last.observations,
         "distance_cells": last.distance_cells,
@@ -122,7 +104,12 @@ pub fn run(args: MissionArgs) -> Result<()> {
         .filter(|&i| ep.observed[i])
         .map(|i| (i / n, i % n))
         .collect();
-    let title = |what: &str| format!("{what}: {} + {}, scenario {seed}", fe.model, pp.algorithm);
+    let title = |what: &str| {
+        format!(
+            "{what}: {} + {}, scenario {seed}",
+            setup.field_estimator.model, setup.planner.algorithm
+        )
+    };
     write_map_png(
         &MapPicture {
             title: title("Ground truth and path"),
@@ -180,8 +167,8 @@ pub fn run(args: MissionArgs) -> Result<()> {
     )?;
     println!(
         "mission {} + {} on scenario {seed}: {} decisions, {:.1} cells, {} readings, final nRMSE {:.4}, IoU {:.4}; wrote {}",
-        fe.model,
-        pp.algorithm,
+        setup.field_estimator.model,
+        setup.planner.algorithm,
         ep.steps.len() - 1,
         last.distance_cells,
         last.observations,

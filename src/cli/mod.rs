@@ -13,6 +13,8 @@ pub mod topic;
 pub mod train;
 
 use anyhow::{Context, Result};
+use asv_mission::MissionSetup;
+use field_estimator::ModelKind;
 use sensor_sim::SensorSimParams;
 use std::path::{Path, PathBuf};
 
@@ -29,7 +31,7 @@ pub fn load_sensor_sim_params(path: Option<&Path>) -> Result<SensorSimParams> {
 }
 
 /// A node's parameters from `path`, or its defaults when the file is not there.
-pub fn load_or_default<P: asv_runtime::NodeParams>(path: &Path) -> Result<P> {
+pub fn load_or_default<P: asv_core::NodeParams>(path: &Path) -> Result<P> {
     if path.exists() {
         Ok(asv_runtime::params::load_file(path)?)
     } else {
@@ -37,24 +39,18 @@ pub fn load_or_default<P: asv_runtime::NodeParams>(path: &Path) -> Result<P> {
     }
 }
 
-/// The parameters an in-process mission needs, from a directory of parameter files
-/// (`scenario.yaml`, `field_estimator.yaml`, `planner.yaml`; a missing file means defaults).
-pub struct MissionParams {
-    pub sim: SensorSimParams,
-    pub field_estimator: field_estimator::FieldEstimatorParams,
-    pub planner: planner::PlannerParams,
-}
-
-pub fn load_mission_params(dir: &Path) -> Result<MissionParams> {
+/// The set-up of an in-process mission from a directory of parameter files (`scenario.yaml`,
+/// `field_estimator.yaml`, `planner.yaml`; a missing file means defaults).
+pub fn load_mission_params(dir: &Path) -> Result<MissionSetup> {
     let dir = &shipped(dir, "params");
     check_params_dir(dir)?;
-    let mut p = MissionParams {
+    let mut p = MissionSetup {
         sim: load_or_default(&dir.join("scenario.yaml"))?,
         field_estimator: load_or_default(&dir.join("field_estimator.yaml"))?,
         planner: load_or_default(&dir.join("planner.yaml"))?,
     };
     locate_weights(&mut p.field_estimator);
-    same_sampling(&p.sim, &p.planner)?;
+    p.same_sampling()?;
     Ok(p)
 }
 
@@ -138,7 +134,7 @@ pub fn weights_missing(weights_dir: &str) -> Option<String> {
 pub fn build_model(
     fe: &field_estimator::FieldEstimatorParams,
 ) -> Result<Box<dyn field_estimator::FieldModel>> {
-    if fe.model == "ensemble"
+    if fe.model == ModelKind::Ensemble
         && let Some(why) = weights_missing(&fe.weights_dir)
     {
         anyhow::bail!(why);
@@ -191,20 +187,6 @@ pub fn fresh_out(out: &Path, marker: &str) -> Result<()> {
     Ok(())
 }
 
-/// The sensor reads a move where the planner expects it to (the planner counts a segment's
-/// readings before deciding): sensor_sim's `sensor.sampling` and the planner's
-/// `sensor_sampling` must agree.
-pub fn same_sampling(sim: &SensorSimParams, planner: &planner::PlannerParams) -> Result<()> {
-    if sim.sensor.sampling != planner.sensor_sampling {
-        anyhow::bail!(
-            "sensor_sim's sensor.sampling is {:?} but the planner's sensor_sampling is {:?}: set both to the same value",
-            sim.sensor.sampling,
-            planner.sensor_sampling
-        );
-    }
-    Ok(())
-}
-
 /// The options that choose one mission, shared by `asv mission` (in process) and `asv launch`
 /// (through the nodes), so the same options give the same mission.
 #[derive(clap::Args)]
@@ -214,7 +196,7 @@ pub struct MissionChoice {
     pub seed: Option<u64>,
     /// Field model: ensemble, gp or myopic (default: the parameter files).
     #[arg(long)]
-    pub model: Option<String>,
+    pub model: Option<ModelKind>,
     /// Planner: eps_greedy, value_greedy, uncertainty_greedy, mcts, orienteering (default: the
     /// parameter files).
     #[arg(long)]
@@ -231,8 +213,8 @@ impl MissionChoice {
         fe: &mut field_estimator::FieldEstimatorParams,
         pp: &mut planner::PlannerParams,
     ) -> u64 {
-        if let Some(m) = &self.model {
-            fe.model.clone_from(m);
+        if let Some(m) = self.model {
+            fe.model = m;
         }
         if let Some(p) = self.planner {
             pp.algorithm = p;
@@ -240,7 +222,7 @@ impl MissionChoice {
         if let Some(b) = self.budget {
             pp.budget_cells = b;
         }
-        self.seed.unwrap_or(sensor_sim::Split::Test.base())
+        self.seed.unwrap_or(asv_core::Split::Test.base())
     }
 }
 

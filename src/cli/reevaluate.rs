@@ -4,16 +4,16 @@
 //! set); with another model or planner it says how the maps and decisions would have differed.
 
 use super::write_file;
-use crate::episode;
 use crate::plot::{LinePanel, write_lines_png};
 use anyhow::{Context, Result, bail};
+use asv_core::grid::GridFrame;
+use asv_mission::episode;
 use asv_msgs::RosMessage;
 use asv_msgs::grid_map_msgs::GridMap;
 use asv_msgs::msg::{MissionStatus, Observation};
 use asv_runtime::bag;
-use asv_runtime::grid::GridFrame;
 use clap::Args;
-use field_estimator::{FieldEstimatorParams, Sample};
+use field_estimator::{FieldEstimatorParams, ModelKind, Sample};
 use planner::{Maps, Mission, Planner, PlannerParams};
 use std::path::PathBuf;
 use waypoint_follower::WaypointFollowerParams;
@@ -24,7 +24,7 @@ pub struct ReevaluateArgs {
     bag: PathBuf,
     /// Field model to use instead of the recorded one.
     #[arg(long)]
-    model: Option<String>,
+    model: Option<ModelKind>,
     /// Planner to use instead of the recorded one(s).
     #[arg(long)]
     planner: Option<planner::Algorithm>,
@@ -115,15 +115,15 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
     let pp: PlannerParams = asv_runtime::params::from_yaml_str(text("planner")?, &source)?;
     let wf: WaypointFollowerParams =
         asv_runtime::params::from_yaml_str(text("waypoint_follower")?, &source)?;
-    let recorded_model = fe.model.clone();
-    if let Some(m) = &args.model {
-        fe.model.clone_from(m);
+    let recorded_model = fe.model;
+    if let Some(m) = args.model {
+        fe.model = m;
     }
     if let Some(w) = &args.weights_dir {
         fe.weights_dir.clone_from(w);
     }
     super::locate_weights(&mut fe);
-    asv_runtime::NodeParams::validate(&fe).context("--model")?;
+    asv_core::NodeParams::validate(&fe).context("--model")?;
 
     let truth_map = rec.truth.as_ref().context("the bag has no ground truth")?;
     let frame = GridFrame::of(truth_map)?;

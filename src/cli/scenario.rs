@@ -35,7 +35,7 @@ pub fn run(args: ScenarioArgs) -> Result<()> {
     let scenario = sensor_sim::generate(p, args.seed)?;
     let d = &scenario.draw;
     let wind = d.wind_mps.0.hypot(d.wind_mps.1);
-    let split = sensor_sim::Split::of_seed(args.seed).map_or("none", |s| s.name());
+    let split = asv_core::Split::of_seed(args.seed).map_or("none", |s| s.name());
     println!(
         "scenario seed {} (split {split}): origin cell {:?}, wind {wind:.2} m/s towards {:.0} deg, \
          peak tide {:.3} m/s, {} steps of {} s, {} particles afloat",

@@ -9,9 +9,10 @@
 mod common;
 use common::median;
 
+use asv_core::{Split, cells_crossed};
 use field_estimator::ensemble::{Ensemble, combine, crop, encode};
 use field_estimator::{FieldModel, Sample};
-use sensor_sim::{ScenarioParams, Sensor, Split, cells_crossed, generate};
+use sensor_sim::{ScenarioParams, Sensor, generate};
 use std::process::Command;
 use std::time::Instant;
 

@@ -5,9 +5,10 @@
 mod common;
 use common::median;
 
+use asv_core::{Split, cells_crossed};
 use field_estimator::gp::{GpParams, fit, training};
 use field_estimator::{FieldModel, Sample, gp::GaussianProcess};
-use sensor_sim::{ScenarioParams, Sensor, Split, cells_crossed, generate};
+use sensor_sim::{ScenarioParams, Sensor, generate};
 use std::process::Command;
 use std::time::Instant;
 
@@ -18,7 +19,7 @@ fn samples(n: usize) -> Vec<Sample> {
     let mut sensor = Sensor::new(0.1, 1);
     let mut out = Vec::new();
     let mut at = (50, 50);
-    let mut rng = sensor_sim::rng::SimRng::new(2);
+    let mut rng = asv_core::rng::SimRng::new(2);
     while out.len() < n {
         let target = (
             (rng.uniform() * 100.0) as usize % 100,

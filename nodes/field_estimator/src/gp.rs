@@ -10,9 +10,9 @@ use crate::{FieldMaps, FieldModel, ModelError, Sample, linalg, usable};
 use argmin::core::{CostFunction, Error as ArgminError, Executor, Gradient};
 use argmin::solver::linesearch::MoreThuenteLineSearch;
 use argmin::solver::quasinewton::LBFGS;
-use asv_runtime::params::{InvalidParam, positive};
+use asv_core::params::{InvalidParam, positive};
+use asv_core::rng::SimRng;
 use nalgebra::{DMatrix, DVector};
-use sensor_sim::rng::SimRng;
 use serde::{Deserialize, Serialize};
 
 /// scikit-learn's default `alpha`: jitter on the training covariance's diagonal.

@@ -9,14 +9,74 @@ pub mod gp;
 pub mod linalg;
 pub mod myopic;
 
-use asv_runtime::params::{InvalidParam, NodeParams};
+use asv_core::params::{InvalidParam, NodeParams};
 use serde::{Deserialize, Serialize};
 
-/// Names of the field models the node can run.
-pub const MODELS: [&str; 3] = ["ensemble", "gp", "myopic"];
+/// The field models the node can run, by the names the `model` parameter gives them (serde and
+/// `FromStr` read those names, `Display` writes them): the one list of them.
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[serde(try_from = "String", into = "String")]
+pub enum ModelKind {
+    /// The Deep Ensemble of U-Nets.
+    #[default]
+    Ensemble,
+    /// The Gaussian Process baseline.
+    Gp,
+    /// The kNN + IDW baseline.
+    Myopic,
+}
 
-/// A grid cell as (row, col).
-pub type Cell = (usize, usize);
+/// Every field model (the order of the tables' rows).
+pub const MODELS: [ModelKind; 3] = [ModelKind::Ensemble, ModelKind::Gp, ModelKind::Myopic];
+
+impl ModelKind {
+    /// Its parameter value (`ensemble`, `gp`, `myopic`).
+    pub fn name(self) -> &'static str {
+        match self {
+            ModelKind::Ensemble => "ensemble",
+            ModelKind::Gp => "gp",
+            ModelKind::Myopic => "myopic",
+        }
+    }
+
+    /// Every name, comma-separated (for error messages).
+    pub fn names() -> String {
+        MODELS.map(ModelKind::name).join(", ")
+    }
+}
+
+impl std::fmt::Display for ModelKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for ModelKind {
+    type Err = ModelError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        MODELS
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| ModelError::UnknownModel(s.to_owned()))
+    }
+}
+
+impl TryFrom<String> for ModelKind {
+    type Error = ModelError;
+
+    fn try_from(s: String) -> Result<Self, Self::Error> {
+        s.parse()
+    }
+}
+
+impl From<ModelKind> for String {
+    fn from(m: ModelKind) -> String {
+        m.name().to_owned()
+    }
+}
+
+pub use asv_core::Cell;
 
 /// One reading at a cell.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -43,7 +103,7 @@ pub struct FieldMaps {
 pub enum ModelError {
     #[error("grid size must be at least 1, got {0}")]
     EmptyGrid(usize),
-    #[error("unknown field model `{0}` (expected one of ensemble, gp, myopic)")]
+    #[error("unknown field model `{0}` (expected one of {names})", names = ModelKind::names())]
     UnknownModel(String),
     #[error("cannot load the ensemble: {0}")]
     Weights(String),
@@ -151,20 +211,17 @@ pub fn build_with(
     params: &FieldEstimatorParams,
     loaded: Option<&ensemble::Ensemble>,
 ) -> Result<Box<dyn FieldModel>, ModelError> {
-    if params.model == "ensemble"
-        && let Some(e) = loaded
-    {
-        return Ok(Box::new(e.clone()));
-    }
-    match params.model.as_str() {
-        "gp" => Ok(Box::new(gp::GaussianProcess::new(params.gp.clone()))),
-        "myopic" => Ok(Box::new(myopic::Myopic::new(params.myopic.clone()))),
-        "ensemble" => Ok(Box::new(
-            ensemble::Ensemble::load(std::path::Path::new(&params.weights_dir))
-                .map_err(|e| ModelError::Weights(e.to_string()))?,
-        )),
-        other => Err(ModelError::UnknownModel(other.to_owned())),
-    }
+    Ok(match params.model {
+        ModelKind::Ensemble => match loaded {
+            Some(e) => Box::new(e.clone()),
+            None => Box::new(
+                ensemble::Ensemble::load(std::path::Path::new(&params.weights_dir))
+                    .map_err(|e| ModelError::Weights(e.to_string()))?,
+            ),
+        },
+        ModelKind::Gp => Box::new(gp::GaussianProcess::new(params.gp.clone())),
+        ModelKind::Myopic => Box::new(myopic::Myopic::new(params.myopic.clone())),
+    })
 }
 
 /// Parameters of the `field_estimator` node.
@@ -172,7 +229,7 @@ pub fn build_with(
 #[serde(default, deny_unknown_fields)]
 pub struct FieldEstimatorParams {
     /// Field model: `ensemble` (Deep Ensemble of U-Nets), `gp` or `myopic` (kNN + IDW).
-    pub model: String,
+    pub model: ModelKind,
     /// Directory of the ensemble's weights (`ensemble.json` and one safetensors file per member).
     pub weights_dir: String,
     /// The Gaussian Process baseline.
@@ -184,7 +241,7 @@ pub struct FieldEstimatorParams {
 impl Default for FieldEstimatorParams {
     fn default() -> Self {
         FieldEstimatorParams {
-            model: "ensemble".into(),
+            model: ModelKind::Ensemble,
             weights_dir: "models/ensemble".into(),
             gp: gp::GpParams::default(),
             myopic: myopic::MyopicParams::default(),
@@ -196,16 +253,6 @@ impl NodeParams for FieldEstimatorParams {
     const NODE: &'static str = "field_estimator";
 
     fn validate(&self) -> Result<(), InvalidParam> {
-        if !MODELS.contains(&self.model.as_str()) {
-            return Err(InvalidParam::new(
-                "model",
-                format!(
-                    "unknown model `{}` (expected one of {})",
-                    self.model,
-                    MODELS.join(", ")
-                ),
-            ));
-        }
         self.gp.validate()?;
         self.myopic.validate()
     }
@@ -217,14 +264,22 @@ mod tests {
 
     #[test]
     fn unknown_model_is_refused_by_name() {
-        let p = FieldEstimatorParams {
-            model: "kriging".into(),
-            ..FieldEstimatorParams::default()
-        };
-        let err = p.validate().unwrap_err().to_string();
-        assert!(err.contains("kriging") && err.contains("`model`"), "{err}");
+        let err = asv_runtime::params::from_yaml_str::<FieldEstimatorParams>(
+            "field_estimator:\n  ros__parameters:\n    model: kriging\n",
+            "fe.yaml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("kriging")
+                && err.contains("`model`")
+                && err.contains("ensemble, gp, myopic"),
+            "{err}"
+        );
         assert!(FieldEstimatorParams::default().validate().is_ok());
-        assert!(matches!(build(&p), Err(ModelError::UnknownModel(_))));
+        for m in MODELS {
+            assert_eq!(m.name().parse::<ModelKind>().unwrap(), m);
+        }
     }
 
     #[test]

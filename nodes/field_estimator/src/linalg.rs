@@ -258,7 +258,7 @@ mod tests {
     use super::*;
 
     fn spd(n: usize, seed: u64) -> DMatrix<f64> {
-        let mut rng = sensor_sim::rng::SimRng::new(seed);
+        let mut rng = asv_core::rng::SimRng::new(seed);
         let x = DMatrix::from_fn(n, n, |_, _| rng.uniform() - 0.5);
         &x * x.transpose() + DMatrix::identity(n, n) * 0.1
     }

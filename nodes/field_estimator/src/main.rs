@@ -14,11 +14,11 @@
 //! faster than a map takes, an estimate is given up only within [`SUPERSEDE_WITHIN`] of the
 //! last map published.
 
+use asv_core::grid::{FRAME, GridFrame, OBSERVATIONS, REJECTED};
 use asv_msgs::builtin_interfaces::Time;
 use asv_msgs::msg::{MapInfo, Observation};
 use asv_msgs::std_msgs::Header;
 use asv_msgs::topics;
-use asv_runtime::grid::{FRAME, GridFrame, OBSERVATIONS, REJECTED};
 use asv_runtime::{ChangeGuard, NodeContext};
 use field_estimator::{FieldEstimatorParams, ModelError, Sample};
 use std::collections::BTreeMap;
@@ -41,10 +41,8 @@ fn main() -> std::process::ExitCode {
 }
 
 /// The grid the estimator works on: the ground truth's (it is published before any observation).
-async fn grid_of(ctx: &mut NodeContext<FieldEstimatorParams>) -> Result<GridFrame, String> {
-    let truth = ctx
-        .subscription(topics::GROUND_TRUTH)
-        .map_err(|e| e.to_string())?;
+async fn grid_of(ctx: &mut NodeContext<FieldEstimatorParams>) -> anyhow::Result<GridFrame> {
+    let truth = ctx.subscription(topics::GROUND_TRUTH)?;
     loop {
         let map = truth.next().await;
         match GridFrame::of(&map) {
@@ -54,10 +52,8 @@ async fn grid_of(ctx: &mut NodeContext<FieldEstimatorParams>) -> Result<GridFram
     }
 }
 
-async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> Result<(), String> {
-    let subscription = ctx
-        .subscription(topics::OBSERVATIONS)
-        .map_err(|e| e.to_string())?;
+async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
+    let subscription = ctx.subscription(topics::OBSERVATIONS)?;
     // Observations are taken by a task of their own, so that their arrival is seen while a map
     // is being computed (`arrived`).
     let (tx, mut observations) = tokio::sync::mpsc::unbounded_channel::<Observation>();
@@ -74,14 +70,14 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> Result<(), String> {
             }
         });
     }
-    let map_pub = ctx.publisher(topics::MAP).map_err(|e| e.to_string())?;
-    let info_pub = ctx.publisher(topics::MAP_INFO).map_err(|e| e.to_string())?;
-    let clock = ctx.sim_clock().map_err(|e| e.to_string())?;
+    let map_pub = ctx.publisher(topics::MAP)?;
+    let info_pub = ctx.publisher(topics::MAP_INFO)?;
+    let clock = ctx.sim_clock()?;
     let frame = grid_of(&mut ctx).await?;
     tracing::info!("grid {0}x{0} cells of {1} m", frame.size, frame.resolution);
 
     let mut params = ctx.params.get();
-    let mut model = field_estimator::build(&params).map_err(|e| e.to_string())?;
+    let mut model = field_estimator::build(&params)?;
     // Readings by sequence number (a repeated sequence number: the first reading is kept).
     let mut readings: BTreeMap<u64, Sample> = BTreeMap::new();
     let (mut off_grid, mut duplicates) = (0u64, 0u64);
@@ -166,8 +162,8 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> Result<(), String> {
                     (REJECTED, &unusable),
                 ],
             );
-            map_pub.publish(map).map_err(|e| e.to_string())?;
-            info_pub.publish(info).map_err(|e| e.to_string())?;
+            map_pub.publish(map)?;
+            info_pub.publish(info)?;
             published = Instant::now();
         }
         // Wait for an observation or a parameter change, then take every observation waiting

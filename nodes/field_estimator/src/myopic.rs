@@ -3,7 +3,7 @@
 //! aleatoric part. Several readings of one cell are averaged first.
 
 use crate::{FieldMaps, FieldModel, ModelError, Sample, usable};
-use asv_runtime::params::{InvalidParam, positive};
+use asv_core::params::{InvalidParam, positive};
 use kiddo::SquaredEuclidean;
 use kiddo::immutable::float::kdtree::ImmutableKdTree;
 use serde::{Deserialize, Serialize};

@@ -3,6 +3,7 @@
 //! short training run that learns.
 #![allow(clippy::unwrap_used)]
 
+use asv_core::rng::SimRng;
 use candle_core::{DType, Device, Tensor, Var};
 use candle_core::{Module, ModuleT};
 use field_estimator::ensemble::train::{TrainConfig, TrainData, nll, train_member};
@@ -12,7 +13,6 @@ use field_estimator::ensemble::{
     init_member, save_weights,
 };
 use field_estimator::{FieldModel, ModelError, Sample};
-use sensor_sim::rng::SimRng;
 
 fn small() -> UNetConfig {
     UNetConfig {

@@ -2,9 +2,10 @@
 //! than knowing nothing.
 #![allow(clippy::unwrap_used)]
 
+use asv_core::{Split, cells_crossed};
 use field_estimator::ensemble::Ensemble;
 use field_estimator::{FieldModel, Sample};
-use sensor_sim::{ScenarioParams, Sensor, Split, cells_crossed, generate};
+use sensor_sim::{ScenarioParams, Sensor, generate};
 use std::path::Path;
 
 #[test]

@@ -2,9 +2,14 @@
 //! uncertainty low near 8 legs of observations and high elsewhere), default parameters.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use planner::synthetic::mid_mission;
+// The tests' synthetic maps; the benchmark uses one of their helpers.
+#[allow(dead_code)]
+#[path = "../tests/synthetic/mod.rs"]
+mod synthetic;
+
 use planner::{ALGORITHMS, PlannerParams, build};
 use std::hint::black_box;
+use synthetic::mid_mission;
 
 fn planners(c: &mut Criterion) {
     let maps = mid_mission(2, 8).expect("valid synthetic mission");

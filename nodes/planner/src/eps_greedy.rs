@@ -6,7 +6,7 @@
 use crate::candidates::greedy_candidates;
 use crate::uncertainty_greedy::choose;
 use crate::{Plan, PlanError, PlanRequest, Planner, PlannerParams, UncertaintySource};
-use sensor_sim::rng::SimRng;
+use asv_core::rng::SimRng;
 
 pub struct EpsGreedy {
     params: crate::params::EpsGreedyParams,

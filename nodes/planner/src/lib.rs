@@ -6,11 +6,11 @@
 
 pub mod candidates;
 pub mod eps_greedy;
+pub mod gate;
 pub mod mcts;
 pub mod mission;
 pub mod orienteering;
 pub mod params;
-pub mod synthetic;
 pub mod uncertainty_greedy;
 pub mod value_greedy;
 pub mod watchdog;
@@ -18,8 +18,7 @@ pub mod watchdog;
 pub use mission::Mission;
 pub use params::{ALGORITHMS, Algorithm, PlannerParams, UncertaintySource, WatchdogParams};
 
-/// A grid cell as (row, col); row = y (north), col = x (east).
-pub type Cell = (usize, usize);
+pub use asv_core::Cell;
 
 /// Euclidean distance between two cells [cells].
 pub fn distance(a: Cell, b: Cell) -> f64 {
@@ -74,7 +73,7 @@ pub enum PlanError {
 /// `from` not), on the row-major `water` mask of an `n x n` map.
 pub fn land_on_the_way(water: &[bool], n: usize, from: Cell, to: Cell) -> Option<Cell> {
     let mut land = None;
-    sensor_sim::for_each_cell_crossed(from, to, |(r, c)| {
+    asv_core::for_each_cell_crossed(from, to, |(r, c)| {
         if land.is_none() && !water.get(r * n + c).copied().unwrap_or(false) {
             land = Some((r, c));
         }

@@ -1,12 +1,14 @@
-//! The `planner` node: the receding-horizon decision loop over DDS. It decides only when the
-//! vessel has reached its last waypoint and the map contains every observation of that segment
-//! (the map's `observations` and `rejected` layers count them: [`GridFrame::readings`]), so the mission is the in-process one whatever
-//! the latencies; a segment that stalls (a waypoint or readings lost) is handled by the
-//! [`planner::watchdog`]. Publishes the next waypoint, the candidate trajectory and the mission
-//! status.
+//! The `planner` node: the receding-horizon decision loop over DDS. It decides only when
+//! [`planner::gate::DecisionGate`] says so (the vessel has reached its last waypoint and the map
+//! contains every observation of that segment, counted by the map's `observations` and
+//! `rejected` layers: [`GridFrame::readings`]), so the mission is the in-process one whatever the
+//! latencies; a segment that stalls (a waypoint or readings lost) is the gate's watchdog's.
+//! Publishes the next waypoint, the candidate trajectory and the mission status.
 //! `algorithm` and every algorithm parameter can change live: the planner is rebuilt at the next
 //! decision; the mission budget is fixed once the node runs.
 
+use anyhow::{Context, Result, anyhow, bail};
+use asv_core::grid::{FRAME, GridError, GridFrame};
 use asv_msgs::builtin_interfaces::Time;
 use asv_msgs::geometry_msgs::{Point, Pose, PoseStamped, Quaternion};
 use asv_msgs::grid_map_msgs::GridMap;
@@ -14,10 +16,9 @@ use asv_msgs::msg::MissionStatus;
 use asv_msgs::nav_msgs::Path;
 use asv_msgs::std_msgs::Header;
 use asv_msgs::topics;
-use asv_runtime::grid::{FRAME, GridFrame};
 use asv_runtime::{ChangeGuard, NodeContext, Sub};
+use planner::gate::{Check, DecisionGate};
 use planner::mission::MissionLog;
-use planner::watchdog::{Stall, Watchdog};
 use planner::{Cell, Maps, Mission, Planner, PlannerParams};
 use std::sync::Arc;
 use std::time::Duration;
@@ -44,55 +45,39 @@ struct Estimate {
     observations: u64,
 }
 
-fn decode(map: &GridMap) -> Result<Estimate, String> {
-    let frame = GridFrame::of(map).map_err(|e| e.to_string())?;
-    let observations = frame.readings(map).map_err(|e| e.to_string())?;
+fn decode(map: &GridMap) -> Result<Estimate, GridError> {
+    let frame = GridFrame::of(map)?;
     Ok(Estimate {
         frame,
-        mean: frame.layer(map, "mean").map_err(|e| e.to_string())?,
-        epistemic: frame.layer(map, "epistemic").map_err(|e| e.to_string())?,
-        aleatoric: frame.layer(map, "aleatoric").map_err(|e| e.to_string())?,
-        observations,
+        mean: frame.layer(map, "mean")?,
+        epistemic: frame.layer(map, "epistemic")?,
+        aleatoric: frame.layer(map, "aleatoric")?,
+        observations: frame.readings(map)?,
     })
 }
 
-/// Within 1 cm of the centre of `cell`.
-fn at(frame: &GridFrame, cell: Cell, xy: (f64, f64)) -> bool {
-    let (x, y) = frame.centre(cell);
-    (x - xy.0).hypot(y - xy.1) < 0.01
-}
-
 /// The mission of a checkpoint, if there is one.
-fn resume(path: &std::path::Path) -> Result<Option<(Mission, MissionLog, usize)>, String> {
+fn resume(path: &std::path::Path) -> Result<Option<(Mission, MissionLog, usize)>> {
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => {
-            return Err(format!(
-                "cannot read the checkpoint {}: {e}",
-                path.display()
-            ));
-        }
+        Err(e) => bail!("cannot read the checkpoint {}: {e}", path.display()),
     };
-    let log: MissionLog = serde_json::from_str(&text).map_err(|e| {
-        format!(
-            "the checkpoint {} is not a mission log: {e}",
-            path.display()
-        )
-    })?;
+    let log: MissionLog = serde_json::from_str(&text)
+        .with_context(|| format!("the checkpoint {} is not a mission log", path.display()))?;
     let (m, readings) = log
         .replay()
-        .map_err(|e| format!("the checkpoint {} does not replay: {e}", path.display()))?;
+        .with_context(|| format!("the checkpoint {} does not replay", path.display()))?;
     Ok(Some((m, log, readings)))
 }
 
 /// Writes the checkpoint through a temporary file and a rename (never half a file).
-fn save(path: &std::path::Path, log: &MissionLog) -> Result<(), String> {
+fn save(path: &std::path::Path, log: &MissionLog) -> Result<()> {
     let tmp = path.with_extension("partial");
-    let text = serde_json::to_vec(log).map_err(|e| e.to_string())?;
+    let text = serde_json::to_vec(log)?;
     std::fs::write(&tmp, text)
         .and_then(|()| std::fs::rename(&tmp, path))
-        .map_err(|e| format!("cannot write the checkpoint {}: {e}", path.display()))
+        .with_context(|| format!("cannot write the checkpoint {}", path.display()))
 }
 
 /// The water mask of the first valid navigation map on `frame` received within `wait_s`; after
@@ -138,24 +123,25 @@ fn pose(frame: &GridFrame, cell: Cell, stamp: Time) -> PoseStamped {
     }
 }
 
-async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
-    let maps = ctx.subscription(topics::MAP).map_err(|e| e.to_string())?;
-    let infos = ctx
-        .subscription(topics::MAP_INFO)
-        .map_err(|e| e.to_string())?;
-    let odom = ctx
-        .subscription(topics::ODOMETRY)
-        .map_err(|e| e.to_string())?;
-    let arrivals = ctx
-        .subscription(topics::ARRIVAL)
-        .map_err(|e| e.to_string())?;
-    let navigation = ctx
-        .subscription(topics::NAVIGATION_MAP)
-        .map_err(|e| e.to_string())?;
-    let waypoint_pub = ctx.publisher(topics::WAYPOINT).map_err(|e| e.to_string())?;
-    let plan_pub = ctx.publisher(topics::PLAN).map_err(|e| e.to_string())?;
-    let status_pub = ctx.publisher(topics::STATUS).map_err(|e| e.to_string())?;
-    let clock = ctx.sim_clock().map_err(|e| e.to_string())?;
+/// A navigation map on `frame`, as its water mask.
+fn water_of(map: &GridMap, frame: &GridFrame) -> Result<Vec<bool>> {
+    let f = GridFrame::of(map)?;
+    if f != *frame {
+        bail!("it is on another grid");
+    }
+    Ok(f.water(map)?)
+}
+
+async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
+    let maps = ctx.subscription(topics::MAP)?;
+    let infos = ctx.subscription(topics::MAP_INFO)?;
+    let odom = ctx.subscription(topics::ODOMETRY)?;
+    let arrivals = ctx.subscription(topics::ARRIVAL)?;
+    let navigation = ctx.subscription(topics::NAVIGATION_MAP)?;
+    let waypoint_pub = ctx.publisher(topics::WAYPOINT)?;
+    let plan_pub = ctx.publisher(topics::PLAN)?;
+    let status_pub = ctx.publisher(topics::STATUS)?;
+    let clock = ctx.sim_clock()?;
 
     // The start: the vessel's first odometry, on the grid of the first map.
     let start_xy = {
@@ -171,15 +157,19 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
     let frame = estimate.frame;
     let start = frame
         .cell(start_xy.0, start_xy.1)
-        .ok_or_else(|| format!("the vessel starts off the map at {start_xy:?}"))?;
+        .ok_or_else(|| anyhow!("the vessel starts off the map at {start_xy:?}"))?;
     let mut params = ctx.params.get();
     let water = navigation_map(&navigation, &frame, params.watchdog.navigation_map_s).await;
     let mut planner: Box<dyn Planner> = planner::build(&params);
     let checkpoint =
         (!params.state_file.is_empty()).then(|| std::path::PathBuf::from(&params.state_file));
     // A restarted planner resumes the mission of its checkpoint; otherwise a new one starts here.
-    let (mut mission, mut log, mut expected) = match checkpoint.as_deref().map(resume) {
-        Some(Ok(Some((m, log, readings)))) => {
+    let resumed = match checkpoint.as_deref() {
+        Some(path) => resume(path)?,
+        None => None,
+    };
+    let (mut mission, mut log, expected) = match resumed {
+        Some((m, log, readings)) => {
             tracing::info!(
                 "resumed the mission of {} at decision {} ({:.1} cells travelled)",
                 params.state_file,
@@ -188,30 +178,28 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
             );
             (m, log, readings as u64)
         }
-        Some(Err(e)) => return Err(e),
-        Some(Ok(None)) | None => {
+        None => {
             let m = Mission::new(
                 frame.size,
                 start,
                 params.budget_cells,
                 params.sensor_sampling,
-            )
-            .map_err(|e| e.to_string())?;
+            )?;
             let log = MissionLog::new(&m, params.budget_cells);
             (m, log, 0)
         }
     };
     if log.size != frame.size {
-        return Err(format!(
+        bail!(
             "the checkpoint is for a {}-cell grid, the map has {}",
-            log.size, frame.size
-        ));
+            log.size,
+            frame.size
+        );
     }
     // Land is closed to every move from here on (a resumed mission's moves were all on water).
-    mission = mission.with_water(water).map_err(|e| e.to_string())?;
-    let mut target: Option<Cell> = log.moves.last().copied();
-    let mut step = log.moves.len() as u32;
-    if let Some(t) = target {
+    mission = mission.with_water(water)?;
+    let resumed_target = log.moves.last().copied();
+    if let Some(t) = resumed_target {
         // The waypoint may not have gone out before the old process died: send it (again), once
         // the follower has matched this new publisher.
         for _ in 0..50 {
@@ -220,13 +208,15 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
             }
             tokio::time::sleep(Duration::from_millis(100)).await;
         }
-        waypoint_pub
-            .publish(pose(&frame, t, clock.now()))
-            .map_err(|e| e.to_string())?;
-        if at(&frame, t, start_xy) {
-            target = None;
-        }
+        waypoint_pub.publish(pose(&frame, t, clock.now()))?;
     }
+    let t0 = std::time::Instant::now();
+    let now_s = || t0.elapsed().as_secs_f64();
+    let mut gate = DecisionGate::new(frame, resumed_target, expected, now_s());
+    gate.map(estimate.observations, now_s());
+    // A resumed vessel may already be at its waypoint.
+    gate.odometry(start_xy.0, start_xy.1, 0.0, now_s());
+    let mut step = log.moves.len() as u32;
     tracing::info!(
         "mission from cell {:?}, budget {} cells, planner {}",
         log.start,
@@ -235,20 +225,15 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
     );
     let mut model = String::new();
     let mut rebuild = false;
-    let t0 = std::time::Instant::now();
-    let now_s = || t0.elapsed().as_secs_f64();
-    let mut watchdog = Watchdog::new(now_s());
     let mut check = tokio::time::interval(Duration::from_millis(250));
     check.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     loop {
         // Wait until the vessel is at its waypoint and the map holds the segment's observations.
-        while target.is_some() || estimate.observations < expected {
+        while !gate.ready() {
             tokio::select! {
                 m = maps.next() => match decode(&m) {
                     Ok(e) if e.frame == frame => {
-                        if e.observations > estimate.observations {
-                            watchdog.progress(now_s());
-                        }
+                        gate.map(e.observations, now_s());
                         estimate = e;
                     }
                     Ok(_) => tracing::warn!("ignored a map on another grid"),
@@ -257,10 +242,7 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
                 i = infos.next() => model = i.model,
                 m = navigation.next() => {
                     // A navigation map that comes late (or changes) counts from the next decision.
-                    let water = GridFrame::of(&m)
-                        .map_err(|e| e.to_string())
-                        .and_then(|f| if f == frame { f.water(&m).map_err(|e| e.to_string()) } else { Err("it is on another grid".into()) });
-                    match water {
+                    match water_of(&m, &frame) {
                         Ok(w) if w.as_slice() != mission.water() => {
                             match mission.clone().with_water(w) {
                                 Ok(m) => {
@@ -271,56 +253,35 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
                             }
                         }
                         Ok(_) => {}
-                        Err(e) => tracing::warn!("ignored a navigation map: {e}"),
+                        Err(e) => tracing::warn!("ignored a navigation map: {e:#}"),
                     }
                 }
-                a = arrivals.next() => {
-                    let p = a.pose.position;
-                    if target.is_some() && frame.cell(p.x, p.y) == target {
-                        target = None;
-                        watchdog.progress(now_s());
-                    }
-                }
+                a = arrivals.next() => gate.arrival(a.pose.position.x, a.pose.position.y, now_s()),
                 o = odom.next() => {
                     // An arrival missed (a restart) shows in the odometry.
                     let p = o.pose.pose.position;
-                    if target.is_some_and(|t| at(&frame, t, (p.x, p.y))) {
-                        target = None;
-                        watchdog.progress(now_s());
-                    } else if target.is_some() && o.twist.twist.linear.x.abs() > 0.0 {
-                        watchdog.progress(now_s());
-                    }
+                    gate.odometry(p.x, p.y, o.twist.twist.linear.x, now_s());
                 }
                 () = ctx.params.changed() => rebuild = true,
-                _ = check.tick() => {
-                    let now = now_s();
-                    match watchdog.check(&ctx.params.get().watchdog, now, target.is_none()) {
-                        Stall::Wait => {}
-                        Stall::Resend => {
-                            // The follower or the sensor may not have had it.
-                            if let Some(w) = target.or_else(|| log.moves.last().copied()) {
-                                tracing::warn!(
-                                    "step {step}: no progress for {:.1} s (waiting for {}; the map has {} of {expected} readings): waypoint {w:?} sent again",
-                                    watchdog.idle_s(now),
-                                    if target.is_some() { "the arrival" } else { "the map" },
-                                    estimate.observations
-                                );
-                                // Not fatal: the next check tries again.
-                                if let Err(e) = waypoint_pub.publish(pose(&frame, w, clock.now())) {
-                                    tracing::warn!("step {step}: {e}");
-                                }
-                            }
-                        }
-                        Stall::Decide => {
-                            tracing::warn!(
-                                "step {step}: the map has {} of the {expected} readings taken {:.1} s after the arrival: readings were lost; deciding on the map as it is",
-                                estimate.observations,
-                                watchdog.idle_s(now)
-                            );
-                            expected = estimate.observations;
+                _ = check.tick() => match gate.check(&ctx.params.get().watchdog, now_s()) {
+                    Check::Wait => {}
+                    Check::Resend { waypoint, idle_s, arrived } => {
+                        // The follower or the sensor may not have had it.
+                        tracing::warn!(
+                            "step {step}: no progress for {idle_s:.1} s (waiting for {}; the map has {} of {} readings): waypoint {waypoint:?} sent again",
+                            if arrived { "the map" } else { "the arrival" },
+                            estimate.observations,
+                            gate.expected()
+                        );
+                        // Not fatal: the next check tries again.
+                        if let Err(e) = waypoint_pub.publish(pose(&frame, waypoint, clock.now())) {
+                            tracing::warn!("step {step}: {e}");
                         }
                     }
-                }
+                    Check::GiveUpReadings { have, expected, idle_s } => tracing::warn!(
+                        "step {step}: the map has {have} of the {expected} readings taken {idle_s:.1} s after the arrival: readings were lost; deciding on the map as it is"
+                    ),
+                },
             }
         }
         while let Some(i) = infos.try_next() {
@@ -382,9 +343,7 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
         };
         let next = plan.as_ref().and_then(|p| p.waypoints.first().copied());
         let Some(waypoint) = next.filter(|w| *w != mission.position()) else {
-            status_pub
-                .publish(status(true, &mission))
-                .map_err(|e| e.to_string())?;
+            status_pub.publish(status(true, &mission))?;
             tracing::info!(
                 "mission finished after {step} decisions, {:.1} cells",
                 mission.travelled()
@@ -393,9 +352,7 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
             std::future::pending::<()>().await;
             return Ok(());
         };
-        status_pub
-            .publish(status(false, &mission))
-            .map_err(|e| e.to_string())?;
+        status_pub.publish(status(false, &mission))?;
         let path = Path {
             header: Header {
                 stamp,
@@ -407,18 +364,14 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<(), String> {
                 .map(|c| pose(&frame, *c, stamp))
                 .collect(),
         };
-        plan_pub.publish(path).map_err(|e| e.to_string())?;
-        let read = mission.move_to(waypoint).map_err(|e| e.to_string())?;
-        expected += read.len() as u64;
-        target = Some(waypoint);
+        plan_pub.publish(path)?;
+        let read = mission.move_to(waypoint)?;
+        gate.sent(waypoint, read.len() as u64, now_s());
         log.moves.push(waypoint);
         if let Some(path) = &checkpoint {
             save(path, &log)?;
         }
-        waypoint_pub
-            .publish(pose(&frame, waypoint, stamp))
-            .map_err(|e| e.to_string())?;
-        watchdog.progress(now_s());
+        waypoint_pub.publish(pose(&frame, waypoint, stamp))?;
         step += 1;
     }
 }

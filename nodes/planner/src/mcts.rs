@@ -18,8 +18,8 @@
 use crate::candidates::dilate3;
 use crate::params::{FinalChoice, MctsParams, RadiusFrom, RadiusScale, RebuildOn, Rollout};
 use crate::{Cell, Plan, PlanError, PlanRequest, Planner, PlannerParams, UncertaintySource};
-use sensor_sim::for_each_cell_crossed;
-use sensor_sim::rng::SimRng;
+use asv_core::for_each_cell_crossed;
+use asv_core::rng::SimRng;
 
 const NONE: u32 = u32::MAX;
 /// Rollout goals: the uncertainty-greedy radius [cells], and the coarse grid they are kept on.

@@ -3,19 +3,7 @@
 //! says (the start cell excluded) and stops when its Euclidean path length reaches the budget.
 
 use crate::{Cell, Maps, PlanError, PlanRequest, distance, land_on_the_way};
-use sensor_sim::Sampling;
-
-/// The vessel's start: the map centre (the authors' cell (50, 50)).
-pub fn start_cell(size: usize) -> Cell {
-    (size / 2, size / 2)
-}
-
-/// The planner seed of a scenario's mission: the configured seed plus the scenario's index in the
-/// held-out test partition, so `asv mission --seed S` replays `asv eval`'s episode of S and
-/// `asv launch --seed S` gives the planner node the same seed.
-pub fn planner_seed(configured: u64, scenario_seed: u64) -> u64 {
-    configured.wrapping_add(scenario_seed.saturating_sub(sensor_sim::Split::Test.base()))
-}
+use asv_core::Sampling;
 
 /// The state of one mission: where the vessel is, what it has observed, what budget is left.
 #[derive(Debug, Clone, PartialEq)]

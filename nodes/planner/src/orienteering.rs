@@ -16,8 +16,8 @@ use crate::{
     Cell, Plan, PlanError, PlanRequest, Planner, PlannerParams, UncertaintySource, distance,
     land_on_the_way, path_length,
 };
-use sensor_sim::rng::SimRng;
-use sensor_sim::{cells_crossed, for_each_cell_crossed};
+use asv_core::rng::SimRng;
+use asv_core::{cells_crossed, for_each_cell_crossed};
 
 pub struct Orienteering {
     p: OrienteeringParams,

@@ -1,7 +1,7 @@
 //! Parameters of the `planner` node (`params/planner.yaml`): which algorithm, the mission budget,
 //! and each algorithm's settings (the paper's values by default, the authors' code as options).
 
-use asv_runtime::params::{InvalidParam, NodeParams, in_range, non_negative, positive};
+use asv_core::params::{InvalidParam, NodeParams, in_range, non_negative, positive};
 use serde::{Deserialize, Serialize};
 
 /// The planners the node can run, by the names the `algorithm` parameter gives them (serde and
@@ -339,7 +339,7 @@ pub struct PlannerParams {
     pub uncertainty_source: UncertaintySource,
     /// Where the sensor reads along a move: the same as sensor_sim's `sensor.sampling` (the
     /// planner counts the readings a segment gives before it decides; `asv` refuses a mismatch).
-    pub sensor_sampling: sensor_sim::Sampling,
+    pub sensor_sampling: asv_core::Sampling,
     /// Seed of the planners' random choices.
     pub seed: u64,
     /// The planner node checkpoints its mission here after every decision and resumes from it
@@ -359,7 +359,7 @@ impl Default for PlannerParams {
             algorithm: Algorithm::default(),
             budget_cells: 300.0,
             uncertainty_source: UncertaintySource::default(),
-            sensor_sampling: sensor_sim::Sampling::default(),
+            sensor_sampling: asv_core::Sampling::default(),
             seed: 0,
             state_file: String::new(),
             watchdog: WatchdogParams::default(),

@@ -2,12 +2,14 @@
 //! empty while budget remains, seeded), behaviour on simple maps, and bad input.
 #![allow(clippy::unwrap_used)]
 
-use planner::synthetic::{SyntheticMaps, epistemic_from, hot_spot, mid_mission};
+mod synthetic;
+
 use planner::{
     ALGORITHMS, Maps, Mission, PlanError, PlanRequest, PlannerParams, build, distance,
     land_on_the_way, path_length,
 };
 use proptest::prelude::*;
+use synthetic::{SyntheticMaps, epistemic_from, hot_spot, mid_mission};
 
 /// Parameters with a light MCTS so that debug-build tests stay fast.
 fn params(algorithm: impl std::fmt::Display, seed: u64) -> PlannerParams {
@@ -98,7 +100,7 @@ fn one_hot_spot() -> SyntheticMaps {
         mean: vec![0.0; n * n],
         epistemic: hot_spot(n, (75, 70), 4.0),
         aleatoric: vec![0.0; n * n],
-        mission: Mission::new(n, (50, 50), 300.0, sensor_sim::Sampling::CellsTouched).unwrap(),
+        mission: Mission::new(n, (50, 50), 300.0, asv_core::Sampling::CellsTouched).unwrap(),
     }
 }
 
@@ -144,7 +146,7 @@ fn no_planner_enters_or_crosses_land() {
         mean: vec![0.0; n * n],
         epistemic,
         aleatoric: vec![0.0; n * n],
-        mission: Mission::new(n, (50, 50), 1.0, sensor_sim::Sampling::CellsTouched).unwrap(),
+        mission: Mission::new(n, (50, 50), 1.0, asv_core::Sampling::CellsTouched).unwrap(),
     };
     for name in ALGORITHMS {
         let p = params(name, 3);

@@ -1,12 +1,10 @@
 //! Shared runtime of the ASV nodes: parameter files and their validation ([`params`]), the params
 //! struct as live ROS 2 parameters ([`live`]), the DDS participant on the environment's domain
-//! and discovery range with typed publishers and subscriptions ([`dds`]), the map frame and its
-//! grid_map encoding ([`grid`]), and [`node_main`], the one entry point of every node process
+//! and discovery range with typed publishers and subscriptions ([`dds`]), and [`node_main`], the one entry point of every node process
 //! (arguments, logging, the spinner, sim time, SIGINT/SIGTERM).
 
 pub mod bag;
 pub mod dds;
-pub mod grid;
 pub mod live;
 pub mod params;
 pub mod record;
@@ -15,8 +13,9 @@ pub use ros2_client;
 
 pub use dds::{DdsError, DiscoveryRange, Pub, Sub};
 pub use live::{ChangeGuard, LiveParams};
-pub use params::{InvalidParam, NodeParams, ParamsError};
+pub use params::ParamsError;
 
+use asv_core::NodeParams;
 use asv_msgs::builtin_interfaces::Time;
 use asv_msgs::topics;
 use std::future::Future;
@@ -130,7 +129,7 @@ pub fn node_main<P, F, Fut>(guard: Option<ChangeGuard<P>>, work: F) -> ExitCode
 where
     P: NodeParams + Send + 'static,
     F: FnOnce(NodeContext<P>) -> Fut,
-    Fut: Future<Output = Result<(), String>>,
+    Fut: Future<Output = anyhow::Result<()>>,
 {
     let args = match parse_args(P::NODE, std::env::args().skip(1)) {
         Ok(a) => a,
@@ -184,17 +183,17 @@ where
         .namespace
         .unwrap_or_else(|| dds::DEFAULT_NAMESPACE.to_owned());
     let result = runtime.block_on(async move {
-        let context = dds::context_from_env().map_err(|e| e.to_string())?;
+        let context = dds::context_from_env()?;
         let (live, options) = LiveParams::declare(
             params,
             ros2_client::NodeOptions::new().enable_rosout(false),
             guard,
-        )?;
-        let mut node =
-            dds::new_node(&context, &namespace, P::NODE, options).map_err(|e| e.to_string())?;
+        )
+        .map_err(anyhow::Error::msg)?;
+        let mut node = dds::new_node(&context, &namespace, P::NODE, options)?;
         let spinner = node
             .spinner()
-            .map_err(|e| format!("cannot start the spinner: {e:?}"))?;
+            .map_err(|e| anyhow::anyhow!("cannot start the spinner: {e:?}"))?;
         tokio::spawn(async move {
             if let Err(e) = spinner.spin().await {
                 tracing::error!("the spinner stopped: {e:?}");
@@ -228,7 +227,8 @@ where
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("{}: {e}", P::NODE);
+            // The whole chain: "what failed: why".
+            eprintln!("{}: {e:#}", P::NODE);
             ExitCode::FAILURE
         }
     }

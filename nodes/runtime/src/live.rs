@@ -2,7 +2,7 @@
 //! (`mcts.simulations`), served by the six rcl_interfaces services, and a change is checked by
 //! the struct's own `validate` before it takes effect. A rejected change leaves the old value.
 
-use crate::params::NodeParams;
+use asv_core::NodeParams;
 use ros2_client::{NodeOptions, ParameterValue};
 use serde_yaml::{Mapping, Value};
 use std::sync::{Arc, Mutex};
@@ -237,7 +237,7 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
-    use crate::params::{InvalidParam, positive};
+    use asv_core::params::{InvalidParam, positive};
     use serde::{Deserialize, Serialize};
 
     #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]

@@ -2,36 +2,9 @@
 //! node's one params struct: unknown keys, wrong types and out-of-range values are errors that name
 //! the file and the key.
 
-use serde::Serialize;
-use serde::de::DeserializeOwned;
+use asv_core::params::{InvalidParam, NodeParams};
 use serde_yaml::{Mapping, Value};
 use std::path::Path;
-
-/// A node's parameters: one `#[serde(default, deny_unknown_fields)]` struct per node.
-pub trait NodeParams: Serialize + DeserializeOwned + Default + Clone + PartialEq {
-    /// The node name its section is looked up under (`sensor_sim`, `/asv/sensor_sim` or `/**`).
-    const NODE: &'static str;
-
-    /// Checks ranges and relations that types alone cannot express.
-    fn validate(&self) -> Result<(), InvalidParam>;
-}
-
-/// A parameter whose value is out of range; `key` is the dotted ROS 2 parameter name.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("parameter `{key}`: {reason}")]
-pub struct InvalidParam {
-    pub key: String,
-    pub reason: String,
-}
-
-impl InvalidParam {
-    pub fn new(key: impl Into<String>, reason: impl Into<String>) -> Self {
-        InvalidParam {
-            key: key.into(),
-            reason: reason.into(),
-        }
-    }
-}
 
 /// Why a parameter file could not be turned into a node's parameters.
 #[derive(Debug, thiserror::Error)]
@@ -157,41 +130,12 @@ pub fn to_yaml<P: NodeParams>(params: &P) -> Result<String, serde_yaml::Error> {
     serde_yaml::to_string(&top)
 }
 
-/// `Err` naming `key` unless `value` is finite and `> 0`.
-pub fn positive(key: &str, value: f64) -> Result<(), InvalidParam> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(InvalidParam::new(key, format!("must be > 0, got {value}")))
-    }
-}
-
-/// `Err` naming `key` unless `value` is finite and `>= 0`.
-pub fn non_negative(key: &str, value: f64) -> Result<(), InvalidParam> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(InvalidParam::new(key, format!("must be >= 0, got {value}")))
-    }
-}
-
-/// `Err` naming `key` unless `lo <= value <= hi`.
-pub fn in_range(key: &str, value: f64, lo: f64, hi: f64) -> Result<(), InvalidParam> {
-    if value.is_finite() && (lo..=hi).contains(&value) {
-        Ok(())
-    } else {
-        Err(InvalidParam::new(
-            key,
-            format!("must be in [{lo}, {hi}], got {value}"),
-        ))
-    }
-}
-
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
-    use serde::Deserialize;
+    use asv_core::params::positive;
+    use serde::{Deserialize, Serialize};
 
     #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
     #[serde(default, deny_unknown_fields)]

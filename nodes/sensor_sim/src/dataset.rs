@@ -2,8 +2,8 @@
 //! the `.npy` format that numpy and the training code read.
 
 use crate::field::LandMask;
-use crate::rng::SimRng;
-use crate::sensor::cells_crossed;
+use asv_core::cells_crossed;
+use asv_core::rng::SimRng;
 
 /// How a training mask is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -7,10 +7,8 @@ pub mod field;
 pub mod land;
 pub mod params;
 pub mod raster;
-pub mod rng;
 pub mod sensor;
 pub mod spill;
-pub mod split;
 pub mod survey;
 pub mod tide;
 
@@ -19,8 +17,5 @@ pub use params::{
     LandMaskKind, OriginKind, ScenarioParams, SensorParams, SensorSimParams, TideDraw,
     WindDirection,
 };
-pub use sensor::{
-    Sampling, Sensor, SensorError, cells_crossed, for_each_cell_crossed, for_each_sample,
-};
+pub use sensor::{Sensor, SensorError};
 pub use spill::{Scenario, ScenarioError, Simulation, generate};
-pub use split::Split;

@@ -2,13 +2,13 @@
 //! reads the point sensor in every cell the vessel crosses (from its waypoints and odometry) and
 //! publishes `/clock` at `time_scale` sim seconds per wall second.
 
+use asv_core::grid::{FRAME, GridFrame};
 use asv_msgs::builtin_interfaces::Time;
 use asv_msgs::geometry_msgs::Point;
 use asv_msgs::msg::Observation;
 use asv_msgs::rosgraph_msgs::Clock;
 use asv_msgs::std_msgs::Header;
 use asv_msgs::topics;
-use asv_runtime::grid::{FRAME, GridFrame};
 use asv_runtime::{ChangeGuard, NodeContext};
 use sensor_sim::SensorSimParams;
 use sensor_sim::survey::Survey;
@@ -28,36 +28,22 @@ fn main() -> std::process::ExitCode {
     asv_runtime::node_main(Some(guard), run)
 }
 
-async fn run(mut ctx: NodeContext<SensorSimParams>) -> Result<(), String> {
+async fn run(mut ctx: NodeContext<SensorSimParams>) -> anyhow::Result<()> {
     let p = ctx.params.get();
-    let scenario = sensor_sim::generate(&p.scenario, p.seed).map_err(|e| e.to_string())?;
+    let scenario = sensor_sim::generate(&p.scenario, p.seed)?;
     let truth = scenario.field;
     let frame = GridFrame {
         size: truth.size,
         resolution: p.scenario.cell_size_m,
     };
-    let truth_pub = ctx
-        .publisher(topics::GROUND_TRUTH)
-        .map_err(|e| e.to_string())?;
-    let clock_pub = ctx.publisher(topics::CLOCK).map_err(|e| e.to_string())?;
-    let obs_pub = ctx
-        .publisher(topics::OBSERVATIONS)
-        .map_err(|e| e.to_string())?;
-    let odom = ctx
-        .subscription(topics::ODOMETRY)
-        .map_err(|e| e.to_string())?;
-    let waypoints = ctx
-        .subscription(topics::WAYPOINT)
-        .map_err(|e| e.to_string())?;
-    let navigation_pub = ctx
-        .publisher(topics::NAVIGATION_MAP)
-        .map_err(|e| e.to_string())?;
-    truth_pub
-        .publish(frame.to_grid_map(Time::default(), &[("ground_truth", &truth.data)]))
-        .map_err(|e| e.to_string())?;
-    navigation_pub
-        .publish(frame.navigation_map(&scenario.land.water))
-        .map_err(|e| e.to_string())?;
+    let truth_pub = ctx.publisher(topics::GROUND_TRUTH)?;
+    let clock_pub = ctx.publisher(topics::CLOCK)?;
+    let obs_pub = ctx.publisher(topics::OBSERVATIONS)?;
+    let odom = ctx.subscription(topics::ODOMETRY)?;
+    let waypoints = ctx.subscription(topics::WAYPOINT)?;
+    let navigation_pub = ctx.publisher(topics::NAVIGATION_MAP)?;
+    truth_pub.publish(frame.to_grid_map(Time::default(), &[("ground_truth", &truth.data)]))?;
+    navigation_pub.publish(frame.navigation_map(&scenario.land.water))?;
     tracing::info!(
         "scenario {} ({}x{} cells of {} m, {} particles)",
         p.seed,
@@ -122,7 +108,7 @@ async fn run(mut ctx: NodeContext<SensorSimParams>) -> Result<(), String> {
                 value,
                 noise_std: p.sensor.noise_std as f32,
             };
-            obs_pub.publish(obs).map_err(|e| e.to_string())?;
+            obs_pub.publish(obs)?;
             sequence += 1;
         }
     }

@@ -1,6 +1,6 @@
 //! Parameters of the oil-spill simulator and the point sensor (`params/scenario.yaml`).
 
-use asv_runtime::params::{InvalidParam, NodeParams, in_range, non_negative, positive};
+use asv_core::params::{InvalidParam, NodeParams, in_range, non_negative, positive};
 use serde::{Deserialize, Serialize};
 
 /// Which cells are land (particles cannot enter them; the field is 0 there).
@@ -240,14 +240,14 @@ pub struct SensorParams {
     /// Where a straight move is read: `track_length` (one reading per cell length of track, a
     /// sensor at a fixed rate), `cells_touched` (every cell the segment touches) or `longer_axis`
     /// (max(|dr|, |dc|) cells, the authors' code). The planner's `sensor_sampling` must agree.
-    pub sampling: crate::Sampling,
+    pub sampling: asv_core::Sampling,
 }
 
 impl Default for SensorParams {
     fn default() -> Self {
         SensorParams {
             noise_std: 0.1,
-            sampling: crate::Sampling::TrackLength,
+            sampling: asv_core::Sampling::TrackLength,
         }
     }
 }
@@ -273,7 +273,7 @@ impl Default for SensorSimParams {
         SensorSimParams {
             scenario: ScenarioParams::default(),
             sensor: SensorParams::default(),
-            seed: crate::Split::Test.base(),
+            seed: asv_core::Split::Test.base(),
             time_scale: 100.0,
             clock_rate_hz: 50.0,
         }

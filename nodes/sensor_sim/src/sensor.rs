@@ -1,84 +1,8 @@
-//! The point sensor, and where it reads along a straight move: [`Sampling`] says which cells
-//! (one reading per cell length of track by default; every cell touched, or the authors' one per
-//! step of the longer axis, as options).
+//! The point sensor of the simulation: Gaussian noise on the field, clipped to [0, 1]. Where it
+//! reads along a move is [`asv_core::track::Sampling`].
 
 use crate::field::Field;
-use crate::rng::SimRng;
-use serde::{Deserialize, Serialize};
-
-type Cell = (usize, usize);
-
-/// Where the sensor reads along a straight move from one cell centre to another.
-#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum Sampling {
-    /// One reading per cell length of track, as a sensor sampling at a fixed rate on a vessel at
-    /// a fixed speed does: a move of length L reads round(L) points (at least one) equally spaced
-    /// along it, the last at its end, each in the cell it falls in. The count does not depend on
-    /// the heading; a cell may be read twice.
-    #[default]
-    TrackLength,
-    /// Every cell the segment touches ([`cells_crossed`]): |dr| + |dc| cells at most, so a
-    /// diagonal leg reads up to twice as many cells per metre as a straight one.
-    CellsTouched,
-    /// One reading per cell step along the longer axis, max(|dr|, |dc|) cells (the authors' code).
-    LongerAxis,
-}
-
-impl Sampling {
-    /// The cells read by a move from `from` to `to` ([`for_each_sample`]), in order.
-    pub fn cells(self, from: Cell, to: Cell) -> Vec<Cell> {
-        let mut out = Vec::with_capacity(from.0.abs_diff(to.0) + from.1.abs_diff(to.1));
-        for_each_sample(from, to, self, |cell, _| out.push(cell));
-        out
-    }
-}
-
-/// `a / n` rounded to the nearest integer, halves away from zero; `n > 0`. Exact.
-fn round_div(a: i64, n: i64) -> i64 {
-    a.signum() * ((2 * a.abs() + n) / (2 * n))
-}
-
-/// round(sqrt(q)) for q >= 0, exactly: the integer n with (n - 1/2)^2 <= q < (n + 1/2)^2.
-fn round_sqrt(q: i64) -> i64 {
-    let mut n = (q as f64).sqrt() as i64;
-    while n * n > q {
-        n -= 1;
-    }
-    while (n + 1) * (n + 1) <= q {
-        n += 1;
-    }
-    // q >= n^2 + n + 1/4 <=> q > n^2 + n for integers.
-    if q > n * n + n { n + 1 } else { n }
-}
-
-/// Calls `visit(cell, t)` for each reading of a move from `from` to `to` under `sampling`, in
-/// order: the cell read and where along the segment it is read (`t` in (0, 1], the fraction of
-/// the segment's length; for [`Sampling::CellsTouched`] the projection of the cell's centre).
-/// The start cell is not read; a move to the same cell reads nothing. Integer arithmetic: the
-/// same cells on every machine.
-pub fn for_each_sample(from: Cell, to: Cell, sampling: Sampling, mut visit: impl FnMut(Cell, f64)) {
-    let (dr, dc) = (to.0 as i64 - from.0 as i64, to.1 as i64 - from.1 as i64);
-    let q = dr * dr + dc * dc;
-    if q == 0 {
-        return;
-    }
-    let points = |n: i64, visit: &mut dyn FnMut(Cell, f64)| {
-        for k in 1..=n {
-            let r = from.0 as i64 + round_div(dr * k, n);
-            let c = from.1 as i64 + round_div(dc * k, n);
-            visit((r as usize, c as usize), k as f64 / n as f64);
-        }
-    };
-    match sampling {
-        Sampling::TrackLength => points(round_sqrt(q).max(1), &mut visit),
-        Sampling::LongerAxis => points(dr.abs().max(dc.abs()), &mut visit),
-        Sampling::CellsTouched => for_each_cell_crossed(from, to, |(r, c)| {
-            let along = (r as i64 - from.0 as i64) * dr + (c as i64 - from.1 as i64) * dc;
-            visit((r, c), along as f64 / q as f64);
-        }),
-    }
-}
+use asv_core::rng::SimRng;
 
 /// Why a reading could not be taken.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -129,51 +53,9 @@ pub fn sensor_for(scenario_seed: u64, noise_std: f64) -> Sensor {
     Sensor::new(noise_std, scenario_seed ^ 0x5e45_0000_0000_0001)
 }
 
-/// The cells, as (row, col), that the straight segment between the centres of `from` and `to`
-/// passes through, in order, `from` excluded and `to` included. Where the segment goes exactly
-/// through a cell corner it steps diagonally. Exact integer arithmetic: no rounding ties.
-pub fn cells_crossed(from: (usize, usize), to: (usize, usize)) -> Vec<(usize, usize)> {
-    let mut out = Vec::with_capacity(from.0.abs_diff(to.0) + from.1.abs_diff(to.1));
-    for_each_cell_crossed(from, to, |cell| out.push(cell));
-    out
-}
-
-/// [`cells_crossed`] without the allocation: calls `visit` on each cell in order.
-pub fn for_each_cell_crossed(
-    from: (usize, usize),
-    to: (usize, usize),
-    mut visit: impl FnMut((usize, usize)),
-) {
-    let (dy, dx) = (to.0 as i64 - from.0 as i64, to.1 as i64 - from.1 as i64);
-    let (ny, nx) = (dy.abs(), dx.abs());
-    let (sy, sx) = (dy.signum(), dx.signum());
-    let (mut r, mut c) = (from.0 as i64, from.1 as i64);
-    let (mut iy, mut ix) = (0i64, 0i64);
-    while ix < nx || iy < ny {
-        // The next column boundary is at t = (2 ix + 1) / (2 nx), the next row boundary at
-        // t = (2 iy + 1) / (2 ny); compare them cross-multiplied.
-        let tx = (2 * ix + 1) * ny;
-        let ty = (2 * iy + 1) * nx;
-        if ix < nx && iy < ny && tx == ty {
-            c += sx;
-            r += sy;
-            ix += 1;
-            iy += 1;
-        } else if iy >= ny || (ix < nx && tx < ty) {
-            c += sx;
-            ix += 1;
-        } else {
-            r += sy;
-            iy += 1;
-        }
-        visit((r as usize, c as usize));
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use proptest::prelude::*;
 
     #[test]
     fn readings_are_noisy_clipped_and_bad_cells_are_errors() {
@@ -200,100 +82,5 @@ mod tests {
         ));
         let mut exact = Sensor::new(0.0, 1);
         assert_eq!(exact.read(&f, 1, 1).unwrap(), 0.5);
-    }
-
-    #[test]
-    fn track_sampling_reads_one_cell_per_cell_of_length_whatever_the_heading() {
-        let t = Sampling::TrackLength;
-        assert_eq!(t.cells((5, 5), (5, 8)), vec![(5, 6), (5, 7), (5, 8)]);
-        // A diagonal of length 4.24: 4 readings (cells touched: 3; the longer axis: 3).
-        assert_eq!(
-            t.cells((0, 0), (3, 3)),
-            vec![(1, 1), (2, 2), (2, 2), (3, 3)]
-        );
-        assert_eq!(Sampling::CellsTouched.cells((0, 0), (3, 3)).len(), 3);
-        assert_eq!(Sampling::LongerAxis.cells((0, 0), (3, 3)).len(), 3);
-        // (0, 0) -> (1, 2): touched 3 cells, longer axis 2, track round(2.24) = 2.
-        assert_eq!(Sampling::CellsTouched.cells((0, 0), (1, 2)).len(), 3);
-        assert_eq!(
-            Sampling::LongerAxis.cells((0, 0), (1, 2)),
-            vec![(1, 1), (1, 2)]
-        );
-        assert_eq!(t.cells((0, 0), (1, 2)), vec![(1, 1), (1, 2)]);
-        assert!(t.cells((4, 4), (4, 4)).is_empty());
-        assert_eq!(round_sqrt(0), 0);
-        assert_eq!(round_sqrt(2), 1);
-        assert_eq!(round_sqrt(3), 2);
-        assert_eq!(round_sqrt(6), 2);
-        assert_eq!(round_sqrt(7), 3);
-        assert_eq!(round_sqrt(90_000), 300);
-        assert_eq!(round_div(-3, 2), -2);
-        assert_eq!(round_div(3, 2), 2);
-        assert_eq!(round_div(1, 3), 0);
-    }
-
-    #[test]
-    fn straight_lines_cross_the_expected_cells() {
-        assert_eq!(cells_crossed((5, 5), (5, 5)), vec![]);
-        assert_eq!(cells_crossed((5, 5), (5, 8)), vec![(5, 6), (5, 7), (5, 8)]);
-        assert_eq!(cells_crossed((5, 5), (3, 3)), vec![(4, 4), (3, 3)]);
-        assert_eq!(cells_crossed((0, 0), (1, 2)), vec![(0, 1), (1, 1), (1, 2)]);
-    }
-
-    proptest! {
-        #[test]
-        fn crossed_cells_form_a_connected_path_near_the_segment(
-            r0 in 0usize..100, c0 in 0usize..100, r1 in 0usize..100, c1 in 0usize..100
-        ) {
-            let cells = cells_crossed((r0, c0), (r1, c1));
-            let mut prev = (r0, c0);
-            for &(r, c) in &cells {
-                prop_assert!(r.abs_diff(prev.0) <= 1 && c.abs_diff(prev.1) <= 1 && (r, c) != prev);
-                // Distance from the cell centre to the segment stays within half a diagonal.
-                let (px, py) = (c as f64, r as f64);
-                let (ax, ay, bx, by) = (c0 as f64, r0 as f64, c1 as f64, r1 as f64);
-                let len2 = (bx - ax).powi(2) + (by - ay).powi(2);
-                let t = (((px - ax) * (bx - ax) + (py - ay) * (by - ay)) / len2).clamp(0.0, 1.0);
-                let d = ((px - ax - t * (bx - ax)).powi(2) + (py - ay - t * (by - ay)).powi(2)).sqrt();
-                prop_assert!(d <= std::f64::consts::FRAC_1_SQRT_2 + 1e-9);
-                prev = (r, c);
-            }
-            prop_assert_eq!(prev, (r1, c1));
-            let (dr, dc) = (r1.abs_diff(r0), c1.abs_diff(c0));
-            prop_assert!(cells.len() >= dr.max(dc) && cells.len() <= dr + dc);
-        }
-
-        #[test]
-        fn every_sampling_ends_at_the_target_in_order_near_the_segment(
-            r0 in 0usize..100, c0 in 0usize..100, r1 in 0usize..100, c1 in 0usize..100
-        ) {
-            let length = ((r1 as f64 - r0 as f64).powi(2) + (c1 as f64 - c0 as f64).powi(2)).sqrt();
-            for sampling in [Sampling::TrackLength, Sampling::CellsTouched, Sampling::LongerAxis] {
-                let mut got = Vec::new();
-                for_each_sample((r0, c0), (r1, c1), sampling, |cell, t| got.push((cell, t)));
-                if (r0, c0) == (r1, c1) {
-                    prop_assert!(got.is_empty());
-                    continue;
-                }
-                prop_assert_eq!(got.last().map(|g| g.0), Some((r1, c1)));
-                let mut t_prev = 0.0;
-                for &((r, c), t) in &got {
-                    prop_assert!(t > 0.0 && t <= 1.0 + 1e-12 && t >= t_prev - 1e-12);
-                    // The cell read is within half a cell of the point at t on each axis
-                    // (the projection of a touched cell's centre: within half a diagonal).
-                    let (pr, pc) = (r0 as f64 + t * (r1 as f64 - r0 as f64), c0 as f64 + t * (c1 as f64 - c0 as f64));
-                    prop_assert!((r as f64 - pr).abs() <= 0.75 && (c as f64 - pc).abs() <= 0.75);
-                    t_prev = t;
-                }
-                let n = got.len() as f64;
-                match sampling {
-                    Sampling::TrackLength => prop_assert!((n - length).abs() <= 0.5 + 1e-9),
-                    Sampling::LongerAxis => prop_assert_eq!(got.len(), r1.abs_diff(r0).max(c1.abs_diff(c0))),
-                    Sampling::CellsTouched => prop_assert_eq!(
-                        got.iter().map(|g| g.0).collect::<Vec<_>>(), cells_crossed((r0, c0), (r1, c1))
-                    ),
-                }
-            }
-        }
     }
 }

@@ -12,9 +12,9 @@ use crate::field::{Field, LandMask};
 use crate::land::land_mask;
 use crate::params::{OriginKind, ScenarioParams, TideDraw, WindDirection};
 use crate::raster::rasterise;
-use crate::rng::SimRng;
 use crate::tide::{TideField, modulation};
-use asv_runtime::InvalidParam;
+use asv_core::InvalidParam;
+use asv_core::rng::SimRng;
 
 /// One oil parcel, at (x, y) in cells (x along columns, y along rows).
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -3,11 +3,10 @@
 //! taken, in the same order as the in-process mission, so both read the same noise stream.
 //! Pure: positions in, cells out.
 
-use crate::sensor::{Sampling, for_each_sample};
-use asv_runtime::grid::GridFrame;
+use asv_core::Cell;
+use asv_core::grid::GridFrame;
+use asv_core::track::{Sampling, for_each_sample};
 use std::collections::VecDeque;
-
-type Cell = (usize, usize);
 
 /// Slack on the along-track distance at which a cell counts as passed [m].
 const SLACK_M: f64 = 1e-6;
@@ -125,7 +124,7 @@ impl Survey {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sensor::cells_crossed;
+    use asv_core::cells_crossed;
 
     const F: GridFrame = GridFrame {
         size: 100,

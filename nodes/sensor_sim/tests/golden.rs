@@ -4,8 +4,9 @@
 //! golden` rewrites the file after a deliberate change; say why in the commit.
 #![allow(clippy::unwrap_used)]
 
+use asv_core::Split;
 use sensor_sim::sensor::sensor_for;
-use sensor_sim::{OriginKind, ScenarioParams, Split, TideDraw, WindDirection, generate};
+use sensor_sim::{OriginKind, ScenarioParams, TideDraw, WindDirection, generate};
 use serde_json::{Value, json};
 use std::path::Path;
 

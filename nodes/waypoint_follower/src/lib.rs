@@ -2,7 +2,7 @@
 //!
 //! A pure core: the caller passes the time step; no clock, no I/O.
 
-use asv_runtime::params::{InvalidParam, NodeParams, positive};
+use asv_core::params::{InvalidParam, NodeParams, positive};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of the `waypoint_follower` node.

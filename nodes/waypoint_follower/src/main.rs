@@ -2,6 +2,7 @@
 //! in sim time (one kinematic step per `/clock` tick), publishes its odometry on every tick and
 //! the waypoint on `arrival` once it is reached.
 
+use asv_core::grid::FRAME;
 use asv_msgs::builtin_interfaces::Time;
 use asv_msgs::geometry_msgs::{
     Point, Pose, PoseStamped, PoseWithCovariance, Quaternion, Twist, TwistWithCovariance, Vector3,
@@ -10,7 +11,6 @@ use asv_msgs::nav_msgs::Odometry;
 use asv_msgs::std_msgs::Header;
 use asv_msgs::topics;
 use asv_runtime::NodeContext;
-use asv_runtime::grid::FRAME;
 use waypoint_follower::{Vessel, WaypointFollowerParams};
 
 fn main() -> std::process::ExitCode {
@@ -24,14 +24,12 @@ fn header(stamp: Time) -> Header {
     }
 }
 
-async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> Result<(), String> {
+async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()> {
     let p = ctx.params.get();
-    let clock = ctx.subscription(topics::CLOCK).map_err(|e| e.to_string())?;
-    let waypoints = ctx
-        .subscription(topics::WAYPOINT)
-        .map_err(|e| e.to_string())?;
-    let odom_pub = ctx.publisher(topics::ODOMETRY).map_err(|e| e.to_string())?;
-    let arrival_pub = ctx.publisher(topics::ARRIVAL).map_err(|e| e.to_string())?;
+    let clock = ctx.subscription(topics::CLOCK)?;
+    let waypoints = ctx.subscription(topics::WAYPOINT)?;
+    let odom_pub = ctx.publisher(topics::ODOMETRY)?;
+    let arrival_pub = ctx.publisher(topics::ARRIVAL)?;
     let mut vessel = Vessel {
         x_m: p.start_x_m,
         y_m: p.start_y_m,
@@ -71,12 +69,12 @@ async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> Result<(), String>
                             },
                         };
                         // Odometry first, so the sensor has read the last cell before the planner hears.
-                        odom_pub.publish(odometry(&vessel, tick.clock, speed)).map_err(|e| e.to_string())?;
-                        arrival_pub.publish(reached).map_err(|e| e.to_string())?;
+                        odom_pub.publish(odometry(&vessel, tick.clock, speed))?;
+                        arrival_pub.publish(reached)?;
                         continue;
                     }
                 }
-                odom_pub.publish(odometry(&vessel, tick.clock, speed)).map_err(|e| e.to_string())?;
+                odom_pub.publish(odometry(&vessel, tick.clock, speed))?;
             }
         }
     }

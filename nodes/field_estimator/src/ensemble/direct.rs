@@ -400,7 +400,7 @@ mod tests {
 
     #[test]
     fn equals_the_im2col_convolution_on_windows_of_any_width() {
-        let mut rng = sensor_sim::rng::SimRng::new(7);
+        let mut rng = asv_core::rng::SimRng::new(7);
         // (side, cin, cout, window offset, window size): whole images, windows touching the
         // border and inside it, widths that are and are not whole vectors.
         let cases = [
@@ -437,7 +437,7 @@ mod tests {
 
     #[test]
     fn every_instruction_set_gives_the_same_values() {
-        let mut rng = sensor_sim::rng::SimRng::new(11);
+        let mut rng = asv_core::rng::SimRng::new(11);
         let (side, cin, cout) = (21, 3, 16);
         let planes: Vec<f32> = (0..side * side * cin)
             .map(|_| rng.uniform() as f32 - 0.5)

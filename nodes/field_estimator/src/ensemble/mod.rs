@@ -14,11 +14,11 @@ pub mod train;
 pub mod unet;
 
 use crate::{FieldMaps, FieldModel, ModelError, Sample, Stop, usable};
+use asv_core::rng::SimRng;
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 pub use fast::{FastUNet, ForwardError};
 use rayon::prelude::*;
-use sensor_sim::rng::SimRng;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 pub use unet::{UNet, UNetConfig, Upsample};

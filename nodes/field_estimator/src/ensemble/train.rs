@@ -5,9 +5,9 @@
 
 use super::unet::{UNet, UNetConfig};
 use super::{EnsembleError, crop, init_member};
+use asv_core::rng::SimRng;
 use candle_core::{DType, Device, Tensor};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarMap};
-use sensor_sim::rng::SimRng;
 use serde::{Deserialize, Serialize};
 
 /// Training hyperparameters (the stable recipe measured on this class of machine).

@@ -2,7 +2,7 @@
 //! between paired episodes with bootstrap standard errors, and curves over distance travelled.
 //! Pure and seeded: the same episodes give the same numbers.
 
-use sensor_sim::rng::SimRng;
+use asv_core::rng::SimRng;
 
 /// Mean and (population) standard deviation; NaN for no values.
 pub fn mean_std(v: &[f64]) -> (f64, f64) {

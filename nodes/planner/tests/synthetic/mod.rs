@@ -1,9 +1,10 @@
 //! Synthetic mid-mission maps for tests and benchmarks, standing in for a field model's output:
 //! the mean is a spill field, the epistemic variance grows with the distance to the nearest
-//! observation and with the field's magnitude, the aleatoric variance is the sensor's.
+//! observation and with the field's magnitude, the aleatoric variance is the sensor's. Test and
+//! benchmark code only (the shipped library has no simulator in it): `mod synthetic;` there.
 
-use crate::{Cell, Mission, PlanError};
-use sensor_sim::rng::SimRng;
+use asv_core::rng::SimRng;
+use planner::{Cell, Maps, Mission, PlanError, PlanRequest};
 use sensor_sim::{ScenarioParams, generate};
 
 /// Maps and the mission state that produced the observations.
@@ -47,7 +48,7 @@ pub fn mid_mission(seed: u64, legs: usize) -> Result<SyntheticMaps, PlanError> {
     let n = 100;
     let params = ScenarioParams::default();
     let field = generate(&params, seed).map_or_else(|_| vec![0.0; n * n], |s| s.field.data);
-    let mut mission = Mission::new(n, (50, 50), 300.0, sensor_sim::Sampling::CellsTouched)?;
+    let mut mission = Mission::new(n, (50, 50), 300.0, asv_core::Sampling::CellsTouched)?;
     let mut rng = SimRng::new(seed ^ 0x9e37_79b9);
     for _ in 0..legs {
         let (r, c) = mission.position();
@@ -79,9 +80,9 @@ pub fn hot_spot(n: usize, at: Cell, width: f64) -> Vec<f32> {
 
 impl SyntheticMaps {
     /// The planning request of this state.
-    pub fn request(&self, step: u32) -> crate::PlanRequest<'_> {
-        crate::PlanRequest {
-            maps: crate::Maps {
+    pub fn request(&self, step: u32) -> PlanRequest<'_> {
+        PlanRequest {
+            maps: Maps {
                 size: self.size,
                 mean: &self.mean,
                 epistemic: &self.epistemic,

@@ -3,15 +3,35 @@
 //! caller passes the models and the seeds; timings are the only wall-clock readings and are
 //! reported, never used to decide anything.
 
-use anyhow::{Context, Result};
-use field_estimator::{FieldMaps, FieldModel, Sample};
-use planner::{Cell, Maps, Mission, Planner};
-use sensor_sim::{Field, Sampling, Scenario, Sensor};
+use asv_core::Sampling;
+use field_estimator::{FieldMaps, FieldModel, ModelError, Sample};
+use planner::{Cell, Maps, Mission, PlanError, Planner};
+use sensor_sim::{Field, Scenario, Sensor, SensorError};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-pub use planner::mission::{planner_seed, start_cell};
-pub use sensor_sim::sensor::sensor_for;
+/// Why a mission could not be run to its end.
+#[derive(Debug, thiserror::Error)]
+pub enum EpisodeError {
+    #[error("the field model failed: {0}")]
+    Model(ModelError),
+    #[error("the planner failed: {0}")]
+    Planner(PlanError),
+    /// The mission itself refused (a start or a move off the map, onto or across land).
+    #[error(transparent)]
+    Mission(PlanError),
+    #[error(transparent)]
+    Sensor(#[from] SensorError),
+    /// A planner that stays put would spend no budget and never end the mission.
+    #[error(
+        "the planner chose the vessel's own cell {cell:?} at step {step} with {budget_left:.2} cells of budget left"
+    )]
+    StaysPut {
+        cell: Cell,
+        step: u32,
+        budget_left: f64,
+    },
+}
 
 /// IoU threshold of the paper (tau) on both the truth and the prediction.
 pub const IOU_THRESHOLD: f32 = 0.05;
@@ -142,16 +162,15 @@ pub fn run(
     start: Cell,
     budget_cells: f64,
     on_step: &mut dyn FnMut(&StepRecord, f64),
-) -> Result<Episode> {
+) -> Result<Episode, EpisodeError> {
     let truth = &scenario.field;
     let n = truth.size;
-    let mut mission =
-        Mission::new(n, start, budget_cells, sampling)?.with_water(scenario.land.water.clone())?;
+    let mut mission = Mission::new(n, start, budget_cells, sampling)
+        .and_then(|m| m.with_water(scenario.land.water.clone()))
+        .map_err(EpisodeError::Mission)?;
     let mut samples: Vec<Sample> = Vec::new();
     let t0 = Instant::now();
-    let mut maps = model
-        .estimate(&samples, n)
-        .context("the field model failed")?;
+    let mut maps = model.estimate(&samples, n).map_err(EpisodeError::Model)?;
     let mut model_ms = t0.elapsed().as_secs_f64() * 1e3;
     let first = rmse_unobserved(&truth.data, &maps.mean, mission.observed());
     let normaliser = if first > 0.0 { first } else { 1.0 };
@@ -169,17 +188,17 @@ pub fn run(
             step,
         );
         let t0 = Instant::now();
-        let plan = planner.plan(&req).context("the planner failed")?;
+        let plan = planner.plan(&req).map_err(EpisodeError::Planner)?;
         let plan_ms = t0.elapsed().as_secs_f64() * 1e3;
         let Some(&waypoint) = plan.waypoints.first() else {
             break;
         };
-        // A planner that stays put would spend no budget and never end the mission.
         if waypoint == mission.position() {
-            anyhow::bail!(
-                "the planner chose the vessel's own cell {waypoint:?} at step {step} with {:.2} cells of budget left",
-                mission.budget_left()
-            );
+            return Err(EpisodeError::StaysPut {
+                cell: waypoint,
+                step,
+                budget_left: mission.budget_left(),
+            });
         }
         let record = record(
             truth,
@@ -194,7 +213,7 @@ pub fn run(
         );
         on_step(&record, mission.travelled() / budget_cells.max(1e-9));
         steps.push(record);
-        for (r, c) in mission.move_to(waypoint)? {
+        for (r, c) in mission.move_to(waypoint).map_err(EpisodeError::Mission)? {
             let value = sensor.read(truth, r, c)?;
             samples.push(Sample {
                 cell: (r, c),
@@ -203,9 +222,7 @@ pub fn run(
         }
         path.push(waypoint);
         let t0 = Instant::now();
-        maps = model
-            .estimate(&samples, n)
-            .context("the field model failed")?;
+        maps = model.estimate(&samples, n).map_err(EpisodeError::Model)?;
         model_ms = t0.elapsed().as_secs_f64() * 1e3;
         step += 1;
     }

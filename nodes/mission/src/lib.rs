@@ -1,0 +1,20 @@
+//! `asv_mission`: one mission in process, the same way for every command that runs one.
+//!
+//! - [`MissionSetup`]: the parameters of a mission (the simulator's scenario and sensor, the
+//!   field estimator's model, the planner's) and what they make for a scenario seed: the
+//!   scenario, the sensor's noise stream, the planner with its seed, the start cell;
+//! - [`episode`]: the receding-horizon loop (simulator -> sensor -> model -> planner -> vessel)
+//!   with the paper's metrics at every decision;
+//! - [`stats`]: the statistics of many episodes (means, medians, paired claims with bootstrap
+//!   errors, curves over distance).
+//!
+//! Pure like the node cores it drives: no I/O, no DDS; every draw comes from a seed (timings are
+//! the only wall-clock readings, reported and never used to decide). The node libraries never
+//! import it; the CLI and the tests do.
+
+pub mod episode;
+pub mod setup;
+pub mod stats;
+
+pub use episode::{Episode, EpisodeError, StepRecord};
+pub use setup::{MissionSetup, SetupError};
