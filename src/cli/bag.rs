@@ -1,7 +1,7 @@
 //! `asv bag info|recover` (what a bag holds; a truncated bag made whole again) and `asv record`
 //! (record a running node set, like `ros2 bag record`).
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use asv_runtime::bag;
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
@@ -122,10 +122,10 @@ pub struct RecordArgs {
 
 /// `asv record`: every topic of the table under the namespace until SIGINT (or the duration).
 pub fn record(args: RecordArgs) -> Result<()> {
-    let runtime = super::launch::dds_runtime()?;
+    let runtime = asv_runtime::client::runtime().context("cannot start the async runtime")?;
     runtime.block_on(async {
-        let context = super::launch::cli_context()?;
-        let mut node = super::launch::cli_node(&context, &args.namespace, "asv_recorder")?;
+        let context = asv_runtime::client::context()?;
+        let mut node = asv_runtime::client::node(&context, &args.namespace, "asv_recorder")?;
         let recorder = asv_runtime::record::Recorder::start(
             &mut node,
             &args.namespace,
@@ -244,10 +244,10 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
                 .join(", ")
         );
     }
-    let runtime = super::launch::dds_runtime()?;
+    let runtime = asv_runtime::client::runtime().context("cannot start the async runtime")?;
     runtime.block_on(async {
-        let context = super::launch::cli_context()?;
-        let mut node = super::launch::cli_node(&context, "/", "asv_replay")?;
+        let context = asv_runtime::client::context()?;
+        let mut node = asv_runtime::client::node(&context, "/", "asv_replay")?;
         let mut publishers: std::collections::BTreeMap<String, Publish> = Default::default();
         for t in &report.topics {
             if !messages.iter().any(|m| m.topic == t.name) {

@@ -13,8 +13,12 @@ use asv_runtime::Sub;
 use clap::Args;
 use field_estimator::{FieldEstimatorParams, ModelKind};
 use indicatif::{ProgressBar, ProgressStyle};
+use nix::sys::signal::{self, Signal};
+use nix::unistd::Pid;
 use planner::PlannerParams;
 use sensor_sim::SensorSimParams;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -85,11 +89,7 @@ fn load<P: NodeParams>(source: &Path, file: &str) -> Result<P> {
         let text = std::fs::read_to_string(source)
             .with_context(|| format!("cannot read parameter file {}", source.display()))?;
         match asv_runtime::params::from_yaml_str::<P>(&text, &source.display().to_string()) {
-            Err(asv_runtime::ParamsError::Layout { reason, .. })
-                if reason.starts_with("no section") =>
-            {
-                Ok(P::default())
-            }
+            Err(asv_runtime::ParamsError::NoSection { .. }) => Ok(P::default()),
             other => Ok(other?),
         }
     }
@@ -256,9 +256,9 @@ impl Processes {
     pub fn stop(&mut self, grace: Duration) {
         for (_, child) in &self.children {
             // SIGINT, as ros2 launch does; the nodes shut down cleanly on it.
-            let _ = Command::new("kill")
-                .args(["-INT", &child.id().to_string()])
-                .status();
+            if let Ok(pid) = i32::try_from(child.id()) {
+                let _ = signal::kill(Pid::from_raw(pid), Signal::SIGINT);
+            }
         }
         let until = Instant::now() + grace;
         for (_, child) in &mut self.children {
@@ -296,7 +296,7 @@ fn spawn_node(
         .open(&log_path)
         .with_context(|| format!("cannot open {}", log_path.display()))?;
     let err = log.try_clone().context("cannot share a log file")?;
-    let (_, range) = discovery_range()?;
+    let range = asv_runtime::client::discovery_range()?.name();
     Command::new(&exe)
         .env("ROS_AUTOMATIC_DISCOVERY_RANGE", range)
         .env(
@@ -313,72 +313,104 @@ fn spawn_node(
         .with_context(|| format!("cannot start {}", exe.display()))
 }
 
-/// The discovery range of the `asv` commands and the nodes they start: the environment's
-/// `ROS_AUTOMATIC_DISCOVERY_RANGE` if set, else LOCALHOST (this computer only; ROS 2's own
-/// default, SUBNET, would reach the networks around, which a single-computer run must not).
-pub fn discovery_range() -> Result<(asv_runtime::DiscoveryRange, &'static str)> {
-    match std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE") {
-        Ok(v) if !v.trim().is_empty() => {
-            let range = asv_runtime::DiscoveryRange::parse(Some(&v))?;
-            Ok((
-                range,
-                match range {
-                    asv_runtime::DiscoveryRange::Localhost => "LOCALHOST",
-                    asv_runtime::DiscoveryRange::Subnet => "SUBNET",
-                },
-            ))
+/// Percentiles of a latency [ms] (`None` when nothing was measured).
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Percentiles {
+    pub n: usize,
+    pub p50: Option<f64>,
+    pub p90: Option<f64>,
+    pub p99: Option<f64>,
+    pub max: Option<f64>,
+}
+
+impl Percentiles {
+    pub fn of(values: &[f64]) -> Self {
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| (!v.is_empty()).then(|| v[((v.len() - 1) as f64 * q).round() as usize]);
+        Percentiles {
+            n: v.len(),
+            p50: at(0.5),
+            p90: at(0.9),
+            p99: at(0.99),
+            max: at(1.0),
         }
-        _ => Ok((asv_runtime::DiscoveryRange::Localhost, "LOCALHOST")),
     }
 }
 
-/// The async runtime of the `asv` commands that speak DDS.
-pub fn dds_runtime() -> Result<tokio::runtime::Runtime> {
-    tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .context("cannot start the async runtime")
+/// The latencies of a launch's mission.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Latencies {
+    /// The estimator's time per map (MapInfo's `model_ms`).
+    pub model: Percentiles,
+    /// The last reading of a segment to the map that holds it.
+    pub observation_to_map: Percentiles,
+    /// That map to the next waypoint.
+    pub map_to_waypoint: Percentiles,
+    /// The last reading of a segment to the next waypoint.
+    pub observation_to_waypoint: Percentiles,
 }
 
-/// A node of an `asv` command: no rosout, no parameter services of its own.
-pub fn cli_node(
-    context: &asv_runtime::ros2_client::Context,
-    namespace: &str,
-    name: &str,
-) -> Result<asv_runtime::ros2_client::Node> {
-    Ok(asv_runtime::dds::new_node(
-        context,
-        namespace,
-        name,
-        asv_runtime::ros2_client::NodeOptions::new()
-            .enable_rosout(false)
-            .start_parameter_services(false),
-    )?)
+/// One mission status as the monitor saw it.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct StatusRecord {
+    pub step: u32,
+    pub planner: String,
+    pub model: String,
+    pub observations: u64,
+    pub distance_m: f64,
+    pub finished: bool,
 }
 
-/// A ROS 2 context for an `asv` command (see [`discovery_range`]).
-pub fn cli_context() -> Result<asv_runtime::ros2_client::Context> {
-    let (range, _) = discovery_range()?;
-    Ok(asv_runtime::dds::context(
-        asv_runtime::dds::domain_id_from_env()?,
-        range,
-    )?)
+/// From `step` on, the planner was `planner`.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct PlannerSpan {
+    pub step: u32,
+    pub planner: String,
 }
 
-/// Percentiles (p50, p90, p99, max) of `values` [ms].
-fn percentiles(values: &[f64]) -> serde_json::Value {
-    let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
-    let at = |q: f64| {
-        if v.is_empty() {
-            serde_json::Value::Null
-        } else {
-            let i = ((v.len() - 1) as f64 * q).round() as usize;
-            serde_json::json!(v[i])
-        }
-    };
-    serde_json::json!({"n": v.len(), "p50": at(0.5), "p90": at(0.9), "p99": at(0.99), "max": at(1.0)})
+/// A node that exited and was started again (`--respawn`).
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Respawn {
+    pub node: String,
+    pub exit: String,
+}
+
+/// The bag of the run: where, and how many messages of each topic.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct BagSummary {
+    pub dir: String,
+    pub messages: BTreeMap<String, u64>,
+}
+
+/// What `asv launch` writes to summary.json (and what a test or a script reads back).
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct LaunchSummary {
+    pub seed: u64,
+    pub model: ModelKind,
+    pub planner: planner::Algorithm,
+    pub budget_cells: f64,
+    pub time_scale: f64,
+    pub namespace: String,
+    pub ros_domain_id: u16,
+    /// The step of the final status: the decisions taken.
+    pub decisions: u32,
+    /// Readings the final map holds.
+    pub observations: u64,
+    pub distance_cells: f64,
+    pub final_rmse: f64,
+    pub final_nrmse: f64,
+    pub final_iou: f64,
+    pub wall_s: f64,
+    /// Sum of each layer of the final map (a fingerprint peers can check).
+    pub final_map_layer_sums: BTreeMap<String, f64>,
+    pub planner_history: Vec<PlannerSpan>,
+    pub respawned: Vec<Respawn>,
+    pub statuses: Vec<StatusRecord>,
+    /// Every cell the vessel was sent to, the start first.
+    pub path: Vec<(usize, usize)>,
+    pub latency_ms: Latencies,
+    pub bag: Option<BagSummary>,
 }
 
 /// What the monitor saw of a mission.
@@ -391,9 +423,9 @@ struct Watch {
     mean: Vec<f32>,
     map_count: u64,
     /// Sum of each layer of the latest map (a fingerprint peers can check).
-    map_sums: serde_json::Map<String, serde_json::Value>,
-    decisions: Vec<serde_json::Value>,
-    history: Vec<serde_json::Value>,
+    map_sums: BTreeMap<String, f64>,
+    decisions: Vec<StatusRecord>,
+    history: Vec<PlannerSpan>,
     path: Vec<(usize, usize)>,
     model_ms: Vec<f64>,
     obs_to_map_ms: Vec<f64>,
@@ -502,23 +534,25 @@ pub fn run(args: LaunchArgs) -> Result<()> {
     for node in &nodes {
         node_binary(&bin_dir, node)?;
     }
-    let runtime = dds_runtime()?;
+    let runtime = asv_runtime::client::runtime().context("cannot start the async runtime")?;
     let summary = runtime.block_on(mission(&args, &out, &set, &bin_dir, &params_dir, &nodes))?;
     write_file(
         &out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
+    let p50 = summary.latency_ms.observation_to_waypoint.p50;
     println!(
         "launch {} + {} on scenario {}: {} decisions, final nRMSE {:.4}, IoU {:.4}, obs->waypoint p50 {} ms; wrote {}",
-        set.field_estimator.model,
-        summary["planner_history"][0]["planner"]
-            .as_str()
-            .unwrap_or("?"),
-        set.sim.seed,
-        summary["decisions"],
-        summary["final_nrmse"].as_f64().unwrap_or(f64::NAN),
-        summary["final_iou"].as_f64().unwrap_or(f64::NAN),
-        summary["latency_ms"]["observation_to_waypoint"]["p50"],
+        summary.model,
+        summary
+            .planner_history
+            .first()
+            .map_or("?", |h| h.planner.as_str()),
+        summary.seed,
+        summary.decisions,
+        summary.final_nrmse,
+        summary.final_iou,
+        p50.map_or("-".into(), |v| v.to_string()),
         out.display()
     );
     Ok(())
@@ -531,10 +565,10 @@ async fn mission(
     bin_dir: &Path,
     params_dir: &Path,
     nodes: &[&'static str],
-) -> Result<serde_json::Value> {
+) -> Result<LaunchSummary> {
     let ns = args.namespace.as_str();
-    let context = cli_context()?;
-    let mut node = cli_node(&context, ns, "asv_launch")?;
+    let context = asv_runtime::client::context()?;
+    let mut node = asv_runtime::client::node(&context, ns, "asv_launch")?;
     let truth_sub = Sub::new(&mut node, ns, topics::GROUND_TRUTH)?;
     let obs_sub = Sub::keeping(&mut node, ns, topics::OBSERVATIONS, Some(100_000))?;
     // Every map, not only the latest: the first one (no observations) is the nRMSE normaliser.
@@ -572,13 +606,16 @@ async fn mission(
         .map_err(|e| anyhow::anyhow!("cannot start the spinner: {e:?}"))?;
     tokio::spawn(spinner.spin());
     // Whatever happens to the mission, the bag is completed.
-    let result = watch(
+    let run = Run {
         args,
         out,
         set,
         bin_dir,
         params_dir,
         nodes,
+    };
+    let result = watch(
+        &run,
         &context,
         Subs {
             truth_sub,
@@ -592,9 +629,9 @@ async fn mission(
     .await;
     let topics = recorder.finish(Duration::from_millis(500)).await?;
     let mut summary = result?;
-    summary["bag"] = serde_json::json!({
-        "dir": out.display().to_string(),
-        "messages": topics.iter().map(|t| (t.name.clone(), serde_json::json!(t.count))).collect::<serde_json::Map<_, _>>(),
+    summary.bag = Some(BagSummary {
+        dir: out.display().to_string(),
+        messages: topics.iter().map(|t| (t.name.clone(), t.count)).collect(),
     });
     Ok(summary)
 }
@@ -609,17 +646,30 @@ struct Subs {
     status_sub: Sub<asv_msgs::msg::MissionStatus>,
 }
 
-#[allow(clippy::too_many_arguments)]
+/// One launch: its command line, output, node set and where its nodes' files are.
+struct Run<'a> {
+    args: &'a LaunchArgs,
+    out: &'a Path,
+    set: &'a NodeSet,
+    bin_dir: &'a Path,
+    params_dir: &'a Path,
+    nodes: &'a [&'static str],
+}
+
+/// Starts the nodes and follows the mission to its final status: what the summary says.
 async fn watch(
-    args: &LaunchArgs,
-    out: &Path,
-    set: &NodeSet,
-    bin_dir: &Path,
-    params_dir: &Path,
-    nodes: &[&'static str],
+    run: &Run<'_>,
     context: &asv_runtime::ros2_client::Context,
     subs: Subs,
-) -> Result<serde_json::Value> {
+) -> Result<LaunchSummary> {
+    let Run {
+        args,
+        out,
+        set,
+        bin_dir,
+        params_dir,
+        nodes,
+    } = *run;
     let Subs {
         truth_sub,
         obs_sub,
@@ -661,7 +711,7 @@ async fn watch(
         normaliser: None,
         mean: vec![0.0; n * n],
         map_count: 0,
-        map_sums: serde_json::Map::new(),
+        map_sums: BTreeMap::new(),
         decisions: Vec::new(),
         history: Vec::new(),
         path: vec![MissionSetup::start(n)],
@@ -700,7 +750,7 @@ async fn watch(
                     .layers
                     .iter()
                     .zip(&m.data)
-                    .map(|(l, d)| (l.clone(), serde_json::json!(d.data.iter().map(|v| f64::from(*v)).sum::<f64>())))
+                    .map(|(l, d)| (l.clone(), d.data.iter().map(|v| f64::from(*v)).sum::<f64>()))
                     .collect();
                 let rmse = episode::rmse_unobserved(&w.truth, &w.mean, &w.observed);
                 if w.normaliser.is_none() {
@@ -734,17 +784,17 @@ async fn watch(
             }
             s = status_sub.next() => {
                 bar.set_position(((1.0 - s.budget_left_m / budget_m.max(1e-9)) * 1000.0).clamp(0.0, 1000.0) as u64);
-                if w.history.last().and_then(|h| h["planner"].as_str()) != Some(s.active_planner.as_str()) {
-                    w.history.push(serde_json::json!({"step": s.step, "planner": s.active_planner}));
+                if w.history.last().map(|h| h.planner.as_str()) != Some(s.active_planner.as_str()) {
+                    w.history.push(PlannerSpan { step: s.step, planner: s.active_planner.clone() });
                 }
-                w.decisions.push(serde_json::json!({
-                    "step": s.step,
-                    "planner": s.active_planner,
-                    "model": s.active_model,
-                    "observations": s.observation_count,
-                    "distance_m": s.distance_travelled_m,
-                    "finished": s.finished,
-                }));
+                w.decisions.push(StatusRecord {
+                    step: s.step,
+                    planner: s.active_planner.clone(),
+                    model: s.active_model.clone(),
+                    observations: s.observation_count,
+                    distance_m: s.distance_travelled_m,
+                    finished: s.finished,
+                });
                 if s.finished {
                     w.finished = Some(s);
                 }
@@ -792,31 +842,39 @@ async fn watch(
         },
         &out.join("mission.png"),
     )?;
-    Ok(serde_json::json!({
-        "seed": set.sim.seed,
-        "model": set.field_estimator.model,
-        "planner": set.planner.algorithm,
-        "budget_cells": set.planner.budget_cells,
-        "time_scale": set.sim.time_scale,
-        "namespace": args.namespace,
-        "ros_domain_id": context.domain_id(),
-        "decisions": done.step,
-        "observations": w.map_count,
-        "distance_cells": done.distance_travelled_m / w.frame.resolution,
-        "final_rmse": rmse,
-        "final_nrmse": final_nrmse,
-        "final_iou": final_iou,
-        "wall_s": wall_s,
-        "final_map_layer_sums": w.map_sums,
-        "planner_history": w.history,
-        "respawned": procs.respawned.iter().map(|(n, s)| serde_json::json!({"node": n, "exit": s})).collect::<Vec<_>>(),
-        "statuses": w.decisions,
-        "path": w.path,
-        "latency_ms": {
-            "model": percentiles(&w.model_ms),
-            "observation_to_map": percentiles(&w.obs_to_map_ms),
-            "map_to_waypoint": percentiles(&w.map_to_waypoint_ms),
-            "observation_to_waypoint": percentiles(&w.obs_to_waypoint_ms),
+    Ok(LaunchSummary {
+        seed: set.sim.seed,
+        model: set.field_estimator.model,
+        planner: set.planner.algorithm,
+        budget_cells: set.planner.budget_cells,
+        time_scale: set.sim.time_scale,
+        namespace: args.namespace.clone(),
+        ros_domain_id: context.domain_id(),
+        decisions: done.step,
+        observations: w.map_count,
+        distance_cells: done.distance_travelled_m / w.frame.resolution,
+        final_rmse: rmse,
+        final_nrmse,
+        final_iou,
+        wall_s,
+        final_map_layer_sums: w.map_sums,
+        planner_history: w.history,
+        respawned: procs
+            .respawned
+            .iter()
+            .map(|(n, s)| Respawn {
+                node: (*n).to_owned(),
+                exit: s.clone(),
+            })
+            .collect(),
+        statuses: w.decisions,
+        path: w.path,
+        latency_ms: Latencies {
+            model: Percentiles::of(&w.model_ms),
+            observation_to_map: Percentiles::of(&w.obs_to_map_ms),
+            map_to_waypoint: Percentiles::of(&w.map_to_waypoint_ms),
+            observation_to_waypoint: Percentiles::of(&w.obs_to_waypoint_ms),
         },
-    }))
+        bag: None,
+    })
 }

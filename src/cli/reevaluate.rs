@@ -14,7 +14,7 @@ use asv_msgs::msg::{MissionStatus, Observation};
 use asv_runtime::bag;
 use clap::Args;
 use field_estimator::{FieldEstimatorParams, ModelKind, Sample};
-use planner::{Maps, Mission, Planner, PlannerParams};
+use planner::{Mission, Planner, PlannerParams};
 use std::path::PathBuf;
 use waypoint_follower::WaypointFollowerParams;
 
@@ -240,15 +240,7 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
         let Some((_, p)) = planner.as_mut() else {
             unreachable!()
         };
-        let req = mission.request(
-            Maps {
-                size: n,
-                mean: &maps.mean,
-                epistemic: &maps.epistemic,
-                aleatoric: &maps.aleatoric,
-            },
-            k as u32,
-        );
+        let req = mission.request(episode::planner_maps(&maps), k as u32);
         let ours = p.plan(&req)?.waypoints.first().copied();
         let (wx, wy) = rec.waypoints[k];
         let recorded = frame

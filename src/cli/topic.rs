@@ -1,7 +1,7 @@
 //! `asv topic list|echo|hz`: minimal introspection of a running node set (`ros2 topic` is not
 //! installed here). `echo` and `hz` know the stack's topics from the one topic table.
 
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use asv_msgs::RosMessage;
 use asv_msgs::topics::{self, Topic, TopicVisitor};
 use asv_runtime::Sub;
@@ -138,12 +138,12 @@ fn summarise(v: serde_json::Value) -> serde_json::Value {
 }
 
 pub fn run(args: TopicArgs) -> Result<()> {
-    let runtime = super::launch::dds_runtime()?;
+    let runtime = asv_runtime::client::runtime().context("cannot start the async runtime")?;
     runtime.block_on(topic(args))
 }
 
 fn client_node(context: &asv_runtime::ros2_client::Context) -> Result<Node> {
-    let mut node = super::launch::cli_node(context, "/", "asv_topic_client")?;
+    let mut node = asv_runtime::client::node(context, "/", "asv_topic_client")?;
     let spinner = node
         .spinner()
         .map_err(|e| anyhow!("cannot start the spinner: {e:?}"))?;
@@ -152,7 +152,7 @@ fn client_node(context: &asv_runtime::ros2_client::Context) -> Result<Node> {
 }
 
 async fn topic(args: TopicArgs) -> Result<()> {
-    let context = super::launch::cli_context()?;
+    let context = asv_runtime::client::context()?;
     match args.command {
         TopicCommand::List { wait_s } => {
             let _node = client_node(&context)?;

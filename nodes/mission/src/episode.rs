@@ -68,6 +68,16 @@ pub struct Episode {
     pub observed: Vec<bool>,
 }
 
+/// A model's maps as a planner reads them.
+pub fn planner_maps(maps: &FieldMaps) -> Maps<'_> {
+    Maps {
+        size: maps.size,
+        mean: &maps.mean,
+        epistemic: &maps.epistemic,
+        aleatoric: &maps.aleatoric,
+    }
+}
+
 /// RMSE of `mean` against `truth` over the cells not observed.
 pub fn rmse_unobserved(truth: &[f32], mean: &[f32], observed: &[bool]) -> f64 {
     let (mut se, mut n) = (0.0, 0usize);
@@ -178,15 +188,7 @@ pub fn run(
     let mut path = vec![start];
     let mut step = 0u32;
     while !mission.finished() {
-        let req = mission.request(
-            Maps {
-                size: n,
-                mean: &maps.mean,
-                epistemic: &maps.epistemic,
-                aleatoric: &maps.aleatoric,
-            },
-            step,
-        );
+        let req = mission.request(planner_maps(&maps), step);
         let t0 = Instant::now();
         let plan = planner.plan(&req).map_err(EpisodeError::Planner)?;
         let plan_ms = t0.elapsed().as_secs_f64() * 1e3;

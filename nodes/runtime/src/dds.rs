@@ -58,6 +58,14 @@ impl DiscoveryRange {
         }
     }
 
+    /// The variable's value for this range.
+    pub fn name(self) -> &'static str {
+        match self {
+            DiscoveryRange::Localhost => "LOCALHOST",
+            DiscoveryRange::Subnet => "SUBNET",
+        }
+    }
+
     /// From `ROS_AUTOMATIC_DISCOVERY_RANGE`.
     pub fn from_env() -> Result<Self, DdsError> {
         Self::parse(

@@ -4,8 +4,10 @@
 //! (arguments, logging, the spinner, sim time, SIGINT/SIGTERM).
 
 pub mod bag;
+pub mod client;
 pub mod dds;
 pub mod live;
+pub mod param_client;
 pub mod params;
 pub mod record;
 

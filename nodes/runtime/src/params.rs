@@ -28,6 +28,16 @@ pub enum ParamsError {
         node: &'static str,
         reason: String,
     },
+    /// The file has no section for the node (`<node>:` or `/**:`): a file of several nodes may
+    /// leave one at its defaults.
+    #[error(
+        "parameter file {source_name} is not in ROS 2 form: no section for node `{node}` (expected \
+         `{node}:` or `/**:` with a `ros__parameters:` mapping)"
+    )]
+    NoSection {
+        source_name: String,
+        node: &'static str,
+    },
     #[error("parameter file {source_name}: parameter `{key}`: {message}")]
     Key {
         source_name: String,
@@ -92,7 +102,10 @@ pub fn from_yaml_str<P: NodeParams>(text: &str, source_name: &str) -> Result<P, 
         }
     }
     if !found {
-        return Err(layout(format!("no section for node `{}`", P::NODE)));
+        return Err(ParamsError::NoSection {
+            source_name: source_name.to_owned(),
+            node: P::NODE,
+        });
     }
 
     let params: P = serde_path_to_error::deserialize(Value::Mapping(merged)).map_err(|err| {
@@ -223,14 +236,18 @@ mod tests {
 
     #[test]
     fn wrong_layouts_and_missing_files_are_clear() {
-        for text in [
-            "[1, 2]",
-            "other:\n  ros__parameters: {}\n",
-            "demo: {speed_mps: 1}\n",
-        ] {
+        for text in ["[1, 2]", "demo: {speed_mps: 1}\n"] {
             let err = from_yaml_str::<Demo>(text, "t.yaml").unwrap_err();
             assert!(matches!(err, ParamsError::Layout { .. }), "{err}");
         }
+        // A file for other nodes only: its own error, which a launch file of several nodes
+        // takes as "defaults for this one".
+        let err = from_yaml_str::<Demo>("other:\n  ros__parameters: {}\n", "t.yaml").unwrap_err();
+        assert!(
+            matches!(err, ParamsError::NoSection { node: "demo", .. })
+                && err.to_string().contains("no section for node `demo`"),
+            "{err}"
+        );
         let err = load_file::<Demo>(Path::new("/nonexistent/p.yaml")).unwrap_err();
         assert!(err.to_string().contains("/nonexistent/p.yaml"), "{err}");
     }
