@@ -3,6 +3,7 @@
 
 use anyhow::{Context, Result, bail};
 use asv_runtime::bag;
+use asv_runtime::replay::Player;
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
 use std::time::Duration;
@@ -179,41 +180,6 @@ pub struct ReplayArgs {
     delay_s: f64,
 }
 
-type Publish = Box<dyn Fn(&[u8]) -> Result<()> + Send>;
-
-/// Makes the publisher of one bag topic, if the topic table knows it.
-struct MakePublisher<'a> {
-    node: &'a mut asv_runtime::ros2_client::Node,
-    full_name: &'a str,
-    found: Option<Result<Publish>>,
-}
-
-impl asv_msgs::topics::TopicVisitor for MakePublisher<'_> {
-    fn visit<M: asv_msgs::RosMessage>(&mut self, topic: asv_msgs::topics::Topic<M>) {
-        if self.found.is_some() {
-            return;
-        }
-        let Some(ns) = asv_runtime::dds::namespace_of(self.full_name, topic.name) else {
-            return;
-        };
-        self.found = Some(
-            asv_runtime::Pub::new(self.node, &ns, topic)
-                .map(|p| -> Publish {
-                    Box::new(move |data: &[u8]| {
-                        let m = M::from_cdr(data).map_err(|e| {
-                            anyhow::anyhow!(
-                                "a recorded {} does not decode: {e}",
-                                M::INFO.ros_name()
-                            )
-                        })?;
-                        Ok(p.publish(m)?)
-                    })
-                })
-                .map_err(anyhow::Error::from),
-        );
-    }
-}
-
 /// `asv replay`: the bag's messages onto DDS with their recorded timing (like `ros2 bag play`).
 pub fn replay(args: ReplayArgs) -> Result<()> {
     if !(args.rate.is_finite() && args.rate > 0.0) {
@@ -248,57 +214,32 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
     runtime.block_on(async {
         let context = asv_runtime::client::context()?;
         let mut node = asv_runtime::client::node(&context, "/", "asv_replay")?;
-        let mut publishers: std::collections::BTreeMap<String, Publish> = Default::default();
-        for t in &report.topics {
-            if !messages.iter().any(|m| m.topic == t.name) {
-                continue;
-            }
-            let mut v = MakePublisher {
-                node: &mut node,
-                full_name: &t.name,
-                found: None,
-            };
-            asv_msgs::topics::visit_all(&mut v);
-            match v.found {
-                Some(p) => {
-                    publishers.insert(t.name.clone(), p?);
-                }
-                None => eprintln!(
-                    "warning: topic {} ({}) is not a topic of the stack: not replayed",
-                    t.name, t.type_name
-                ),
-            }
+        let recorded = report
+            .topics
+            .iter()
+            .filter(|t| messages.iter().any(|m| m.topic == t.name));
+        let (player, unknown) = Player::new(&mut node, recorded.clone().map(|t| t.name.as_str()))?;
+        for t in recorded.filter(|t| unknown.contains(&t.name)) {
+            eprintln!(
+                "warning: topic {} ({}) is not a topic of the stack: not replayed",
+                t.name, t.type_name
+            );
         }
         let spinner = node
             .spinner()
             .map_err(|e| anyhow::anyhow!("cannot start the spinner: {e:?}"))?;
         tokio::spawn(spinner.spin());
         tokio::time::sleep(Duration::from_secs_f64(args.delay_s.max(0.0))).await;
-        let t0 = messages.first().map_or(0, |m| m.log_ns);
         let mut interrupted = std::pin::pin!(asv_runtime::shutdown_signal());
         loop {
-            let start = tokio::time::Instant::now();
-            let mut sent = 0u64;
-            for m in &messages {
-                let at = start
-                    + Duration::from_secs_f64(
-                        m.log_ns.saturating_sub(t0) as f64 * 1e-9 / args.rate,
-                    );
-                tokio::select! {
-                    () = tokio::time::sleep_until(at) => {}
-                    s = &mut interrupted => {
-                        eprintln!("{s}: stopped after {sent} messages");
-                        return Ok(());
-                    }
-                }
-                if let Some(p) = publishers.get(&m.topic) {
-                    p(&m.data)?;
-                    sent += 1;
-                }
+            let played = player.play(&messages, args.rate, &mut interrupted).await?;
+            if let Some(s) = played.interrupted {
+                eprintln!("{s}: stopped after {} messages", played.sent);
+                return Ok(());
             }
             println!(
-                "replayed {sent} messages of {} at {}x",
-                report.file, args.rate
+                "replayed {} messages of {} at {}x",
+                played.sent, report.file, args.rate
             );
             if !args.repeat {
                 break;

@@ -10,6 +10,7 @@ pub mod live;
 pub mod param_client;
 pub mod params;
 pub mod record;
+pub mod replay;
 
 pub use ros2_client;
 
