@@ -125,6 +125,15 @@ fn summary(dir: &Path) -> Value {
     serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap()
 }
 
+/// The summary.json of an `asv launch` run, which must read back whole as the typed summary.
+fn launch_summary(dir: &Path) -> Value {
+    let bytes = std::fs::read(dir.join("summary.json")).unwrap();
+    let typed: asv_mission::summary::LaunchSummary = serde_json::from_slice(&bytes)
+        .unwrap_or_else(|e| panic!("{} is not a launch summary: {e}", dir.display()));
+    assert!(typed.bag.is_some(), "a launch summary without its bag");
+    serde_json::from_slice(&bytes).unwrap()
+}
+
 fn ok(out: &Output, what: &str) {
     assert!(
         out.status.success(),
@@ -158,7 +167,7 @@ fn a_mission_through_the_nodes_is_the_in_process_mission() {
         .unwrap();
     ok(&inproc, "asv mission");
     let (l, m) = (
-        summary(&tmp.path().join("launch")),
+        launch_summary(&tmp.path().join("launch")),
         summary(&tmp.path().join("mission")),
     );
     // Same decisions, same readings, same maps: the metrics agree to float round-off.
@@ -246,7 +255,7 @@ fn land_from_the_navigation_map_is_closed_to_the_vessel_as_in_process() {
         .output()
         .unwrap();
     ok(&inproc, "asv mission");
-    let (l, m) = (summary(&out), summary(&tmp.path().join("mission")));
+    let (l, m) = (launch_summary(&out), summary(&tmp.path().join("mission")));
     assert_eq!(l["path"], m["path"], "every waypoint");
     let land = sensor_sim::land::land_mask(&sensor_sim::ScenarioParams {
         land_mask: sensor_sim::LandMaskKind::Port,
@@ -294,7 +303,10 @@ fn the_default_path_and_the_gp_through_the_nodes_are_the_in_process_missions() {
             .output()
             .unwrap();
         ok(&inproc, "asv mission");
-        let (l, m) = (summary(&dir.join("launch")), summary(&dir.join("mission")));
+        let (l, m) = (
+            launch_summary(&dir.join("launch")),
+            summary(&dir.join("mission")),
+        );
         assert!(l["decisions"].as_u64().unwrap() >= 3, "{model}: {l}");
         assert_eq!(l["path"], m["path"], "{model}: every waypoint");
         assert_eq!(l["observations"], m["observations"], "{model}");
@@ -616,7 +628,7 @@ fn the_planner_is_swapped_live_and_bad_values_are_refused() {
 
     let out = wait_with_timeout(child, Duration::from_secs(180), "asv launch");
     ok(&out, "asv launch");
-    let s = summary(&out_dir);
+    let s = launch_summary(&out_dir);
     let history: Vec<&str> = s["planner_history"]
         .as_array()
         .unwrap()
@@ -686,7 +698,7 @@ fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
     let heard = wait_with_timeout(listener, Duration::from_secs(30), "cyclone listener");
     ok(&heard, "cyclone listener");
     let heard: Value = serde_json::from_slice(&heard.stdout).unwrap();
-    let s = summary(&out_dir);
+    let s = launch_summary(&out_dir);
 
     let obs = heard["observations"].as_array().unwrap();
     assert_eq!(obs.len() as u64, s["observations"].as_u64().unwrap());
@@ -950,7 +962,10 @@ fn the_planner_on_a_second_host_reaches_the_same_result() {
         .output()
         .unwrap();
     ok(&inproc, "asv mission");
-    let (l, m) = (summary(&out_dir), summary(&tmp.path().join("mission")));
+    let (l, m) = (
+        launch_summary(&out_dir),
+        summary(&tmp.path().join("mission")),
+    );
     assert_eq!(l["decisions"], m["decisions"]);
     assert_eq!(l["observations"], m["observations"]);
     for key in ["final_nrmse", "final_iou"] {
@@ -977,7 +992,7 @@ fn a_killed_planner_is_respawned_and_the_mission_completes_unchanged() {
     kill_node(&out_dir, "planner");
     let out = wait_with_timeout(child, Duration::from_secs(180), "asv launch");
     ok(&out, "asv launch");
-    let s = summary(&out_dir);
+    let s = launch_summary(&out_dir);
     assert_eq!(
         s["respawned"].as_array().unwrap().len(),
         1,
@@ -1012,7 +1027,7 @@ fn a_killed_planner_is_respawned_and_the_mission_completes_unchanged() {
 fn a_replayed_bag_reaches_a_live_subscriber_with_its_recorded_values() {
     let domain = 128;
     let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("bags/fixture_short");
-    let summary = summary(&fixture);
+    let summary = launch_summary(&fixture);
     let n = summary["observations"].as_u64().unwrap();
     let echo = asv(domain)
         .args(["topic", "echo", "/asv/observations", "--timeout-s", "40"])
@@ -1117,7 +1132,7 @@ fn a_restarted_estimator_loses_its_readings_and_the_mission_still_completes() {
     kill_node(&out_dir, "field_estimator");
     let out = wait_with_timeout(child, Duration::from_secs(180), "asv launch");
     ok(&out, "asv launch");
-    let s = summary(&out_dir);
+    let s = launch_summary(&out_dir);
     assert_eq!(
         s["respawned"][0]["node"], "field_estimator",
         "{}",
@@ -1249,7 +1264,7 @@ fn a_running_node_set_is_listed_measured_recorded_and_its_model_swapped() {
     });
     let out = wait_with_timeout(child, Duration::from_secs(240), "asv launch");
     ok(&out, "asv launch");
-    let s = summary(&out_dir);
+    let s = launch_summary(&out_dir);
     let mut models: Vec<&str> = s["statuses"]
         .as_array()
         .unwrap()

@@ -7,20 +7,20 @@ use crate::plot::{MapPicture, write_map_png};
 use anyhow::{Context, Result, bail};
 use asv_core::NodeParams;
 use asv_core::grid::GridFrame;
+use asv_mission::summary::{
+    BagSummary, Latencies, LaunchSummary, Percentiles, PlannerSpan, Respawn, StatusRecord,
+};
 use asv_mission::{MissionSetup, episode};
 use asv_msgs::topics;
 use asv_runtime::Sub;
+use asv_runtime::supervise::{Processes, node_binary};
 use clap::Args;
 use field_estimator::{FieldEstimatorParams, ModelKind};
 use indicatif::{ProgressBar, ProgressStyle};
-use nix::sys::signal::{self, Signal};
-use nix::unistd::Pid;
 use planner::PlannerParams;
 use sensor_sim::SensorSimParams;
-use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 use waypoint_follower::WaypointFollowerParams;
 
@@ -164,253 +164,13 @@ impl NodeSet {
     }
 }
 
-/// The node processes; dropping it stops them (SIGINT, then SIGKILL after 3 s).
-pub struct Processes {
-    children: Vec<(&'static str, Child)>,
-    bin_dir: PathBuf,
-    params: PathBuf,
-    logs: PathBuf,
-    namespace: String,
-    /// Nodes started again after they exited, with the exit status.
-    pub respawned: Vec<(&'static str, String)>,
-}
-
-/// `dir/name`, or a clear error saying how to build it.
-pub fn node_binary(dir: &Path, name: &str) -> Result<PathBuf> {
-    let path = dir.join(name);
-    if path.is_file() {
-        Ok(path)
-    } else {
-        bail!(
-            "node executable {} not found (build the node set with `cargo build --release --bins`, or pass --bin-dir)",
-            path.display()
-        )
-    }
-}
-
 /// The directory of this executable (where cargo puts the node executables too).
-pub fn own_dir() -> Result<PathBuf> {
+fn own_dir() -> Result<PathBuf> {
     let exe = std::env::current_exe().context("cannot locate the asv executable")?;
     Ok(exe
         .parent()
         .context("the asv executable has no directory")?
         .to_path_buf())
-}
-
-impl Processes {
-    /// Starts `nodes` from `bin_dir` with their parameter files from `params` and logs in `logs`.
-    pub fn start(
-        bin_dir: &Path,
-        nodes: &[&'static str],
-        params: &Path,
-        logs: &Path,
-        namespace: &str,
-    ) -> Result<Self> {
-        std::fs::create_dir_all(logs)
-            .with_context(|| format!("cannot create {}", logs.display()))?;
-        let mut set = Processes {
-            children: Vec::new(),
-            bin_dir: bin_dir.to_path_buf(),
-            params: params.to_path_buf(),
-            logs: logs.to_path_buf(),
-            namespace: namespace.to_owned(),
-            respawned: Vec::new(),
-        };
-        for &node in nodes {
-            let child = spawn_node(bin_dir, node, params, logs, namespace)?;
-            set.children.push((node, child));
-        }
-        Ok(set)
-    }
-
-    /// An error naming a node that has exited, with the end of its log; with `respawn`, the node
-    /// is started again instead.
-    pub fn check(&mut self, respawn: bool) -> Result<()> {
-        for (node, child) in &mut self.children {
-            if let Some(status) = child.try_wait().context("cannot poll a node process")? {
-                if respawn {
-                    tracing::warn!("node {node} exited ({status}): starting it again");
-                    *child = spawn_node(
-                        &self.bin_dir,
-                        node,
-                        &self.params,
-                        &self.logs,
-                        &self.namespace,
-                    )?;
-                    self.respawned.push((node, status.to_string()));
-                    continue;
-                }
-                let log = std::fs::read_to_string(self.logs.join(format!("{node}.log")))
-                    .unwrap_or_default();
-                let tail: Vec<&str> = log.lines().rev().take(8).collect();
-                bail!(
-                    "node {node} exited ({status}); the end of its log:\n{}",
-                    tail.into_iter().rev().collect::<Vec<_>>().join("\n")
-                );
-            }
-        }
-        Ok(())
-    }
-
-    /// SIGINT to every node, SIGKILL to those still running after `grace`.
-    pub fn stop(&mut self, grace: Duration) {
-        for (_, child) in &self.children {
-            // SIGINT, as ros2 launch does; the nodes shut down cleanly on it.
-            if let Ok(pid) = i32::try_from(child.id()) {
-                let _ = signal::kill(Pid::from_raw(pid), Signal::SIGINT);
-            }
-        }
-        let until = Instant::now() + grace;
-        for (_, child) in &mut self.children {
-            while Instant::now() < until {
-                if matches!(child.try_wait(), Ok(Some(_))) {
-                    break;
-                }
-                std::thread::sleep(Duration::from_millis(20));
-            }
-            let _ = child.kill();
-            let _ = child.wait();
-        }
-        self.children.clear();
-    }
-}
-
-impl Drop for Processes {
-    fn drop(&mut self) {
-        self.stop(Duration::from_secs(3));
-    }
-}
-
-fn spawn_node(
-    bin_dir: &Path,
-    node: &str,
-    params: &Path,
-    logs: &Path,
-    namespace: &str,
-) -> Result<Child> {
-    let exe = node_binary(bin_dir, node)?;
-    let log_path = logs.join(format!("{node}.log"));
-    let log = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&log_path)
-        .with_context(|| format!("cannot open {}", log_path.display()))?;
-    let err = log.try_clone().context("cannot share a log file")?;
-    let range = asv_runtime::client::discovery_range()?.name();
-    Command::new(&exe)
-        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", range)
-        .env(
-            asv_runtime::LAUNCHER_PID_ENV,
-            std::process::id().to_string(),
-        )
-        .arg("--params-file")
-        .arg(params.join(format!("{node}.yaml")))
-        .args(["--ros-args", "-r", &format!("__ns:={namespace}")])
-        .stdin(Stdio::null())
-        .stdout(log)
-        .stderr(err)
-        .spawn()
-        .with_context(|| format!("cannot start {}", exe.display()))
-}
-
-/// Percentiles of a latency [ms] (`None` when nothing was measured).
-#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
-pub struct Percentiles {
-    pub n: usize,
-    pub p50: Option<f64>,
-    pub p90: Option<f64>,
-    pub p99: Option<f64>,
-    pub max: Option<f64>,
-}
-
-impl Percentiles {
-    pub fn of(values: &[f64]) -> Self {
-        let mut v = values.to_vec();
-        v.sort_by(f64::total_cmp);
-        let at = |q: f64| (!v.is_empty()).then(|| v[((v.len() - 1) as f64 * q).round() as usize]);
-        Percentiles {
-            n: v.len(),
-            p50: at(0.5),
-            p90: at(0.9),
-            p99: at(0.99),
-            max: at(1.0),
-        }
-    }
-}
-
-/// The latencies of a launch's mission.
-#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
-pub struct Latencies {
-    /// The estimator's time per map (MapInfo's `model_ms`).
-    pub model: Percentiles,
-    /// The last reading of a segment to the map that holds it.
-    pub observation_to_map: Percentiles,
-    /// That map to the next waypoint.
-    pub map_to_waypoint: Percentiles,
-    /// The last reading of a segment to the next waypoint.
-    pub observation_to_waypoint: Percentiles,
-}
-
-/// One mission status as the monitor saw it.
-#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
-pub struct StatusRecord {
-    pub step: u32,
-    pub planner: String,
-    pub model: String,
-    pub observations: u64,
-    pub distance_m: f64,
-    pub finished: bool,
-}
-
-/// From `step` on, the planner was `planner`.
-#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
-pub struct PlannerSpan {
-    pub step: u32,
-    pub planner: String,
-}
-
-/// A node that exited and was started again (`--respawn`).
-#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
-pub struct Respawn {
-    pub node: String,
-    pub exit: String,
-}
-
-/// The bag of the run: where, and how many messages of each topic.
-#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
-pub struct BagSummary {
-    pub dir: String,
-    pub messages: BTreeMap<String, u64>,
-}
-
-/// What `asv launch` writes to summary.json (and what a test or a script reads back).
-#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
-pub struct LaunchSummary {
-    pub seed: u64,
-    pub model: ModelKind,
-    pub planner: planner::Algorithm,
-    pub budget_cells: f64,
-    pub time_scale: f64,
-    pub namespace: String,
-    pub ros_domain_id: u16,
-    /// The step of the final status: the decisions taken.
-    pub decisions: u32,
-    /// Readings the final map holds.
-    pub observations: u64,
-    pub distance_cells: f64,
-    pub final_rmse: f64,
-    pub final_nrmse: f64,
-    pub final_iou: f64,
-    pub wall_s: f64,
-    /// Sum of each layer of the final map (a fingerprint peers can check).
-    pub final_map_layer_sums: BTreeMap<String, f64>,
-    pub planner_history: Vec<PlannerSpan>,
-    pub respawned: Vec<Respawn>,
-    pub statuses: Vec<StatusRecord>,
-    /// Every cell the vessel was sent to, the start first.
-    pub path: Vec<(usize, usize)>,
-    pub latency_ms: Latencies,
-    pub bag: Option<BagSummary>,
 }
 
 /// What the monitor saw of a mission.
@@ -535,7 +295,15 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         node_binary(&bin_dir, node)?;
     }
     let runtime = asv_runtime::client::runtime().context("cannot start the async runtime")?;
-    let summary = runtime.block_on(mission(&args, &out, &set, &bin_dir, &params_dir, &nodes))?;
+    let run = Run {
+        args: &args,
+        out: &out,
+        set: &set,
+        bin_dir: &bin_dir,
+        params_dir: &params_dir,
+        nodes: &nodes,
+    };
+    let summary = runtime.block_on(mission(&run))?;
     write_file(
         &out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
@@ -558,14 +326,15 @@ pub fn run(args: LaunchArgs) -> Result<()> {
     Ok(())
 }
 
-async fn mission(
-    args: &LaunchArgs,
-    out: &Path,
-    set: &NodeSet,
-    bin_dir: &Path,
-    params_dir: &Path,
-    nodes: &[&'static str],
-) -> Result<LaunchSummary> {
+/// The recorder started, the mission watched, the bag finished whatever happened to it.
+async fn mission(run: &Run<'_>) -> Result<LaunchSummary> {
+    let Run {
+        args,
+        out,
+        set,
+        params_dir,
+        ..
+    } = *run;
     let ns = args.namespace.as_str();
     let context = asv_runtime::client::context()?;
     let mut node = asv_runtime::client::node(&context, ns, "asv_launch")?;
@@ -606,16 +375,8 @@ async fn mission(
         .map_err(|e| anyhow::anyhow!("cannot start the spinner: {e:?}"))?;
     tokio::spawn(spinner.spin());
     // Whatever happens to the mission, the bag is completed.
-    let run = Run {
-        args,
-        out,
-        set,
-        bin_dir,
-        params_dir,
-        nodes,
-    };
     let result = watch(
-        &run,
+        run,
         &context,
         Subs {
             truth_sub,

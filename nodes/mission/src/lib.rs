@@ -6,7 +6,8 @@
 //! - [`episode`]: the receding-horizon loop (simulator -> sensor -> model -> planner -> vessel)
 //!   with the paper's metrics at every decision;
 //! - [`stats`]: the statistics of many episodes (means, medians, paired claims with bootstrap
-//!   errors, curves over distance).
+//!   errors, curves over distance);
+//! - [`summary`]: what a mission through the node set reports (`asv launch`'s summary.json).
 //!
 //! Pure like the node cores it drives: no I/O, no DDS; every draw comes from a seed (timings are
 //! the only wall-clock readings, reported and never used to decide). The node libraries never
@@ -15,6 +16,7 @@
 pub mod episode;
 pub mod setup;
 pub mod stats;
+pub mod summary;
 
 pub use episode::{Episode, EpisodeError, StepRecord};
 pub use setup::{MissionSetup, SetupError};

@@ -11,6 +11,7 @@ pub mod param_client;
 pub mod params;
 pub mod record;
 pub mod replay;
+pub mod supervise;
 
 pub use ros2_client;
 

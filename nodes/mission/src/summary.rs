@@ -1,0 +1,127 @@
+//! What a mission run through the node set reports (`asv launch` writes it to summary.json): the
+//! same metrics as the in-process episode ([`crate::episode`]), the statuses and planners the
+//! planner node published, the nodes respawned, the latencies and the bag. Plain data that serde
+//! writes and reads, so a test or a script reads it back typed.
+
+use field_estimator::ModelKind;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Percentiles of a latency [ms] (`None` when nothing was measured).
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Percentiles {
+    pub n: usize,
+    pub p50: Option<f64>,
+    pub p90: Option<f64>,
+    pub p99: Option<f64>,
+    pub max: Option<f64>,
+}
+
+impl Percentiles {
+    pub fn of(values: &[f64]) -> Self {
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| (!v.is_empty()).then(|| v[((v.len() - 1) as f64 * q).round() as usize]);
+        Percentiles {
+            n: v.len(),
+            p50: at(0.5),
+            p90: at(0.9),
+            p99: at(0.99),
+            max: at(1.0),
+        }
+    }
+}
+
+/// The latencies of a launch's mission.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Latencies {
+    /// The estimator's time per map (MapInfo's `model_ms`).
+    pub model: Percentiles,
+    /// The last reading of a segment to the map that holds it.
+    pub observation_to_map: Percentiles,
+    /// That map to the next waypoint.
+    pub map_to_waypoint: Percentiles,
+    /// The last reading of a segment to the next waypoint.
+    pub observation_to_waypoint: Percentiles,
+}
+
+/// One mission status as the monitor saw it.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct StatusRecord {
+    pub step: u32,
+    pub planner: String,
+    pub model: String,
+    pub observations: u64,
+    pub distance_m: f64,
+    pub finished: bool,
+}
+
+/// From `step` on, the planner was `planner`.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct PlannerSpan {
+    pub step: u32,
+    pub planner: String,
+}
+
+/// A node that exited and was started again (`--respawn`).
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct Respawn {
+    pub node: String,
+    pub exit: String,
+}
+
+/// The bag of the run: where, and how many messages of each topic.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct BagSummary {
+    pub dir: String,
+    pub messages: BTreeMap<String, u64>,
+}
+
+/// What `asv launch` writes to summary.json (and what a test or a script reads back).
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct LaunchSummary {
+    pub seed: u64,
+    pub model: ModelKind,
+    pub planner: planner::Algorithm,
+    pub budget_cells: f64,
+    pub time_scale: f64,
+    pub namespace: String,
+    pub ros_domain_id: u16,
+    /// The step of the final status: the decisions taken.
+    pub decisions: u32,
+    /// Readings the final map holds.
+    pub observations: u64,
+    pub distance_cells: f64,
+    pub final_rmse: f64,
+    pub final_nrmse: f64,
+    pub final_iou: f64,
+    pub wall_s: f64,
+    /// Sum of each layer of the final map (a fingerprint peers can check).
+    pub final_map_layer_sums: BTreeMap<String, f64>,
+    pub planner_history: Vec<PlannerSpan>,
+    pub respawned: Vec<Respawn>,
+    pub statuses: Vec<StatusRecord>,
+    /// Every cell the vessel was sent to, the start first.
+    pub path: Vec<(usize, usize)>,
+    pub latency_ms: Latencies,
+    pub bag: Option<BagSummary>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_pick_the_nearest_rank_and_none_for_nothing() {
+        let p = Percentiles::of(&[5.0, 1.0, 3.0, 2.0, 4.0]);
+        assert_eq!(
+            (p.n, p.p50, p.p90, p.max),
+            (5, Some(3.0), Some(5.0), Some(5.0))
+        );
+        let none = Percentiles::of(&[]);
+        assert_eq!((none.n, none.p50, none.max), (0, None, None));
+        // An empty latency is null in summary.json, as before the struct.
+        let json = serde_json::to_value(&none).unwrap();
+        assert!(json["p50"].is_null(), "{json}");
+    }
+}
