@@ -10,6 +10,7 @@ use crate::plot::{LinePanel, MapPicture, write_lines_png, write_panels_png};
 use anyhow::{Context, Result, bail};
 use asv_core::Split;
 use asv_core::rng::SimRng;
+use asv_mission::calibration::{ErrorPool, LEVELS, MIN_VARIANCE};
 use clap::Args;
 use field_estimator::{FieldEstimatorParams, Sample, roughness};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -22,8 +23,8 @@ pub struct CalibrateArgs {
     #[arg(long, default_value = "params")]
     params: PathBuf,
     /// Field models, comma-separated.
-    #[arg(long, default_value = "ensemble,gp,myopic")]
-    models: String,
+    #[arg(long, value_delimiter = ',', default_value = "ensemble,gp,myopic")]
+    models: Vec<field_estimator::ModelKind>,
     /// Validation scenarios (seeds from the start of the validation partition).
     #[arg(long, default_value_t = 20)]
     maps: u64,
@@ -48,202 +49,6 @@ pub struct CalibrateArgs {
 /// Index (in the validation partition) of the first scenario the variance factor is fitted on,
 /// far from the scenarios the report is computed on.
 const FIT_START: u64 = 1_000_000;
-/// Factors tried by --fit-scale: 10^-3 .. 10^1, 40 per decade.
-const SCALE_STEPS: (i32, i32, f64) = (-120, 40, 40.0);
-
-/// Central-interval confidence levels of the ECE and the reliability diagram.
-const LEVELS: [f64; 9] = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9];
-/// Variance bins of the UCE.
-const UCE_BINS: usize = 10;
-const MIN_VARIANCE: f64 = 1e-6;
-
-/// Inverse of the standard normal CDF (Acklam's rational approximation, |error| < 1.2e-9).
-#[allow(clippy::excessive_precision)]
-fn probit(p: f64) -> f64 {
-    const A: [f64; 6] = [
-        -3.969683028665376e1,
-        2.209460984245205e2,
-        -2.759285104469687e2,
-        1.383577518672690e2,
-        -3.066479806614716e1,
-        2.506628277459239,
-    ];
-    const B: [f64; 5] = [
-        -5.447609879822406e1,
-        1.615858368580409e2,
-        -1.556989798598866e2,
-        6.680131188771972e1,
-        -1.328068155288572e1,
-    ];
-    const C: [f64; 6] = [
-        -7.784894002430293e-3,
-        -3.223964580411365e-1,
-        -2.400758277161838,
-        -2.549732539343734,
-        4.374664141464968,
-        2.938163982698783,
-    ];
-    const D: [f64; 4] = [
-        7.784695709041462e-3,
-        3.224671290700398e-1,
-        2.445134137142996,
-        3.754408661907416,
-    ];
-    let lo = 0.02425;
-    if p < lo {
-        let q = (-2.0 * p.ln()).sqrt();
-        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
-            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
-    } else if p > 1.0 - lo {
-        -probit(1.0 - p)
-    } else {
-        let q = p - 0.5;
-        let r = q * q;
-        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
-            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
-    }
-}
-
-/// Ranks with ties averaged.
-fn ranks(v: &[f64]) -> Vec<f64> {
-    let mut idx: Vec<usize> = (0..v.len()).collect();
-    idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
-    let mut r = vec![0.0; v.len()];
-    let mut i = 0;
-    while i < idx.len() {
-        let mut j = i;
-        while j + 1 < idx.len() && v[idx[j + 1]] == v[idx[i]] {
-            j += 1;
-        }
-        let avg = (i + j) as f64 / 2.0;
-        for k in i..=j {
-            r[idx[k]] = avg;
-        }
-        i = j + 1;
-    }
-    r
-}
-
-/// Spearman's rank correlation (0 when either side is constant).
-pub fn spearman(a: &[f64], b: &[f64]) -> f64 {
-    let (ra, rb) = (ranks(a), ranks(b));
-    let n = ra.len() as f64;
-    let (ma, mb) = (ra.iter().sum::<f64>() / n, rb.iter().sum::<f64>() / n);
-    let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
-    for (x, y) in ra.iter().zip(&rb) {
-        sab += (x - ma) * (y - mb);
-        saa += (x - ma).powi(2);
-        sbb += (y - mb).powi(2);
-    }
-    if saa == 0.0 || sbb == 0.0 {
-        0.0
-    } else {
-        sab / (saa * sbb).sqrt()
-    }
-}
-
-/// Errors and predicted variances pooled over the unobserved cells of every map.
-#[derive(Default)]
-struct Pool {
-    err: Vec<f64>,
-    var: Vec<f64>,
-    epi_std: Vec<f64>,
-    ms: f64,
-}
-
-impl Pool {
-    /// The fraction of errors inside the central interval of each of [`LEVELS`], with the
-    /// variances multiplied by `scale`.
-    fn coverage(&self, scale: f64) -> Vec<f64> {
-        let n = self.err.len().max(1) as f64;
-        LEVELS
-            .iter()
-            .map(|&p| {
-                let z = probit(0.5 + p / 2.0);
-                self.err
-                    .iter()
-                    .zip(&self.var)
-                    .filter(|(e, v)| e.abs() <= z * (*v * scale).sqrt())
-                    .count() as f64
-                    / n
-            })
-            .collect()
-    }
-
-    /// ECE: the mean |coverage - level| over [`LEVELS`], the variances multiplied by `scale`.
-    fn ece(&self, scale: f64) -> f64 {
-        let coverage = self.coverage(scale);
-        LEVELS
-            .iter()
-            .zip(&coverage)
-            .map(|(p, c)| (p - c).abs())
-            .sum::<f64>()
-            / LEVELS.len() as f64
-    }
-
-    /// The factor on the variances with the lowest ECE (the smallest such, on a log grid).
-    fn fit_scale(&self) -> f64 {
-        let (lo, hi, per_decade) = SCALE_STEPS;
-        (lo..=hi)
-            .map(|k| 10f64.powf(f64::from(k) / per_decade))
-            .map(|s| (s, self.ece(s)))
-            .fold(
-                (1.0, f64::INFINITY),
-                |best, (s, e)| if e < best.1 { (s, e) } else { best },
-            )
-            .0
-    }
-
-    /// The pool with every variance multiplied by `scale`.
-    fn scaled(&self, scale: f64) -> Pool {
-        Pool {
-            err: self.err.clone(),
-            var: self
-                .var
-                .iter()
-                .map(|v| (v * scale).max(MIN_VARIANCE))
-                .collect(),
-            epi_std: self.epi_std.clone(),
-            ms: self.ms,
-        }
-    }
-
-    fn metrics(&self) -> serde_json::Value {
-        let n = self.err.len().max(1) as f64;
-        let rmse = (self.err.iter().map(|e| e * e).sum::<f64>() / n).sqrt();
-        let nll = self
-            .err
-            .iter()
-            .zip(&self.var)
-            .map(|(e, v)| 0.5 * ((2.0 * std::f64::consts::PI * v).ln() + e * e / v))
-            .sum::<f64>()
-            / n;
-        let coverage = self.coverage(1.0);
-        let ece = self.ece(1.0);
-        // UCE: equal-count bins of predicted variance, |mean variance - mean squared error|.
-        let mut order: Vec<usize> = (0..self.err.len()).collect();
-        order.sort_by(|&a, &b| self.var[a].total_cmp(&self.var[b]));
-        let mut uce = 0.0;
-        for chunk in order.chunks(order.len().div_ceil(UCE_BINS).max(1)) {
-            let k = chunk.len() as f64;
-            let mv = chunk.iter().map(|&i| self.var[i]).sum::<f64>() / k;
-            let mse = chunk.iter().map(|&i| self.err[i].powi(2)).sum::<f64>() / k;
-            uce += k / n * (mv - mse).abs();
-        }
-        let abs: Vec<f64> = self.err.iter().map(|e| e.abs()).collect();
-        serde_json::json!({
-            "cells": self.err.len(),
-            "rmse": rmse,
-            "nll": nll,
-            "ece": ece,
-            "uce": uce,
-            "spearman_epistemic_std_vs_abs_error": spearman(&self.epi_std, &abs),
-            "coverage": LEVELS.iter().zip(&coverage).map(|(p, c)| serde_json::json!({"level": p, "observed": c})).collect::<Vec<_>>(),
-            "model_ms_per_map": self.ms,
-        })
-    }
-}
-
 pub fn run(args: CalibrateArgs) -> Result<()> {
     super::fresh_out(&args.out, "calibration.json")?;
     if args.maps == 0 {
@@ -256,16 +61,11 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         bail!("need 0 < --coverage-min <= --coverage-max <= 1");
     }
     let p = super::load_mission_params(&args.params)?;
-    let models: Vec<String> = args
-        .models
-        .split(',')
-        .map(|s| s.trim().to_owned())
-        .filter(|s| !s.is_empty())
-        .collect();
+    let models: Vec<String> = args.models.iter().map(ToString::to_string).collect();
     let mut built = Vec::new();
-    for m in &models {
+    for &m in &args.models {
         let fe = FieldEstimatorParams {
-            model: m.parse().with_context(|| format!("model `{m}`"))?,
+            model: m,
             ..p.field_estimator.clone()
         };
         asv_core::NodeParams::validate(&fe).with_context(|| format!("model `{m}`"))?;
@@ -281,7 +81,7 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         models.iter().map(|_| None).collect()
     };
     // One row per model as it estimates, and one with its fitted factor: (model, name, pool, factor).
-    let mut rows: Vec<(usize, String, Pool, Option<f64>)> = Vec::new();
+    let mut rows: Vec<(usize, String, ErrorPool, Option<f64>)> = Vec::new();
     for (k, ((name, pool), scale)) in models.iter().zip(pools).zip(&fitted).enumerate() {
         let after = scale.map(|s| pool.scaled(s));
         rows.push((k, name.clone(), pool, None));
@@ -291,17 +91,17 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
     }
     let results: Vec<serde_json::Value> = rows
         .iter()
-        .map(|(k, name, pool, scale)| {
-            let mut v = pool.metrics();
+        .map(|(k, name, pool, scale)| -> Result<serde_json::Value> {
+            let mut v = serde_json::to_value(pool.metrics())?;
             v["model"] = serde_json::json!(name);
             v["variance_scale"] = serde_json::json!(scale.unwrap_or(1.0));
             v["prior_epistemic_roughness"] = match &priors[*k] {
                 Ok((_, r)) => serde_json::json!(r),
                 Err(e) => serde_json::json!({ "error": e }),
             };
-            v
+            Ok(v)
         })
-        .collect();
+        .collect::<Result<_>>()?;
     if args.write_scale {
         let i = models
             .iter()
@@ -423,8 +223,8 @@ fn pool_errors(
     p: &asv_mission::MissionSetup,
     (first, count): (u64, u64),
     args: &CalibrateArgs,
-) -> Result<Vec<Pool>> {
-    let mut pools: Vec<Pool> = models.iter().map(|_| Pool::default()).collect();
+) -> Result<Vec<ErrorPool>> {
+    let mut pools: Vec<ErrorPool> = models.iter().map(|_| ErrorPool::default()).collect();
     let bar = ProgressBar::new(count * models.len() as u64).with_style(
         ProgressStyle::with_template(
             "calibrate [{bar:40}] {pos}/{len} maps x models {msg} eta {eta}",
@@ -496,34 +296,4 @@ fn prior_maps(
             Ok((maps.epistemic.iter().map(|v| v / top).collect(), r))
         })
         .collect()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_statistics_are_right() {
-        assert!((probit(0.975) - 1.959_963_985).abs() < 1e-6);
-        assert!((probit(0.5)).abs() < 1e-12);
-        assert!((probit(0.01) + 2.326_347_874).abs() < 1e-6);
-        assert!((spearman(&[1.0, 2.0, 3.0], &[10.0, 20.0, 35.0]) - 1.0).abs() < 1e-12);
-        assert!((spearman(&[1.0, 2.0, 3.0], &[3.0, 2.0, 1.0]) + 1.0).abs() < 1e-12);
-        assert_eq!(spearman(&[1.0, 1.0], &[1.0, 2.0]), 0.0);
-        // Errors drawn exactly at the quantiles of N(0, 1): perfect coverage, ECE 0.
-        let k = 2000;
-        // In a scrambled order (7919 is prime to 2000), so every variance bin gets a mix.
-        let err: Vec<f64> = (0..k)
-            .map(|i| probit(((i * 7919) % k) as f64 / k as f64 + 0.5 / k as f64))
-            .collect();
-        let pool = Pool {
-            var: vec![1.0; k],
-            epi_std: vec![1.0; k],
-            err,
-            ms: 0.0,
-        };
-        let m = pool.metrics();
-        assert!(m["ece"].as_f64().unwrap() < 2e-3, "{m}");
-        assert!(m["uce"].as_f64().unwrap() < 0.05, "{m}");
-    }
 }

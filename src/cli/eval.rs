@@ -45,14 +45,15 @@ struct RunArgs {
     #[arg(long, default_value = "params")]
     params: PathBuf,
     /// Field models, comma-separated.
-    #[arg(long, default_value = "ensemble,gp,myopic")]
-    models: String,
+    #[arg(long, value_delimiter = ',', default_value = "ensemble,gp,myopic")]
+    models: Vec<ModelKind>,
     /// Policies, comma-separated.
     #[arg(
         long,
+        value_delimiter = ',',
         default_value = "eps_greedy,value_greedy,uncertainty_greedy,orienteering,mcts"
     )]
-    policies: String,
+    policies: Vec<planner::Algorithm>,
     /// Scenarios per pair (seeds seed_base, seed_base + 1, ...).
     #[arg(long, default_value_t = 100)]
     episodes: u64,
@@ -141,14 +142,6 @@ struct Run {
     path: Vec<planner::Cell>,
 }
 
-fn list(text: &str) -> Vec<String> {
-    text.split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-        .map(String::from)
-        .collect()
-}
-
 /// One claim of the paper: a ratio between two groups of paired episodes.
 struct Claim {
     what: &'static str,
@@ -216,8 +209,9 @@ fn evaluate(args: RunArgs) -> Result<()> {
         mission.planner.budget_cells = b;
     }
     let (fe, pp) = (&mission.field_estimator, &mission.planner);
-    let models = list(&args.models);
-    let policies = list(&args.policies);
+    // The tables and the shards name them as they are written in parameter files.
+    let models: Vec<String> = args.models.iter().map(ToString::to_string).collect();
+    let policies: Vec<String> = args.policies.iter().map(ToString::to_string).collect();
     if models.is_empty() || policies.is_empty() || args.episodes == 0 {
         bail!("need at least one model, one policy and one episode");
     }
@@ -225,7 +219,6 @@ fn evaluate(args: RunArgs) -> Result<()> {
     // each episode gets a copy.
     let mut ensemble = None;
     for m in &models {
-        m.parse::<ModelKind>()?;
         if m == "ensemble" && ensemble.is_none() {
             if let Some(why) = super::weights_missing(&fe.weights_dir) {
                 bail!("model `{m}`: {why}");
@@ -236,12 +229,7 @@ fn evaluate(args: RunArgs) -> Result<()> {
             ensemble = Some(loaded);
         }
     }
-    let algorithms = policies
-        .iter()
-        .map(|p| p.parse::<planner::Algorithm>())
-        .collect::<Result<Vec<_>, _>>()
-        .context("--policies")?;
-    for (p, &algorithm) in policies.iter().zip(&algorithms) {
+    for (p, &algorithm) in policies.iter().zip(&args.policies) {
         asv_core::NodeParams::validate(&PlannerParams {
             algorithm,
             ..pp.clone()

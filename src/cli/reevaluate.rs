@@ -230,15 +230,16 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
                 .parse()
                 .with_context(|| format!("decision {k}'s status in {}", report.file))?,
         };
-        if planner.as_ref().is_none_or(|(a, _)| *a != algorithm) {
-            let p = PlannerParams {
-                algorithm,
-                ..pp.clone()
-            };
-            planner = Some((algorithm, planner::build(&p)));
-        }
-        let Some((_, p)) = planner.as_mut() else {
-            unreachable!()
+        // The planner of the last decision, or a new one when the recorded planner changed.
+        let p = match &mut planner {
+            Some((a, p)) if *a == algorithm => p,
+            slot => {
+                let params = PlannerParams {
+                    algorithm,
+                    ..pp.clone()
+                };
+                &mut slot.insert((algorithm, planner::build(&params))).1
+            }
         };
         let req = mission.request(episode::planner_maps(&maps), k as u32);
         let ours = p.plan(&req)?.waypoints.first().copied();

@@ -3,6 +3,7 @@
 //! caller passes the models and the seeds; timings are the only wall-clock readings and are
 //! reported, never used to decide anything.
 
+use crate::calibration::MIN_VARIANCE;
 use asv_core::Sampling;
 use field_estimator::{FieldMaps, FieldModel, ModelError, Sample};
 use planner::{Cell, Maps, Mission, PlanError, Planner};
@@ -104,9 +105,6 @@ pub fn iou(truth: &[f32], mean: &[f32]) -> f64 {
         inter as f64 / union as f64
     }
 }
-
-/// Smallest predictive variance used in the calibration metrics (a model may claim certainty).
-const MIN_VARIANCE: f64 = 1e-6;
 
 /// (NLL, fraction within 2 sigma) of the truth under the model's predictive Gaussian, over the
 /// unobserved cells.
