@@ -80,6 +80,51 @@ fn save(path: &std::path::Path, log: &MissionLog) -> Result<()> {
         .with_context(|| format!("cannot write the checkpoint {}", path.display()))
 }
 
+/// The mission this process runs, its log and the readings taken so far: a restarted planner
+/// resumes the mission of its checkpoint; otherwise a new one starts at `start`. Land is closed to
+/// every move from here on (a resumed mission's moves were all on water).
+fn mission_of(
+    params: &PlannerParams,
+    checkpoint: Option<&std::path::Path>,
+    frame: &GridFrame,
+    start: Cell,
+    water: Vec<bool>,
+) -> Result<(Mission, MissionLog, u64)> {
+    let resumed = match checkpoint {
+        Some(path) => resume(path)?,
+        None => None,
+    };
+    let (mission, log, expected) = match resumed {
+        Some((m, log, readings)) => {
+            tracing::info!(
+                "resumed the mission of {} at decision {} ({:.1} cells travelled)",
+                params.state_file,
+                log.moves.len(),
+                m.travelled()
+            );
+            (m, log, readings as u64)
+        }
+        None => {
+            let m = Mission::new(
+                frame.size,
+                start,
+                params.budget_cells,
+                params.sensor_sampling,
+            )?;
+            let log = MissionLog::new(&m, params.budget_cells);
+            (m, log, 0)
+        }
+    };
+    if log.size != frame.size {
+        bail!(
+            "the checkpoint is for a {}-cell grid, the map has {}",
+            log.size,
+            frame.size
+        );
+    }
+    Ok((mission.with_water(water)?, log, expected))
+}
+
 /// The water mask of the first valid navigation map on `frame` received within `wait_s`; after
 /// that, every cell is water (said in the log: the planner then knows of no land).
 async fn navigation_map(sub: &Sub<GridMap>, frame: &GridFrame, wait_s: f64) -> Vec<bool> {
@@ -163,41 +208,8 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
     let mut planner: Box<dyn Planner> = planner::build(&params);
     let checkpoint =
         (!params.state_file.is_empty()).then(|| std::path::PathBuf::from(&params.state_file));
-    // A restarted planner resumes the mission of its checkpoint; otherwise a new one starts here.
-    let resumed = match checkpoint.as_deref() {
-        Some(path) => resume(path)?,
-        None => None,
-    };
-    let (mut mission, mut log, expected) = match resumed {
-        Some((m, log, readings)) => {
-            tracing::info!(
-                "resumed the mission of {} at decision {} ({:.1} cells travelled)",
-                params.state_file,
-                log.moves.len(),
-                m.travelled()
-            );
-            (m, log, readings as u64)
-        }
-        None => {
-            let m = Mission::new(
-                frame.size,
-                start,
-                params.budget_cells,
-                params.sensor_sampling,
-            )?;
-            let log = MissionLog::new(&m, params.budget_cells);
-            (m, log, 0)
-        }
-    };
-    if log.size != frame.size {
-        bail!(
-            "the checkpoint is for a {}-cell grid, the map has {}",
-            log.size,
-            frame.size
-        );
-    }
-    // Land is closed to every move from here on (a resumed mission's moves were all on water).
-    mission = mission.with_water(water)?;
+    let (mut mission, mut log, expected) =
+        mission_of(&params, checkpoint.as_deref(), &frame, start, water)?;
     let resumed_target = log.moves.last().copied();
     if let Some(t) = resumed_target {
         // The waypoint may not have gone out before the old process died: send it (again), once
