@@ -594,7 +594,9 @@ fn the_planner_is_swapped_live_and_bad_values_are_refused() {
             "30",
         ],
     );
-    // Once the planner answers, it is mid-mission.
+    // Once the planner has decided with its first algorithm, it is mid-mission (its parameter
+    // services answer before that: a change sent then would count from the first decision).
+    wait_for_status(domain, &mut child, &out_dir, "uncertainty_greedy");
     let (good, value, err) = param(domain, &["get", "/asv/planner", "algorithm"]);
     assert!(
         good && value.trim() == "uncertainty_greedy",

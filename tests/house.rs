@@ -18,14 +18,24 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The names under `[dependencies]` of a Cargo.toml (not dev-dependencies).
+/// The names under `[dependencies]` of a Cargo.toml (not dev-dependencies), with those of
+/// `[dependencies.NAME]` and `[target.'...'.dependencies]` tables.
 fn dependencies(manifest: &Path) -> Vec<String> {
     let text = std::fs::read_to_string(manifest).unwrap();
     let mut inside = false;
     let mut names = Vec::new();
     for line in text.lines().map(str::trim) {
         if line.starts_with('[') {
-            inside = line == "[dependencies]";
+            let header = line.split('#').next().unwrap().trim();
+            if let Some(name) = header
+                .strip_prefix("[dependencies.")
+                .and_then(|h| h.strip_suffix(']'))
+            {
+                names.push(name.replace('-', "_"));
+                inside = false;
+            } else {
+                inside = header == "[dependencies]" || header.ends_with(".dependencies]");
+            }
         } else if inside && !line.is_empty() && !line.starts_with('#') {
             let name = line.split(['.', '=', ' ']).next().unwrap();
             names.push(name.replace('-', "_"));
@@ -45,19 +55,31 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
     }
 }
 
-/// The crates a library source file names (`name::`), comments and its unit tests left out.
+/// The crates a library source file names (`name::`, `use name;`, `use name as`, `extern crate
+/// name`), comments and its unit tests (the file's closing `#[cfg(test)] mod`) left out.
 fn crates_named(path: &Path, candidates: &[&str]) -> Vec<(usize, String)> {
     let text = std::fs::read_to_string(path).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
     let mut found = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let code = line.trim_start();
-        if code.starts_with("#[cfg(test)]") {
+    for (i, line) in lines.iter().enumerate() {
+        let next_is_mod = lines.get(i + 1).is_some_and(|l| l.starts_with("mod "));
+        if line.starts_with("#[cfg(test)]") && next_is_mod {
             break; // the unit tests close every file that has them
         }
+        let code = line.trim_start();
         if code.starts_with("//") {
             continue;
         }
         for name in candidates {
+            let whole = [
+                format!("use {name};"),
+                format!("use {name} as "),
+                format!("extern crate {name}"),
+            ];
+            if whole.iter().any(|w| code.contains(w.as_str())) {
+                found.push((i + 1, name.to_string()));
+                continue;
+            }
             let at = code.match_indices(&format!("{name}::")).any(|(k, _)| {
                 k == 0
                     || !code.as_bytes()[k - 1].is_ascii_alphanumeric()
@@ -144,11 +166,22 @@ fn the_house_test_sees_a_forbidden_import() {
     let file = dir.path().join("lib.rs");
     std::fs::write(
         &file,
-        "// sensor_sim::generate in a comment\nuse asv_core::Cell;\nfn f() { let _ = sensor_sim::rng(); }\nuse my_tokio::x;\n#[cfg(test)]\nmod tests { use asv_runtime::params; }\n",
+        "// sensor_sim::generate in a comment\nuse asv_core::Cell;\nfn f() { let _ = sensor_sim::rng(); }\nuse my_tokio::x;\n#[cfg(test)]\nfn helper() {}\nuse asv_runtime as rt;\n#[cfg(test)]\nmod tests { use asv_runtime::params; }\n",
     )
     .unwrap();
     assert_eq!(
         crates_named(&file, &["sensor_sim", "tokio", "asv_runtime"]),
-        [(3, "sensor_sim".to_string())]
+        [
+            (3, "sensor_sim".to_string()),
+            (7, "asv_runtime".to_string())
+        ]
     );
+    // A manifest's dependency tables of every form.
+    let manifest = dir.path().join("Cargo.toml");
+    std::fs::write(
+        &manifest,
+        "[package]\nname = \"x\"\n[dependencies] # ours\nasv_core.workspace = true\n[dependencies.rust-dds]\nversion = \"1\"\n[target.'cfg(unix)'.dependencies]\ntokio = \"1\"\n[dev-dependencies]\nsensor_sim.workspace = true\n",
+    )
+    .unwrap();
+    assert_eq!(dependencies(&manifest), ["asv_core", "rust_dds", "tokio"]);
 }

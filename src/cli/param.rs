@@ -2,7 +2,7 @@
 //! the runtime's client of the standard parameter services ([`asv_runtime::param_client`]).
 
 use anyhow::{Context, Result};
-use asv_runtime::param_client::{ParamClient, parse_value, show};
+use asv_runtime::param_client::{Access, ParamClient, parse_value, show};
 use clap::{Args, Subcommand};
 use std::time::Duration;
 
@@ -41,12 +41,17 @@ async fn param(args: ParamArgs) -> Result<()> {
     let timeout = Duration::from_secs_f64(args.timeout_s);
     match args.command {
         ParamCommand::List { node: target } => {
-            for n in ParamClient::new(node, &target, timeout)?.list().await? {
+            for n in ParamClient::new(node, &target, Access::List, timeout)?
+                .list()
+                .await?
+            {
                 println!("  {n}");
             }
         }
         ParamCommand::Get { node: target, name } => {
-            let v = ParamClient::new(node, &target, timeout)?.get(&name).await?;
+            let v = ParamClient::new(node, &target, Access::Get, timeout)?
+                .get(&name)
+                .await?;
             println!("{}", show(&v));
         }
         ParamCommand::Set {
@@ -54,7 +59,7 @@ async fn param(args: ParamArgs) -> Result<()> {
             name,
             value,
         } => {
-            let client = ParamClient::new(node, &target, timeout)?;
+            let client = ParamClient::new(node, &target, Access::Set, timeout)?;
             let value = parse_value(&value, &client.get(&name).await?)?;
             client.set(&name, value.clone()).await?;
             println!(

@@ -60,3 +60,57 @@ pub fn in_range(key: &str, value: f64, lo: f64, hi: f64) -> Result<(), InvalidPa
         ))
     }
 }
+
+/// The names of a parameter enum's values (a planner, a field model), written once: `name()`,
+/// `names()` (every name, comma-separated, for error messages), `Display`, `FromStr` (an unknown
+/// name is `$unknown(name)`), and serde as the name (put
+/// `#[serde(try_from = "String", into = "String")]` on the enum). `$all` is the one list of the
+/// values; a name is parsed only from it.
+#[macro_export]
+macro_rules! parameter_names {
+    ($ty:ident, $all:expr, $error:ty, $unknown:path, { $($variant:ident => $name:literal),+ $(,)? }) => {
+        impl $ty {
+            /// Its parameter value.
+            pub fn name(self) -> &'static str {
+                match self {
+                    $($ty::$variant => $name),+
+                }
+            }
+
+            /// Every name, comma-separated (for error messages).
+            pub fn names() -> String {
+                $all.map($ty::name).join(", ")
+            }
+        }
+
+        impl std::fmt::Display for $ty {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str(self.name())
+            }
+        }
+
+        impl std::str::FromStr for $ty {
+            type Err = $error;
+
+            fn from_str(s: &str) -> Result<Self, Self::Err> {
+                $all.into_iter()
+                    .find(|v| v.name() == s)
+                    .ok_or_else(|| $unknown(s.to_owned()))
+            }
+        }
+
+        impl TryFrom<String> for $ty {
+            type Error = $error;
+
+            fn try_from(s: String) -> Result<Self, Self::Error> {
+                s.parse()
+            }
+        }
+
+        impl From<$ty> for String {
+            fn from(v: $ty) -> String {
+                v.name().to_owned()
+            }
+        }
+    };
+}

@@ -29,52 +29,11 @@ pub enum ModelKind {
 /// Every field model (the order of the tables' rows).
 pub const MODELS: [ModelKind; 3] = [ModelKind::Ensemble, ModelKind::Gp, ModelKind::Myopic];
 
-impl ModelKind {
-    /// Its parameter value (`ensemble`, `gp`, `myopic`).
-    pub fn name(self) -> &'static str {
-        match self {
-            ModelKind::Ensemble => "ensemble",
-            ModelKind::Gp => "gp",
-            ModelKind::Myopic => "myopic",
-        }
-    }
-
-    /// Every name, comma-separated (for error messages).
-    pub fn names() -> String {
-        MODELS.map(ModelKind::name).join(", ")
-    }
-}
-
-impl std::fmt::Display for ModelKind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for ModelKind {
-    type Err = ModelError;
-
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        MODELS
-            .into_iter()
-            .find(|m| m.name() == s)
-            .ok_or_else(|| ModelError::UnknownModel(s.to_owned()))
-    }
-}
-
-impl TryFrom<String> for ModelKind {
-    type Error = ModelError;
-
-    fn try_from(s: String) -> Result<Self, Self::Error> {
-        s.parse()
-    }
-}
-
-impl From<ModelKind> for String {
-    fn from(m: ModelKind) -> String {
-        m.name().to_owned()
-    }
-}
+asv_core::parameter_names!(ModelKind, MODELS, ModelError, ModelError::UnknownModel, {
+    Ensemble => "ensemble",
+    Gp => "gp",
+    Myopic => "myopic",
+});
 
 pub use asv_core::Cell;
 

@@ -4,8 +4,21 @@
 //! writes and reads, so a test or a script reads it back typed.
 
 use field_estimator::ModelKind;
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize};
 use std::collections::BTreeMap;
+
+/// serde_json writes a number that is not finite as `null`: such a metric reads back as NaN.
+fn null_is_nan<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// [`null_is_nan`] for every value of a map.
+fn nulls_are_nan<'de, D: Deserializer<'de>>(d: D) -> Result<BTreeMap<String, f64>, D::Error> {
+    Ok(BTreeMap::<String, Option<f64>>::deserialize(d)?
+        .into_iter()
+        .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
+        .collect())
+}
 
 /// Percentiles of a latency [ms] (`None` when nothing was measured).
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
@@ -52,6 +65,7 @@ pub struct StatusRecord {
     pub planner: String,
     pub model: String,
     pub observations: u64,
+    #[serde(deserialize_with = "null_is_nan")]
     pub distance_m: f64,
     pub finished: bool,
 }
@@ -83,7 +97,9 @@ pub struct LaunchSummary {
     pub seed: u64,
     pub model: ModelKind,
     pub planner: planner::Algorithm,
+    #[serde(deserialize_with = "null_is_nan")]
     pub budget_cells: f64,
+    #[serde(deserialize_with = "null_is_nan")]
     pub time_scale: f64,
     pub namespace: String,
     pub ros_domain_id: u16,
@@ -91,12 +107,18 @@ pub struct LaunchSummary {
     pub decisions: u32,
     /// Readings the final map holds.
     pub observations: u64,
+    #[serde(deserialize_with = "null_is_nan")]
     pub distance_cells: f64,
+    #[serde(deserialize_with = "null_is_nan")]
     pub final_rmse: f64,
+    #[serde(deserialize_with = "null_is_nan")]
     pub final_nrmse: f64,
+    #[serde(deserialize_with = "null_is_nan")]
     pub final_iou: f64,
+    #[serde(deserialize_with = "null_is_nan")]
     pub wall_s: f64,
     /// Sum of each layer of the final map (a fingerprint peers can check).
+    #[serde(deserialize_with = "nulls_are_nan")]
     pub final_map_layer_sums: BTreeMap<String, f64>,
     pub planner_history: Vec<PlannerSpan>,
     pub respawned: Vec<Respawn>,
@@ -123,5 +145,29 @@ mod tests {
         // An empty latency is null in summary.json, as before the struct.
         let json = serde_json::to_value(&none).unwrap();
         assert!(json["p50"].is_null(), "{json}");
+    }
+
+    #[test]
+    fn a_metric_that_is_not_finite_reads_back_as_nan() {
+        let status = StatusRecord {
+            step: 3,
+            planner: "mcts".into(),
+            model: "ensemble".into(),
+            observations: 7,
+            distance_m: f64::NAN,
+            finished: false,
+        };
+        let text = serde_json::to_string(&status).unwrap();
+        assert!(text.contains("\"distance_m\":null"), "{text}");
+        let back: StatusRecord = serde_json::from_str(&text).unwrap();
+        assert!(back.distance_m.is_nan() && back.step == 3);
+        #[derive(Deserialize)]
+        struct Sums {
+            #[serde(deserialize_with = "nulls_are_nan")]
+            sums: BTreeMap<String, f64>,
+        }
+        let s: Sums =
+            serde_json::from_str(r#"{"sums": {"mean": 2.5, "epistemic": null}}"#).unwrap();
+        assert!(s.sums["mean"] == 2.5 && s.sums["epistemic"].is_nan());
     }
 }

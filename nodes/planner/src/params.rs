@@ -26,54 +26,13 @@ pub const ALGORITHMS: [Algorithm; 5] = [
     Algorithm::Orienteering,
 ];
 
-impl Algorithm {
-    /// Its parameter value (`mcts`, ...).
-    pub fn name(self) -> &'static str {
-        match self {
-            Algorithm::EpsGreedy => "eps_greedy",
-            Algorithm::ValueGreedy => "value_greedy",
-            Algorithm::UncertaintyGreedy => "uncertainty_greedy",
-            Algorithm::Mcts => "mcts",
-            Algorithm::Orienteering => "orienteering",
-        }
-    }
-
-    /// Every name, comma-separated (for error messages).
-    pub fn names() -> String {
-        ALGORITHMS.map(Algorithm::name).join(", ")
-    }
-}
-
-impl std::fmt::Display for Algorithm {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl TryFrom<String> for Algorithm {
-    type Error = crate::PlanError;
-
-    fn try_from(s: String) -> Result<Self, Self::Error> {
-        s.parse()
-    }
-}
-
-impl From<Algorithm> for String {
-    fn from(a: Algorithm) -> String {
-        a.name().to_owned()
-    }
-}
-
-impl std::str::FromStr for Algorithm {
-    type Err = crate::PlanError;
-
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        ALGORITHMS
-            .into_iter()
-            .find(|a| a.name() == s)
-            .ok_or_else(|| crate::PlanError::UnknownPlanner(s.to_owned()))
-    }
-}
+asv_core::parameter_names!(Algorithm, ALGORITHMS, crate::PlanError, crate::PlanError::UnknownPlanner, {
+    EpsGreedy => "eps_greedy",
+    ValueGreedy => "value_greedy",
+    UncertaintyGreedy => "uncertainty_greedy",
+    Mcts => "mcts",
+    Orienteering => "orienteering",
+});
 
 /// Which uncertainty map the planners maximise.
 #[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -25,6 +25,12 @@ pub enum ParamClientError {
         target: String,
         reason: String,
     },
+    /// A call that the client's [`Access`] did not ask for.
+    #[error("this client of {target} was made without access to {service}")]
+    NotAsked {
+        service: &'static str,
+        target: String,
+    },
     #[error("cannot start the spinner: {0}")]
     Spinner(String),
     #[error("node {0} offers no parameter services (is it running, on this ROS_DOMAIN_ID?)")]
@@ -118,35 +124,56 @@ fn service_qos() -> QosProfile {
 /// How long one try of a call waits before the request is sent again.
 const RETRY: Duration = Duration::from_secs(2);
 
+/// What a [`ParamClient`] will call: only those services get a client (each is a pair of DDS
+/// endpoints more to discover).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Access {
+    /// `list_parameters`.
+    List,
+    /// `get_parameters`.
+    Get,
+    /// `get_parameters` and `set_parameters` (a set reads the current value's type first).
+    Set,
+}
+
 /// The parameter services of one node, called from a node of our own (which the client spins).
 pub struct ParamClient {
     node: Node,
     target: String,
-    list: Client<ListParametersRequest, ListParametersResponse>,
-    get: Client<GetParametersRequest, GetParametersResponse>,
-    set: Client<SetParametersRequest, SetParametersResponse>,
+    list: Option<Client<ListParametersRequest, ListParametersResponse>>,
+    get: Option<Client<GetParametersRequest, GetParametersResponse>>,
+    set: Option<Client<SetParametersRequest, SetParametersResponse>>,
     timeout: Duration,
 }
 
 impl ParamClient {
-    /// Clients of `target`'s services on `node`, each call waiting up to `timeout`. Spins `node`
-    /// on the current tokio runtime.
+    /// Clients of the services of `target` that `access` needs, on `node`, each call waiting up
+    /// to `timeout`. Spins `node` on the current tokio runtime.
     pub fn new(
         mut node: Node,
         target: &str,
+        access: Access,
         timeout: Duration,
     ) -> Result<ParamClient, ParamClientError> {
         let (ns, base) = split_node(target)?;
         let path = format!("{ns}/{base}").replace("//", "/");
-        let list = client(
-            &mut node,
-            target,
-            &path,
-            "list_parameters",
-            "ListParameters",
-        )?;
-        let get = client(&mut node, target, &path, "get_parameters", "GetParameters")?;
-        let set = client(&mut node, target, &path, "set_parameters", "SetParameters")?;
+        let list = (access == Access::List)
+            .then(|| {
+                client(
+                    &mut node,
+                    target,
+                    &path,
+                    "list_parameters",
+                    "ListParameters",
+                )
+            })
+            .transpose()?;
+        let get = (access != Access::List)
+            .then(|| client(&mut node, target, &path, "get_parameters", "GetParameters"))
+            .transpose()?;
+        let set = (access == Access::Set)
+            .then(|| client(&mut node, target, &path, "set_parameters", "SetParameters"))
+            .transpose()?;
         let spinner = node
             .spinner()
             .map_err(|e| ParamClientError::Spinner(format!("{e:?}")))?;
@@ -167,7 +194,11 @@ impl ParamClient {
             prefixes: vec![],
             depth: 0,
         };
-        let mut names = self.call(&self.list, request).await?.result.names;
+        let mut names = self
+            .call(self.list.as_ref(), "list_parameters", request)
+            .await?
+            .result
+            .names;
         names.sort();
         Ok(names)
     }
@@ -178,7 +209,7 @@ impl ParamClient {
             names: vec![name.to_owned()],
         };
         let v = self
-            .call(&self.get, request)
+            .call(self.get.as_ref(), "get_parameters", request)
             .await?
             .values
             .into_iter()
@@ -201,7 +232,9 @@ impl ParamClient {
                 value,
             })],
         };
-        let response = self.call(&self.set, request).await?;
+        let response = self
+            .call(self.set.as_ref(), "set_parameters", request)
+            .await?;
         let result = response
             .results
             .first()
@@ -229,7 +262,8 @@ impl ParamClient {
     /// applied twice is a no-op the second time.
     async fn call<Req, Resp>(
         &self,
-        client: &Client<Req, Resp>,
+        client: Option<&Client<Req, Resp>>,
+        service: &'static str,
         request: Req,
     ) -> Result<Resp, ParamClientError>
     where
@@ -237,6 +271,10 @@ impl ParamClient {
         Resp: Message + 'static,
     {
         let target = &self.target;
+        let client = client.ok_or_else(|| ParamClientError::NotAsked {
+            service,
+            target: target.clone(),
+        })?;
         let deadline = tokio::time::Instant::now() + self.timeout;
         loop {
             // Polled at least once, so that a zero timeout still finds a matched service.
