@@ -760,9 +760,10 @@ fn two_shards_merged_are_the_unsharded_evaluation() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let eval = |extra: &[&str], out: &str| {
         let o = asv()
-            .args(["eval", "--models", "gp,myopic", "--policies"])
+            // Spaces after the commas, as an operator may type them.
+            .args(["eval", "--models", "gp, myopic", "--policies"])
             .args([
-                "uncertainty_greedy,value_greedy",
+                "uncertainty_greedy, value_greedy",
                 "--episodes",
                 "3",
                 "--budget",

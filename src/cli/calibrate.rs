@@ -23,7 +23,7 @@ pub struct CalibrateArgs {
     #[arg(long, default_value = "params")]
     params: PathBuf,
     /// Field models, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "ensemble,gp,myopic")]
+    #[arg(long, value_delimiter = ',', value_parser = super::trimmed::<field_estimator::ModelKind>, default_value = "ensemble,gp,myopic")]
     models: Vec<field_estimator::ModelKind>,
     /// Validation scenarios (seeds from the start of the validation partition).
     #[arg(long, default_value_t = 20)]

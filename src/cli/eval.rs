@@ -45,12 +45,13 @@ struct RunArgs {
     #[arg(long, default_value = "params")]
     params: PathBuf,
     /// Field models, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "ensemble,gp,myopic")]
+    #[arg(long, value_delimiter = ',', value_parser = super::trimmed::<ModelKind>, default_value = "ensemble,gp,myopic")]
     models: Vec<ModelKind>,
     /// Policies, comma-separated.
     #[arg(
         long,
         value_delimiter = ',',
+        value_parser = super::trimmed::<planner::Algorithm>,
         default_value = "eps_greedy,value_greedy,uncertainty_greedy,orienteering,mcts"
     )]
     policies: Vec<planner::Algorithm>,

@@ -226,6 +226,11 @@ impl MissionChoice {
     }
 }
 
+/// One name of a comma-separated option (`--models "gp, myopic"`): spaces around it are allowed.
+pub fn trimmed<T: std::str::FromStr>(s: &str) -> Result<T, T::Err> {
+    s.trim().parse()
+}
+
 /// Writes `bytes` to `path` atomically, creating its directory.
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
