@@ -97,23 +97,24 @@ fn policy_mask(
     let field = &scenario.field;
     let n = field.size;
     let mut model = field_estimator::myopic::Myopic::new(Default::default());
-    let mut setup = MissionSetup {
+    let setup = MissionSetup {
+        sim: sensor_sim::SensorSimParams {
+            sensor: sensor.clone(),
+            ..Default::default()
+        },
+        // The planner draws from the scenario's own seed, not from
+        // `MissionSetup::planner_params`: that one counts from the test partition's start, where
+        // every training and validation scenario would get the same planner stream (and the
+        // shipped training data were drawn so).
         planner: planner::PlannerParams {
             algorithm,
+            seed: scenario.seed,
             sensor_sampling: sensor.sampling,
-            budget_cells,
             ..Default::default()
         },
         ..MissionSetup::default()
     };
-    setup.sim.sensor = sensor.clone();
-    // The planner draws from the scenario's own seed, not from `MissionSetup::planner_params`:
-    // that one counts from the test partition's start, where every training and validation
-    // scenario would get the same planner stream (and the shipped training data were drawn so).
-    let mut planner = planner::build(&planner::PlannerParams {
-        seed: scenario.seed,
-        ..setup.planner.clone()
-    });
+    let mut planner = planner::build(&setup.planner);
     let episode = asv_mission::episode::run(
         scenario,
         &mut setup.sensor(scenario.seed),

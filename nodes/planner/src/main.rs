@@ -130,11 +130,9 @@ fn mission_of(
 async fn navigation_map(sub: &Sub<GridMap>, frame: &GridFrame, wait_s: f64) -> Vec<bool> {
     let receive = async {
         loop {
-            let map = sub.next().await;
-            match GridFrame::of(&map).map(|f| (f, f.water(&map))) {
-                Ok((f, Ok(water))) if f == *frame => return water,
-                Ok((_, Ok(_))) => tracing::warn!("ignored a navigation map on another grid"),
-                Ok((_, Err(e))) | Err(e) => tracing::warn!("ignored a navigation map: {e}"),
+            match water_of(&sub.next().await, frame) {
+                Ok(water) => return water,
+                Err(e) => tracing::warn!("ignored a navigation map: {e:#}"),
             }
         }
     };
