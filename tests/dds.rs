@@ -8,7 +8,7 @@
 
 mod common;
 
-use serde_json::Value;
+use serde_json::{Value, json};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -381,6 +381,39 @@ fn check_bag(dir: &Path, summary: &Value) {
     assert_eq!(counts["/asv/map"], counts["/asv/map_info"]);
     assert_eq!(counts["/asv/ground_truth"], 1);
     assert_eq!(counts["/asv/navigation_map"], 1);
+    // Each map also as the Grid Foxglove draws, the same values in the same place.
+    assert_eq!(counts["/asv/map_grid"], counts["/asv/map"]);
+    assert_eq!(counts["/asv/ground_truth_grid"], 1);
+    let grids = &m["grids"];
+    assert_eq!(
+        grids["map_grid"]["fields"],
+        json!(["mean", "epistemic", "aleatoric", "observations"]),
+        "{grids}"
+    );
+    assert_eq!(
+        grids["ground_truth_grid"]["fields"],
+        json!(["ground_truth"])
+    );
+    for g in ["map_grid", "ground_truth_grid"] {
+        assert_eq!(grids[g]["max_abs_difference"], 0.0, "{grids}");
+        assert_eq!(grids[g]["same_place"], true, "{grids}");
+    }
+    // The transform tree: map -> odom fixed, odom -> base_link at every odometry, where it is.
+    let tf = &m["tf"];
+    assert_eq!(tf["static"], json!([["map", "odom", 0.0, 0.0]]), "{tf}");
+    assert_eq!(tf["odometry_frames"], json!(["odom->base_link"]), "{tf}");
+    assert!(tf["odometry"].as_u64().unwrap() > 0, "{tf}");
+    assert_eq!(tf["chained_to_map"], tf["odometry"], "{tf}");
+    // Every node's log on /rosout, at info (20) at least.
+    for node in [
+        "sensor_sim",
+        "field_estimator",
+        "planner",
+        "waypoint_follower",
+    ] {
+        let info = &m["rosout"][format!("asv.{node} 20")];
+        assert!(info.as_u64().unwrap_or(0) > 0, "{node}: {}", m["rosout"]);
+    }
     assert!(counts["/clock"].as_u64().unwrap() > 0 && counts["/asv/odom"].as_u64().unwrap() > 0);
     assert_eq!(counts, &peers["rosbags_dir_counts"]);
     // Topics that carried nothing have no channel in the readers' eyes.

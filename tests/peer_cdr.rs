@@ -157,6 +157,44 @@ fn rosbags_and_mcap_ros2_agree_with_our_bytes_for_every_type() {
         ),
         sample("twist", &twist),
         sample(
+            "transform",
+            &Transform {
+                translation: Vector3 {
+                    x: -1.0,
+                    y: 0.5,
+                    z: 2.0,
+                },
+                rotation: Quaternion::from_yaw(-0.7),
+            },
+        ),
+        sample(
+            "transform stamped",
+            &TransformStamped {
+                header: header("odom"),
+                child_frame_id: "base_link".into(),
+                transform: Transform::default(),
+            },
+        ),
+        sample(
+            "tf message of 2 transforms",
+            &asv_msgs::tf2_msgs::TFMessage {
+                transforms: ["odom", "base_link"]
+                    .map(|child| TransformStamped {
+                        header: header("map"),
+                        child_frame_id: child.into(),
+                        transform: Transform {
+                            translation: Vector3 {
+                                x: 12.5,
+                                y: -3.0,
+                                z: 0.0,
+                            },
+                            rotation: Quaternion::from_yaw(1.0),
+                        },
+                    })
+                    .to_vec(),
+            },
+        ),
+        sample(
             "twist with covariance",
             &TwistWithCovariance {
                 twist,
@@ -217,6 +255,34 @@ fn rosbags_and_mcap_ros2_agree_with_our_bytes_for_every_type() {
                 outer_start_index: 3,
                 inner_start_index: 65_535,
             },
+        ),
+        sample(
+            "vector2",
+            &asv_msgs::foxglove_msgs::Vector2 { x: 25.0, y: -0.5 },
+        ),
+        sample(
+            "packed element field",
+            &asv_msgs::foxglove_msgs::PackedElementField {
+                name: "epistemic".into(),
+                offset: 4,
+                kind: asv_msgs::foxglove_msgs::PackedElementField::FLOAT32,
+            },
+        ),
+        sample(
+            "foxglove grid, 4 float32 fields over 10x10 cells",
+            &asv_core::grid::GridFrame {
+                size: 10,
+                resolution: 25.0,
+            }
+            .to_foxglove_grid(
+                Time { sec: 3, nanosec: 9 },
+                &[
+                    ("mean", &layer(100, 0.01).data),
+                    ("epistemic", &layer(100, 0.02).data),
+                    ("aleatoric", &layer(100, 0.03).data),
+                    ("observations", &[1.0; 100]),
+                ],
+            ),
         ),
         sample(
             "observation",
@@ -290,6 +356,21 @@ fn rosbags_and_mcap_ros2_agree_with_our_bytes_for_every_type() {
             },
         ),
         sample(
+            "log record",
+            &asv_msgs::rcl_interfaces::Log {
+                stamp: Time {
+                    sec: 1_800_000_000,
+                    nanosec: 1,
+                },
+                level: asv_msgs::rcl_interfaces::Log::WARN,
+                name: "asv.planner".into(),
+                msg: "step 3: waypoint sent again".into(),
+                file: "nodes/planner/src/main.rs".into(),
+                function: "planner".into(),
+                line: 291,
+            },
+        ),
+        sample(
             "map info",
             &MapInfo {
                 header: header("map"),
@@ -314,7 +395,7 @@ fn rosbags_and_mcap_ros2_agree_with_our_bytes_for_every_type() {
     let out = common::run_peer("check_cdr.py", &[file.as_os_str()]);
     assert!(
         out.contains(&format!("{0}/{0} samples agree", samples.len()))
-            && out.contains("2/2 of our copies of upstream definitions"),
+            && out.contains("5/5 of our copies of upstream definitions"),
         "{out}"
     );
 }

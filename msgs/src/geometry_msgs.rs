@@ -111,6 +111,21 @@ pub struct PoseWithCovariance {
     pub covariance: Covariance,
 }
 
+/// `geometry_msgs/msg/Transform`: a translation, then a rotation.
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Default)]
+pub struct Transform {
+    pub translation: Vector3,
+    pub rotation: Quaternion,
+}
+
+/// `geometry_msgs/msg/TransformStamped`: where frame `child_frame_id` is in `header.frame_id`.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq, Default)]
+pub struct TransformStamped {
+    pub header: Header,
+    pub child_frame_id: String,
+    pub transform: Transform,
+}
+
 /// `geometry_msgs/msg/Vector3`: a free vector.
 #[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Default)]
 pub struct Vector3 {
@@ -174,6 +189,20 @@ ros_message!(
     "geometry_msgs",
     "../interfaces/geometry_msgs/msg/Vector3.msg",
     []
+);
+ros_message!(
+    Transform,
+    TRANSFORM,
+    "geometry_msgs",
+    "../interfaces/geometry_msgs/msg/Transform.msg",
+    [VECTOR3, QUATERNION]
+);
+ros_message!(
+    TransformStamped,
+    TRANSFORM_STAMPED,
+    "geometry_msgs",
+    "../interfaces/geometry_msgs/msg/TransformStamped.msg",
+    [HEADER, TRANSFORM]
 );
 ros_message!(
     Twist,

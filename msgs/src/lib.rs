@@ -6,6 +6,7 @@
 
 pub mod builtin_interfaces;
 pub mod cdr;
+pub mod foxglove_msgs;
 pub mod geometry_msgs;
 pub mod grid_map_msgs;
 pub mod hash;
@@ -15,13 +16,14 @@ pub mod nav_msgs;
 pub mod rcl_interfaces;
 pub mod rosgraph_msgs;
 pub mod std_msgs;
+pub mod tf2_msgs;
 pub mod topics;
 
 pub use cdr::CdrError;
 pub use message::{RosMessage, TypeInfo};
 
 /// Every message type the stack defines or uses, for tools that walk them all.
-pub fn all_types() -> [&'static TypeInfo; 24] {
+pub fn all_types() -> [&'static TypeInfo; 31] {
     [
         &builtin_interfaces::TIME,
         &rosgraph_msgs::CLOCK,
@@ -37,16 +39,23 @@ pub fn all_types() -> [&'static TypeInfo; 24] {
         &geometry_msgs::VECTOR3,
         &geometry_msgs::TWIST,
         &geometry_msgs::TWIST_WITH_COVARIANCE,
+        &geometry_msgs::TRANSFORM,
+        &geometry_msgs::TRANSFORM_STAMPED,
+        &tf2_msgs::TF_MESSAGE,
         &nav_msgs::PATH,
         &nav_msgs::ODOMETRY,
         &grid_map_msgs::GRID_MAP_INFO,
         &grid_map_msgs::GRID_MAP,
+        &foxglove_msgs::VECTOR2,
+        &foxglove_msgs::PACKED_ELEMENT_FIELD,
+        &foxglove_msgs::GRID,
         &msg::OBSERVATION,
         &msg::MISSION_STATUS,
         &msg::MAP_INFO,
         &rcl_interfaces::PARAMETER_VALUE,
         &rcl_interfaces::PARAMETER,
         &rcl_interfaces::PARAMETER_EVENT,
+        &rcl_interfaces::LOG,
     ]
 }
 
@@ -81,7 +90,7 @@ pub fn roundtrip_any(data: &[u8]) -> Result<(), String> {
     let Some((&pick, bytes)) = data.split_first() else {
         return Ok(());
     };
-    match pick % 12 {
+    match pick % 15 {
         0 => check::<msg::Observation>(bytes),
         1 => check::<msg::MissionStatus>(bytes),
         2 => check::<msg::MapInfo>(bytes),
@@ -93,6 +102,9 @@ pub fn roundtrip_any(data: &[u8]) -> Result<(), String> {
         8 => check::<rcl_interfaces::ParameterEvent>(bytes),
         9 => check::<std_msgs::Float32MultiArray>(bytes),
         10 => check::<geometry_msgs::TwistWithCovariance>(bytes),
+        11 => check::<foxglove_msgs::Grid>(bytes),
+        12 => check::<tf2_msgs::TFMessage>(bytes),
+        13 => check::<rcl_interfaces::Log>(bytes),
         _ => check::<std_msgs::Header>(bytes),
     }
 }

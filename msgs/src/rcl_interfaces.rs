@@ -1,5 +1,5 @@
 //! rcl_interfaces: the parameter events every node publishes on `/parameter_events` (recorded
-//! with the run, so a bag shows each live parameter change).
+//! with the run, so a bag shows each live parameter change) and the log records on `/rosout`.
 
 use crate::builtin_interfaces::{TIME, Time};
 use crate::message::ros_message;
@@ -58,4 +58,34 @@ ros_message!(
     "rcl_interfaces",
     "../interfaces/rcl_interfaces/msg/ParameterEvent.msg",
     [TIME, PARAMETER]
+);
+
+/// `rcl_interfaces/msg/Log`: one log record of a node, as `/rosout` carries it.
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq, Default)]
+pub struct Log {
+    pub stamp: Time,
+    /// One of [`Log::DEBUG`] ... [`Log::FATAL`].
+    pub level: u8,
+    /// The logger: the node's namespace and name with dots (`asv.planner`).
+    pub name: String,
+    pub msg: String,
+    pub file: String,
+    pub function: String,
+    pub line: u32,
+}
+
+impl Log {
+    pub const DEBUG: u8 = 10;
+    pub const INFO: u8 = 20;
+    pub const WARN: u8 = 30;
+    pub const ERROR: u8 = 40;
+    pub const FATAL: u8 = 50;
+}
+
+ros_message!(
+    Log,
+    LOG,
+    "rcl_interfaces",
+    "../interfaces/rcl_interfaces/msg/Log.msg",
+    [TIME]
 );

@@ -1,13 +1,15 @@
 //! The one topic table of the system: every topic's name, message type and QoS, typed so that a
 //! publisher and its subscribers cannot disagree.
 
+use crate::foxglove_msgs::Grid;
 use crate::geometry_msgs::PoseStamped;
 use crate::grid_map_msgs::GridMap;
 use crate::message::{RosMessage, TypeInfo};
 use crate::msg::{MapInfo, MissionStatus, Observation};
 use crate::nav_msgs::{Odometry, Path};
-use crate::rcl_interfaces::ParameterEvent;
+use crate::rcl_interfaces::{Log, ParameterEvent};
 use crate::rosgraph_msgs::Clock;
+use crate::tf2_msgs::TFMessage;
 use std::marker::PhantomData;
 
 /// DDS reliability.
@@ -49,10 +51,15 @@ impl Qos {
 
     /// Reliable and transient-local with depth 1: the latest state, delivered to late joiners.
     pub const fn latched() -> Self {
+        Qos::latched_depth(1)
+    }
+
+    /// Reliable, transient local, keeping the last `depth` samples for late joiners.
+    pub const fn latched_depth(depth: u32) -> Self {
         Qos {
             reliability: Reliability::Reliable,
             durability: Durability::TransientLocal,
-            depth: 1,
+            depth,
         }
     }
 }
@@ -111,6 +118,11 @@ pub const GROUND_TRUTH: Topic<GridMap> = Topic::new("ground_truth", Qos::latched
 pub const NAVIGATION_MAP: Topic<GridMap> = Topic::new("navigation_map", Qos::latched());
 /// The latest estimate: layers `mean`, `epistemic`, `aleatoric` (`field_estimator` -> `planner`).
 pub const MAP: Topic<GridMap> = Topic::new("map", Qos::latched());
+/// The latest estimate as Foxglove draws it (fields `mean`, `epistemic`, `aleatoric`,
+/// `observations`; `field_estimator`), beside [`MAP`] for grid_map users.
+pub const MAP_GRID: Topic<Grid> = Topic::new("map_grid", Qos::latched());
+/// The true field as Foxglove draws it (field `ground_truth`; `sensor_sim`).
+pub const GROUND_TRUTH_GRID: Topic<Grid> = Topic::new("ground_truth_grid", Qos::latched());
 /// What went into the latest map: observation count, model, model time (`field_estimator`).
 pub const MAP_INFO: Topic<MapInfo> = Topic::new("map_info", Qos::latched());
 /// The vessel's pose and velocity (`waypoint_follower` -> `sensor_sim`, `planner`).
@@ -124,25 +136,40 @@ pub const STATUS: Topic<MissionStatus> = Topic::new("status", Qos::reliable(100)
 /// The waypoint just reached (`waypoint_follower` -> `planner`).
 pub const ARRIVAL: Topic<PoseStamped> = Topic::new("arrival", Qos::reliable(10));
 
+/// The moving transform odom -> base_link at each odometry (`waypoint_follower`; absolute name,
+/// where tf2, RViz and Foxglove look).
+pub const TF: Topic<TFMessage> = Topic::new("/tf", Qos::reliable(100));
+/// The fixed transform map -> odom, published once (`waypoint_follower`).
+pub const TF_STATIC: Topic<TFMessage> = Topic::new("/tf_static", Qos::latched());
+
+/// Every node's log records at info and above (absolute name, as ROS 2 expects it; late joiners
+/// such as a recorder started after a node get the last 1000).
+pub const ROSOUT: Topic<Log> = Topic::new("/rosout", Qos::latched_depth(1000));
+
 /// Parameter declarations and changes of every node (published by the ROS 2 client library;
 /// recorded, so a bag shows each live change).
 pub const PARAMETER_EVENTS: Topic<ParameterEvent> =
     Topic::new("/parameter_events", Qos::reliable(1000));
 
 /// Every topic of the system.
-pub fn all() -> [TopicInfo; 12] {
+pub fn all() -> [TopicInfo; 17] {
     [
         CLOCK.info(),
         OBSERVATIONS.info(),
         GROUND_TRUTH.info(),
         NAVIGATION_MAP.info(),
         MAP.info(),
+        MAP_GRID.info(),
+        GROUND_TRUTH_GRID.info(),
         MAP_INFO.info(),
         ODOMETRY.info(),
         WAYPOINT.info(),
         PLAN.info(),
         STATUS.info(),
         ARRIVAL.info(),
+        TF.info(),
+        TF_STATIC.info(),
+        ROSOUT.info(),
         PARAMETER_EVENTS.info(),
     ]
 }
@@ -160,12 +187,17 @@ pub fn visit_all(v: &mut impl TopicVisitor) {
     v.visit(GROUND_TRUTH);
     v.visit(NAVIGATION_MAP);
     v.visit(MAP);
+    v.visit(MAP_GRID);
+    v.visit(GROUND_TRUTH_GRID);
     v.visit(MAP_INFO);
     v.visit(ODOMETRY);
     v.visit(WAYPOINT);
     v.visit(PLAN);
     v.visit(STATUS);
     v.visit(ARRIVAL);
+    v.visit(TF);
+    v.visit(TF_STATIC);
+    v.visit(ROSOUT);
     v.visit(PARAMETER_EVENTS);
 }
 
@@ -210,6 +242,8 @@ mod tests {
     fn late_joiners_get_the_ground_truth_and_the_latest_map() {
         assert_eq!(GROUND_TRUTH.qos.durability, Durability::TransientLocal);
         assert_eq!(MAP.qos.durability, Durability::TransientLocal);
+        assert_eq!(MAP_GRID.qos.durability, Durability::TransientLocal);
+        assert_eq!(GROUND_TRUTH_GRID.qos.durability, Durability::TransientLocal);
         assert_eq!(OBSERVATIONS.qos.reliability, Reliability::Reliable);
     }
 }

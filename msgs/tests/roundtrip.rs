@@ -4,12 +4,14 @@
 
 use asv_msgs::RosMessage;
 use asv_msgs::builtin_interfaces::Time;
+use asv_msgs::foxglove_msgs::{Grid, PackedElementField, Vector2};
 use asv_msgs::geometry_msgs::*;
 use asv_msgs::grid_map_msgs::{GridMap, GridMapInfo};
 use asv_msgs::msg::{MissionStatus, Observation};
 use asv_msgs::nav_msgs::{Odometry, Path};
 use asv_msgs::rosgraph_msgs::Clock;
 use asv_msgs::std_msgs::*;
+use asv_msgs::tf2_msgs::TFMessage;
 use proptest::collection::vec;
 use proptest::num::{f32 as pf32, f64 as pf64};
 use proptest::prelude::*;
@@ -98,6 +100,36 @@ prop_compose! {
     }
 }
 prop_compose! {
+    fn transform()(translation in vector3(), rotation in quaternion()) -> Transform {
+        Transform { translation, rotation }
+    }
+}
+prop_compose! {
+    fn transform_stamped()(header in header(), child_frame_id in text(), transform in transform()) -> TransformStamped {
+        TransformStamped { header, child_frame_id, transform }
+    }
+}
+prop_compose! {
+    fn tf()(transforms in vec(transform_stamped(), 0..4)) -> TFMessage { TFMessage { transforms } }
+}
+prop_compose! {
+    fn vector2()(x in f64s(), y in f64s()) -> Vector2 { Vector2 { x, y } }
+}
+prop_compose! {
+    fn field()(name in text(), offset in any::<u32>(), kind in any::<u8>()) -> PackedElementField {
+        PackedElementField { name, offset, kind }
+    }
+}
+prop_compose! {
+    fn grid()(
+        timestamp in time(), frame_id in text(), pose in pose(), column_count in any::<u32>(),
+        cell_size in vector2(), row_stride in any::<u32>(), cell_stride in any::<u32>(),
+        fields in vec(field(), 0..4), data in vec(any::<u8>(), 0..64),
+    ) -> Grid {
+        Grid { timestamp, frame_id, pose, column_count, cell_size, row_stride, cell_stride, fields, data }
+    }
+}
+prop_compose! {
     fn odometry()(header in header(), child_frame_id in text(), pose in pose_cov(), twist in twist_cov()) -> Odometry {
         Odometry { header, child_frame_id, pose, twist }
     }
@@ -151,6 +183,12 @@ proptest! {
     #[test] fn odometry_rt(m in odometry()) { check(&m)?; }
     #[test] fn grid_info_rt(m in grid_info()) { check(&m)?; }
     #[test] fn grid_map_rt(m in grid_map()) { check(&m)?; }
+    #[test] fn transform_rt(m in transform()) { check(&m)?; }
+    #[test] fn transform_stamped_rt(m in transform_stamped()) { check(&m)?; }
+    #[test] fn tf_rt(m in tf()) { check(&m)?; }
+    #[test] fn vector2_rt(m in vector2()) { check(&m)?; }
+    #[test] fn field_rt(m in field()) { check(&m)?; }
+    #[test] fn grid_rt(m in grid()) { check(&m)?; }
     #[test] fn observation_rt(m in observation()) { check(&m)?; }
     #[test] fn status_rt(m in status()) { check(&m)?; }
 
@@ -170,6 +208,7 @@ proptest! {
         let _ = Odometry::from_cdr(&bytes);
         let _ = MissionStatus::from_cdr(&bytes);
         let _ = Path::from_cdr(&bytes);
+        let _ = Grid::from_cdr(&bytes);
     }
 }
 

@@ -10,12 +10,20 @@ Usage: check_bag.py BAG_DIR
 
 Prints one JSON object: message counts per topic for each reader, the observations
 [sequence, x, y, value], the waypoints [x, y], the decision steps of the statuses, and the
-metadata records. Exit status 1 if any reader fails or the readers disagree on a count or a value.
+metadata records; the /rosout records per logger and level ("asv.planner 20"); whether the
+transform tree chains base_link to map at every odometry stamp;
+and, for the last map and the last ground truth, how their foxglove_msgs/Grid
+form agrees with the grid_map_msgs/GridMap one (read by grid_map's conventions: data column-major
+from the map's +x, +y corner; a Grid row-major from its corner `pose`), cell by cell and in place.
+Exit status 1 if any reader fails, the readers disagree on a count or a value, or a Grid differs
+from its GridMap.
 """
 
 import json
 import sys
 from pathlib import Path
+
+import numpy as np
 
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -26,6 +34,10 @@ ROOT = Path(__file__).resolve().parents[2]
 CUSTOM = {
     "grid_map_msgs/msg/GridMapInfo": ROOT / "msgs/interfaces/grid_map_msgs/msg/GridMapInfo.msg",
     "grid_map_msgs/msg/GridMap": ROOT / "msgs/interfaces/grid_map_msgs/msg/GridMap.msg",
+    "foxglove_msgs/msg/Vector2": ROOT / "msgs/interfaces/foxglove_msgs/msg/Vector2.msg",
+    "foxglove_msgs/msg/PackedElementField": ROOT
+    / "msgs/interfaces/foxglove_msgs/msg/PackedElementField.msg",
+    "foxglove_msgs/msg/Grid": ROOT / "msgs/interfaces/foxglove_msgs/msg/Grid.msg",
     "asv_msgs/msg/Observation": ROOT / "msgs/msg/Observation.msg",
     "asv_msgs/msg/MissionStatus": ROOT / "msgs/msg/MissionStatus.msg",
     "asv_msgs/msg/MapInfo": ROOT / "msgs/msg/MapInfo.msg",
@@ -42,10 +54,100 @@ def extract(topic, msg, out):
         out["waypoints"].append([float(msg.pose.position.x), float(msg.pose.position.y)])
     elif topic.endswith("/status"):
         out["steps"].append(int(msg.step))
+    elif topic.endswith("/odom"):
+        p = msg.pose.pose.position
+        out["odom"].append(((int(msg.header.stamp.sec), int(msg.header.stamp.nanosec)),
+                            msg.header.frame_id, msg.child_frame_id, float(p.x), float(p.y)))
+    elif topic == "/rosout":
+        key = f"{msg.name} {int(msg.level)}"
+        out["rosout"][key] = out["rosout"].get(key, 0) + 1
+    elif topic in ("/tf", "/tf_static"):
+        for t in msg.transforms:
+            out[topic[1:]].append(((int(t.header.stamp.sec), int(t.header.stamp.nanosec)),
+                                   t.header.frame_id, t.child_frame_id,
+                                   float(t.transform.translation.x), float(t.transform.translation.y)))
+    elif topic.rsplit("/", 1)[-1] in ("map", "map_grid", "ground_truth", "ground_truth_grid"):
+        out["last"][topic.rsplit("/", 1)[-1]] = msg
+
+
+def grid_map_layers(m):
+    """{layer: [y][x] array} of a GridMap, and the map's outer corner (x, y)."""
+    n = int(round(m.info.length_x / m.info.resolution))
+    layers = {}
+    for name, array in zip(m.layers, m.data):
+        dims = [(d.label, int(d.size), int(d.stride)) for d in array.layout.dim]
+        if dims != [("column_index", n, n * n), ("row_index", n, n)]:
+            raise SystemExit(f"GridMap layer {name}: layout {dims}")
+        # data[j * n + i]: index (i, j) of grid_map, i from +x down, j from +y down.
+        by_j_i = np.asarray(array.data, dtype=np.float32).reshape(n, n)
+        layers[name] = by_j_i[::-1, ::-1]
+    corner = (m.info.pose.position.x - m.info.length_x / 2, m.info.pose.position.y - m.info.length_y / 2)
+    return layers, corner, float(m.info.resolution)
+
+
+def grid_fields(g):
+    """{field: [row][column] array} of a foxglove Grid of float32 fields."""
+    data = np.frombuffer(bytes(bytearray(g.data)), dtype=np.uint8)
+    rows = len(data) // int(g.row_stride)
+    out = {}
+    for f in g.fields:
+        if int(f.type) != 7:
+            raise SystemExit(f"Grid field {f.name}: type {f.type}, not FLOAT32")
+        cells = np.empty((rows, int(g.column_count)), dtype=np.float32)
+        for r in range(rows):
+            for c in range(int(g.column_count)):
+                o = r * int(g.row_stride) + c * int(g.cell_stride) + int(f.offset)
+                cells[r, c] = data[o : o + 4].view("<f4")[0]
+        out[f.name] = cells
+    return out
+
+
+def compare_grids(last):
+    """For (map, map_grid) and (ground_truth, ground_truth_grid): the fields, the largest cell
+    difference against the GridMap's layer, and whether cell size and corner agree."""
+    report = {}
+    for map_topic, grid_topic in [("map", "map_grid"), ("ground_truth", "ground_truth_grid")]:
+        if map_topic not in last or grid_topic not in last:
+            continue
+        layers, corner, resolution = grid_map_layers(last[map_topic])
+        g = last[grid_topic]
+        fields = grid_fields(g)
+        diff = max(float(np.max(np.abs(fields[f] - layers[f]))) for f in fields)
+        report[grid_topic] = {
+            "fields": [f.name for f in g.fields],
+            "shape": list(next(iter(fields.values())).shape),
+            "max_abs_difference": diff,
+            "same_place": bool(
+                abs(g.pose.position.x - corner[0]) < 1e-9
+                and abs(g.pose.position.y - corner[1]) < 1e-9
+                and g.cell_size.x == resolution
+                and g.cell_size.y == resolution
+                and g.frame_id == last[map_topic].header.frame_id
+            ),
+        }
+    return report
+
+
+def check_tf(out):
+    """Whether base_link chains to map at every odometry stamp: the static transforms (parent,
+    child, translation), and how many odometry messages have a /tf transform from their frame to
+    their child frame at their stamp, at their position."""
+    moving = {(stamp, parent, child): (x, y) for stamp, parent, child, x, y in out.pop("tf")}
+    static = [[parent, child, x, y] for _s, parent, child, x, y in out.pop("tf_static")]
+    static_children = {child: parent for parent, child, _x, _y in static}
+    odometry = out.pop("odom")
+    chained = 0
+    for stamp, frame, child, x, y in odometry:
+        at = moving.get((stamp, frame, child))
+        if at is not None and at == (x, y) and static_children.get(frame) == "map":
+            chained += 1
+    return {"static": static, "odometry": len(odometry), "chained_to_map": chained,
+            "odometry_frames": sorted({f"{f}->{c}" for _s, f, c, _x, _y in odometry})}
 
 
 def empty():
-    return {"counts": {}, "observations": [], "waypoints": [], "steps": []}
+    return {"counts": {}, "observations": [], "waypoints": [], "steps": [], "last": {},
+            "odom": [], "tf": [], "tf_static": [], "rosout": {}}
 
 
 def read_mcap(path):
@@ -88,9 +190,15 @@ def main():
     via_mcap, metadata = read_mcap(files[0])
     via_dir = read_rosbags(bag, store)
     via_file = read_rosbags(files[0], store)
+    for out in [via_mcap, via_dir, via_file]:
+        out["grids"] = compare_grids(out.pop("last"))
+        out["tf"] = check_tf(out)
     problems = []
+    for topic, g in via_mcap["grids"].items():
+        if g["max_abs_difference"] != 0.0 or not g["same_place"]:
+            problems.append(f"{topic} differs from its GridMap: {g}")
     for name, other in [("rosbags (directory)", via_dir), ("rosbags (bare .mcap)", via_file)]:
-        for key in ["counts", "observations", "waypoints", "steps"]:
+        for key in ["counts", "observations", "waypoints", "steps", "grids", "tf", "rosout"]:
             if other[key] != via_mcap[key]:
                 problems.append(f"{name} and mcap-ros2-support disagree on {key}")
     print(json.dumps({"mcap_ros2": via_mcap, "rosbags_dir_counts": via_dir["counts"],

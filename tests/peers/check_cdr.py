@@ -2,8 +2,8 @@
 
 Reads samples written by tests/peer_cdr.rs: for every message, the type name, our schema text,
 our field values (JSON) and our CDR bytes. Two independent implementations judge them:
-  * rosbags (its own ROS 2 Humble type store; grid_map_msgs registered from the upstream
-    definition written out below, not from our copy; asv_msgs from our .msg files, which are
+  * rosbags (its own ROS 2 Humble type store; grid_map_msgs and foxglove_msgs registered from
+    the upstream definitions written out below, not from our copy; asv_msgs from our .msg files, which are
     their definition: what a ROS 2 system builds with rosidl):
     decodes our bytes to the same values and re-encodes them to the same bytes; its generated
     message definition lists the same fields in the same order as our schema text;
@@ -34,6 +34,22 @@ UPSTREAM = {
         "std_msgs/Header header\nGridMapInfo info\nstring[] layers\nstring[] basic_layers\n"
         "std_msgs/Float32MultiArray[] data\nuint16 outer_start_index\nuint16 inner_start_index\n",
         ROOT / "msgs/interfaces/grid_map_msgs/msg/GridMap.msg",
+    ),
+    # foxglove_msgs as Foxglove defines it (foxglove/schemas, ros_foxglove_msgs/ros2 at dd8b4f38;
+    # comments and constants dropped).
+    "foxglove_msgs/msg/Vector2": (
+        "float64 x\nfloat64 y\n",
+        ROOT / "msgs/interfaces/foxglove_msgs/msg/Vector2.msg",
+    ),
+    "foxglove_msgs/msg/PackedElementField": (
+        "string name\nuint32 offset\nuint8 type\n",
+        ROOT / "msgs/interfaces/foxglove_msgs/msg/PackedElementField.msg",
+    ),
+    "foxglove_msgs/msg/Grid": (
+        "builtin_interfaces/Time timestamp\nstring frame_id\ngeometry_msgs/Pose pose\n"
+        "uint32 column_count\nfoxglove_msgs/Vector2 cell_size\nuint32 row_stride\n"
+        "uint32 cell_stride\nfoxglove_msgs/PackedElementField[] fields\nuint8[] data\n",
+        ROOT / "msgs/interfaces/foxglove_msgs/msg/Grid.msg",
     ),
 }
 CUSTOM = {

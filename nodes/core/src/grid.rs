@@ -4,14 +4,22 @@
 //! (0, 0); cell (r, c) has its centre at ((c + 0.5) res, (r + 0.5) res). grid_map stores a layer
 //! column-major with index (0, 0) at the (+x, +y) corner, so its flat data is the row-major layer
 //! reversed; the layout's dimensions say so (`column_index`, `row_index`), as grid_map_ros writes.
+//! The same layers also go out as a foxglove_msgs/Grid (the form Foxglove draws): row-major as
+//! ours, its corner at the map origin, each cell the layers' float32 values side by side.
 
 use asv_msgs::builtin_interfaces::Time;
+use asv_msgs::foxglove_msgs::{Grid, PackedElementField, Vector2};
 use asv_msgs::geometry_msgs::{Point, Pose, Quaternion};
 use asv_msgs::grid_map_msgs::{GridMap, GridMapInfo};
 use asv_msgs::std_msgs::{Float32MultiArray, Header, MultiArrayDimension, MultiArrayLayout};
 
 /// The frame id of every map, pose and observation.
 pub const FRAME: &str = "map";
+/// The frame of the vessel's odometry (REP-105); here it coincides with [`FRAME`], which the
+/// static transform map -> odom on `/tf_static` says.
+pub const ODOM_FRAME: &str = "odom";
+/// The vessel's body frame: x forward, y to port, z up.
+pub const BASE_FRAME: &str = "base_link";
 
 /// Why a GridMap could not be read as the stack's square grid.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -108,6 +116,41 @@ impl GridFrame {
                 .collect(),
             outer_start_index: 0,
             inner_start_index: 0,
+        }
+    }
+
+    /// A foxglove_msgs/Grid of the named row-major layers: one little-endian float32 field per
+    /// layer in each cell, in the order given.
+    pub fn to_foxglove_grid(&self, stamp: Time, layers: &[(&str, &[f32])]) -> Grid {
+        let cell_stride = 4 * layers.len();
+        let cells = self.size * self.size;
+        let mut data = Vec::with_capacity(cells * cell_stride);
+        for i in 0..cells {
+            for (_, values) in layers {
+                data.extend_from_slice(&values.get(i).copied().unwrap_or(f32::NAN).to_le_bytes());
+            }
+        }
+        Grid {
+            timestamp: stamp,
+            frame_id: FRAME.into(),
+            pose: Pose::default(),
+            column_count: self.size as u32,
+            cell_size: Vector2 {
+                x: self.resolution,
+                y: self.resolution,
+            },
+            row_stride: (self.size * cell_stride) as u32,
+            cell_stride: cell_stride as u32,
+            fields: layers
+                .iter()
+                .enumerate()
+                .map(|(k, (name, _))| PackedElementField {
+                    name: (*name).to_owned(),
+                    offset: 4 * k as u32,
+                    kind: PackedElementField::FLOAT32,
+                })
+                .collect(),
+            data,
         }
     }
 
@@ -224,6 +267,41 @@ mod tests {
         assert!(err.contains("water") && err.contains("0.5"), "{err}");
         let err = f.water(&f.to_grid_map(Time::default(), &[("mean", &[0.0; 9])]));
         assert!(matches!(err, Err(GridError::MissingLayer(..))));
+    }
+
+    #[test]
+    fn a_foxglove_grid_holds_each_layer_at_its_cell_and_place() {
+        let f = GridFrame {
+            size: 3,
+            resolution: 25.0,
+        };
+        let mean: Vec<f32> = (0..9).map(|i| i as f32 / 10.0).collect();
+        let epistemic: Vec<f32> = (0..9).map(|i| 100.0 + i as f32).collect();
+        let g = f.to_foxglove_grid(
+            Time { sec: 7, nanosec: 5 },
+            &[("mean", &mean), ("epistemic", &epistemic)],
+        );
+        assert_eq!((g.column_count, g.cell_stride, g.row_stride), (3, 8, 24));
+        assert_eq!(g.data.len(), 9 * 8);
+        assert_eq!((g.cell_size.x, g.cell_size.y), (25.0, 25.0));
+        assert_eq!(g.pose, Pose::default());
+        assert_eq!((g.frame_id.as_str(), g.timestamp.sec), ("map", 7));
+        let names: Vec<_> = g
+            .fields
+            .iter()
+            .map(|x| (x.name.as_str(), x.offset))
+            .collect();
+        assert_eq!(names, [("mean", 0), ("epistemic", 4)]);
+        // Cell (row 2, column 1): its centre is at x 37.5, y 62.5 in both encodings.
+        let (r, c) = (2, 1);
+        assert_eq!(f.centre((r, c)), (37.5, 62.5));
+        let at = |field: usize| {
+            let o = r * g.row_stride as usize + c * g.cell_stride as usize + 4 * field;
+            f32::from_le_bytes(g.data[o..o + 4].try_into().unwrap())
+        };
+        assert_eq!((at(0), at(1)), (mean[7], epistemic[7]));
+        let m = f.to_grid_map(Time::default(), &[("mean", &mean)]);
+        assert_eq!(f.layer(&m, "mean").unwrap()[r * 3 + c], at(0));
     }
 
     #[test]

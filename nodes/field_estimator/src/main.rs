@@ -71,6 +71,7 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
         });
     }
     let map_pub = ctx.publisher(topics::MAP)?;
+    let grid_pub = ctx.publisher(topics::MAP_GRID)?;
     let info_pub = ctx.publisher(topics::MAP_INFO)?;
     let clock = ctx.sim_clock()?;
     let frame = grid_of(&mut ctx).await?;
@@ -152,17 +153,16 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
                 model: model.name().into(),
                 model_ms,
             };
-            let map = frame.to_grid_map(
-                stamp,
-                &[
-                    ("mean", &maps.mean),
-                    ("epistemic", &maps.epistemic),
-                    ("aleatoric", &maps.aleatoric),
-                    (OBSERVATIONS, &counts),
-                    (REJECTED, &unusable),
-                ],
-            );
-            map_pub.publish(map)?;
+            let layers: [(&str, &[f32]); 5] = [
+                ("mean", &maps.mean),
+                ("epistemic", &maps.epistemic),
+                ("aleatoric", &maps.aleatoric),
+                (OBSERVATIONS, &counts),
+                (REJECTED, &unusable),
+            ];
+            map_pub.publish(frame.to_grid_map(stamp, &layers))?;
+            // Foxglove's form: the four layers an operator looks at.
+            grid_pub.publish(frame.to_foxglove_grid(stamp, &layers[..4]))?;
             info_pub.publish(info)?;
             published = Instant::now();
         }

@@ -12,7 +12,7 @@ use asv_core::grid::{FRAME, GridError, GridFrame};
 use asv_msgs::builtin_interfaces::Time;
 use asv_msgs::geometry_msgs::{Point, Pose, PoseStamped, Quaternion};
 use asv_msgs::grid_map_msgs::GridMap;
-use asv_msgs::msg::MissionStatus;
+use asv_msgs::msg::{MapInfo, MissionStatus};
 use asv_msgs::nav_msgs::Path;
 use asv_msgs::std_msgs::Header;
 use asv_msgs::topics;
@@ -20,6 +20,7 @@ use asv_runtime::{ChangeGuard, NodeContext, Sub};
 use planner::gate::{Check, DecisionGate};
 use planner::mission::MissionLog;
 use planner::{Cell, Maps, Mission, Planner, PlannerParams};
+use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -43,6 +44,8 @@ struct Estimate {
     epistemic: Vec<f32>,
     aleatoric: Vec<f32>,
     observations: u64,
+    /// The map's stamp, which its MapInfo carries too.
+    stamp: Time,
 }
 
 fn decode(map: &GridMap) -> Result<Estimate, GridError> {
@@ -53,7 +56,36 @@ fn decode(map: &GridMap) -> Result<Estimate, GridError> {
         epistemic: frame.layer(map, "epistemic")?,
         aleatoric: frame.layer(map, "aleatoric")?,
         observations: frame.readings(map)?,
+        stamp: map.header.stamp,
     })
+}
+
+/// The model that made the map stamped `stamp`, from the MapInfo the estimator publishes right
+/// after each map: those seen (`seen`, the latest few) or, for a map whose MapInfo has not come
+/// yet, the next ones for up to a second. An empty name if none pairs up (it was lost).
+async fn model_of(infos: &Sub<MapInfo>, seen: &mut VecDeque<MapInfo>, stamp: Time) -> String {
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(1);
+    let keep = |i: MapInfo, seen: &mut VecDeque<MapInfo>| {
+        if seen.len() == 8 {
+            seen.pop_front();
+        }
+        seen.push_back(i);
+    };
+    loop {
+        while let Some(i) = infos.try_next() {
+            keep(i, seen);
+        }
+        if let Some(i) = seen.iter().rev().find(|i| i.header.stamp == stamp) {
+            return i.model.clone();
+        }
+        match tokio::time::timeout_at(deadline, infos.next()).await {
+            Ok(i) => keep(i, seen),
+            Err(_) => {
+                tracing::warn!("no MapInfo for the map stamped {stamp:?}: its model is unknown");
+                return String::new();
+            }
+        }
+    }
 }
 
 /// The mission of a checkpoint, if there is one.
@@ -233,7 +265,7 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
         params.budget_cells,
         planner.name()
     );
-    let mut model = String::new();
+    let mut seen_infos = VecDeque::new();
     let mut rebuild = false;
     let mut check = tokio::time::interval(Duration::from_millis(250));
     check.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
@@ -249,7 +281,6 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
                     Ok(_) => tracing::warn!("ignored a map on another grid"),
                     Err(e) => tracing::warn!("ignored a map: {e}"),
                 },
-                i = infos.next() => model = i.model,
                 m = navigation.next() => {
                     // A navigation map that comes late (or changes) counts from the next decision.
                     match water_of(&m, &frame) {
@@ -294,9 +325,7 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
                 },
             }
         }
-        while let Some(i) = infos.try_next() {
-            model = i.model;
-        }
+        let model = model_of(&infos, &mut seen_infos, estimate.stamp).await;
         if std::mem::take(&mut rebuild) || ctx.params.take_change() {
             // The parameters were validated when set: every value builds a planner.
             let now = ctx.params.get();

@@ -11,6 +11,7 @@ pub mod param_client;
 pub mod params;
 pub mod record;
 pub mod replay;
+pub mod rosout;
 pub mod supervise;
 
 pub use ros2_client;
@@ -191,6 +192,9 @@ where
         )
         .map_err(anyhow::Error::msg)?;
         let mut node = dds::new_node(&context, &namespace, P::NODE, options)?;
+        let rosout = dds::Pub::new(&mut node, &namespace, topics::ROSOUT)?;
+        rosout::connect(rosout::logger_name(&namespace, P::NODE), rosout)
+            .map_err(anyhow::Error::msg)?;
         let spinner = node
             .spinner()
             .map_err(|e| anyhow::anyhow!("cannot start the spinner: {e:?}"))?;
@@ -238,13 +242,20 @@ where
 /// (`RUST_LOG=info,rustdds=info` shows discovery).
 pub const DEFAULT_LOG_FILTER: &str = "info,rustdds=off,ros2_client=error";
 
-/// Logs to stderr, filtered by `RUST_LOG` (default [`DEFAULT_LOG_FILTER`]).
+/// Logs to stderr, filtered by `RUST_LOG` (default [`DEFAULT_LOG_FILTER`]), and, once a node
+/// has joined DDS, at info and above to `/rosout` ([`rosout`]).
 pub fn init_logging() {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(DEFAULT_LOG_FILTER));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
+    use tracing_subscriber::Layer as _;
+    use tracing_subscriber::layer::SubscriberExt as _;
+    use tracing_subscriber::util::SubscriberInitExt as _;
+    let stderr = tracing_subscriber::fmt::layer()
         .with_writer(std::io::stderr)
+        .with_filter(filter);
+    let _ = tracing_subscriber::registry()
+        .with(stderr)
+        .with(rosout::RosoutLayer.with_filter(tracing_subscriber::filter::LevelFilter::INFO))
         .try_init();
 }
 

@@ -37,12 +37,15 @@ async fn run(mut ctx: NodeContext<SensorSimParams>) -> anyhow::Result<()> {
         resolution: p.scenario.cell_size_m,
     };
     let truth_pub = ctx.publisher(topics::GROUND_TRUTH)?;
+    let truth_grid_pub = ctx.publisher(topics::GROUND_TRUTH_GRID)?;
     let clock_pub = ctx.publisher(topics::CLOCK)?;
     let obs_pub = ctx.publisher(topics::OBSERVATIONS)?;
     let odom = ctx.subscription(topics::ODOMETRY)?;
     let waypoints = ctx.subscription(topics::WAYPOINT)?;
     let navigation_pub = ctx.publisher(topics::NAVIGATION_MAP)?;
-    truth_pub.publish(frame.to_grid_map(Time::default(), &[("ground_truth", &truth.data)]))?;
+    let truth_layer = [("ground_truth", truth.data.as_slice())];
+    truth_pub.publish(frame.to_grid_map(Time::default(), &truth_layer))?;
+    truth_grid_pub.publish(frame.to_foxglove_grid(Time::default(), &truth_layer))?;
     navigation_pub.publish(frame.navigation_map(&scenario.land.water))?;
     tracing::info!(
         "scenario {} ({}x{} cells of {} m, {} particles)",

@@ -1,14 +1,17 @@
 //! The `waypoint_follower` node: drives the vessel towards the latest waypoint at `speed_mps`
 //! in sim time (one kinematic step per `/clock` tick), publishes its odometry on every tick and
-//! the waypoint on `arrival` once it is reached.
+//! the waypoint on `arrival` once it is reached; and the transform tree: map -> odom (fixed, on
+//! `/tf_static`) and odom -> base_link with every odometry (on `/tf`).
 
-use asv_core::grid::FRAME;
+use asv_core::grid::{BASE_FRAME, FRAME, ODOM_FRAME};
 use asv_msgs::builtin_interfaces::Time;
 use asv_msgs::geometry_msgs::{
-    Point, Pose, PoseStamped, PoseWithCovariance, Quaternion, Twist, TwistWithCovariance, Vector3,
+    Point, Pose, PoseStamped, PoseWithCovariance, Quaternion, Transform, TransformStamped, Twist,
+    TwistWithCovariance, Vector3,
 };
 use asv_msgs::nav_msgs::Odometry;
 use asv_msgs::std_msgs::Header;
+use asv_msgs::tf2_msgs::TFMessage;
 use asv_msgs::topics;
 use asv_runtime::NodeContext;
 use waypoint_follower::{Vessel, WaypointFollowerParams};
@@ -24,12 +27,85 @@ fn header(stamp: Time) -> Header {
     }
 }
 
+/// The odometry of `v` and, for `/tf`, the same pose as the transform odom -> base_link.
+fn odometry(v: &Vessel, stamp: Time, speed_mps: f64) -> (Odometry, TFMessage) {
+    let pose = Pose {
+        position: Point {
+            x: v.x_m,
+            y: v.y_m,
+            z: 0.0,
+        },
+        orientation: Quaternion::from_yaw(v.heading_rad),
+    };
+    let odometry = Odometry {
+        header: Header {
+            stamp,
+            frame_id: ODOM_FRAME.into(),
+        },
+        child_frame_id: BASE_FRAME.into(),
+        pose: PoseWithCovariance {
+            pose,
+            ..Default::default()
+        },
+        twist: TwistWithCovariance {
+            twist: Twist {
+                linear: Vector3 {
+                    x: speed_mps,
+                    y: 0.0,
+                    z: 0.0,
+                },
+                angular: Vector3::default(),
+            },
+            ..Default::default()
+        },
+    };
+    let tf = TFMessage {
+        transforms: vec![transform(
+            odometry.header.clone(),
+            BASE_FRAME,
+            Transform {
+                translation: Vector3 {
+                    x: pose.position.x,
+                    y: pose.position.y,
+                    z: pose.position.z,
+                },
+                rotation: pose.orientation,
+            },
+        )],
+    };
+    (odometry, tf)
+}
+
+fn transform(header: Header, child: &str, transform: Transform) -> TransformStamped {
+    TransformStamped {
+        header,
+        child_frame_id: child.into(),
+        transform,
+    }
+}
+
 async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()> {
     let p = ctx.params.get();
     let clock = ctx.subscription(topics::CLOCK)?;
     let waypoints = ctx.subscription(topics::WAYPOINT)?;
     let odom_pub = ctx.publisher(topics::ODOMETRY)?;
     let arrival_pub = ctx.publisher(topics::ARRIVAL)?;
+    let tf_pub = ctx.publisher(topics::TF)?;
+    let tf_static_pub = ctx.publisher(topics::TF_STATIC)?;
+    // The odometry frame is the map frame here (no drift to correct): an identity transform.
+    tf_static_pub.publish(TFMessage {
+        transforms: vec![transform(
+            header(Time::default()),
+            ODOM_FRAME,
+            Transform::default(),
+        )],
+    })?;
+    let publish_odometry = |vessel: &Vessel, stamp: Time, speed: f64| -> anyhow::Result<()> {
+        let (odometry, tf) = odometry(vessel, stamp, speed);
+        odom_pub.publish(odometry)?;
+        tf_pub.publish(tf)?;
+        Ok(())
+    };
     let mut vessel = Vessel {
         x_m: p.start_x_m,
         y_m: p.start_y_m,
@@ -69,42 +145,13 @@ async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()>
                             },
                         };
                         // Odometry first, so the sensor has read the last cell before the planner hears.
-                        odom_pub.publish(odometry(&vessel, tick.clock, speed))?;
+                        publish_odometry(&vessel, tick.clock, speed)?;
                         arrival_pub.publish(reached)?;
                         continue;
                     }
                 }
-                odom_pub.publish(odometry(&vessel, tick.clock, speed))?;
+                publish_odometry(&vessel, tick.clock, speed)?;
             }
         }
-    }
-}
-
-fn odometry(v: &Vessel, stamp: Time, speed_mps: f64) -> Odometry {
-    Odometry {
-        header: header(stamp),
-        child_frame_id: "base_link".into(),
-        pose: PoseWithCovariance {
-            pose: Pose {
-                position: Point {
-                    x: v.x_m,
-                    y: v.y_m,
-                    z: 0.0,
-                },
-                orientation: Quaternion::from_yaw(v.heading_rad),
-            },
-            ..Default::default()
-        },
-        twist: TwistWithCovariance {
-            twist: Twist {
-                linear: Vector3 {
-                    x: speed_mps,
-                    y: 0.0,
-                    z: 0.0,
-                },
-                angular: Vector3::default(),
-            },
-            ..Default::default()
-        },
     }
 }
