@@ -398,12 +398,15 @@ fn check_bag(dir: &Path, summary: &Value) {
         assert_eq!(grids[g]["max_abs_difference"], 0.0, "{grids}");
         assert_eq!(grids[g]["same_place"], true, "{grids}");
     }
-    // The transform tree: map -> odom fixed, odom -> base_link at every odometry, where it is.
+    // The transform tree: map -> odom fixed, odom -> base_link at each odometry, where it is.
     let tf = &m["tf"];
     assert_eq!(tf["static"], json!([["map", "odom", 0.0, 0.0]]), "{tf}");
     assert_eq!(tf["odometry_frames"], json!(["odom->base_link"]), "{tf}");
     assert!(tf["odometry"].as_u64().unwrap() > 0, "{tf}");
-    assert_eq!(tf["chained_to_map"], tf["odometry"], "{tf}");
+    // All but the last odometry: the recording may stop between its two messages.
+    for stamp in tf["unchained_stamps"].as_array().unwrap() {
+        assert_eq!(stamp, &tf["last_odometry_stamp"], "{tf}");
+    }
     // Every node's log on /rosout, at info (20) at least.
     for node in [
         "sensor_sim",
@@ -1308,4 +1311,131 @@ fn a_running_node_set_is_listed_measured_recorded_and_its_model_swapped() {
         .collect();
     models.dedup();
     assert_eq!(models, ["myopic", "gp"], "{}", s["statuses"]);
+}
+
+/// `asv launch --foxglove`: a client of the Foxglove WebSocket protocol (independent, Python)
+/// connects to the running mission, finds every topic advertised with its ROS 2 schema, and
+/// decodes the map and the ground truth as foxglove_msgs/Grid. The ground truth went out once,
+/// before the client connected: the live view latches it as DDS does.
+#[test]
+fn foxglove_connects_to_a_running_mission_and_draws_its_grids() {
+    let domain = 142;
+    let port = 38_142;
+    let tmp = tempfile::tempdir().unwrap();
+    let out_dir = tmp.path().join("launch");
+    let addr = format!("127.0.0.1:{port}");
+    let mut child = launch(
+        domain,
+        &out_dir,
+        &[
+            "--planner",
+            "value_greedy",
+            "--budget",
+            "60",
+            "--time-scale",
+            "30",
+            "--foxglove",
+            &addr,
+        ],
+    );
+    wait_for_step(domain, &mut child, &out_dir, 1);
+    let url = format!("ws://{addr}");
+    let client = |topic: &str| -> Value {
+        let out = common::run_peer(
+            "foxglove_client.py",
+            &[url.as_ref(), topic.as_ref(), "60".as_ref()],
+        );
+        serde_json::from_str(&out).unwrap()
+    };
+    let truth = client("/asv/ground_truth_grid");
+    assert_eq!(truth["server"], "asv", "{truth}");
+    assert_eq!(truth["subprotocol"], "foxglove.sdk.v1", "{truth}");
+    let channels = truth["channels"].as_array().unwrap();
+    for (topic, schema) in [
+        ("/asv/map_grid", "foxglove_msgs/msg/Grid"),
+        ("/asv/map", "grid_map_msgs/msg/GridMap"),
+        ("/asv/odom", "nav_msgs/msg/Odometry"),
+        ("/tf", "tf2_msgs/msg/TFMessage"),
+        ("/rosout", "rcl_interfaces/msg/Log"),
+    ] {
+        assert!(
+            channels.contains(&json!([topic, "cdr", schema, "ros2msg"])),
+            "{topic} not advertised: {channels:?}"
+        );
+    }
+    let g = &truth["message"];
+    assert_eq!(g["fields"], json!(["ground_truth"]), "{g}");
+    assert_eq!(
+        (g["column_count"].as_u64(), g["rows"].as_u64()),
+        (Some(100), Some(100))
+    );
+    assert_eq!(g["cell_size"], json!([25.0, 25.0]));
+    assert_eq!(
+        (g["frame_id"].as_str(), &g["pose"]),
+        (Some("map"), &json!([0.0, 0.0]))
+    );
+    let spill = &g["ranges"]["ground_truth"];
+    assert!(
+        spill["min"].as_f64().unwrap() >= 0.0 && spill["max"].as_f64().unwrap() > 0.5,
+        "{g}"
+    );
+    let map = client("/asv/map_grid");
+    assert_eq!(
+        map["message"]["fields"],
+        json!(["mean", "epistemic", "aleatoric", "observations"]),
+        "{map}"
+    );
+    let out = wait_with_timeout(child, Duration::from_secs(240), "asv launch");
+    ok(&out, "asv launch");
+    // The live view is not served past the mission.
+    assert!(
+        std::net::TcpStream::connect(&addr).is_err(),
+        "{addr} still open"
+    );
+}
+
+/// `asv replay --foxglove`: a recorded run served to a Foxglove client, whose latched topics (the
+/// ground truth, recorded once at the start) reach a client that connects after they were played.
+#[test]
+fn a_replayed_bag_is_served_to_foxglove() {
+    let domain = 143;
+    let addr = "127.0.0.1:38143";
+    let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("bags/fixture_short");
+    let mut replay = asv(domain)
+        .arg("replay")
+        .arg(&fixture)
+        .args(["--loop", "--delay-s", "0", "--foxglove", addr])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(3));
+    let out = common::run_peer(
+        "foxglove_client.py",
+        &[
+            format!("ws://{addr}").as_ref(),
+            "/asv/ground_truth".as_ref(),
+            "60".as_ref(),
+        ],
+    );
+    let _ = replay.kill();
+    let _ = replay.wait();
+    let got: Value = serde_json::from_str(&out).unwrap();
+    let channels = got["channels"].as_array().unwrap();
+    assert!(
+        channels.contains(&json!([
+            "/asv/ground_truth",
+            "cdr",
+            "grid_map_msgs/msg/GridMap",
+            "ros2msg"
+        ])),
+        "{got}"
+    );
+    assert!(
+        got["message"]["repr"]
+            .as_str()
+            .unwrap()
+            .contains("ground_truth"),
+        "{got}"
+    );
 }

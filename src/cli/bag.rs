@@ -178,6 +178,11 @@ pub struct ReplayArgs {
     /// Seconds to wait before the first message, for subscribers to discover the publishers.
     #[arg(long, default_value_t = 1.0)]
     delay_s: f64,
+    /// Also serve the replay to the Foxglove app over its WebSocket protocol on ADDR:PORT
+    /// (default 127.0.0.1:8765; another interface only when named).
+    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1,
+          default_missing_value = asv_runtime::foxglove::DEFAULT_ADDR)]
+    foxglove: Option<std::net::SocketAddr>,
 }
 
 /// `asv replay`: the bag's messages onto DDS with their recorded timing (like `ros2 bag play`).
@@ -218,7 +223,19 @@ pub fn replay(args: ReplayArgs) -> Result<()> {
             .topics
             .iter()
             .filter(|t| messages.iter().any(|m| m.topic == t.name));
-        let (player, unknown) = Player::new(&mut node, recorded.clone().map(|t| t.name.as_str()))?;
+        let (mut player, unknown) =
+            Player::new(&mut node, recorded.clone().map(|t| t.name.as_str()))?;
+        if let Some(addr) = args.foxglove {
+            let mut view = asv_runtime::foxglove::LiveView::start(addr).await?;
+            for t in recorded.clone() {
+                view.add_table_topic(&t.name)?;
+            }
+            eprintln!(
+                "Foxglove live view on ws://{} (in Foxglove: Open connection, Foxglove WebSocket)",
+                view.addr()
+            );
+            player = player.with_view(view);
+        }
         for t in recorded.filter(|t| unknown.contains(&t.name)) {
             eprintln!(
                 "warning: topic {} ({}) is not a topic of the stack: not replayed",

@@ -70,6 +70,11 @@ pub struct LaunchArgs {
     /// planner resumes its mission from its checkpoint, the others rejoin through DDS.
     #[arg(long)]
     respawn: bool,
+    /// Serve the run live to the Foxglove app over its WebSocket protocol on ADDR:PORT (default
+    /// 127.0.0.1:8765; another interface only when named).
+    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1,
+          default_missing_value = asv_runtime::foxglove::DEFAULT_ADDR)]
+    foxglove: Option<std::net::SocketAddr>,
 }
 
 /// Every node's resolved parameters for one mission.
@@ -370,6 +375,19 @@ async fn mission(run: &Run<'_>) -> Result<LaunchSummary> {
         ("asv_params".to_owned(), node_params),
     ]);
     let recorder = asv_runtime::record::Recorder::start(&mut node, ns, out, metadata)?;
+    // The live view, also from before the first node starts (held until the mission ends).
+    let _view = match args.foxglove {
+        Some(addr) => {
+            let mut view = asv_runtime::foxglove::LiveView::start(addr).await?;
+            view.forward_all(&mut node, ns)?;
+            eprintln!(
+                "Foxglove live view on ws://{} (in Foxglove: Open connection, Foxglove WebSocket)",
+                view.addr()
+            );
+            Some(view)
+        }
+        None => None,
+    };
     let spinner = node
         .spinner()
         .map_err(|e| anyhow::anyhow!("cannot start the spinner: {e:?}"))?;

@@ -136,12 +136,16 @@ def check_tf(out):
     static = [[parent, child, x, y] for _s, parent, child, x, y in out.pop("tf_static")]
     static_children = {child: parent for parent, child, _x, _y in static}
     odometry = out.pop("odom")
-    chained = 0
+    chained, unchained = 0, []
     for stamp, frame, child, x, y in odometry:
         at = moving.get((stamp, frame, child))
         if at is not None and at == (x, y) and static_children.get(frame) == "map":
             chained += 1
+        else:
+            unchained.append(list(stamp))
     return {"static": static, "odometry": len(odometry), "chained_to_map": chained,
+            "unchained_stamps": unchained,
+            "last_odometry_stamp": list(max(s for s, *_ in odometry)) if odometry else None,
             "odometry_frames": sorted({f"{f}->{c}" for _s, f, c, _x, _y in odometry})}
 
 

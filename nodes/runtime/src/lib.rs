@@ -6,6 +6,7 @@
 pub mod bag;
 pub mod client;
 pub mod dds;
+pub mod foxglove;
 pub mod live;
 pub mod param_client;
 pub mod params;

@@ -57,9 +57,11 @@ impl TopicVisitor for MakePublisher<'_> {
     }
 }
 
-/// The publishers of a replay, one per recorded topic of the stack.
+/// The publishers of a replay, one per recorded topic of the stack, and the live view that also
+/// gets each message, if there is one.
 pub struct Player {
     publishers: BTreeMap<String, Publish>,
+    view: Option<crate::foxglove::LiveView>,
 }
 
 /// How a playback ended.
@@ -93,7 +95,19 @@ impl Player {
                 None => unknown.push(name.to_owned()),
             }
         }
-        Ok((Player { publishers }, unknown))
+        Ok((
+            Player {
+                publishers,
+                view: None,
+            },
+            unknown,
+        ))
+    }
+
+    /// Also sends every message played to `view` (on the topics it serves).
+    pub fn with_view(mut self, view: crate::foxglove::LiveView) -> Player {
+        self.view = Some(view);
+        self
     }
 
     /// Publishes `messages` once, in order, each at its recorded time after the first divided by
@@ -120,6 +134,9 @@ impl Player {
             if let Some(p) = self.publishers.get(&m.topic) {
                 p(&m.data)?;
                 sent += 1;
+            }
+            if let Some(served) = self.view.as_ref().and_then(|v| v.topic(&m.topic)) {
+                served.send(&m.data, crate::record::now_ns());
             }
         }
         Ok(Played {

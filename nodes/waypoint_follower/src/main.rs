@@ -102,8 +102,9 @@ async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()>
     })?;
     let publish_odometry = |vessel: &Vessel, stamp: Time, speed: f64| -> anyhow::Result<()> {
         let (odometry, tf) = odometry(vessel, stamp, speed);
-        odom_pub.publish(odometry)?;
+        // The transform first: whoever reads the odometry can look the pose up in /tf.
         tf_pub.publish(tf)?;
+        odom_pub.publish(odometry)?;
         Ok(())
     };
     let mut vessel = Vessel {
