@@ -10,6 +10,10 @@ planner:
     sensor_sampling: track_length  # must equal sensor_sim's sensor.sampling (scenario.yaml)
     seed: 0                      # seed of the planners' random choices
     state_file: ""               # node: mission checkpoint, resumed after a restart ("": none)
+    map_origin:                  # the map origin on the Earth (WGS84), for waypoint_geo; the same
+      latitude_deg: 37.05        # as waypoint_follower's (asv launch refuses a mismatch)
+      longitude_deg: -6.95
+      altitude_m: 0.0
     watchdog:                    # node: a segment that does not complete (a waypoint or reading lost)
       resend_after_s: 2.0        # no progress this long [wall s]: the waypoint is sent again (then 2x, 4x, ...)
       decide_after_s: 30.0       # arrived, map short of readings this long [wall s]: decide on it

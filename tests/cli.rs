@@ -282,6 +282,26 @@ fn bad_parameters_fail_with_the_key_and_file_named() {
         assert!(!ok && err.contains(expected), "{params:?}: {err}");
         assert!(!d.join("m").exists(), "{params:?} wrote a mission");
     }
+    // A map origin off the Earth is refused by its parameter name.
+    for (lat, lon, key) in [
+        ("95.0", "-6.95", "map_origin.latitude_deg"),
+        ("37.0", "200.0", "map_origin.longitude_deg"),
+        (".nan", "-6.95", "map_origin.latitude_deg"),
+    ] {
+        let geo = d.join("geo");
+        std::fs::create_dir_all(&geo).unwrap();
+        std::fs::write(
+            geo.join("planner.yaml"),
+            format!(
+                "planner:\n  ros__parameters:\n    map_origin:\n      latitude_deg: {lat}\n      longitude_deg: {lon}\n"
+            ),
+        )
+        .unwrap();
+        let args = ["mission", "--budget", "5", "--out", "g", "--params", "geo"];
+        let (ok, err) = stderr_of(&args, d);
+        assert!(!ok && err.contains(key), "{lat} {lon}: {err}");
+        assert!(!d.join("g").exists());
+    }
 }
 
 /// Run from outside the repository, `asv` finds the shipped parameters and weights (the
@@ -344,6 +364,9 @@ fn the_shipped_parameter_file_is_valid_and_gives_the_defaults() {
     let p: sensor_sim::SensorSimParams =
         asv_runtime::params::load_file(&root.join("params/scenario.yaml")).unwrap();
     assert_eq!(p, sensor_sim::SensorSimParams::default());
+    let f: waypoint_follower::WaypointFollowerParams =
+        asv_runtime::params::load_file(&root.join("params/waypoint_follower.yaml")).unwrap();
+    assert_eq!(f, waypoint_follower::WaypointFollowerParams::default());
 }
 
 #[test]

@@ -345,7 +345,11 @@ fn the_default_path_and_the_gp_through_the_nodes_are_the_in_process_missions() {
 /// readers agree, and nothing the mission published is missing (observation sequence numbers
 /// without gaps, every decision's status and waypoint, a map_info per map).
 fn check_bag(dir: &Path, summary: &Value) {
-    let out = common::run_peer("check_bag.py", &[dir.as_os_str()]);
+    let o = asv_core::geo::MapOrigin::default();
+    let origin = [o.latitude_deg, o.longitude_deg, o.altitude_m].map(|v| v.to_string());
+    let mut args = vec![dir.as_os_str()];
+    args.extend(origin.iter().map(std::ffi::OsStr::new));
+    let out = common::run_peer("check_bag.py", &args);
     let peers: Value = serde_json::from_str(&out).unwrap();
     let m = &peers["mcap_ros2"];
     let n = summary["observations"].as_u64().unwrap();
@@ -407,6 +411,18 @@ fn check_bag(dir: &Path, summary: &Value) {
     for stamp in tf["unchained_stamps"].as_array().unwrap() {
         assert_eq!(stamp, &tf["last_odometry_stamp"], "{tf}");
     }
+    // The fix and the geographic waypoints where the odometry and the waypoints are, through
+    // PROJ's conversion (the bag check's), to 0.1 m.
+    let geo = &m["geo"];
+    let fixes = geo["fixes"].as_u64().unwrap();
+    assert!(
+        fixes > 0 && geo["fixes_paired"].as_u64().unwrap() + 1 >= fixes,
+        "{geo}"
+    );
+    assert!(geo["fix_max_error_m"].as_f64().unwrap() < 0.1, "{geo}");
+    assert_eq!(geo["fix_status"], json!([0]), "{geo}");
+    assert_eq!(geo["geo_waypoints"], geo["waypoints"], "{geo}");
+    assert!(geo["waypoint_max_error_m"].as_f64().unwrap() < 0.1, "{geo}");
     // Every node's log on /rosout, at info (20) at least.
     for node in [
         "sensor_sim",

@@ -285,6 +285,57 @@ fn rosbags_and_mcap_ros2_agree_with_our_bytes_for_every_type() {
             ),
         ),
         sample(
+            "nav sat status",
+            &asv_msgs::sensor_msgs::NavSatStatus {
+                status: -1,
+                service: 9,
+            },
+        ),
+        sample(
+            "nav sat fix",
+            &asv_msgs::sensor_msgs::NavSatFix {
+                header: header("base_link"),
+                status: asv_msgs::sensor_msgs::NavSatStatus {
+                    status: 0,
+                    service: 1,
+                },
+                latitude: 37.05,
+                longitude: -6.95,
+                altitude: -0.25,
+                position_covariance: [0.25, 0.0, 0.0, 0.0, 0.25, 0.0, 0.0, 0.0, 1.0],
+                position_covariance_type: 3,
+            },
+        ),
+        sample(
+            "geo point",
+            &asv_msgs::geographic_msgs::GeoPoint {
+                latitude: -33.9,
+                longitude: 151.2,
+                altitude: 1.5,
+            },
+        ),
+        sample(
+            "geo pose",
+            &asv_msgs::geographic_msgs::GeoPose {
+                position: Default::default(),
+                orientation: Quaternion::from_yaw(0.5),
+            },
+        ),
+        sample(
+            "geo pose stamped",
+            &asv_msgs::geographic_msgs::GeoPoseStamped {
+                header: header("map"),
+                pose: asv_msgs::geographic_msgs::GeoPose {
+                    position: asv_msgs::geographic_msgs::GeoPoint {
+                        latitude: 37.0612,
+                        longitude: -6.9371,
+                        altitude: 0.0,
+                    },
+                    orientation: Quaternion::from_yaw(-1.0),
+                },
+            },
+        ),
+        sample(
             "observation",
             &Observation {
                 header: header("map"),
@@ -395,7 +446,7 @@ fn rosbags_and_mcap_ros2_agree_with_our_bytes_for_every_type() {
     let out = common::run_peer("check_cdr.py", &[file.as_os_str()]);
     assert!(
         out.contains(&format!("{0}/{0} samples agree", samples.len()))
-            && out.contains("5/5 of our copies of upstream definitions"),
+            && out.contains("8/8 of our copies of upstream definitions"),
         "{out}"
     );
 }

@@ -7,6 +7,7 @@
 pub mod builtin_interfaces;
 pub mod cdr;
 pub mod foxglove_msgs;
+pub mod geographic_msgs;
 pub mod geometry_msgs;
 pub mod grid_map_msgs;
 pub mod hash;
@@ -15,6 +16,7 @@ pub mod msg;
 pub mod nav_msgs;
 pub mod rcl_interfaces;
 pub mod rosgraph_msgs;
+pub mod sensor_msgs;
 pub mod std_msgs;
 pub mod tf2_msgs;
 pub mod topics;
@@ -23,7 +25,7 @@ pub use cdr::CdrError;
 pub use message::{RosMessage, TypeInfo};
 
 /// Every message type the stack defines or uses, for tools that walk them all.
-pub fn all_types() -> [&'static TypeInfo; 31] {
+pub fn all_types() -> [&'static TypeInfo; 36] {
     [
         &builtin_interfaces::TIME,
         &rosgraph_msgs::CLOCK,
@@ -44,6 +46,11 @@ pub fn all_types() -> [&'static TypeInfo; 31] {
         &tf2_msgs::TF_MESSAGE,
         &nav_msgs::PATH,
         &nav_msgs::ODOMETRY,
+        &sensor_msgs::NAV_SAT_STATUS,
+        &sensor_msgs::NAV_SAT_FIX,
+        &geographic_msgs::GEO_POINT,
+        &geographic_msgs::GEO_POSE,
+        &geographic_msgs::GEO_POSE_STAMPED,
         &grid_map_msgs::GRID_MAP_INFO,
         &grid_map_msgs::GRID_MAP,
         &foxglove_msgs::VECTOR2,
@@ -90,7 +97,7 @@ pub fn roundtrip_any(data: &[u8]) -> Result<(), String> {
     let Some((&pick, bytes)) = data.split_first() else {
         return Ok(());
     };
-    match pick % 15 {
+    match pick % 17 {
         0 => check::<msg::Observation>(bytes),
         1 => check::<msg::MissionStatus>(bytes),
         2 => check::<msg::MapInfo>(bytes),
@@ -105,6 +112,8 @@ pub fn roundtrip_any(data: &[u8]) -> Result<(), String> {
         11 => check::<foxglove_msgs::Grid>(bytes),
         12 => check::<tf2_msgs::TFMessage>(bytes),
         13 => check::<rcl_interfaces::Log>(bytes),
+        14 => check::<sensor_msgs::NavSatFix>(bytes),
+        15 => check::<geographic_msgs::GeoPoseStamped>(bytes),
         _ => check::<std_msgs::Header>(bytes),
     }
 }

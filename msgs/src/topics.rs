@@ -2,6 +2,7 @@
 //! publisher and its subscribers cannot disagree.
 
 use crate::foxglove_msgs::Grid;
+use crate::geographic_msgs::GeoPoseStamped;
 use crate::geometry_msgs::PoseStamped;
 use crate::grid_map_msgs::GridMap;
 use crate::message::{RosMessage, TypeInfo};
@@ -9,6 +10,7 @@ use crate::msg::{MapInfo, MissionStatus, Observation};
 use crate::nav_msgs::{Odometry, Path};
 use crate::rcl_interfaces::{Log, ParameterEvent};
 use crate::rosgraph_msgs::Clock;
+use crate::sensor_msgs::NavSatFix;
 use crate::tf2_msgs::TFMessage;
 use std::marker::PhantomData;
 
@@ -129,6 +131,10 @@ pub const MAP_INFO: Topic<MapInfo> = Topic::new("map_info", Qos::latched());
 pub const ODOMETRY: Topic<Odometry> = Topic::new("odom", Qos::reliable(10));
 /// The next cell to go to (`planner` -> `waypoint_follower`).
 pub const WAYPOINT: Topic<PoseStamped> = Topic::new("waypoint", Qos::reliable(10));
+/// The same waypoint as a latitude and longitude (`planner`; for an autopilot bridge).
+pub const WAYPOINT_GEO: Topic<GeoPoseStamped> = Topic::new("waypoint_geo", Qos::reliable(10));
+/// The vessel's satellite fix, with every odometry (`waypoint_follower`; a vessel's GNSS driver).
+pub const FIX: Topic<NavSatFix> = Topic::new("fix", Qos::reliable(10));
 /// The planner's whole candidate trajectory, of which only the first step is executed.
 pub const PLAN: Topic<Path> = Topic::new("plan", Qos::reliable(10));
 /// Mission progress after each decision (`planner`).
@@ -152,7 +158,7 @@ pub const PARAMETER_EVENTS: Topic<ParameterEvent> =
     Topic::new("/parameter_events", Qos::reliable(1000));
 
 /// Every topic of the system.
-pub fn all() -> [TopicInfo; 17] {
+pub fn all() -> [TopicInfo; 19] {
     [
         CLOCK.info(),
         OBSERVATIONS.info(),
@@ -164,6 +170,8 @@ pub fn all() -> [TopicInfo; 17] {
         MAP_INFO.info(),
         ODOMETRY.info(),
         WAYPOINT.info(),
+        WAYPOINT_GEO.info(),
+        FIX.info(),
         PLAN.info(),
         STATUS.info(),
         ARRIVAL.info(),
@@ -192,6 +200,8 @@ pub fn visit_all(v: &mut impl TopicVisitor) {
     v.visit(MAP_INFO);
     v.visit(ODOMETRY);
     v.visit(WAYPOINT);
+    v.visit(WAYPOINT_GEO);
+    v.visit(FIX);
     v.visit(PLAN);
     v.visit(STATUS);
     v.visit(ARRIVAL);

@@ -5,11 +5,13 @@
 use asv_msgs::RosMessage;
 use asv_msgs::builtin_interfaces::Time;
 use asv_msgs::foxglove_msgs::{Grid, PackedElementField, Vector2};
+use asv_msgs::geographic_msgs::{GeoPoint, GeoPose, GeoPoseStamped};
 use asv_msgs::geometry_msgs::*;
 use asv_msgs::grid_map_msgs::{GridMap, GridMapInfo};
 use asv_msgs::msg::{MissionStatus, Observation};
 use asv_msgs::nav_msgs::{Odometry, Path};
 use asv_msgs::rosgraph_msgs::Clock;
+use asv_msgs::sensor_msgs::{NavSatFix, NavSatStatus};
 use asv_msgs::std_msgs::*;
 use asv_msgs::tf2_msgs::TFMessage;
 use proptest::collection::vec;
@@ -113,6 +115,28 @@ prop_compose! {
     fn tf()(transforms in vec(transform_stamped(), 0..4)) -> TFMessage { TFMessage { transforms } }
 }
 prop_compose! {
+    fn fix()(
+        header in header(), status in any::<i8>(), service in any::<u16>(), latitude in f64s(),
+        longitude in f64s(), altitude in f64s(), cov in vec(f64s(), 9), kind in any::<u8>(),
+    ) -> NavSatFix {
+        NavSatFix {
+            header, status: NavSatStatus { status, service }, latitude, longitude, altitude,
+            position_covariance: cov.try_into().unwrap(), position_covariance_type: kind,
+        }
+    }
+}
+prop_compose! {
+    fn geo_pose()(
+        header in header(), latitude in f64s(), longitude in f64s(), altitude in f64s(),
+        orientation in quaternion(),
+    ) -> GeoPoseStamped {
+        GeoPoseStamped {
+            header,
+            pose: GeoPose { position: GeoPoint { latitude, longitude, altitude }, orientation },
+        }
+    }
+}
+prop_compose! {
     fn vector2()(x in f64s(), y in f64s()) -> Vector2 { Vector2 { x, y } }
 }
 prop_compose! {
@@ -186,6 +210,8 @@ proptest! {
     #[test] fn transform_rt(m in transform()) { check(&m)?; }
     #[test] fn transform_stamped_rt(m in transform_stamped()) { check(&m)?; }
     #[test] fn tf_rt(m in tf()) { check(&m)?; }
+    #[test] fn fix_rt(m in fix()) { check(&m)?; }
+    #[test] fn geo_pose_rt(m in geo_pose()) { check(&m)?; }
     #[test] fn vector2_rt(m in vector2()) { check(&m)?; }
     #[test] fn field_rt(m in field()) { check(&m)?; }
     #[test] fn grid_rt(m in grid()) { check(&m)?; }

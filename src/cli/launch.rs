@@ -140,6 +140,14 @@ impl NodeSet {
         wf.start_y_m = y;
         setup.validate()?;
         wf.validate().context("waypoint_follower parameters")?;
+        // One map frame on the Earth: the vessel's fix and the planner's geographic waypoints.
+        if wf.map_origin != setup.planner.map_origin {
+            anyhow::bail!(
+                "map_origin differs between waypoint_follower ({:?}) and planner ({:?}): the vessel's fix and the geographic waypoints would not agree; give both the same",
+                wf.map_origin,
+                setup.planner.map_origin
+            );
+        }
         Ok(NodeSet {
             sim: setup.sim,
             field_estimator: setup.field_estimator,

@@ -1,6 +1,6 @@
 """Independent readers of a recorded bag (what our users open it with).
 
-Usage: check_bag.py BAG_DIR
+Usage: check_bag.py BAG_DIR [LAT LON ALT]
 
   * mcap + mcap-ros2-support: reads BAG_DIR/*.mcap through its summary (the index must be
     complete) and decodes every message with the schema text stored in the file;
@@ -15,6 +15,9 @@ transform tree chains base_link to map at every odometry stamp;
 and, for the last map and the last ground truth, how their foxglove_msgs/Grid
 form agrees with the grid_map_msgs/GridMap one (read by grid_map's conventions: data column-major
 from the map's +x, +y corner; a Grid row-major from its corner `pose`), cell by cell and in place.
+With the map origin (LAT LON ALT, WGS84), also how far each satellite fix lies from the odometry
+of the same stamp, and each geographic waypoint from its waypoint, through PROJ's own conversion
+(pyproj: geodetic -> ECEF -> the topocentric frame at the origin), in metres.
 Exit status 1 if any reader fails, the readers disagree on a count or a value, or a Grid differs
 from its GridMap.
 """
@@ -24,6 +27,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from pyproj import Transformer
 
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -38,6 +42,10 @@ CUSTOM = {
     "foxglove_msgs/msg/PackedElementField": ROOT
     / "msgs/interfaces/foxglove_msgs/msg/PackedElementField.msg",
     "foxglove_msgs/msg/Grid": ROOT / "msgs/interfaces/foxglove_msgs/msg/Grid.msg",
+    "geographic_msgs/msg/GeoPoint": ROOT / "msgs/interfaces/geographic_msgs/msg/GeoPoint.msg",
+    "geographic_msgs/msg/GeoPose": ROOT / "msgs/interfaces/geographic_msgs/msg/GeoPose.msg",
+    "geographic_msgs/msg/GeoPoseStamped": ROOT
+    / "msgs/interfaces/geographic_msgs/msg/GeoPoseStamped.msg",
     "asv_msgs/msg/Observation": ROOT / "msgs/msg/Observation.msg",
     "asv_msgs/msg/MissionStatus": ROOT / "msgs/msg/MissionStatus.msg",
     "asv_msgs/msg/MapInfo": ROOT / "msgs/msg/MapInfo.msg",
@@ -58,6 +66,13 @@ def extract(topic, msg, out):
         p = msg.pose.pose.position
         out["odom"].append(((int(msg.header.stamp.sec), int(msg.header.stamp.nanosec)),
                             msg.header.frame_id, msg.child_frame_id, float(p.x), float(p.y)))
+    elif topic.endswith("/fix"):
+        out["fix"].append(((int(msg.header.stamp.sec), int(msg.header.stamp.nanosec)),
+                           float(msg.latitude), float(msg.longitude), float(msg.altitude),
+                           int(msg.status.status), list(map(float, msg.position_covariance))))
+    elif topic.endswith("/waypoint_geo"):
+        p = msg.pose.position
+        out["waypoint_geo"].append([float(p.latitude), float(p.longitude), float(p.altitude)])
     elif topic == "/rosout":
         key = f"{msg.name} {int(msg.level)}"
         out["rosout"][key] = out["rosout"].get(key, 0) + 1
@@ -149,9 +164,40 @@ def check_tf(out):
             "odometry_frames": sorted({f"{f}->{c}" for _s, f, c, _x, _y in odometry})}
 
 
+def check_geo(out, origin):
+    """Distances [m] between the geographic and the local forms, through PROJ."""
+    fixes, geo_waypoints = out.pop("fix"), out.pop("waypoint_geo")
+    if origin is None:
+        return None
+    lat0, lon0, h0 = origin
+    to_local = Transformer.from_pipeline(
+        "+proj=pipeline +step +proj=cart +ellps=WGS84 "
+        f"+step +proj=topocentric +ellps=WGS84 +lat_0={lat0} +lon_0={lon0} +h_0={h0}"
+    )
+    odom = {stamp: (x, y) for stamp, _f, _c, x, y in out["odom"]}
+    fix_errors = []
+    for stamp, lat, lon, alt, _status, _cov in fixes:
+        if stamp in odom:
+            e, n, _u = to_local.transform(lon, lat, alt)
+            fix_errors.append(float(np.hypot(e - odom[stamp][0], n - odom[stamp][1])))
+    waypoints = [w for i, w in enumerate(out["waypoints"]) if i == 0 or w != out["waypoints"][i - 1]]
+    wp_errors = []
+    for (lat, lon, alt), (x, y) in zip(geo_waypoints, waypoints):
+        e, n, _u = to_local.transform(lon, lat, alt)
+        wp_errors.append(float(np.hypot(e - x, n - y)))
+    return {
+        "fixes": len(fixes), "fixes_paired": len(fix_errors),
+        "fix_max_error_m": max(fix_errors, default=None),
+        "fix_status": sorted({f[4] for f in fixes}),
+        "fix_covariance": fixes[0][5] if fixes else None,
+        "geo_waypoints": len(geo_waypoints), "waypoints": len(waypoints),
+        "waypoint_max_error_m": max(wp_errors, default=None),
+    }
+
+
 def empty():
     return {"counts": {}, "observations": [], "waypoints": [], "steps": [], "last": {},
-            "odom": [], "tf": [], "tf_static": [], "rosout": {}}
+            "odom": [], "tf": [], "tf_static": [], "rosout": {}, "fix": [], "waypoint_geo": []}
 
 
 def read_mcap(path):
@@ -194,15 +240,17 @@ def main():
     via_mcap, metadata = read_mcap(files[0])
     via_dir = read_rosbags(bag, store)
     via_file = read_rosbags(files[0], store)
+    origin = tuple(map(float, sys.argv[2:5])) if len(sys.argv) >= 5 else None
     for out in [via_mcap, via_dir, via_file]:
         out["grids"] = compare_grids(out.pop("last"))
+        out["geo"] = check_geo(out, origin)
         out["tf"] = check_tf(out)
     problems = []
     for topic, g in via_mcap["grids"].items():
         if g["max_abs_difference"] != 0.0 or not g["same_place"]:
             problems.append(f"{topic} differs from its GridMap: {g}")
     for name, other in [("rosbags (directory)", via_dir), ("rosbags (bare .mcap)", via_file)]:
-        for key in ["counts", "observations", "waypoints", "steps", "grids", "tf", "rosout"]:
+        for key in ["counts", "observations", "waypoints", "steps", "grids", "tf", "rosout", "geo"]:
             if other[key] != via_mcap[key]:
                 problems.append(f"{name} and mcap-ros2-support disagree on {key}")
     print(json.dumps({"mcap_ros2": via_mcap, "rosbags_dir_counts": via_dir["counts"],

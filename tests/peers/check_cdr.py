@@ -51,6 +51,20 @@ UPSTREAM = {
         "uint32 cell_stride\nfoxglove_msgs/PackedElementField[] fields\nuint8[] data\n",
         ROOT / "msgs/interfaces/foxglove_msgs/msg/Grid.msg",
     ),
+    # geographic_msgs as ros-geographic-info defines it (geographic_msgs/msg, ROS 2 branch;
+    # comments dropped): not in rosbags' Humble store.
+    "geographic_msgs/msg/GeoPoint": (
+        "float64 latitude\nfloat64 longitude\nfloat64 altitude\n",
+        ROOT / "msgs/interfaces/geographic_msgs/msg/GeoPoint.msg",
+    ),
+    "geographic_msgs/msg/GeoPose": (
+        "GeoPoint position\ngeometry_msgs/Quaternion orientation\n",
+        ROOT / "msgs/interfaces/geographic_msgs/msg/GeoPose.msg",
+    ),
+    "geographic_msgs/msg/GeoPoseStamped": (
+        "std_msgs/Header header\nGeoPose pose\n",
+        ROOT / "msgs/interfaces/geographic_msgs/msg/GeoPoseStamped.msg",
+    ),
 }
 CUSTOM = {
     "asv_msgs/msg/Observation": ROOT / "msgs/msg/Observation.msg",

@@ -8,6 +8,7 @@
 //! Pure: no I/O, no wall clock, no DDS. The node libraries import this crate and `asv_msgs` only;
 //! their executables add `asv_runtime` (DDS, parameter files and services, recording).
 
+pub mod geo;
 pub mod grid;
 pub mod params;
 pub mod rng;

@@ -8,8 +8,10 @@
 //! decision; the mission budget is fixed once the node runs.
 
 use anyhow::{Context, Result, anyhow, bail};
+use asv_core::geo::MapOrigin;
 use asv_core::grid::{FRAME, GridError, GridFrame};
 use asv_msgs::builtin_interfaces::Time;
+use asv_msgs::geographic_msgs::{GeoPoint, GeoPose, GeoPoseStamped};
 use asv_msgs::geometry_msgs::{Point, Pose, PoseStamped, Quaternion};
 use asv_msgs::grid_map_msgs::GridMap;
 use asv_msgs::msg::{MapInfo, MissionStatus};
@@ -198,6 +200,23 @@ fn pose(frame: &GridFrame, cell: Cell, stamp: Time) -> PoseStamped {
     }
 }
 
+/// A waypoint as a latitude and longitude, for an autopilot that steers by them.
+fn geo_pose(origin: &MapOrigin, waypoint: &PoseStamped) -> GeoPoseStamped {
+    let p = waypoint.pose.position;
+    let (latitude, longitude, altitude) = origin.to_geodetic(p.x, p.y);
+    GeoPoseStamped {
+        header: waypoint.header.clone(),
+        pose: GeoPose {
+            position: GeoPoint {
+                latitude,
+                longitude,
+                altitude,
+            },
+            orientation: waypoint.pose.orientation,
+        },
+    }
+}
+
 /// A navigation map on `frame`, as its water mask.
 fn water_of(map: &GridMap, frame: &GridFrame) -> Result<Vec<bool>> {
     let f = GridFrame::of(map)?;
@@ -214,6 +233,7 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
     let arrivals = ctx.subscription(topics::ARRIVAL)?;
     let navigation = ctx.subscription(topics::NAVIGATION_MAP)?;
     let waypoint_pub = ctx.publisher(topics::WAYPOINT)?;
+    let waypoint_geo_pub = ctx.publisher(topics::WAYPOINT_GEO)?;
     let plan_pub = ctx.publisher(topics::PLAN)?;
     let status_pub = ctx.publisher(topics::STATUS)?;
     let clock = ctx.sim_clock()?;
@@ -410,7 +430,9 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
         if let Some(path) = &checkpoint {
             save(path, &log)?;
         }
-        waypoint_pub.publish(pose(&frame, waypoint, stamp))?;
+        let sent = pose(&frame, waypoint, stamp);
+        waypoint_geo_pub.publish(geo_pose(&params.map_origin, &sent))?;
+        waypoint_pub.publish(sent)?;
         step += 1;
     }
 }

@@ -304,6 +304,9 @@ pub struct PlannerParams {
     /// The planner node checkpoints its mission here after every decision and resumes from it
     /// when restarted (empty: no checkpoint). `asv launch` sets it in the run's directory.
     pub state_file: String,
+    /// Where the map origin is on the Earth, for the geographic form of each waypoint
+    /// (`waypoint_geo`); the same as the vessel's (`asv launch` refuses a mismatch).
+    pub map_origin: asv_core::geo::MapOrigin,
     pub watchdog: WatchdogParams,
     pub greedy: GreedyParams,
     pub eps_greedy: EpsGreedyParams,
@@ -321,6 +324,7 @@ impl Default for PlannerParams {
             sensor_sampling: asv_core::Sampling::default(),
             seed: 0,
             state_file: String::new(),
+            map_origin: asv_core::geo::MapOrigin::default(),
             watchdog: WatchdogParams::default(),
             greedy: GreedyParams::default(),
             eps_greedy: EpsGreedyParams::default(),
@@ -336,6 +340,7 @@ impl NodeParams for PlannerParams {
 
     fn validate(&self) -> Result<(), InvalidParam> {
         non_negative("budget_cells", self.budget_cells)?;
+        self.map_origin.validate("map_origin")?;
         let w = &self.watchdog;
         in_range("watchdog.resend_after_s", w.resend_after_s, 0.1, 3600.0)?;
         in_range(

@@ -17,6 +17,10 @@ pub struct WaypointFollowerParams {
     /// 100 x 100 grid of 25 m cells, the authors' start).
     pub start_x_m: f64,
     pub start_y_m: f64,
+    /// Where the map origin is on the Earth, for the vessel's satellite fix (`fix`).
+    pub map_origin: asv_core::geo::MapOrigin,
+    /// The standard deviation of the fix's position, east and north [m] (its covariance).
+    pub fix_std_m: f64,
 }
 
 impl Default for WaypointFollowerParams {
@@ -26,6 +30,8 @@ impl Default for WaypointFollowerParams {
             arrival_tolerance_m: 0.01,
             start_x_m: 1262.5,
             start_y_m: 1262.5,
+            map_origin: asv_core::geo::MapOrigin::default(),
+            fix_std_m: 0.5,
         }
     }
 }
@@ -36,6 +42,8 @@ impl NodeParams for WaypointFollowerParams {
     fn validate(&self) -> Result<(), InvalidParam> {
         positive("speed_mps", self.speed_mps)?;
         positive("arrival_tolerance_m", self.arrival_tolerance_m)?;
+        positive("fix_std_m", self.fix_std_m)?;
+        self.map_origin.validate("map_origin")?;
         for (key, v) in [("start_x_m", self.start_x_m), ("start_y_m", self.start_y_m)] {
             if !v.is_finite() {
                 return Err(InvalidParam::new(key, format!("must be finite, got {v}")));

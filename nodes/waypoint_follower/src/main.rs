@@ -1,7 +1,8 @@
 //! The `waypoint_follower` node: drives the vessel towards the latest waypoint at `speed_mps`
 //! in sim time (one kinematic step per `/clock` tick), publishes its odometry on every tick and
 //! the waypoint on `arrival` once it is reached; and the transform tree: map -> odom (fixed, on
-//! `/tf_static`) and odom -> base_link with every odometry (on `/tf`).
+//! `/tf_static`) and odom -> base_link with every odometry (on `/tf`); and, as its satellite fix
+//! (`fix`), the same position as a latitude and longitude.
 
 use asv_core::grid::{BASE_FRAME, FRAME, ODOM_FRAME};
 use asv_msgs::builtin_interfaces::Time;
@@ -10,11 +11,33 @@ use asv_msgs::geometry_msgs::{
     TwistWithCovariance, Vector3,
 };
 use asv_msgs::nav_msgs::Odometry;
+use asv_msgs::sensor_msgs::{NavSatFix, NavSatStatus};
 use asv_msgs::std_msgs::Header;
 use asv_msgs::tf2_msgs::TFMessage;
 use asv_msgs::topics;
 use asv_runtime::NodeContext;
 use waypoint_follower::{Vessel, WaypointFollowerParams};
+
+/// The vessel's satellite fix at `v`: its map position on the Earth, with the configured std.
+fn fix(v: &Vessel, stamp: Time, p: &WaypointFollowerParams) -> NavSatFix {
+    let (latitude, longitude, altitude) = p.map_origin.to_geodetic(v.x_m, v.y_m);
+    let var = p.fix_std_m * p.fix_std_m;
+    NavSatFix {
+        header: Header {
+            stamp,
+            frame_id: BASE_FRAME.into(),
+        },
+        status: NavSatStatus {
+            status: NavSatStatus::STATUS_FIX,
+            service: NavSatStatus::SERVICE_GPS,
+        },
+        latitude,
+        longitude,
+        altitude,
+        position_covariance: [var, 0.0, 0.0, 0.0, var, 0.0, 0.0, 0.0, 4.0 * var],
+        position_covariance_type: NavSatFix::COVARIANCE_TYPE_KNOWN,
+    }
+}
 
 fn main() -> std::process::ExitCode {
     asv_runtime::node_main(None, run)
@@ -92,6 +115,7 @@ async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()>
     let arrival_pub = ctx.publisher(topics::ARRIVAL)?;
     let tf_pub = ctx.publisher(topics::TF)?;
     let tf_static_pub = ctx.publisher(topics::TF_STATIC)?;
+    let fix_pub = ctx.publisher(topics::FIX)?;
     // The odometry frame is the map frame here (no drift to correct): an identity transform.
     tf_static_pub.publish(TFMessage {
         transforms: vec![transform(
@@ -104,6 +128,7 @@ async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()>
         let (odometry, tf) = odometry(vessel, stamp, speed);
         // The transform first: whoever reads the odometry can look the pose up in /tf.
         tf_pub.publish(tf)?;
+        fix_pub.publish(fix(vessel, stamp, &ctx.params.get()))?;
         odom_pub.publish(odometry)?;
         Ok(())
     };
