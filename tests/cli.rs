@@ -269,12 +269,18 @@ fn bad_parameters_fail_with_the_key_and_file_named() {
         d,
     );
     assert!(!ok && err.contains("holdout"), "{err}");
-    // A parameter directory that is missing, a file, or holds no parameter file is named, never
-    // run on the defaults.
+    // A parameter source that is missing, holds no parameter file or no node's section, or a
+    // bad value is named, never run on the defaults.
     std::fs::create_dir(d.join("empty")).unwrap();
+    std::fs::write(
+        d.join("other.yaml"),
+        "talker:\n  ros__parameters:\n    rate: 1\n",
+    )
+    .unwrap();
     for (params, expected) in [
-        ("paramz", "paramz: no such directory"),
-        ("unknown.yaml", "unknown.yaml: is a file"),
+        ("paramz", "paramz: no such file or directory"),
+        ("unknown.yaml", "scenario.difusivity_m2_per_s"),
+        ("other.yaml", "other.yaml: has no section for sensor_sim"),
         ("empty", "empty: holds none of the parameter files"),
     ] {
         let args = ["mission", "--budget", "5", "--out", "m", "--params", params];
@@ -282,6 +288,26 @@ fn bad_parameters_fail_with_the_key_and_file_named() {
         assert!(!ok && err.contains(expected), "{params:?}: {err}");
         assert!(!d.join("m").exists(), "{params:?} wrote a mission");
     }
+    // One ROS 2 parameter file with a section per node is taken as a directory is.
+    std::fs::write(
+        d.join("one.yaml"),
+        "field_estimator:\n  ros__parameters:\n    model: myopic\n\
+         planner:\n  ros__parameters:\n    algorithm: value_greedy\n",
+    )
+    .unwrap();
+    let args = [
+        "mission", "--budget", "3", "--out", "one", "--params", "one.yaml",
+    ];
+    let (ok, err) = stderr_of(&args, d);
+    assert!(ok, "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("one/summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        (summary["model"].as_str(), summary["planner"].as_str()),
+        (Some("myopic"), Some("value_greedy")),
+        "{summary}"
+    );
     // A map origin off the Earth is refused by its parameter name.
     for (lat, lon, key) in [
         ("95.0", "-6.95", "map_origin.latitude_deg"),

@@ -132,6 +132,7 @@ fn the_core_and_the_mission_crates_talk_to_no_network_and_every_node_builds_on_t
             [
                 "asv_msgs",
                 "libm",
+                "map_3d",
                 "rand",
                 "rand_chacha",
                 "serde",

@@ -85,30 +85,17 @@ pub struct NodeSet {
     pub follower: WaypointFollowerParams,
 }
 
-fn load<P: NodeParams>(source: &Path, file: &str) -> Result<P> {
-    if source.is_dir() {
-        super::check_params_dir(source)?;
-        super::load_or_default(&source.join(file))
-    } else {
-        // One file for all nodes: a node without a section keeps its defaults.
-        let text = std::fs::read_to_string(source)
-            .with_context(|| format!("cannot read parameter file {}", source.display()))?;
-        match asv_runtime::params::from_yaml_str::<P>(&text, &source.display().to_string()) {
-            Err(asv_runtime::ParamsError::NoSection { .. }) => Ok(P::default()),
-            other => Ok(other?),
-        }
-    }
-}
-
 impl NodeSet {
     /// Loads the parameters and applies the command line, so that the node set runs the same
     /// mission as `asv mission` with the same options (seeds, start, budget).
     pub fn resolve(args: &LaunchArgs) -> Result<NodeSet> {
         let source = super::shipped(&args.params, "params");
-        let mut sim: SensorSimParams = load(&source, "scenario.yaml")?;
-        let mut fe: FieldEstimatorParams = load(&source, "field_estimator.yaml")?;
-        let mut pp: PlannerParams = load(&source, "planner.yaml")?;
-        let mut wf: WaypointFollowerParams = load(&source, "waypoint_follower.yaml")?;
+        let mut sim: SensorSimParams = super::load_node_params(&source, "scenario.yaml")?;
+        let mut fe: FieldEstimatorParams =
+            super::load_node_params(&source, "field_estimator.yaml")?;
+        let mut pp: PlannerParams = super::load_node_params(&source, "planner.yaml")?;
+        let mut wf: WaypointFollowerParams =
+            super::load_node_params(&source, "waypoint_follower.yaml")?;
         let seed = args.choice.apply(&mut fe, &mut pp);
         // The node is given the weights where they are (an absolute path when found elsewhere).
         super::locate_weights(&mut fe);

@@ -39,15 +39,46 @@ pub fn load_or_default<P: asv_core::NodeParams>(path: &Path) -> Result<P> {
     }
 }
 
-/// The set-up of an in-process mission from a directory of parameter files (`scenario.yaml`,
-/// `field_estimator.yaml`, `planner.yaml`; a missing file means defaults).
-pub fn load_mission_params(dir: &Path) -> Result<MissionSetup> {
-    let dir = &shipped(dir, "params");
-    check_params_dir(dir)?;
+/// One node's parameters from `source`: a directory of parameter files (its `file` there; a
+/// missing file means defaults) or one ROS 2 parameter file with a section per node (a node
+/// without a section keeps its defaults). `Ok(None)` from a file without the node's section.
+fn node_params<P: asv_core::NodeParams>(source: &Path, file: &str) -> Result<Option<P>> {
+    if source.is_dir() {
+        return Ok(Some(load_or_default(&source.join(file))?));
+    }
+    let text = std::fs::read_to_string(source)
+        .with_context(|| format!("cannot read parameter file {}", source.display()))?;
+    match asv_runtime::params::from_yaml_str::<P>(&text, &source.display().to_string()) {
+        Err(asv_runtime::ParamsError::NoSection { .. }) => Ok(None),
+        other => Ok(Some(other?)),
+    }
+}
+
+/// [`node_params`], a node without parameters getting its defaults.
+pub fn load_node_params<P: asv_core::NodeParams>(source: &Path, file: &str) -> Result<P> {
+    check_params_source(source)?;
+    Ok(node_params(source, file)?.unwrap_or_default())
+}
+
+/// The set-up of an in-process mission from `--params`: a directory of parameter files
+/// (`scenario.yaml`, `field_estimator.yaml`, `planner.yaml`; a missing file means defaults) or
+/// one ROS 2 parameter file with a section per node, as `asv launch` takes.
+pub fn load_mission_params(source: &Path) -> Result<MissionSetup> {
+    let source = &shipped(source, "params");
+    check_params_source(source)?;
+    let sim = node_params(source, "scenario.yaml")?;
+    let field_estimator = node_params(source, "field_estimator.yaml")?;
+    let planner = node_params(source, "planner.yaml")?;
+    if sim.is_none() && field_estimator.is_none() && planner.is_none() {
+        anyhow::bail!(
+            "--params {}: has no section for sensor_sim, field_estimator or planner",
+            source.display()
+        );
+    }
     let mut p = MissionSetup {
-        sim: load_or_default(&dir.join("scenario.yaml"))?,
-        field_estimator: load_or_default(&dir.join("field_estimator.yaml"))?,
-        planner: load_or_default(&dir.join("planner.yaml"))?,
+        sim: sim.unwrap_or_default(),
+        field_estimator: field_estimator.unwrap_or_default(),
+        planner: planner.unwrap_or_default(),
     };
     locate_weights(&mut p.field_estimator);
     p.same_sampling()?;
@@ -150,26 +181,24 @@ pub const PARAM_FILES: [&str; 4] = [
     "waypoint_follower.yaml",
 ];
 
-/// `dir` is a directory holding at least one of [`PARAM_FILES`]: a missing or misspelled path, a
-/// file, or an unrelated directory is an error that names it, never a run on the defaults.
-pub fn check_params_dir(dir: &Path) -> Result<()> {
+/// `source` is a parameter file or a directory holding at least one of [`PARAM_FILES`]: a
+/// missing or misspelled path or an unrelated directory is an error that names it, never a run
+/// on the defaults.
+pub fn check_params_source(source: &Path) -> Result<()> {
     let expected = PARAM_FILES.join(", ");
-    if dir.is_file() {
+    if source.is_file() {
+        return Ok(());
+    }
+    if !source.is_dir() {
         anyhow::bail!(
-            "--params {}: is a file; give the directory of parameter files ({expected})",
-            dir.display()
+            "--params {}: no such file or directory (the shipped presets are params/ and params/authors_code/ at the repository root)",
+            source.display()
         );
     }
-    if !dir.is_dir() {
-        anyhow::bail!(
-            "--params {}: no such directory (the shipped presets are params/ and params/authors_code/ at the repository root)",
-            dir.display()
-        );
-    }
-    if !PARAM_FILES.iter().any(|f| dir.join(f).is_file()) {
+    if !PARAM_FILES.iter().any(|f| source.join(f).is_file()) {
         anyhow::bail!(
             "--params {}: holds none of the parameter files ({expected})",
-            dir.display()
+            source.display()
         );
     }
     Ok(())
