@@ -43,6 +43,8 @@ enum Command {
     /// Re-run the field estimator and the planner in process on a recorded run (reproduce it, or
     /// what if another model or planner had been used).
     Reevaluate(cli::reevaluate::ReevaluateArgs),
+    /// A recorded run's final map as a GeoTIFF and its spill extent, track and readings as GeoJSON.
+    Export(cli::export::ExportArgs),
     /// Calibration of the field models' uncertainty on validation scenarios (table + reliability PNG).
     Calibrate(cli::calibrate::CalibrateArgs),
     /// Train the Deep Ensemble's members on a dataset (resumable; members can run in parallel).
@@ -65,6 +67,7 @@ fn main() -> ExitCode {
         Command::Calibrate(a) => cli::calibrate::run(a),
         Command::Replay(a) => cli::bag::replay(a),
         Command::Reevaluate(a) => cli::reevaluate::run(a),
+        Command::Export(a) => cli::export::run(a),
         Command::Record(a) => cli::bag::record(a),
     };
     match result {

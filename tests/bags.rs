@@ -292,3 +292,73 @@ fn the_fuzz_corpora_replay_without_a_panic() {
         asv_msgs::roundtrip_any(d).unwrap();
     }
 }
+
+/// `asv export` of the fixture: rasterio finds every cell's three values at the cell centre's
+/// latitude and longitude (PROJ's conversion), shapely finds the spill extent valid with the
+/// area of the map's cells at or above 0.05, and every reading is where it was taken. An
+/// existing output is refused; a bag without a map is named.
+#[test]
+fn an_exported_run_is_read_by_gis_tools_where_it_was() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("export");
+    let o = common::asv()
+        .args(["export"])
+        .arg(fixture())
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let origin = asv_core::geo::MapOrigin::default();
+    let args = [
+        out.to_str().unwrap().to_owned(),
+        fixture().to_str().unwrap().to_owned(),
+        origin.latitude_deg.to_string(),
+        origin.longitude_deg.to_string(),
+        origin.altitude_m.to_string(),
+    ];
+    let args: Vec<&std::ffi::OsStr> = args.iter().map(std::ffi::OsStr::new).collect();
+    let r: Value = serde_json::from_str(&common::run_peer("check_export.py", &args)).unwrap();
+    assert_eq!(r["crs"], "EPSG:4326", "{r}");
+    assert_eq!(r["bands"], 3);
+    assert_eq!(r["shape"], serde_json::json!([100, 100]));
+    assert_eq!(
+        r["descriptions"],
+        serde_json::json!(["mean", "epistemic", "aleatoric"])
+    );
+    assert_eq!(r["cells_mismatched"], 0, "{r}");
+    assert_eq!(r["extent_valid"], true, "{r}");
+    let cells = r["map_cells_above"].as_f64().unwrap();
+    assert!(cells > 0.0, "{r}");
+    let area = r["extent_area_m2"].as_f64().unwrap();
+    let expected = cells * r["cell_area_m2"].as_f64().unwrap();
+    assert!(
+        (area - expected).abs() < 0.01 * expected,
+        "{area} vs {expected}: {r}"
+    );
+    assert!(r["track_points"].as_u64().unwrap() >= 2, "{r}");
+    assert_eq!(r["readings"], r["observations"], "{r}");
+    assert!(r["reading_max_error_m"].as_f64().unwrap() < 0.1, "{r}");
+    assert!(r.get("sequence_mismatch").is_none(), "{r}");
+    // Never over an earlier export; a file that is no bag is named.
+    let again = common::asv()
+        .args(["export"])
+        .arg(fixture())
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("already holds"));
+    let not_a_bag = tmp.path().join("x.mcap");
+    std::fs::write(&not_a_bag, b"nothing").unwrap();
+    let bad = common::asv()
+        .args(["export"])
+        .arg(&not_a_bag)
+        .arg("--out")
+        .arg(tmp.path().join("e2"))
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("x.mcap"));
+}

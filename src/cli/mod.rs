@@ -4,6 +4,7 @@ pub mod bag;
 pub mod calibrate;
 pub mod dataset;
 pub mod eval;
+pub mod export;
 pub mod launch;
 pub mod mission;
 pub mod param;

@@ -16,6 +16,7 @@
 
 pub mod calibration;
 pub mod episode;
+pub mod export;
 pub mod setup;
 pub mod stats;
 pub mod summary;
