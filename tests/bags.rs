@@ -299,15 +299,18 @@ fn the_fuzz_corpora_replay_without_a_panic() {
 /// existing output is refused; a bag without a map is named.
 #[test]
 fn an_exported_run_is_read_by_gis_tools_where_it_was() {
+    let export = |bag: &Path, out: &Path| {
+        common::asv()
+            .arg("export")
+            .arg(bag)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap()
+    };
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("export");
-    let o = common::asv()
-        .args(["export"])
-        .arg(fixture())
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = export(&fixture(), &out);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let origin = asv_core::geo::MapOrigin::default();
     let args = [
@@ -341,24 +344,12 @@ fn an_exported_run_is_read_by_gis_tools_where_it_was() {
     assert!(r["reading_max_error_m"].as_f64().unwrap() < 0.1, "{r}");
     assert!(r.get("sequence_mismatch").is_none(), "{r}");
     // Never over an earlier export; a file that is no bag is named.
-    let again = common::asv()
-        .args(["export"])
-        .arg(fixture())
-        .arg("--out")
-        .arg(&out)
-        .output()
-        .unwrap();
+    let again = export(&fixture(), &out);
     assert!(!again.status.success());
     assert!(String::from_utf8_lossy(&again.stderr).contains("already holds"));
     let not_a_bag = tmp.path().join("x.mcap");
     std::fs::write(&not_a_bag, b"nothing").unwrap();
-    let bad = common::asv()
-        .args(["export"])
-        .arg(&not_a_bag)
-        .arg("--out")
-        .arg(tmp.path().join("e2"))
-        .output()
-        .unwrap();
+    let bad = export(&not_a_bag, &tmp.path().join("e2"));
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("x.mcap"));
 }
