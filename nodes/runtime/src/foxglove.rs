@@ -10,9 +10,7 @@ use asv_msgs::topics::{self, Topic, TopicVisitor};
 use asv_msgs::topics::{Durability, Qos};
 use asv_msgs::{RosMessage, TypeInfo};
 use foxglove::websocket::{ChannelView, Client, ServerListener};
-use foxglove::{
-    ChannelBuilder, ChannelId, Context, PartialMetadata, RawChannel, Schema, WebSocketServer,
-};
+use foxglove::{ChannelBuilder, ChannelId, PartialMetadata, RawChannel, Schema, WebSocketServer};
 use ros2_client::Node;
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::net::SocketAddr;
@@ -84,7 +82,8 @@ impl ServerListener for Latch {
 
 /// A running live view and its topics, by full name.
 pub struct LiveView {
-    context: Arc<Context>,
+    /// The SDK's own context of channels and sinks (not a DDS context).
+    context: Arc<foxglove::Context>,
     topics: BTreeMap<String, Arc<Served>>,
     by_channel: ByChannel,
     addr: SocketAddr,
@@ -94,7 +93,7 @@ pub struct LiveView {
 impl LiveView {
     /// Starts the server on `addr` (on the current tokio runtime).
     pub async fn start(addr: SocketAddr) -> Result<LiveView, ViewError> {
-        let context = Context::new();
+        let context = foxglove::Context::new();
         let by_channel = ByChannel::default();
         let server = WebSocketServer::new()
             .name("asv")
