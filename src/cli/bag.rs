@@ -132,6 +132,7 @@ pub fn record(args: RecordArgs) -> Result<()> {
             &args.namespace,
             &args.out,
             Default::default(),
+            None,
         )?;
         let spinner = node
             .spinner()

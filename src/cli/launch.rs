@@ -369,12 +369,10 @@ async fn mission(run: &Run<'_>) -> Result<LaunchSummary> {
         ("asv_run".to_owned(), run_meta),
         ("asv_params".to_owned(), node_params),
     ]);
-    let recorder = asv_runtime::record::Recorder::start(&mut node, ns, out, metadata)?;
-    // The live view, also from before the first node starts (held until the mission ends).
-    let _view = match args.foxglove {
+    // The live view (held until the mission ends) is served what the recorder receives.
+    let mut view = match args.foxglove {
         Some(addr) => {
-            let mut view = asv_runtime::foxglove::LiveView::start(addr).await?;
-            view.forward_all(&mut node, ns)?;
+            let view = asv_runtime::foxglove::LiveView::start(addr).await?;
             eprintln!(
                 "Foxglove live view on ws://{} (in Foxglove: Open connection, Foxglove WebSocket)",
                 view.addr()
@@ -383,6 +381,8 @@ async fn mission(run: &Run<'_>) -> Result<LaunchSummary> {
         }
         None => None,
     };
+    let recorder =
+        asv_runtime::record::Recorder::start(&mut node, ns, out, metadata, view.as_mut())?;
     let spinner = node
         .spinner()
         .map_err(|e| anyhow::anyhow!("cannot start the spinner: {e:?}"))?;

@@ -1,17 +1,14 @@
 //! The live view: a Foxglove WebSocket server (the Foxglove SDK's) that serves the topics of a
 //! run, so the Foxglove app connects to a mission without a ROS install. Each topic is a channel
 //! of CDR messages with its `ros2msg` schema (the text a bag holds), so Foxglove decodes them as
-//! it decodes a ROS 2 bag. A latched topic (transient local: the ground truth, the latest map)
+//! it decodes a ROS 2 bag; a launch's recorder feeds it what it records. A latched topic (transient local: the ground truth, the latest map)
 //! is latched here too: a client that subscribes late gets its last messages at once. Bound to
 //! 127.0.0.1 unless asked otherwise.
 
-use crate::dds::{DdsError, Sub, topic_name};
-use asv_msgs::topics::{self, Topic, TopicVisitor};
-use asv_msgs::topics::{Durability, Qos};
+use asv_msgs::topics::{self, Durability, Qos, Topic, TopicVisitor};
 use asv_msgs::{RosMessage, TypeInfo};
 use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{ChannelBuilder, ChannelId, PartialMetadata, RawChannel, Schema, WebSocketServer};
-use ros2_client::Node;
 use std::collections::{BTreeMap, HashMap, VecDeque};
 use std::net::SocketAddr;
 use std::sync::{Arc, Mutex};
@@ -26,8 +23,6 @@ pub enum ViewError {
     Bind { addr: SocketAddr, reason: String },
     #[error("cannot add {topic} to the Foxglove live view: {reason}")]
     Channel { topic: String, reason: String },
-    #[error(transparent)]
-    Dds(#[from] DdsError),
 }
 
 /// One served topic: its channel and, for a latched topic, its last messages.
@@ -191,57 +186,5 @@ impl LiveView {
             Some((info, qos)) => self.add(full_name, info, qos).map(|_| true),
             None => Ok(false),
         }
-    }
-
-    /// Serves every topic of the table under `namespace` as it arrives on DDS (a subscription
-    /// per topic on `node`).
-    pub fn forward_all(&mut self, node: &mut Node, namespace: &str) -> Result<(), ViewError> {
-        let mut v = Forward {
-            view: self,
-            node,
-            namespace,
-            error: None,
-        };
-        topics::visit_all(&mut v);
-        v.error.map_or(Ok(()), Err)
-    }
-}
-
-struct Forward<'a> {
-    view: &'a mut LiveView,
-    node: &'a mut Node,
-    namespace: &'a str,
-    error: Option<ViewError>,
-}
-
-impl TopicVisitor for Forward<'_> {
-    fn visit<M: RosMessage>(&mut self, topic: Topic<M>) {
-        if self.error.is_some() {
-            return;
-        }
-        let name = topic_name(self.namespace, topic.name);
-        let served = match self.view.add(&name, M::INFO, topic.qos) {
-            Ok(c) => c,
-            Err(e) => {
-                self.error = Some(e);
-                return;
-            }
-        };
-        let sub = match Sub::new(self.node, self.namespace, topic) {
-            Ok(s) => s,
-            Err(e) => {
-                self.error = Some(e.into());
-                return;
-            }
-        };
-        tokio::spawn(async move {
-            loop {
-                let message = sub.next().await;
-                match message.to_cdr() {
-                    Ok(data) => served.send(&data, crate::record::now_ns()),
-                    Err(e) => tracing::error!("cannot encode a sample of {}: {e}", sub.name()),
-                }
-            }
-        });
     }
 }

@@ -1,6 +1,7 @@
 //! The recorder: subscribes every topic of the table under a namespace, like `ros2 bag record`,
 //! and writes what arrives to a bag. A chunk is closed every second, so a recorder killed without
-//! warning loses at most the last second; [`Recorder::finish`] completes the file.
+//! warning loses at most the last second; [`Recorder::finish`] completes the file. A live view
+//! ([`crate::foxglove::LiveView`]) given to it is served the same samples as they arrive.
 
 use crate::bag::{BagError, BagWriter, TopicCount};
 use crate::dds::{DdsError, Sub, topic_name};
@@ -46,12 +47,15 @@ pub enum RecordError {
     Bag(#[from] BagError),
     #[error(transparent)]
     Dds(#[from] DdsError),
+    #[error(transparent)]
+    View(#[from] crate::foxglove::ViewError),
 }
 
 struct Subscribe<'a> {
     node: &'a mut Node,
     namespace: &'a str,
     bag: &'a mut BagWriter,
+    view: Option<&'a mut crate::foxglove::LiveView>,
     tx: mpsc::UnboundedSender<Sample>,
     error: Option<RecordError>,
 }
@@ -65,6 +69,14 @@ impl TopicVisitor for Subscribe<'_> {
         let channel = match self.bag.add_topic(&name, M::INFO, topic.qos) {
             Ok(c) => c,
             Err(e) => {
+                self.error = Some(e.into());
+                return;
+            }
+        };
+        let served = match self.view.as_mut().map(|v| v.add(&name, M::INFO, topic.qos)) {
+            None => None,
+            Some(Ok(s)) => Some(s),
+            Some(Err(e)) => {
                 self.error = Some(e.into());
                 return;
             }
@@ -83,6 +95,9 @@ impl TopicVisitor for Subscribe<'_> {
                 let log_ns = now_ns();
                 match message.to_cdr() {
                     Ok(data) => {
+                        if let Some(s) = &served {
+                            s.send(&data, log_ns);
+                        }
                         let sample = Sample {
                             channel,
                             log_ns,
@@ -102,12 +117,14 @@ impl TopicVisitor for Subscribe<'_> {
 
 impl Recorder {
     /// Starts recording every topic under `namespace` into the bag directory `dir`, with
-    /// `metadata` (name -> entries) written as metadata records first.
+    /// `metadata` (name -> entries) written as metadata records first; and serving each sample
+    /// to `view`, if given.
     pub fn start(
         node: &mut Node,
         namespace: &str,
         dir: &Path,
         metadata: BTreeMap<String, BTreeMap<String, String>>,
+        view: Option<&mut crate::foxglove::LiveView>,
     ) -> Result<Recorder, RecordError> {
         let mut bag = BagWriter::create(dir)?;
         for (name, entries) in metadata {
@@ -118,6 +135,7 @@ impl Recorder {
             node,
             namespace,
             bag: &mut bag,
+            view,
             tx,
             error: None,
         };

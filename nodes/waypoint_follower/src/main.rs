@@ -124,11 +124,15 @@ async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()>
             Transform::default(),
         )],
     })?;
-    let publish_odometry = |vessel: &Vessel, stamp: Time, speed: f64| -> anyhow::Result<()> {
+    let publish_odometry = |vessel: &Vessel,
+                            stamp: Time,
+                            speed: f64,
+                            p: &WaypointFollowerParams|
+     -> anyhow::Result<()> {
         let (odometry, tf) = odometry(vessel, stamp, speed);
         // The transform first: whoever reads the odometry can look the pose up in /tf.
         tf_pub.publish(tf)?;
-        fix_pub.publish(fix(vessel, stamp, &ctx.params.get()))?;
+        fix_pub.publish(fix(vessel, stamp, p))?;
         odom_pub.publish(odometry)?;
         Ok(())
     };
@@ -171,12 +175,12 @@ async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()>
                             },
                         };
                         // Odometry first, so the sensor has read the last cell before the planner hears.
-                        publish_odometry(&vessel, tick.clock, speed)?;
+                        publish_odometry(&vessel, tick.clock, speed, &p)?;
                         arrival_pub.publish(reached)?;
                         continue;
                     }
                 }
-                publish_odometry(&vessel, tick.clock, speed)?;
+                publish_odometry(&vessel, tick.clock, speed, &p)?;
             }
         }
     }
