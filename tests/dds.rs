@@ -1455,3 +1455,169 @@ fn a_replayed_bag_is_served_to_foxglove() {
         "{got}"
     );
 }
+
+/// A foreign vessel in the loop: an Eclipse Cyclone DDS peer (Python) takes the place of
+/// sensor_sim and waypoint_follower as the README's vessel contract says (odometry, arrival,
+/// one reading per cell of each segment, a navigation map), with its own kinematics, and our
+/// field_estimator and planner, started by `asv launch --nodes field_estimator,planner`, fly the
+/// default path (ensemble + MCTS) to the end of the budget. The vessel reads the field that
+/// `asv scenario` writes without noise, on both sides: a peer's noise cannot be our sensor's
+/// draw, and one noisy pair (the paper's 0.1) took different MCTS decisions from the second one
+/// on (nRMSE 0.94 against 0.63), so only equal readings make the in-process comparison measure
+/// the integration. Without /clock the nodes stamp with the system clock. A second, short run
+/// without any ground truth (a real vessel's case) completes with no metrics.
+#[test]
+fn a_foreign_vessel_on_cyclone_dds_flies_the_in_process_mission() {
+    let domain = 144;
+    let tmp = tempfile::tempdir().unwrap();
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    // The shipped parameters with a sensor without noise.
+    let params = tmp.path().join("params");
+    std::fs::create_dir(&params).unwrap();
+    for entry in std::fs::read_dir(root.join("params")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "yaml") {
+            std::fs::copy(&path, params.join(path.file_name().unwrap())).unwrap();
+        }
+    }
+    let scenario = std::fs::read_to_string(params.join("scenario.yaml")).unwrap();
+    let noiseless = scenario.replace("noise_std: 0.1 ", "noise_std: 0.0 ");
+    assert_ne!(
+        noiseless, scenario,
+        "the shipped sensor noise is no longer 0.1"
+    );
+    std::fs::write(params.join("scenario.yaml"), noiseless).unwrap();
+
+    let inproc = common::asv()
+        .arg("mission")
+        .arg("--params")
+        .arg(&params)
+        .args(["--budget", "40", "--out"])
+        .arg(tmp.path().join("mission"))
+        .output()
+        .unwrap();
+    ok(&inproc, "asv mission");
+    let m = summary(&tmp.path().join("mission"));
+    let field = tmp.path().join("field.npy");
+    let scenario = common::asv()
+        .args(["scenario", "--seed", &m["seed"].to_string(), "--out"])
+        .arg(&field)
+        .output()
+        .unwrap();
+    ok(&scenario, "asv scenario");
+
+    let peer = root.join("tests/peers/cyclone_peer.py");
+    let fly = |out: &Path, budget: &str, truth: bool| {
+        let mut vessel = Command::new(common::python());
+        vessel
+            .arg(&peer)
+            .args(["vessel", "--noise-std", "0", "--seconds", "170", "--field"])
+            .arg(&field)
+            .env("ROS_DOMAIN_ID", domain.to_string())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        if truth {
+            vessel.arg("--truth");
+        }
+        let vessel = vessel.spawn().unwrap();
+        let launch = asv(domain)
+            .arg("launch")
+            .arg(&params)
+            .args(["--budget", budget, "--nodes", "field_estimator,planner"])
+            .args(["--timeout-s", "150", "--out"])
+            .arg(out)
+            .arg("--bin-dir")
+            .arg(bin_dir())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let launched = wait_with_timeout(launch, Duration::from_secs(180), "asv launch");
+        let flown = wait_with_timeout(vessel, Duration::from_secs(30), "the Cyclone vessel");
+        ok(&launched, "asv launch");
+        ok(&flown, "the Cyclone vessel");
+        serde_json::from_slice::<Value>(&flown.stdout).unwrap()
+    };
+
+    let started = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64();
+    let out = tmp.path().join("launch");
+    let v = fly(&out, "40", true);
+    let ended = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64();
+    let l = launch_summary(&out);
+    assert_eq!(v["finished"], true, "{v}");
+    assert_eq!(
+        (&l["model"], &l["planner"]),
+        (&json!("ensemble"), &json!("mcts"))
+    );
+    assert_eq!(v["observations"], l["observations"], "{v}");
+    // The same readings: the same decisions, path and map.
+    assert_eq!(l["decisions"], m["decisions"]);
+    assert_eq!(l["path"], m["path"]);
+    let (a, b) = (
+        l["final_nrmse"].as_f64().unwrap(),
+        m["final_nrmse"].as_f64().unwrap(),
+    );
+    assert!(
+        (a - b).abs() <= 0.05,
+        "nRMSE: foreign vessel {a}, in process {b}"
+    );
+    // Every waypoint on the grid, stamped with the system clock (no /clock in this run).
+    let waypoints = v["waypoints"].as_array().unwrap();
+    assert!(!waypoints.is_empty());
+    for w in waypoints {
+        let (x, y) = (w[0].as_f64().unwrap(), w[1].as_f64().unwrap());
+        assert!(
+            (0.0..2500.0).contains(&x) && (0.0..2500.0).contains(&y),
+            "{w}"
+        );
+        let stamp = w[2].as_f64().unwrap() + w[3].as_f64().unwrap() * 1e-9;
+        assert!(
+            (started - 1.0..ended + 1.0).contains(&stamp),
+            "waypoint stamp {stamp} outside the run ({started}..{ended})"
+        );
+    }
+    for node in ["field_estimator", "planner"] {
+        let text = std::fs::read_to_string(out.join(format!("params/{node}.yaml"))).unwrap();
+        assert!(text.contains("use_sim_time: false"), "{node}: {text}");
+    }
+    // The bag decodes in the independent readers (run_peer fails on any problem), holds every
+    // reading and decision, and nothing of the simulated nodes.
+    let bag: Value =
+        serde_json::from_str(&common::run_peer("check_bag.py", &[out.as_os_str()])).unwrap();
+    let mb = &bag["mcap_ros2"];
+    let n = l["observations"].as_u64().unwrap();
+    let seqs: Vec<u64> = mb["observations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| o[0].as_u64().unwrap())
+        .collect();
+    assert_eq!(seqs, (0..n).collect::<Vec<_>>());
+    let counts = &mb["counts"];
+    assert_eq!(counts["/asv/map"], counts["/asv/map_info"], "{counts}");
+    assert_eq!(
+        counts["/asv/status"].as_u64().unwrap(),
+        l["decisions"].as_u64().unwrap() + 1
+    );
+    for absent in ["/clock", "/tf", "/asv/fix"] {
+        assert!(counts.get(absent).is_none(), "{absent} in {counts}");
+    }
+
+    // A vessel with no ground truth: the mission completes, the summary has no metrics.
+    let out = tmp.path().join("no_truth");
+    let v = fly(&out, "8", false);
+    assert_eq!(v["finished"], true, "{v}");
+    let l = launch_summary(&out);
+    assert!(l["decisions"].as_u64().unwrap() > 0, "{l}");
+    assert_eq!(
+        (&l["final_nrmse"], &l["final_iou"]),
+        (&Value::Null, &Value::Null)
+    );
+    assert!(out.join("mission.png").is_file());
+}

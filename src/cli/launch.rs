@@ -122,6 +122,20 @@ impl NodeSet {
             size: setup.sim.scenario.grid_cells as usize,
             resolution: setup.sim.scenario.cell_size_m,
         };
+        // The estimator's maps on the simulator's grid (a grid of its own set in its parameter
+        // file is refused: the readings would fall elsewhere).
+        let fe_frame = setup.field_estimator.frame();
+        if fe_frame != frame && fe_frame != FieldEstimatorParams::default().frame() {
+            anyhow::bail!(
+                "field_estimator's grid ({} cells of {} m) is not the scenario's ({} cells of {} m): leave grid_cells and cell_size_m out of field_estimator.yaml or give the scenario's",
+                fe_frame.size,
+                fe_frame.resolution,
+                frame.size,
+                frame.resolution
+            );
+        }
+        setup.field_estimator.grid_cells = setup.sim.scenario.grid_cells;
+        setup.field_estimator.cell_size_m = frame.resolution;
         let (x, y) = frame.centre(MissionSetup::start(frame.size));
         wf.start_x_m = x;
         wf.start_y_m = y;
@@ -143,19 +157,18 @@ impl NodeSet {
         })
     }
 
-    /// Writes one ROS 2 parameter file per node into `dir`.
-    pub fn write(&self, dir: &Path) -> Result<()> {
+    /// Writes one ROS 2 parameter file per node into `dir`, each with `use_sim_time` (true
+    /// where the run's time is the simulation's `/clock`).
+    pub fn write(&self, dir: &Path, use_sim_time: bool) -> Result<()> {
+        use asv_runtime::params::to_yaml;
         let files = [
-            ("sensor_sim", asv_runtime::params::to_yaml(&self.sim)?),
+            ("sensor_sim", to_yaml(&self.sim, use_sim_time)?),
             (
                 "field_estimator",
-                asv_runtime::params::to_yaml(&self.field_estimator)?,
+                to_yaml(&self.field_estimator, use_sim_time)?,
             ),
-            ("planner", asv_runtime::params::to_yaml(&self.planner)?),
-            (
-                "waypoint_follower",
-                asv_runtime::params::to_yaml(&self.follower)?,
-            ),
+            ("planner", to_yaml(&self.planner, use_sim_time)?),
+            ("waypoint_follower", to_yaml(&self.follower, use_sim_time)?),
         ];
         for (node, text) in files {
             write_file(&dir.join(format!("{node}.yaml")), text.as_bytes())?;
@@ -175,11 +188,13 @@ fn own_dir() -> Result<PathBuf> {
 
 /// What the monitor saw of a mission.
 struct Watch {
-    truth: Vec<f32>,
+    /// The ground truth, once someone publishes it.
+    truth: Option<Vec<f32>>,
     frame: GridFrame,
     observed: Vec<bool>,
     observations: u64,
-    normaliser: Option<f64>,
+    /// The mean of the estimator's first map (no observations): the nRMSE's normaliser.
+    prior: Option<Vec<f32>>,
     mean: Vec<f32>,
     map_count: u64,
     /// Sum of each layer of the latest map (a fingerprint peers can check).
@@ -192,6 +207,33 @@ struct Watch {
     map_to_waypoint_ms: Vec<f64>,
     obs_to_waypoint_ms: Vec<f64>,
     finished: Option<asv_msgs::msg::MissionStatus>,
+}
+
+impl Watch {
+    /// Takes a ground truth, which must lie on the run's grid.
+    fn take_truth(&mut self, map: &asv_msgs::grid_map_msgs::GridMap) -> Result<()> {
+        let frame = GridFrame::of(map)?;
+        if frame != self.frame {
+            bail!(
+                "the ground truth's grid ({} cells of {} m) is not the run's ({} cells of {} m)",
+                frame.size,
+                frame.resolution,
+                self.frame.size,
+                self.frame.resolution
+            );
+        }
+        self.truth = Some(frame.layer(map, "ground_truth")?);
+        Ok(())
+    }
+
+    /// (RMSE, nRMSE) of the latest map over the cells not observed, the nRMSE normalised by the
+    /// prior map's RMSE (as `asv mission` does); None without a ground truth or a prior.
+    fn nrmse(&self) -> Option<(f64, f64)> {
+        let (truth, prior) = (self.truth.as_ref()?, self.prior.as_ref()?);
+        let normaliser = episode::rmse_unobserved(truth, prior, &vec![false; truth.len()]);
+        let rmse = episode::rmse_unobserved(truth, &self.mean, &self.observed);
+        Some((rmse, rmse / if normaliser > 0.0 { normaliser } else { 1.0 }))
+    }
 }
 
 /// `bags/<UTC date>_<time>_<seed>`: where a run goes by default.
@@ -276,12 +318,6 @@ pub fn run(args: LaunchArgs) -> Result<()> {
             .with_context(|| format!("cannot remove {}", state.display()))?;
     }
     set.planner.state_file = state.display().to_string();
-    let params_dir = out.join("params");
-    set.write(&params_dir)?;
-    let bin_dir = match &args.bin_dir {
-        Some(d) => d.clone(),
-        None => own_dir()?,
-    };
     let nodes: Vec<&'static str> = args
         .nodes
         .iter()
@@ -291,6 +327,15 @@ pub fn run(args: LaunchArgs) -> Result<()> {
             })
         })
         .collect::<Result<_>>()?;
+    // With the simulator here, the run's time is its /clock (as a ROS 2 launch file of a
+    // simulation sets use_sim_time); without it, a vessel's nodes stamp with the system clock.
+    let simulated = nodes.contains(&"sensor_sim");
+    let params_dir = out.join("params");
+    set.write(&params_dir, simulated)?;
+    let bin_dir = match &args.bin_dir {
+        Some(d) => d.clone(),
+        None => own_dir()?,
+    };
     for node in &nodes {
         node_binary(&bin_dir, node)?;
     }
@@ -310,7 +355,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
     )?;
     let p50 = summary.latency_ms.observation_to_waypoint.p50;
     println!(
-        "launch {} + {} on scenario {}: {} decisions, final nRMSE {:.4}, IoU {:.4}, obs->waypoint p50 {} ms; wrote {}",
+        "launch {} + {} on scenario {}: {} decisions, final nRMSE {}, IoU {}, obs->waypoint p50 {} ms; wrote {}",
         summary.model,
         summary
             .planner_history
@@ -318,12 +363,21 @@ pub fn run(args: LaunchArgs) -> Result<()> {
             .map_or("?", |h| h.planner.as_str()),
         summary.seed,
         summary.decisions,
-        summary.final_nrmse,
-        summary.final_iou,
+        metric(summary.final_nrmse),
+        metric(summary.final_iou),
         p50.map_or("-".into(), |v| v.to_string()),
         out.display()
     );
     Ok(())
+}
+
+/// A metric to four places, or "-" where there is none (no ground truth).
+fn metric(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.4}")
+    } else {
+        "-".into()
+    }
 }
 
 /// The recorder started, the mission watched, the bag finished whatever happened to it.
@@ -464,25 +518,18 @@ async fn watch(
     bar.set_message("starting the nodes");
     let budget_m = set.planner.budget_cells * set.sim.scenario.cell_size_m;
 
-    let truth_map = loop {
-        tokio::select! {
-            m = truth_sub.next() => break m,
-            () = tokio::time::sleep(Duration::from_millis(200)) => {
-                procs.check(args.respawn)?;
-                if started.elapsed() > Duration::from_secs(60) {
-                    bail!("no ground truth from sensor_sim within 60 s (logs in {})", out.join("logs").display());
-                }
-            }
-        }
+    // The grid every node of this run shares (the estimator's maps and any ground truth are on it).
+    let frame = GridFrame {
+        size: set.sim.scenario.grid_cells as usize,
+        resolution: set.sim.scenario.cell_size_m,
     };
-    let frame = GridFrame::of(&truth_map)?;
     let n = frame.size;
     let mut w = Watch {
-        truth: frame.layer(&truth_map, "ground_truth")?,
+        truth: None,
         frame,
         observed: vec![false; n * n],
         observations: 0,
-        normaliser: None,
+        prior: None,
         mean: vec![0.0; n * n],
         map_count: 0,
         map_sums: BTreeMap::new(),
@@ -495,6 +542,23 @@ async fn watch(
         obs_to_waypoint_ms: Vec::new(),
         finished: None,
     };
+    // A simulated run is measured against its ground truth, which sensor_sim publishes first; a
+    // vessel's run has one only where the vessel's own simulator publishes it (then measured
+    // too), else its summary has no nRMSE or IoU.
+    if nodes.contains(&"sensor_sim") {
+        let truth = loop {
+            tokio::select! {
+                m = truth_sub.next() => break m,
+                () = tokio::time::sleep(Duration::from_millis(200)) => {
+                    procs.check(args.respawn)?;
+                    if started.elapsed() > Duration::from_secs(60) {
+                        bail!("no ground truth from sensor_sim within 60 s (logs in {})", out.join("logs").display());
+                    }
+                }
+            }
+        };
+        w.take_truth(&truth)?;
+    }
     let mut last_obs: Option<Instant> = None;
     let mut last_map: Option<Instant> = None;
     let mut segment_done: Option<Instant> = None;
@@ -509,6 +573,7 @@ async fn watch(
             break;
         }
         tokio::select! {
+            t = truth_sub.next() => w.take_truth(&t)?,
             o = obs_sub.next() => {
                 if let Some(c) = w.frame.cell(o.position.x, o.position.y) {
                     w.observed[c.0 * n + c.1] = true;
@@ -526,12 +591,11 @@ async fn watch(
                     .zip(&m.data)
                     .map(|(l, d)| (l.clone(), d.data.iter().map(|v| f64::from(*v)).sum::<f64>()))
                     .collect();
-                let rmse = episode::rmse_unobserved(&w.truth, &w.mean, &w.observed);
-                if w.normaliser.is_none() {
+                if w.prior.is_none() {
                     if count != 0 {
                         bail!("the monitor missed the field estimator's prior map (first map seen has {count} observations)");
                     }
-                    w.normaliser = Some(if rmse > 0.0 { rmse } else { 1.0 });
+                    w.prior = Some(w.mean.clone());
                 }
                 if count == w.observations && count > 0 {
                     if let Some(t) = last_obs {
@@ -540,8 +604,10 @@ async fn watch(
                     segment_done = last_obs;
                     last_map = Some(Instant::now());
                 }
-                let nrmse = rmse / w.normaliser.unwrap_or(1.0);
-                bar.set_message(format!("{} observations, nRMSE {nrmse:.3}", count));
+                bar.set_message(match w.nrmse() {
+                    Some((_, nrmse)) => format!("{count} observations, nRMSE {nrmse:.3}"),
+                    None => format!("{count} observations"),
+                });
             }
             i = info_sub.next() => w.model_ms.push(i.model_ms),
             p = wp_sub.next() => {
@@ -588,26 +654,39 @@ async fn watch(
     let Some(done) = w.finished.clone() else {
         bail!("the mission ended without a final status");
     };
-    let rmse = episode::rmse_unobserved(&w.truth, &w.mean, &w.observed);
-    let normaliser = w.normaliser.unwrap_or(1.0);
-    let final_nrmse = rmse / normaliser;
-    let final_iou = episode::iou(&w.truth, &w.mean);
-
-    // The picture: the path over the ground truth.
-    let scenario = sensor_sim::generate(&set.sim.scenario, set.sim.seed)?;
+    // Without a ground truth: NaN, which the summary writes as null.
+    let (rmse, final_nrmse) = w.nrmse().unwrap_or((f64::NAN, f64::NAN));
+    let final_iou = w
+        .truth
+        .as_ref()
+        .map_or(f64::NAN, |t| episode::iou(t, &w.mean));
     let observed: Vec<(usize, usize)> = (0..n * n)
         .filter(|&i| w.observed[i])
         .map(|i| (i / n, i % n))
         .collect();
+    // The picture: the path over the ground truth (the simulated scenario's land), or over the
+    // final map when there is no truth.
+    let scenario = sensor_sim::generate(&set.sim.scenario, set.sim.seed)?;
+    let (values, water, what) = match &w.truth {
+        Some(t) => (
+            t,
+            Some(&scenario.land.water),
+            format!(
+                "scenario {} (nRMSE {final_nrmse:.3}, IoU {final_iou:.3})",
+                set.sim.seed
+            ),
+        ),
+        None => (&w.mean, None, "final map, no ground truth".to_owned()),
+    };
     write_map_png(
         &MapPicture {
             title: format!(
-                "Launch: {} + {}, scenario {} (nRMSE {final_nrmse:.3}, IoU {final_iou:.3})",
-                set.field_estimator.model, set.planner.algorithm, set.sim.seed
+                "Launch: {} + {}, {what}",
+                set.field_estimator.model, set.planner.algorithm
             ),
             size: n,
-            values: &w.truth,
-            water: Some(&scenario.land.water),
+            values,
+            water: water.map(Vec::as_slice),
             marker: Some((MissionSetup::start(n), "start".into())),
             arrow: None,
             observed: &observed,

@@ -10,7 +10,8 @@ Usage: check_bag.py BAG_DIR [LAT LON ALT]
 
 Prints one JSON object: message counts per topic for each reader, the observations
 [sequence, x, y, value], the waypoints [x, y], the decision steps of the statuses, and the
-metadata records; the /rosout records per logger and level ("asv.planner 20"); whether the
+metadata records; the /rosout records per logger and level ("asv.planner 20"; none may come
+from the DDS libraries, rustdds and ros2_client); whether the
 transform tree chains base_link to map at every odometry stamp;
 and, for the last map and the last ground truth, how their foxglove_msgs/Grid
 form agrees with the grid_map_msgs/GridMap one (read by grid_map's conventions: data column-major
@@ -76,6 +77,9 @@ def extract(topic, msg, out):
     elif topic == "/rosout":
         key = f"{msg.name} {int(msg.level)}"
         out["rosout"][key] = out["rosout"].get(key, 0) + 1
+        # The DDS libraries' own records stay off DDS (publishing one logs another).
+        if msg.function.startswith(("rustdds", "ros2_client")) or "rustdds::" in msg.msg:
+            out["rosout_dds"] += 1
     elif topic in ("/tf", "/tf_static"):
         for t in msg.transforms:
             out[topic[1:]].append(((int(t.header.stamp.sec), int(t.header.stamp.nanosec)),
@@ -197,7 +201,7 @@ def check_geo(out, origin):
 
 def empty():
     return {"counts": {}, "observations": [], "waypoints": [], "steps": [], "last": {},
-            "odom": [], "tf": [], "tf_static": [], "rosout": {}, "fix": [], "waypoint_geo": []}
+            "odom": [], "tf": [], "tf_static": [], "rosout": {}, "rosout_dds": 0, "fix": [], "waypoint_geo": []}
 
 
 def read_mcap(path):
@@ -249,6 +253,8 @@ def main():
     for topic, g in via_mcap["grids"].items():
         if g["max_abs_difference"] != 0.0 or not g["same_place"]:
             problems.append(f"{topic} differs from its GridMap: {g}")
+    if via_mcap["rosout_dds"]:
+        problems.append(f"{via_mcap['rosout_dds']} /rosout records of the DDS libraries")
     for name, other in [("rosbags (directory)", via_dir), ("rosbags (bare .mcap)", via_file)]:
         for key in ["counts", "observations", "waypoints", "steps", "grids", "tf", "rosout", "geo"]:
             if other[key] != via_mcap[key]:

@@ -27,6 +27,19 @@ Subcommands:
       (default 0) additionally publish test GridMaps / PoseStamped waypoints;
       they exist only for self-testing ``listen``.
 
+  vessel  --namespace /asv --field FIELD.npy --seconds S [--truth] [--speed V --noise-std N --seed K]
+      A foreign vessel under our planner (the README's vessel contract, nothing of sensor_sim
+      or waypoint_follower): starts at the centre cell, publishes a navigation map of open
+      water (latched), odometry in frame odom (child base_link) at 20 Hz, and drives to each
+      waypoint it receives at V m/s (wall time) with its own kinematics (a turn-rate limit); on
+      each segment of L cells it takes round(L) readings at even distances (where it is then),
+      the last at the waypoint, of the field (``asv scenario --out FIELD.npy``: float32, rows = y) plus
+      Gaussian noise of std N, clipped to [0, 1]; once within 0.5 m it publishes the waypoint
+      on ``arrival``.  A waypoint sent again is harmless (no new readings; arrival said again).
+      --truth: also publish the field as the ground truth (a simulated vessel's world).  Stops
+      at the planner's final status or after S seconds; prints {"waypoints": [[x, y, sec,
+      nanosec], ...], "observations": n, "finished": bool, "odometry": n}.
+
 Only the JSON result goes to stdout; all logging goes to stderr.
 """
 
@@ -164,6 +177,51 @@ class GridMap(IdlStruct, typename="grid_map_msgs::msg::dds_::GridMap_"):
     inner_start_index: t.uint16 = 0
 
 
+@dataclass
+class Vector3(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
+    x: t.float64 = 0.0
+    y: t.float64 = 0.0
+    z: t.float64 = 0.0
+
+
+@dataclass
+class Twist(IdlStruct, typename="geometry_msgs::msg::dds_::Twist_"):
+    linear: Vector3 = field(default_factory=Vector3)
+    angular: Vector3 = field(default_factory=Vector3)
+
+
+@dataclass
+class PoseWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::PoseWithCovariance_"):
+    pose: Pose = field(default_factory=Pose)
+    covariance: t.array[t.float64, 36] = field(default_factory=lambda: [0.0] * 36)
+
+
+@dataclass
+class TwistWithCovariance(IdlStruct, typename="geometry_msgs::msg::dds_::TwistWithCovariance_"):
+    twist: Twist = field(default_factory=Twist)
+    covariance: t.array[t.float64, 36] = field(default_factory=lambda: [0.0] * 36)
+
+
+@dataclass
+class Odometry(IdlStruct, typename="nav_msgs::msg::dds_::Odometry_"):
+    header: Header = field(default_factory=Header)
+    child_frame_id: str = ""
+    pose: PoseWithCovariance = field(default_factory=PoseWithCovariance)
+    twist: TwistWithCovariance = field(default_factory=TwistWithCovariance)
+
+
+@dataclass
+class MissionStatus(IdlStruct, typename="asv_msgs::msg::dds_::MissionStatus_"):
+    header: Header = field(default_factory=Header)
+    step: t.uint32 = 0
+    distance_travelled_m: t.float64 = 0.0
+    budget_left_m: t.float64 = 0.0
+    active_planner: str = ""
+    active_model: str = ""
+    observation_count: t.uint64 = 0
+    finished: bool = False
+
+
 # ---------------------------------------------------------------------- QoS --
 
 def _qos(durability, depth):
@@ -186,6 +244,10 @@ def qos_map():
 
 def qos_waypoint():
     return _qos(Policy.Durability.Volatile, 10)
+
+
+def qos_status():
+    return _qos(Policy.Durability.Volatile, 100)
 
 
 # ------------------------------------------------------------------ helpers --
@@ -385,6 +447,140 @@ def cmd_publish(args):
     return 0
 
 
+
+# ------------------------------------------------------------------- vessel --
+
+def grid_map(layer, values, n, stamp):
+    """A GridMap of one row-major n x n layer, by grid_map's conventions (as the README says:
+    centred pose, data column-major from the +x, +y corner, i.e. the row-major values reversed)."""
+    length = n * CELL
+    return GridMap(
+        header=Header(stamp=stamp, frame_id="map"),
+        info=GridMapInfo(resolution=CELL, length_x=length, length_y=length,
+                         pose=Pose(position=Point(x=length / 2, y=length / 2))),
+        layers=[layer], basic_layers=[],
+        data=[Float32MultiArray(
+            layout=MultiArrayLayout(dim=[
+                MultiArrayDimension(label="column_index", size=n, stride=n * n),
+                MultiArrayDimension(label="row_index", size=n, stride=n)]),
+            data=[float(v) for v in reversed(values)])])
+
+
+def cmd_vessel(args):
+    import numpy as np
+
+    field_ = np.load(args.field).astype(np.float64)
+    n = field_.shape[0]
+    if field_.shape != (n, n):
+        raise SystemExit(f"{args.field}: not a square field ({field_.shape})")
+    rng = np.random.default_rng(args.seed)
+    dp = make_participant()
+    ns = args.namespace
+
+    def writer(name, typ, qos):
+        return DataWriter(dp, Topic(dp, topic_name(ns, name), typ), qos=qos)
+
+    w_odom = writer("odom", Odometry, _qos(Policy.Durability.Volatile, 10))
+    w_arrival = writer("arrival", PoseStamped, qos_waypoint())
+    w_obs = writer("observations", Observation, qos_observations())
+    w_nav = writer("navigation_map", GridMap, qos_map())
+    r_wp = DataReader(dp, Topic(dp, topic_name(ns, "waypoint"), PoseStamped), qos=qos_waypoint())
+    r_status = DataReader(dp, Topic(dp, topic_name(ns, "status"), MissionStatus),
+                          qos=qos_status())
+    # The vessel's chart: open water (latched for the planner, whenever it starts).
+    w_nav.write(grid_map("water", [1.0] * (n * n), n, now_stamp()))
+    if args.truth:
+        w_truth = writer("ground_truth", GridMap, qos_map())
+        w_truth.write(grid_map("ground_truth", field_.reshape(-1).tolist(), n, now_stamp()))
+
+    x, y = cell_centre(n // 2, n // 2)
+    heading = 0.0
+    segment = None  # (x0, y0, x1, y1, readings, readings_taken)
+    target = None
+    reached = None  # the waypoint just reached, said on `arrival` after this tick's odometry
+    seq = 0
+    waypoints, odometry = [], 0
+    finished = False
+    stop = []
+    signal.signal(signal.SIGINT, lambda *_: stop.append(True))
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(True))
+    dt = 0.05
+    max_turn = math.radians(720.0) * dt  # turn-rate limit per tick
+    deadline = time.monotonic() + args.seconds
+    log(f"vessel at ({x}, {y}) on {n}x{n} cells of {CELL} m, {args.speed} m/s")
+
+    def read(px, py):
+        nonlocal seq
+        col, row = min(int(px // CELL), n - 1), min(int(py // CELL), n - 1)
+        value = float(np.clip(field_[row, col] + rng.normal(0.0, args.noise_std), 0.0, 1.0))
+        cx, cy = cell_centre(row, col)
+        w_obs.write(Observation(header=Header(stamp=now_stamp(), frame_id="map"), sequence=seq,
+                                position=Point(x=cx, y=cy), value=value,
+                                noise_std=args.noise_std))
+        seq += 1
+
+    def arrived_at(tx, ty):
+        w_arrival.write(PoseStamped(header=Header(stamp=now_stamp(), frame_id="map"),
+                                    pose=Pose(position=Point(x=tx, y=ty))))
+
+    while not stop and time.monotonic() < deadline and not finished:
+        tick = time.monotonic()
+        for w in _valid(r_wp.take(N=100)):
+            tx, ty = float(w.pose.position.x), float(w.pose.position.y)
+            waypoints.append([tx, ty, int(w.header.stamp.sec), int(w.header.stamp.nanosec)])
+            if not (math.isfinite(tx) and math.isfinite(ty)):
+                log(f"ignored a waypoint that is not finite: {tx}, {ty}")
+                continue
+            if target == (tx, ty):
+                continue  # sent again while on the way: nothing changes
+            if segment is None and math.hypot(tx - x, ty - y) < 0.5:
+                arrived_at(tx, ty)  # sent again after arriving: say so again
+                continue
+            target = (tx, ty)
+            cells = math.hypot(tx - x, ty - y) / CELL
+            segment = [x, y, tx, ty, max(1, round(cells)), 0]
+        for s in _valid(r_status.take(N=100)):
+            finished = finished or bool(s.finished)
+        speed = 0.0
+        if segment is not None:
+            x0, y0, tx, ty, k, taken = segment
+            want = math.atan2(ty - y, tx - x)
+            turn = (want - heading + math.pi) % (2 * math.pi) - math.pi
+            heading += max(-max_turn, min(max_turn, turn))
+            # Full speed when facing the waypoint, slower while turning towards it.
+            step = min(args.speed * dt * max(0.0, math.cos(turn)), math.hypot(tx - x, ty - y))
+            x, y = x + step * math.cos(heading), y + step * math.sin(heading)
+            speed = step / dt
+            length = math.hypot(tx - x0, ty - y0)
+            # Readings at even distances along the segment, by the distance now from its end.
+            remaining = math.hypot(tx - x, ty - y)
+            while taken < k - 1 and length - remaining >= length * (taken + 1) / k:
+                read(x, y)  # where the vessel is (a tick moves it less than a cell)
+                taken += 1
+            segment[5] = taken
+            if remaining < 0.5:
+                x, y = tx, ty
+                read(tx, ty)
+                segment, target, reached = None, None, (tx, ty)
+        stamp = now_stamp()
+        w_odom.write(Odometry(
+            header=Header(stamp=stamp, frame_id="odom"), child_frame_id="base_link",
+            pose=PoseWithCovariance(pose=Pose(
+                position=Point(x=x, y=y),
+                orientation=Quaternion(z=math.sin(heading / 2), w=math.cos(heading / 2)))),
+            twist=TwistWithCovariance(twist=Twist(linear=Vector3(x=speed)))))
+        odometry += 1
+        if reached is not None:
+            # Arrival after the odometry at the waypoint (its readings are out by then).
+            arrived_at(*reached)
+            reached = None
+        time.sleep(max(0.0, dt - (time.monotonic() - tick)))
+
+    log(f"vessel: {len(waypoints)} waypoints, {seq} readings, finished {finished}")
+    print(json.dumps({"waypoints": waypoints, "observations": seq, "finished": finished,
+                      "odometry": odometry}), flush=True)
+    return 0
+
 # --------------------------------------------------------------------- main --
 
 def main(argv=None):
@@ -406,9 +602,20 @@ def main(argv=None):
     pp.add_argument("--maps", type=int, default=0, help=argparse.SUPPRESS)
     pp.add_argument("--waypoints", type=int, default=0, help=argparse.SUPPRESS)
 
+    vp = sub.add_parser("vessel")
+    vp.add_argument("--namespace", default="/asv")
+    vp.add_argument("--field", required=True)
+    vp.add_argument("--seconds", type=float, required=True)
+    vp.add_argument("--truth", action="store_true")
+    vp.add_argument("--speed", type=float, default=150.0)
+    vp.add_argument("--noise-std", type=float, default=0.1)
+    vp.add_argument("--seed", type=int, default=1)
+
     args = ap.parse_args(argv)
     if args.cmd == "listen":
         return cmd_listen(args)
+    if args.cmd == "vessel":
+        return cmd_vessel(args)
     return cmd_publish(args)
 
 

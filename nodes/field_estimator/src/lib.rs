@@ -191,6 +191,11 @@ pub struct FieldEstimatorParams {
     pub model: ModelKind,
     /// Directory of the ensemble's weights (`ensemble.json` and one safetensors file per member).
     pub weights_dir: String,
+    /// The grid of the maps: cells per side (the simulator's `scenario.grid_cells`; fixed once
+    /// the node runs).
+    pub grid_cells: u32,
+    /// The grid's cell size [m] (the simulator's `scenario.cell_size_m`; fixed once the node runs).
+    pub cell_size_m: f64,
     /// The Gaussian Process baseline.
     pub gp: gp::GpParams,
     /// The kNN + IDW baseline.
@@ -202,6 +207,8 @@ impl Default for FieldEstimatorParams {
         FieldEstimatorParams {
             model: ModelKind::Ensemble,
             weights_dir: "models/ensemble".into(),
+            grid_cells: 100,
+            cell_size_m: 25.0,
             gp: gp::GpParams::default(),
             myopic: myopic::MyopicParams::default(),
         }
@@ -212,14 +219,74 @@ impl NodeParams for FieldEstimatorParams {
     const NODE: &'static str = "field_estimator";
 
     fn validate(&self) -> Result<(), InvalidParam> {
+        asv_core::params::in_range("grid_cells", f64::from(self.grid_cells), 1.0, 65_535.0)?;
+        asv_core::params::positive("cell_size_m", self.cell_size_m)?;
         self.gp.validate()?;
         self.myopic.validate()
+    }
+}
+
+/// Whether a running node takes a change of its parameters (`updated`, parameter `name` set):
+/// the grid is fixed, and a model must be one that can be built (weights missing or corrupt are
+/// refused with the reason).
+pub fn check_change(
+    now: &FieldEstimatorParams,
+    updated: &FieldEstimatorParams,
+    name: &str,
+) -> Result<(), String> {
+    if updated.frame() != now.frame() {
+        return Err(format!(
+            "`{name}` is fixed while the node runs: the maps are on a grid of {} cells of {} m",
+            now.grid_cells, now.cell_size_m
+        ));
+    }
+    build(updated)
+        .map(drop)
+        .map_err(|e| format!("cannot build the `{}` model: {e}", updated.model))
+}
+
+impl FieldEstimatorParams {
+    /// The grid the maps are on.
+    pub fn frame(&self) -> asv_core::grid::GridFrame {
+        asv_core::grid::GridFrame {
+            size: self.grid_cells as usize,
+            resolution: self.cell_size_m,
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_grid_is_checked_and_fixed_while_running() {
+        let err = asv_runtime::params::from_yaml_str::<FieldEstimatorParams>(
+            "field_estimator:\n  ros__parameters:\n    grid_cells: 0\n",
+            "fe.yaml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("`grid_cells`"), "{err}");
+        let now = FieldEstimatorParams {
+            model: ModelKind::Myopic,
+            ..FieldEstimatorParams::default()
+        };
+        let bigger = FieldEstimatorParams {
+            grid_cells: 200,
+            ..now.clone()
+        };
+        let err = check_change(&now, &bigger, "grid_cells").unwrap_err();
+        assert!(
+            err.contains("`grid_cells` is fixed") && err.contains("100 cells of 25 m"),
+            "{err}"
+        );
+        let gp = FieldEstimatorParams {
+            model: ModelKind::Gp,
+            ..now.clone()
+        };
+        assert_eq!(check_change(&now, &gp, "model"), Ok(()));
+    }
 
     #[test]
     fn unknown_model_is_refused_by_name() {

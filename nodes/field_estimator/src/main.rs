@@ -14,7 +14,7 @@
 //! faster than a map takes, an estimate is given up only within [`SUPERSEDE_WITHIN`] of the
 //! last map published.
 
-use asv_core::grid::{FRAME, GridFrame, OBSERVATIONS, REJECTED};
+use asv_core::grid::{FRAME, OBSERVATIONS, REJECTED};
 use asv_msgs::builtin_interfaces::Time;
 use asv_msgs::msg::{MapInfo, Observation};
 use asv_msgs::std_msgs::Header;
@@ -32,24 +32,8 @@ const SUPERSEDE_WITHIN: Duration = Duration::from_secs(1);
 fn main() -> std::process::ExitCode {
     // Built once here to be refused in the caller's answer, once more by the work loop: a model
     // is a few hundred milliseconds to load at most, and a change is rare.
-    let guard: ChangeGuard<FieldEstimatorParams> = Arc::new(|_, updated, _| {
-        field_estimator::build(updated)
-            .map(drop)
-            .map_err(|e| format!("cannot build the `{}` model: {e}", updated.model))
-    });
+    let guard: ChangeGuard<FieldEstimatorParams> = Arc::new(field_estimator::check_change);
     asv_runtime::node_main(Some(guard), run)
-}
-
-/// The grid the estimator works on: the ground truth's (it is published before any observation).
-async fn grid_of(ctx: &mut NodeContext<FieldEstimatorParams>) -> anyhow::Result<GridFrame> {
-    let truth = ctx.subscription(topics::GROUND_TRUTH)?;
-    loop {
-        let map = truth.next().await;
-        match GridFrame::of(&map) {
-            Ok(f) => return Ok(f),
-            Err(e) => tracing::warn!("ignored a ground truth map: {e}"),
-        }
-    }
 }
 
 async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
@@ -73,8 +57,10 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
     let map_pub = ctx.publisher(topics::MAP)?;
     let grid_pub = ctx.publisher(topics::MAP_GRID)?;
     let info_pub = ctx.publisher(topics::MAP_INFO)?;
-    let clock = ctx.sim_clock()?;
-    let frame = grid_of(&mut ctx).await?;
+    let clock = ctx.clock()?;
+    // The grid of its parameters (the vessel's survey area), not of any ground truth: a vessel
+    // has none.
+    let frame = ctx.params.get().frame();
     tracing::info!("grid {0}x{0} cells of {1} m", frame.size, frame.resolution);
 
     let mut params = ctx.params.get();

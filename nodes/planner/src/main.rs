@@ -236,7 +236,7 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
     let waypoint_geo_pub = ctx.publisher(topics::WAYPOINT_GEO)?;
     let plan_pub = ctx.publisher(topics::PLAN)?;
     let status_pub = ctx.publisher(topics::STATUS)?;
-    let clock = ctx.sim_clock()?;
+    let clock = ctx.clock()?;
 
     // The start: the vessel's first odometry, on the grid of the first map.
     let start_xy = {

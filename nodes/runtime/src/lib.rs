@@ -37,6 +37,8 @@ pub struct NodeContext<P: NodeParams> {
     pub namespace: String,
     /// The node's parameters, changed live through the parameter services.
     pub params: LiveParams<P>,
+    /// ROS 2's `use_sim_time` as the node started with it (see [`NodeContext::clock`]).
+    pub use_sim_time: bool,
 }
 
 impl<P: NodeParams> NodeContext<P> {
@@ -56,8 +58,13 @@ impl<P: NodeParams> NodeContext<P> {
         Sub::new(&mut self.node, &self.namespace, topic)
     }
 
-    /// Sim time as `/clock` last said it (zero until the first tick), kept up to date by a task.
-    pub fn sim_clock(&mut self) -> Result<SimClock, DdsError> {
+    /// The clock this node stamps with: `/clock` when its `use_sim_time` parameter is true
+    /// (zero until the first tick; kept up to date by a task), the system clock otherwise. Read
+    /// once, at the start: a later change of `use_sim_time` takes effect at the next start.
+    pub fn clock(&mut self) -> Result<Clock, DdsError> {
+        if !self.use_sim_time {
+            return Ok(Clock::System);
+        }
         let sub = self.subscription(topics::CLOCK)?;
         let now = Arc::new(Mutex::new(Time::default()));
         let writer = now.clone();
@@ -69,22 +76,38 @@ impl<P: NodeParams> NodeContext<P> {
                     .unwrap_or_else(std::sync::PoisonError::into_inner) = tick.clock;
             }
         });
-        Ok(SimClock { now })
+        Ok(Clock::Sim(now))
     }
 }
 
-/// The latest `/clock` reading.
+/// Where a node's time comes from (ROS 2's `use_sim_time`).
 #[derive(Clone)]
-pub struct SimClock {
-    now: Arc<Mutex<Time>>,
+pub enum Clock {
+    /// The latest `/clock` reading.
+    Sim(Arc<Mutex<Time>>),
+    /// The system clock: time since the Unix epoch.
+    System,
 }
 
-impl SimClock {
+impl Clock {
     pub fn now(&self) -> Time {
-        *self
-            .now
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
+        match self {
+            Clock::Sim(now) => *now
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner),
+            Clock::System => system_now(),
+        }
+    }
+}
+
+/// The system clock as a stamp: time since the Unix epoch.
+pub fn system_now() -> Time {
+    let d = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
+    Time {
+        sec: i32::try_from(d.as_secs()).unwrap_or(i32::MAX),
+        nanosec: d.subsec_nanos(),
     }
 }
 
@@ -144,25 +167,28 @@ where
             return ExitCode::from(2);
         }
     };
-    let params = match &args.params_file {
-        Some(path) => params::load_file::<P>(path),
+    let file = match &args.params_file {
+        Some(path) => params::load_node_file::<P>(path),
         None => P::default()
             .validate()
-            .map(|()| P::default())
+            .map(|()| params::NodeFile {
+                params: P::default(),
+                use_sim_time: None,
+            })
             .map_err(|source| ParamsError::Invalid {
                 source_name: "defaults".into(),
                 source,
             }),
     };
-    let params = match params {
-        Ok(p) => p,
+    let (params, use_sim_time) = match file {
+        Ok(f) => (f.params, f.use_sim_time.unwrap_or(false)),
         Err(err) => {
             eprintln!("{}: {err}", P::NODE);
             return ExitCode::FAILURE;
         }
     };
     if args.print {
-        return match params::to_yaml(&params) {
+        return match params::to_yaml(&params, use_sim_time) {
             Ok(text) => {
                 print!("{text}");
                 ExitCode::SUCCESS
@@ -188,7 +214,12 @@ where
         let context = dds::context_from_env()?;
         let (live, options) = LiveParams::declare(
             params,
-            ros2_client::NodeOptions::new().enable_rosout(false),
+            ros2_client::NodeOptions::new()
+                .enable_rosout(false)
+                .declare_parameter(
+                    params::USE_SIM_TIME,
+                    ros2_client::ParameterValue::Boolean(use_sim_time),
+                ),
             guard,
         )
         .map_err(anyhow::Error::msg)?;
@@ -205,16 +236,22 @@ where
             }
         });
         tracing::info!(
-            "{}/{} on ROS domain {} ({:?})",
+            "{}/{} on ROS domain {} ({:?}), {} time",
             namespace,
             P::NODE,
             context.domain_id(),
-            DiscoveryRange::from_env().unwrap_or(DiscoveryRange::Subnet)
+            DiscoveryRange::from_env().unwrap_or(DiscoveryRange::Subnet),
+            if use_sim_time {
+                "sim (/clock)"
+            } else {
+                "system"
+            }
         );
         let ctx = NodeContext {
             node,
             namespace,
             params: live,
+            use_sim_time,
         };
         tokio::select! {
             r = work(ctx) => r,

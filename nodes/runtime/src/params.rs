@@ -51,19 +51,44 @@ pub enum ParamsError {
     },
 }
 
+/// The parameter every ROS 2 node has beside its own: true to take time from `/clock` (a
+/// simulation), false for the system clock (a vessel). ROS 2's default is false.
+pub const USE_SIM_TIME: &str = "use_sim_time";
+
+/// A node's section of a parameter file: its params struct and ROS 2's `use_sim_time` (None
+/// where the file does not say).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeFile<P> {
+    pub params: P,
+    pub use_sim_time: Option<bool>,
+}
+
 /// Loads and validates `P` from a ROS 2 parameter file.
 pub fn load_file<P: NodeParams>(path: &Path) -> Result<P, ParamsError> {
+    load_node_file(path).map(|f| f.params)
+}
+
+/// Loads and validates `P` and `use_sim_time` from a ROS 2 parameter file.
+pub fn load_node_file<P: NodeParams>(path: &Path) -> Result<NodeFile<P>, ParamsError> {
     let text = std::fs::read_to_string(path).map_err(|source| ParamsError::Read {
         path: path.display().to_string(),
         source,
     })?;
-    from_yaml_str(&text, &path.display().to_string())
+    node_file_from_yaml_str(&text, &path.display().to_string())
 }
 
 /// Parses and validates `P` from the text of a ROS 2 parameter file; `source_name` names it in
 /// errors. Sections for `/**` apply first, then the ones for the node (by bare or namespaced
 /// name); keys a file leaves out keep their defaults.
 pub fn from_yaml_str<P: NodeParams>(text: &str, source_name: &str) -> Result<P, ParamsError> {
+    node_file_from_yaml_str(text, source_name).map(|f| f.params)
+}
+
+/// [`from_yaml_str`] with the file's `use_sim_time` (a boolean or an error naming it).
+pub fn node_file_from_yaml_str<P: NodeParams>(
+    text: &str,
+    source_name: &str,
+) -> Result<NodeFile<P>, ParamsError> {
     let doc: Value = serde_yaml::from_str(text).map_err(|source| ParamsError::Yaml {
         source_name: source_name.to_owned(),
         source,
@@ -108,6 +133,17 @@ pub fn from_yaml_str<P: NodeParams>(text: &str, source_name: &str) -> Result<P, 
         });
     }
 
+    let use_sim_time = match merged.remove(USE_SIM_TIME) {
+        None => None,
+        Some(Value::Bool(b)) => Some(b),
+        Some(other) => {
+            return Err(ParamsError::Key {
+                source_name: source_name.to_owned(),
+                key: USE_SIM_TIME.to_owned(),
+                message: format!("must be true or false, not {}", yaml_inline(&other)),
+            });
+        }
+    };
     let params: P = serde_path_to_error::deserialize(Value::Mapping(merged)).map_err(|err| {
         ParamsError::Key {
             source_name: source_name.to_owned(),
@@ -119,7 +155,15 @@ pub fn from_yaml_str<P: NodeParams>(text: &str, source_name: &str) -> Result<P, 
         source_name: source_name.to_owned(),
         source,
     })?;
-    Ok(params)
+    Ok(NodeFile {
+        params,
+        use_sim_time,
+    })
+}
+
+/// A YAML value on one line, for an error message.
+fn yaml_inline(v: &Value) -> String {
+    serde_yaml::to_string(v).map_or_else(|_| format!("{v:?}"), |s| s.trim().replace('\n', " "))
 }
 
 /// Deep-merges `from` into `into`: nested mappings merge key by key, other values replace.
@@ -134,10 +178,16 @@ fn merge(into: &mut Mapping, from: &Mapping) {
     }
 }
 
-/// Renders parameters as a ROS 2 parameter file for `P::NODE` (what `ros2 param dump` prints).
-pub fn to_yaml<P: NodeParams>(params: &P) -> Result<String, serde_yaml::Error> {
+/// Renders parameters as a ROS 2 parameter file for `P::NODE` (what `ros2 param dump` prints),
+/// `use_sim_time` included.
+pub fn to_yaml<P: NodeParams>(params: &P, use_sim_time: bool) -> Result<String, serde_yaml::Error> {
+    let mut values = Mapping::new();
+    values.insert(USE_SIM_TIME.into(), Value::Bool(use_sim_time));
+    if let Value::Mapping(own) = serde_yaml::to_value(params)? {
+        values.extend(own);
+    }
     let mut section = Mapping::new();
-    section.insert("ros__parameters".into(), serde_yaml::to_value(params)?);
+    section.insert("ros__parameters".into(), Value::Mapping(values));
     let mut top = Mapping::new();
     top.insert(P::NODE.into(), Value::Mapping(section));
     serde_yaml::to_string(&top)
@@ -193,8 +243,30 @@ mod tests {
         assert_eq!(p.speed_mps, 2.0);
         assert_eq!(p.inner.depth_steps, 7);
         assert_eq!(p.inner.name, "y");
-        let back: Demo = from_yaml_str(&to_yaml(&p).unwrap(), "dump").unwrap();
-        assert_eq!(back, p);
+        let back: NodeFile<Demo> =
+            node_file_from_yaml_str(&to_yaml(&p, true).unwrap(), "dump").unwrap();
+        assert_eq!(back.params, p);
+        assert_eq!(back.use_sim_time, Some(true));
+    }
+
+    #[test]
+    fn use_sim_time_is_ros_2_s_own_parameter_beside_the_node_s() {
+        let text = "/**:\n  ros__parameters:\n    use_sim_time: true\ndemo:\n  ros__parameters:\n    speed_mps: 2.0\n";
+        let f: NodeFile<Demo> = node_file_from_yaml_str(text, "t.yaml").unwrap();
+        assert_eq!((f.params.speed_mps, f.use_sim_time), (2.0, Some(true)));
+        let f: NodeFile<Demo> =
+            node_file_from_yaml_str("demo:\n  ros__parameters: {}\n", "t.yaml").unwrap();
+        assert_eq!(f.use_sim_time, None);
+        let err = node_file_from_yaml_str::<Demo>(
+            "demo:\n  ros__parameters:\n    use_sim_time: 1\n",
+            "t.yaml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("t.yaml") && err.contains("`use_sim_time`: must be true or false, not 1"),
+            "{err}"
+        );
     }
 
     #[test]

@@ -4,13 +4,13 @@
 //! logged before the node joins DDS go to stderr only.
 
 use crate::dds::Pub;
-use asv_msgs::builtin_interfaces::Time;
 use asv_msgs::rcl_interfaces::Log;
 use std::fmt::Write as _;
 use std::sync::OnceLock;
 use std::sync::mpsc::{Sender, channel};
 use tracing::field::{Field, Visit};
 use tracing::{Event, Level, Subscriber};
+use tracing_log::NormalizeEvent as _;
 use tracing_subscriber::Layer;
 use tracing_subscriber::layer::Context;
 
@@ -61,12 +61,16 @@ fn level(l: &Level) -> u8 {
     }
 }
 
-/// The event's message, then its other fields as ` key=value`.
+/// The event's message, then its other fields as ` key=value` (less the `log.*` fields of a
+/// `log` crate record, which the normalised metadata carries).
 #[derive(Default)]
 struct Text(String, String);
 
 impl Visit for Text {
     fn record_debug(&mut self, field: &Field, value: &dyn std::fmt::Debug) {
+        if field.name().starts_with("log.") {
+            return;
+        }
         if field.name() == "message" {
             let _ = write!(self.0, "{value:?}");
         } else {
@@ -75,6 +79,9 @@ impl Visit for Text {
     }
 
     fn record_str(&mut self, field: &Field, value: &str) {
+        if field.name().starts_with("log.") {
+            return;
+        }
         if field.name() == "message" {
             self.0.push_str(value);
         } else {
@@ -83,20 +90,12 @@ impl Visit for Text {
     }
 }
 
-/// Wall-clock time since the Unix epoch (the stamp rcl gives a record without sim time).
-fn now() -> Time {
-    let d = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .unwrap_or_default();
-    Time {
-        sec: i32::try_from(d.as_secs()).unwrap_or(i32::MAX),
-        nanosec: d.subsec_nanos(),
-    }
-}
-
 impl<S: Subscriber> Layer<S> for RosoutLayer {
     fn on_event(&self, event: &Event<'_>, _ctx: Context<'_, S>) {
-        let meta = event.metadata();
+        // A record of the `log` crate (the DDS libraries log through it) carries its own target,
+        // file and line in fields; the normalised metadata has them.
+        let normalized = event.normalized_metadata();
+        let meta = normalized.as_ref().unwrap_or_else(|| event.metadata());
         if *meta.level() > Level::INFO
             || meta.target().starts_with("rustdds")
             || meta.target().starts_with("ros2_client")
@@ -109,7 +108,7 @@ impl<S: Subscriber> Layer<S> for RosoutLayer {
         let mut text = Text::default();
         event.record(&mut text);
         let record = Log {
-            stamp: now(),
+            stamp: crate::system_now(),
             level: level(meta.level()),
             name: logger.clone(),
             msg: text.0 + &text.1,
