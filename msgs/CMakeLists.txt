@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Observation.msg"
   "msg/MissionStatus.msg"
   "msg/MapInfo.msg"
+  "msg/MapMetrics.msg"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

@@ -204,6 +204,27 @@ fn a_mission_through_the_nodes_is_the_in_process_mission() {
     assert!(tmp.path().join("launch/mission.png").is_file());
     assert!(tmp.path().join("launch/params/planner.yaml").is_file());
     check_bag(&tmp.path().join("launch"), &l);
+    // The layout check fails a layout whose grid field the bag does not have.
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let mut broken: Value = serde_json::from_slice(
+        &std::fs::read(root.join("deploy/foxglove/asv_layout.json")).unwrap(),
+    )
+    .unwrap();
+    broken["configById"]["3D!mean"]["topics"]["/asv/map_grid"]["colorField"] = json!("meen");
+    let file = tmp.path().join("broken_layout.json");
+    std::fs::write(&file, serde_json::to_vec(&broken).unwrap()).unwrap();
+    let checked = Command::new(common::python())
+        .arg(root.join("tests/peers/check_layout.py"))
+        .arg(&file)
+        .arg(tmp.path().join("launch"))
+        .output()
+        .unwrap();
+    assert!(
+        !checked.status.success()
+            && String::from_utf8_lossy(&checked.stdout).contains("has no field meen"),
+        "{}",
+        String::from_utf8_lossy(&checked.stdout)
+    );
 }
 
 /// A harbour (the `port` land mask: a coast, two piers, an island) through the nodes: the
@@ -341,6 +362,27 @@ fn the_default_path_and_the_gp_through_the_nodes_are_the_in_process_missions() {
     }
 }
 
+/// The estimator's live metrics in a bag (`map_metrics`, for Foxglove's plot): one per map from
+/// the first one after the ground truth came, the last the monitor's final figures.
+fn check_metrics(bag: &Value, summary: &Value) {
+    let metrics = bag["metrics"].as_array().unwrap();
+    let maps = bag["counts"]["/asv/map"].as_u64().unwrap();
+    assert!(
+        !metrics.is_empty() && metrics.len() as u64 <= maps,
+        "{} map_metrics for {maps} maps",
+        metrics.len()
+    );
+    let last = metrics.last().unwrap();
+    assert_eq!(last[0], summary["observations"], "{last}");
+    for (i, key) in [(1, "final_rmse"), (2, "final_nrmse"), (3, "final_iou")] {
+        let (a, b) = (last[i].as_f64().unwrap(), summary[key].as_f64().unwrap());
+        assert!(
+            (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+            "{key}: map_metrics {a}, the monitor {b}"
+        );
+    }
+}
+
 /// The bag of a launch, read by the independent readers: every message decodes, the three
 /// readers agree, and nothing the mission published is missing (observation sequence numbers
 /// without gaps, every decision's status and waypoint, a map_info per map).
@@ -383,6 +425,21 @@ fn check_bag(dir: &Path, summary: &Value) {
     );
     let counts = &m["counts"];
     assert_eq!(counts["/asv/map"], counts["/asv/map_info"]);
+    check_metrics(m, summary);
+    // The shipped Foxglove layout shows this bag: every panel finds its topics and fields in it
+    // (check_layout.py fails on any that does not).
+    let layout = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("deploy/foxglove/asv_layout.json");
+    let shown: Value = serde_json::from_str(&common::run_peer(
+        "check_layout.py",
+        &[layout.as_os_str(), dir.as_os_str()],
+    ))
+    .unwrap();
+    for (panel, what) in shown["panels"].as_object().unwrap() {
+        assert!(
+            panel.starts_with("Tab!") || !what.as_array().unwrap().is_empty(),
+            "{panel} shows nothing: {shown}"
+        );
+    }
     assert_eq!(counts["/asv/ground_truth"], 1);
     assert_eq!(counts["/asv/navigation_map"], 1);
     // Each map also as the Grid Foxglove draws, the same values in the same place.
@@ -1601,6 +1658,8 @@ fn a_foreign_vessel_on_cyclone_dds_flies_the_in_process_mission() {
     assert_eq!(seqs, (0..n).collect::<Vec<_>>());
     let counts = &mb["counts"];
     assert_eq!(counts["/asv/map"], counts["/asv/map_info"], "{counts}");
+    // The vessel's simulator published the truth: the estimator scored its maps live.
+    check_metrics(mb, &l);
     assert_eq!(
         counts["/asv/status"].as_u64().unwrap(),
         l["decisions"].as_u64().unwrap() + 1
@@ -1618,6 +1677,15 @@ fn a_foreign_vessel_on_cyclone_dds_flies_the_in_process_mission() {
     assert_eq!(
         (&l["final_nrmse"], &l["final_iou"]),
         (&Value::Null, &Value::Null)
+    );
+    // No truth, no live metrics.
+    assert_eq!(
+        l["bag"]["messages"]["/asv/map_metrics"]
+            .as_u64()
+            .unwrap_or(0),
+        0,
+        "{}",
+        l["bag"]
     );
     assert!(out.join("mission.png").is_file());
 }

@@ -422,6 +422,16 @@ fn rosbags_and_mcap_ros2_agree_with_our_bytes_for_every_type() {
             },
         ),
         sample(
+            "map metrics",
+            &asv_msgs::msg::MapMetrics {
+                header: header("map"),
+                observation_count: 57,
+                rmse: 0.0625,
+                nrmse: 0.375,
+                iou: 0.8125,
+            },
+        ),
+        sample(
             "map info",
             &MapInfo {
                 header: header("map"),

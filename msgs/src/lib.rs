@@ -25,7 +25,7 @@ pub use cdr::CdrError;
 pub use message::{RosMessage, TypeInfo};
 
 /// Every message type the stack defines or uses, for tools that walk them all.
-pub fn all_types() -> [&'static TypeInfo; 36] {
+pub fn all_types() -> [&'static TypeInfo; 37] {
     [
         &builtin_interfaces::TIME,
         &rosgraph_msgs::CLOCK,
@@ -59,6 +59,7 @@ pub fn all_types() -> [&'static TypeInfo; 36] {
         &msg::OBSERVATION,
         &msg::MISSION_STATUS,
         &msg::MAP_INFO,
+        &msg::MAP_METRICS,
         &rcl_interfaces::PARAMETER_VALUE,
         &rcl_interfaces::PARAMETER,
         &rcl_interfaces::PARAMETER_EVENT,
@@ -97,7 +98,7 @@ pub fn roundtrip_any(data: &[u8]) -> Result<(), String> {
     let Some((&pick, bytes)) = data.split_first() else {
         return Ok(());
     };
-    match pick % 17 {
+    match pick % 18 {
         0 => check::<msg::Observation>(bytes),
         1 => check::<msg::MissionStatus>(bytes),
         2 => check::<msg::MapInfo>(bytes),
@@ -114,6 +115,7 @@ pub fn roundtrip_any(data: &[u8]) -> Result<(), String> {
         13 => check::<rcl_interfaces::Log>(bytes),
         14 => check::<sensor_msgs::NavSatFix>(bytes),
         15 => check::<geographic_msgs::GeoPoseStamped>(bytes),
+        16 => check::<msg::MapMetrics>(bytes),
         _ => check::<std_msgs::Header>(bytes),
     }
 }

@@ -38,6 +38,24 @@ pub struct MapInfo {
     pub model_ms: f64,
 }
 
+/// `asv_msgs/msg/MapMetrics`: how a field estimate scores against the ground truth (see
+/// `msg/MapMetrics.msg`).
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq, Default)]
+pub struct MapMetrics {
+    pub header: Header,
+    pub observation_count: u64,
+    pub rmse: f64,
+    pub nrmse: f64,
+    pub iou: f64,
+}
+
+ros_message!(
+    MapMetrics,
+    MAP_METRICS,
+    "asv_msgs",
+    "../msg/MapMetrics.msg",
+    [HEADER]
+);
 ros_message!(
     MapInfo,
     MAP_INFO,

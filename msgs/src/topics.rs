@@ -6,7 +6,7 @@ use crate::geographic_msgs::GeoPoseStamped;
 use crate::geometry_msgs::PoseStamped;
 use crate::grid_map_msgs::GridMap;
 use crate::message::{RosMessage, TypeInfo};
-use crate::msg::{MapInfo, MissionStatus, Observation};
+use crate::msg::{MapInfo, MapMetrics, MissionStatus, Observation};
 use crate::nav_msgs::{Odometry, Path};
 use crate::rcl_interfaces::{Log, ParameterEvent};
 use crate::rosgraph_msgs::Clock;
@@ -127,6 +127,9 @@ pub const MAP_GRID: Topic<Grid> = Topic::new("map_grid", Qos::latched());
 pub const GROUND_TRUTH_GRID: Topic<Grid> = Topic::new("ground_truth_grid", Qos::latched());
 /// What went into the latest map: observation count, model, model time (`field_estimator`).
 pub const MAP_INFO: Topic<MapInfo> = Topic::new("map_info", Qos::latched());
+/// How each map scores against the ground truth, once there is one (`field_estimator`; a
+/// simulation's: for plots such as Foxglove's).
+pub const MAP_METRICS: Topic<MapMetrics> = Topic::new("map_metrics", Qos::reliable(100));
 /// The vessel's pose and velocity (`waypoint_follower` -> `sensor_sim`, `planner`).
 pub const ODOMETRY: Topic<Odometry> = Topic::new("odom", Qos::reliable(10));
 /// The next cell to go to (`planner` -> `waypoint_follower`).
@@ -137,6 +140,9 @@ pub const WAYPOINT_GEO: Topic<GeoPoseStamped> = Topic::new("waypoint_geo", Qos::
 pub const FIX: Topic<NavSatFix> = Topic::new("fix", Qos::reliable(10));
 /// The planner's whole candidate trajectory, of which only the first step is executed.
 pub const PLAN: Topic<Path> = Topic::new("plan", Qos::reliable(10));
+/// The path the vessel has travelled, from its odometry: a point every half cell (`planner`,
+/// with each decision; latched, for a view that joins late).
+pub const TRACK: Topic<Path> = Topic::new("track", Qos::latched());
 /// Mission progress after each decision (`planner`).
 pub const STATUS: Topic<MissionStatus> = Topic::new("status", Qos::reliable(100));
 /// The waypoint just reached (`waypoint_follower` -> `planner`).
@@ -158,7 +164,7 @@ pub const PARAMETER_EVENTS: Topic<ParameterEvent> =
     Topic::new("/parameter_events", Qos::reliable(1000));
 
 /// Every topic of the system.
-pub fn all() -> [TopicInfo; 19] {
+pub fn all() -> [TopicInfo; 21] {
     [
         CLOCK.info(),
         OBSERVATIONS.info(),
@@ -168,11 +174,13 @@ pub fn all() -> [TopicInfo; 19] {
         MAP_GRID.info(),
         GROUND_TRUTH_GRID.info(),
         MAP_INFO.info(),
+        MAP_METRICS.info(),
         ODOMETRY.info(),
         WAYPOINT.info(),
         WAYPOINT_GEO.info(),
         FIX.info(),
         PLAN.info(),
+        TRACK.info(),
         STATUS.info(),
         ARRIVAL.info(),
         TF.info(),
@@ -198,11 +206,13 @@ pub fn visit_all(v: &mut impl TopicVisitor) {
     v.visit(MAP_GRID);
     v.visit(GROUND_TRUTH_GRID);
     v.visit(MAP_INFO);
+    v.visit(MAP_METRICS);
     v.visit(ODOMETRY);
     v.visit(WAYPOINT);
     v.visit(WAYPOINT_GEO);
     v.visit(FIX);
     v.visit(PLAN);
+    v.visit(TRACK);
     v.visit(STATUS);
     v.visit(ARRIVAL);
     v.visit(TF);

@@ -7,10 +7,11 @@ use crate::plot::{MapPicture, write_map_png};
 use anyhow::{Context, Result, bail};
 use asv_core::NodeParams;
 use asv_core::grid::GridFrame;
+use asv_core::metrics;
+use asv_mission::MissionSetup;
 use asv_mission::summary::{
     BagSummary, Latencies, LaunchSummary, Percentiles, PlannerSpan, Respawn, StatusRecord,
 };
-use asv_mission::{MissionSetup, episode};
 use asv_msgs::topics;
 use asv_runtime::Sub;
 use asv_runtime::supervise::{Processes, node_binary};
@@ -230,9 +231,8 @@ impl Watch {
     /// prior map's RMSE (as `asv mission` does); None without a ground truth or a prior.
     fn nrmse(&self) -> Option<(f64, f64)> {
         let (truth, prior) = (self.truth.as_ref()?, self.prior.as_ref()?);
-        let normaliser = episode::rmse_unobserved(truth, prior, &vec![false; truth.len()]);
-        let rmse = episode::rmse_unobserved(truth, &self.mean, &self.observed);
-        Some((rmse, rmse / if normaliser > 0.0 { normaliser } else { 1.0 }))
+        let rmse = metrics::rmse_unobserved(truth, &self.mean, &self.observed);
+        Some((rmse, rmse / metrics::nrmse_normaliser(truth, prior)))
     }
 }
 
@@ -659,7 +659,7 @@ async fn watch(
     let final_iou = w
         .truth
         .as_ref()
-        .map_or(f64::NAN, |t| episode::iou(t, &w.mean));
+        .map_or(f64::NAN, |t| metrics::iou(t, &w.mean));
     let observed: Vec<(usize, usize)> = (0..n * n)
         .filter(|&i| w.observed[i])
         .map(|i| (i / n, i % n))

@@ -214,8 +214,7 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
         Mission::new(n, start, pp.budget_cells, pp.sensor_sampling)?.with_water(water)?;
     let mut planner: Option<(planner::Algorithm, Box<dyn Planner>)> = None;
     let prior = model.estimate(&[], n)?;
-    let first = episode::rmse_unobserved(&truth, &prior.mean, mission.observed());
-    let normaliser = if first > 0.0 { first } else { 1.0 };
+    let normaliser = asv_core::metrics::nrmse_normaliser(&truth, &prior.mean);
     let mut rows = Vec::new();
     let (mut agree, mut max_diff, mut compared) = (0usize, 0.0f32, 0usize);
     for (k, status) in decisions.iter().enumerate() {

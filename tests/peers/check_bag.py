@@ -9,7 +9,8 @@ Usage: check_bag.py BAG_DIR [LAT LON ALT]
     our .msg files).
 
 Prints one JSON object: message counts per topic for each reader, the observations
-[sequence, x, y, value], the waypoints [x, y], the decision steps of the statuses, and the
+[sequence, x, y, value], the waypoints [x, y], the decision steps of the statuses, the map
+metrics [observations, rmse, nrmse, iou], and the
 metadata records; the /rosout records per logger and level ("asv.planner 20"; none may come
 from the DDS libraries, rustdds and ros2_client); whether the
 transform tree chains base_link to map at every odometry stamp;
@@ -50,6 +51,7 @@ CUSTOM = {
     "asv_msgs/msg/Observation": ROOT / "msgs/msg/Observation.msg",
     "asv_msgs/msg/MissionStatus": ROOT / "msgs/msg/MissionStatus.msg",
     "asv_msgs/msg/MapInfo": ROOT / "msgs/msg/MapInfo.msg",
+    "asv_msgs/msg/MapMetrics": ROOT / "msgs/msg/MapMetrics.msg",
 }
 
 
@@ -74,6 +76,9 @@ def extract(topic, msg, out):
     elif topic.endswith("/waypoint_geo"):
         p = msg.pose.position
         out["waypoint_geo"].append([float(p.latitude), float(p.longitude), float(p.altitude)])
+    elif topic.endswith("/map_metrics"):
+        out["metrics"].append([int(msg.observation_count), float(msg.rmse), float(msg.nrmse),
+                               float(msg.iou)])
     elif topic == "/rosout":
         key = f"{msg.name} {int(msg.level)}"
         out["rosout"][key] = out["rosout"].get(key, 0) + 1
@@ -201,7 +206,7 @@ def check_geo(out, origin):
 
 def empty():
     return {"counts": {}, "observations": [], "waypoints": [], "steps": [], "last": {},
-            "odom": [], "tf": [], "tf_static": [], "rosout": {}, "rosout_dds": 0, "fix": [], "waypoint_geo": []}
+            "odom": [], "tf": [], "tf_static": [], "rosout": {}, "rosout_dds": 0, "metrics": [], "fix": [], "waypoint_geo": []}
 
 
 def read_mcap(path):
@@ -256,7 +261,8 @@ def main():
     if via_mcap["rosout_dds"]:
         problems.append(f"{via_mcap['rosout_dds']} /rosout records of the DDS libraries")
     for name, other in [("rosbags (directory)", via_dir), ("rosbags (bare .mcap)", via_file)]:
-        for key in ["counts", "observations", "waypoints", "steps", "grids", "tf", "rosout", "geo"]:
+        for key in ["counts", "observations", "waypoints", "steps", "grids", "tf", "rosout", "geo",
+                    "metrics"]:
             if other[key] != via_mcap[key]:
                 problems.append(f"{name} and mcap-ros2-support disagree on {key}")
     print(json.dumps({"mcap_ros2": via_mcap, "rosbags_dir_counts": via_dir["counts"],

@@ -70,6 +70,7 @@ CUSTOM = {
     "asv_msgs/msg/Observation": ROOT / "msgs/msg/Observation.msg",
     "asv_msgs/msg/MissionStatus": ROOT / "msgs/msg/MissionStatus.msg",
     "asv_msgs/msg/MapInfo": ROOT / "msgs/msg/MapInfo.msg",
+    "asv_msgs/msg/MapMetrics": ROOT / "msgs/msg/MapMetrics.msg",
 }
 
 

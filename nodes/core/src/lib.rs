@@ -3,6 +3,7 @@
 //! - [`Cell`] and the map frame with its grid_map encoding ([`grid`]);
 //! - where a straight move goes: the cells it crosses and the cells a sensor reads ([`track`]);
 //! - the seeded, portable random source ([`rng`]) and the seed partitions ([`split`]);
+//! - the paper's map metrics against a ground truth ([`metrics`]);
 //! - the params trait of every node and its range checks ([`params`]).
 //!
 //! Pure: no I/O, no wall clock, no DDS. The node libraries import this crate and `asv_msgs` only;
@@ -10,6 +11,7 @@
 
 pub mod geo;
 pub mod grid;
+pub mod metrics;
 pub mod params;
 pub mod rng;
 pub mod split;

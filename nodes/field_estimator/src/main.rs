@@ -4,6 +4,9 @@
 //! (readings per cell that no model can use: a value that is not finite), plus its MapInfo. A
 //! sequence number that arrives again is a duplicate: the first reading is kept, the repeat is
 //! counted in MapInfo's `rejected_count` and nowhere else.
+//! Once a ground truth is published (a simulation's), each map is also scored against it on
+//! `map_metrics` (RMSE over the cells without a reading, nRMSE against this node's first map,
+//! IoU at tau = 0.05), for live plots; a vessel at sea has no truth, and the topic stays silent.
 //! The parameter `model` (ensemble | gp | myopic), like every other, can change live: the model is
 //! rebuilt and the map recomputed from all observations so far. A change whose model cannot be
 //! built (weights missing or corrupt) is refused with the reason, and the node keeps its model.
@@ -14,16 +17,17 @@
 //! faster than a map takes, an estimate is given up only within [`SUPERSEDE_WITHIN`] of the
 //! last map published.
 
-use asv_core::grid::{FRAME, OBSERVATIONS, REJECTED};
+use asv_core::grid::{FRAME, GridFrame, OBSERVATIONS, REJECTED};
+use asv_core::metrics;
 use asv_msgs::builtin_interfaces::Time;
-use asv_msgs::msg::{MapInfo, Observation};
+use asv_msgs::msg::{MapInfo, MapMetrics, Observation};
 use asv_msgs::std_msgs::Header;
 use asv_msgs::topics;
 use asv_runtime::{ChangeGuard, NodeContext};
 use field_estimator::{FieldEstimatorParams, ModelError, Sample};
 use std::collections::BTreeMap;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 /// How long after the last published map an estimate may still be given up for newer data.
@@ -34,6 +38,43 @@ fn main() -> std::process::ExitCode {
     // is a few hundred milliseconds to load at most, and a change is rare.
     let guard: ChangeGuard<FieldEstimatorParams> = Arc::new(field_estimator::check_change);
     asv_runtime::node_main(Some(guard), run)
+}
+
+/// The latest ground truth on `frame` (row-major), kept up to date by a task: a simulation
+/// publishes one, a vessel at sea none. One on another grid is logged and not used.
+fn ground_truth(
+    ctx: &mut NodeContext<FieldEstimatorParams>,
+    frame: GridFrame,
+) -> anyhow::Result<Arc<Mutex<Option<Vec<f32>>>>> {
+    let sub = ctx.subscription(topics::GROUND_TRUTH)?;
+    let latest = Arc::new(Mutex::new(None));
+    let writer = latest.clone();
+    tokio::spawn(async move {
+        loop {
+            let map = sub.next().await;
+            let truth = GridFrame::of(&map)
+                .map_err(|e| e.to_string())
+                .and_then(|f| {
+                    if f == frame {
+                        frame.layer(&map, "ground_truth").map_err(|e| e.to_string())
+                    } else {
+                        Err(format!(
+                            "on a grid of {} cells of {} m, not the maps' {} of {} m",
+                            f.size, f.resolution, frame.size, frame.resolution
+                        ))
+                    }
+                });
+            match truth {
+                Ok(t) => {
+                    *writer
+                        .lock()
+                        .unwrap_or_else(std::sync::PoisonError::into_inner) = Some(t);
+                }
+                Err(e) => tracing::warn!("ignored a ground truth: {e}"),
+            }
+        }
+    });
+    Ok(latest)
 }
 
 async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
@@ -57,11 +98,15 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
     let map_pub = ctx.publisher(topics::MAP)?;
     let grid_pub = ctx.publisher(topics::MAP_GRID)?;
     let info_pub = ctx.publisher(topics::MAP_INFO)?;
+    let metrics_pub = ctx.publisher(topics::MAP_METRICS)?;
     let clock = ctx.clock()?;
     // The grid of its parameters (the vessel's survey area), not of any ground truth: a vessel
     // has none.
     let frame = ctx.params.get().frame();
     tracing::info!("grid {0}x{0} cells of {1} m", frame.size, frame.resolution);
+    let truth = ground_truth(&mut ctx, frame)?;
+    // The mean of this node's first map (no readings yet): the nRMSE's normaliser.
+    let mut prior: Option<Vec<f32>> = None;
 
     let mut params = ctx.params.get();
     let mut model = field_estimator::build(&params)?;
@@ -150,6 +195,30 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
             // Foxglove's form: the four layers an operator looks at.
             grid_pub.publish(frame.to_foxglove_grid(stamp, &layers[..4]))?;
             info_pub.publish(info)?;
+            let prior = prior.get_or_insert_with(|| maps.mean.clone());
+            let truth = truth
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                .clone();
+            if let Some(truth) = truth {
+                // Every cell a reading was taken in, usable or not (as the missions count them).
+                let observed: Vec<bool> = counts
+                    .iter()
+                    .zip(&unusable)
+                    .map(|(c, u)| *c > 0.0 || *u > 0.0)
+                    .collect();
+                let rmse = metrics::rmse_unobserved(&truth, &maps.mean, &observed);
+                metrics_pub.publish(MapMetrics {
+                    header: Header {
+                        stamp,
+                        frame_id: FRAME.into(),
+                    },
+                    observation_count: samples.len() as u64,
+                    rmse,
+                    nrmse: rmse / metrics::nrmse_normaliser(&truth, prior),
+                    iou: metrics::iou(&truth, &maps.mean),
+                })?;
+            }
             published = Instant::now();
         }
         // Wait for an observation or a parameter change, then take every observation waiting

@@ -35,7 +35,7 @@ pub enum EpisodeError {
 }
 
 /// IoU threshold of the paper (tau) on both the truth and the prediction.
-pub const IOU_THRESHOLD: f32 = 0.05;
+pub const IOU_THRESHOLD: f32 = asv_core::metrics::SPILL_THRESHOLD;
 
 /// What happened at one decision.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -79,32 +79,7 @@ pub fn planner_maps(maps: &FieldMaps) -> Maps<'_> {
     }
 }
 
-/// RMSE of `mean` against `truth` over the cells not observed.
-pub fn rmse_unobserved(truth: &[f32], mean: &[f32], observed: &[bool]) -> f64 {
-    let (mut se, mut n) = (0.0, 0usize);
-    for ((t, m), o) in truth.iter().zip(mean).zip(observed) {
-        if !o {
-            se += f64::from(t - m).powi(2);
-            n += 1;
-        }
-    }
-    if n == 0 { 0.0 } else { (se / n as f64).sqrt() }
-}
-
-/// IoU of the cells above the threshold in truth and prediction (1 when both are empty).
-pub fn iou(truth: &[f32], mean: &[f32]) -> f64 {
-    let (mut inter, mut union) = (0usize, 0usize);
-    for (t, m) in truth.iter().zip(mean) {
-        let (a, b) = (*t > IOU_THRESHOLD, *m > IOU_THRESHOLD);
-        inter += usize::from(a && b);
-        union += usize::from(a || b);
-    }
-    if union == 0 {
-        1.0
-    } else {
-        inter as f64 / union as f64
-    }
-}
+pub use asv_core::metrics::{iou, rmse_unobserved};
 
 /// (NLL, fraction within 2 sigma) of the truth under the model's predictive Gaussian, over the
 /// unobserved cells.
@@ -180,8 +155,7 @@ pub fn run(
     let t0 = Instant::now();
     let mut maps = model.estimate(&samples, n).map_err(EpisodeError::Model)?;
     let mut model_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let first = rmse_unobserved(&truth.data, &maps.mean, mission.observed());
-    let normaliser = if first > 0.0 { first } else { 1.0 };
+    let normaliser = asv_core::metrics::nrmse_normaliser(&truth.data, &maps.mean);
     let mut steps = Vec::new();
     let mut path = vec![start];
     let mut step = 0u32;

@@ -11,6 +11,7 @@ pub mod mcts;
 pub mod mission;
 pub mod orienteering;
 pub mod params;
+pub mod travelled;
 pub mod uncertainty_greedy;
 pub mod value_greedy;
 pub mod watchdog;

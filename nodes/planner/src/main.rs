@@ -3,7 +3,8 @@
 //! contains every observation of that segment, counted by the map's `observations` and
 //! `rejected` layers: [`GridFrame::readings`]), so the mission is the in-process one whatever the
 //! latencies; a segment that stalls (a waypoint or readings lost) is the gate's watchdog's.
-//! Publishes the next waypoint, the candidate trajectory and the mission status.
+//! Publishes the next waypoint, the candidate trajectory, the path travelled (from the vessel's
+//! odometry, on `track`) and the mission status.
 //! `algorithm` and every algorithm parameter can change live: the planner is rebuilt at the next
 //! decision; the mission budget is fixed once the node runs.
 
@@ -21,6 +22,7 @@ use asv_msgs::topics;
 use asv_runtime::{ChangeGuard, NodeContext, Sub};
 use planner::gate::{Check, DecisionGate};
 use planner::mission::MissionLog;
+use planner::travelled::Travelled;
 use planner::{Cell, Maps, Mission, Planner, PlannerParams};
 use std::collections::VecDeque;
 use std::sync::Arc;
@@ -188,6 +190,11 @@ async fn navigation_map(sub: &Sub<GridMap>, frame: &GridFrame, wait_s: f64) -> V
 
 fn pose(frame: &GridFrame, cell: Cell, stamp: Time) -> PoseStamped {
     let (x, y) = frame.centre(cell);
+    point_pose(x, y, stamp)
+}
+
+/// A pose at (x, y) in the map frame, heading east.
+fn point_pose(x: f64, y: f64, stamp: Time) -> PoseStamped {
     PoseStamped {
         header: Header {
             stamp,
@@ -235,6 +242,7 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
     let waypoint_pub = ctx.publisher(topics::WAYPOINT)?;
     let waypoint_geo_pub = ctx.publisher(topics::WAYPOINT_GEO)?;
     let plan_pub = ctx.publisher(topics::PLAN)?;
+    let track_pub = ctx.publisher(topics::TRACK)?;
     let status_pub = ctx.publisher(topics::STATUS)?;
     let clock = ctx.clock()?;
 
@@ -253,6 +261,8 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
     let start = frame
         .cell(start_xy.0, start_xy.1)
         .ok_or_else(|| anyhow!("the vessel starts off the map at {start_xy:?}"))?;
+    let mut travelled = Travelled::new(frame.resolution / 2.0);
+    travelled.odometry(start_xy.0, start_xy.1);
     let mut params = ctx.params.get();
     let water = navigation_map(&navigation, &frame, params.watchdog.navigation_map_s).await;
     let mut planner: Box<dyn Planner> = planner::build(&params);
@@ -322,6 +332,7 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
                     // An arrival missed (a restart) shows in the odometry.
                     let p = o.pose.pose.position;
                     gate.odometry(p.x, p.y, o.twist.twist.linear.x, now_s());
+                    travelled.odometry(p.x, p.y);
                 }
                 () = ctx.params.changed() => rebuild = true,
                 _ = check.tick() => match gate.check(&ctx.params.get().watchdog, now_s()) {
@@ -400,6 +411,17 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
                 }
             }
         };
+        track_pub.publish(Path {
+            header: Header {
+                stamp,
+                frame_id: FRAME.into(),
+            },
+            poses: travelled
+                .points()
+                .into_iter()
+                .map(|(x, y)| point_pose(x, y, stamp))
+                .collect(),
+        })?;
         let next = plan.as_ref().and_then(|p| p.waypoints.first().copied());
         let Some(waypoint) = next.filter(|w| *w != mission.position()) else {
             status_pub.publish(status(true, &mission))?;
