@@ -49,6 +49,8 @@ enum Command {
     Calibrate(cli::calibrate::CalibrateArgs),
     /// Train the Deep Ensemble's members on a dataset (resumable; members can run in parallel).
     Train(cli::train::TrainArgs),
+    /// ROS 2 security (SROS2): make a keystore and the enclaves of the nodes (like `ros2 security`).
+    Security(cli::security::SecurityArgs),
 }
 
 fn main() -> ExitCode {
@@ -69,6 +71,7 @@ fn main() -> ExitCode {
         Command::Reevaluate(a) => cli::reevaluate::run(a),
         Command::Export(a) => cli::export::run(a),
         Command::Record(a) => cli::bag::record(a),
+        Command::Security(a) => cli::security::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1689,3 +1689,209 @@ fn a_foreign_vessel_on_cyclone_dds_flies_the_in_process_mission() {
     );
     assert!(out.join("mission.png").is_file());
 }
+
+/// ROS 2 security (SROS2) through the node set: with a keystore made by `asv security`, Enforce
+/// and every message encrypted, the mission is the in-process one; a participant without
+/// credentials (a plain rustdds one: `asv topic list`; and the Cyclone DDS peer) discovers none
+/// of our topics, hears nothing, and its waypoints never reach a reader; the packets on the
+/// loopback carry no frame id, layer name or type name in clear (a plain run's do).
+#[test]
+fn a_secured_mission_is_the_plain_one_and_strangers_get_nothing() {
+    let domain = 146;
+    let tmp = tempfile::tempdir().unwrap();
+    let ks = tmp.path().join("keystore");
+    ok(
+        &common::asv()
+            .args(["security", "create-keystore"])
+            .arg(&ks)
+            .output()
+            .unwrap(),
+        "asv security create-keystore",
+    );
+    let mut enclaves = common::asv();
+    enclaves.args(["security", "create-enclave"]).arg(&ks);
+    for node in [
+        "sensor_sim",
+        "waypoint_follower",
+        "field_estimator",
+        "planner",
+        "operator",
+    ] {
+        enclaves.arg(format!("/asv/{node}"));
+    }
+    ok(&enclaves.output().unwrap(), "asv security create-enclave");
+    let secured = |mut c: Command| {
+        c.env("ROS_SECURITY_ENABLE", "true")
+            .env("ROS_SECURITY_STRATEGY", "Enforce")
+            .env("ROS_SECURITY_KEYSTORE", &ks)
+            .env(
+                "RUST_LOG",
+                "warn,asv_runtime::dds=info,rustdds=off,ros2_client=error",
+            );
+        c
+    };
+    let peer = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/peers/cyclone_peer.py");
+    let cyclone = |args: &[&str]| {
+        Command::new(common::python())
+            .arg(&peer)
+            .args(args)
+            .env("ROS_DOMAIN_ID", domain.to_string())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    // What crosses the loopback on this domain: the frame id `map` and the layer name `epistemic`
+    // as CDR strings, and the map's DDS type name (in discovery).
+    let needles = [
+        "040000006d617000",
+        "0a0000006570697374656d696300",
+        "677269645f6d61705f6d7367733a3a6d73673a3a6464735f3a3a477269644d61705f",
+    ];
+    let capture = || {
+        let child = Command::new(common::python())
+            .arg(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/peers/capture_rtps.py"))
+            .args(["--domain", &domain.to_string(), "--seconds", "170"])
+            // rustdds's messages only: the Cyclone peers beside the mission are in clear.
+            .args(["--vendor", "0112"])
+            .args(needles)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(500));
+        child
+    };
+    let captured = |child: Child| -> Value {
+        let _ = Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status();
+        let out = wait_with_timeout(child, Duration::from_secs(10), "the capture");
+        ok(&out, "capture_rtps.py");
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    // The control: a short plain mission shows them in clear (so the capture sees our traffic).
+    let plain = capture();
+    let control = launch(
+        domain,
+        &tmp.path().join("plain"),
+        &["--planner", "value_greedy", "--budget", "5"],
+    );
+    ok(
+        &wait_with_timeout(control, Duration::from_secs(180), "plain asv launch"),
+        "plain asv launch",
+    );
+    let clear = captured(plain);
+    for n in needles {
+        assert!(
+            clear["found"][n].as_u64().unwrap() > 0,
+            "{n} not seen in clear: {clear}"
+        );
+    }
+
+    let wire = capture();
+    let listener = cyclone(&["listen", "--seconds", "20"]);
+    // Waypoints into the mission (after 3 s, matched or not): (10 + k, 20 + k), k = 0, 1, 2.
+    let injector = cyclone(&[
+        "publish",
+        "--count",
+        "0",
+        "--waypoints",
+        "3",
+        "--seconds",
+        "3",
+    ]);
+    let args = ["--planner", "value_greedy", "--budget", "20"];
+    let out_dir = tmp.path().join("launch");
+    let mut launch = secured(asv(domain));
+    launch
+        .args(["launch", "--model", "myopic", "--timeout-s", "150", "--out"])
+        .arg(&out_dir)
+        .arg("--bin-dir")
+        .arg(bin_dir())
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    let child = launch.spawn().unwrap();
+    // A plain participant looking while the mission runs.
+    std::thread::sleep(Duration::from_secs(2));
+    let list = asv(domain)
+        .args(["topic", "list", "--wait-s", "3"])
+        .output()
+        .unwrap();
+    let out = wait_with_timeout(child, Duration::from_secs(180), "asv launch");
+    ok(&out, "secured asv launch");
+    let wire = captured(wire);
+    assert!(wire["datagrams"].as_u64().unwrap() > 100, "{wire}");
+    for n in needles {
+        assert_eq!(
+            wire["found"][n], 0,
+            "{n} crossed the loopback in clear: {wire}"
+        );
+    }
+    ok(&list, "asv topic list");
+    // (The Cyclone peers' own observations, map and waypoint endpoints are unsecured and seen;
+    // none of the topics only our nodes have.)
+    let list = String::from_utf8_lossy(&list.stdout);
+    for ours in [
+        "/asv/status ",
+        "/asv/odom ",
+        "/asv/plan ",
+        "/asv/map_info ",
+        "/asv/ground_truth ",
+        "/tf ",
+        "/rosout ",
+        "[rosgraph_msgs/msg/Clock]",
+    ] {
+        assert!(
+            !list.contains(ours),
+            "a participant without credentials discovered {ours}in:\n{list}"
+        );
+    }
+    let heard = wait_with_timeout(listener, Duration::from_secs(60), "cyclone listener");
+    ok(&heard, "cyclone listener");
+    let heard: Value = serde_json::from_slice(&heard.stdout).unwrap();
+    for what in ["observations", "maps"] {
+        assert_eq!(heard[what], json!([]), "Cyclone heard {what}: {heard}");
+    }
+    // Waypoints it heard are the other Cyclone participant's only (unsecured, they match).
+    for w in heard["waypoints"].as_array().unwrap() {
+        let (x, y) = (w[0].as_f64().unwrap(), w[1].as_f64().unwrap());
+        let k = (y / 25.0 - 10.5).round();
+        assert!(
+            (0.0..3.0).contains(&k) && x == (20.5 + k) * 25.0 && y == (10.5 + k) * 25.0,
+            "Cyclone heard one of our waypoints: {w}"
+        );
+    }
+    let injected = wait_with_timeout(injector, Duration::from_secs(60), "cyclone publisher");
+    ok(&injected, "cyclone publisher");
+
+    // The same mission as in process (and so as without security): the injected waypoints
+    // moved nothing.
+    let inproc = common::asv()
+        .args(["mission", "--model", "myopic"])
+        .args(args)
+        .arg("--out")
+        .arg(tmp.path().join("mission"))
+        .output()
+        .unwrap();
+    ok(&inproc, "asv mission");
+    let (l, m) = (
+        launch_summary(&out_dir),
+        summary(&tmp.path().join("mission")),
+    );
+    assert_eq!(l["path"], m["path"]);
+    assert_eq!(l["observations"], m["observations"]);
+    for key in ["final_nrmse", "final_iou"] {
+        let (a, b) = (l[key].as_f64().unwrap(), m[key].as_f64().unwrap());
+        assert!(
+            (a - b).abs() <= 1e-9,
+            "{key}: secured {a} vs in process {b}"
+        );
+    }
+    let logs = std::fs::read_to_string(out_dir.join("logs/planner.log")).unwrap();
+    assert!(
+        logs.contains("security: enclave /asv/planner"),
+        "the planner ran without its enclave:\n{logs}"
+    );
+}

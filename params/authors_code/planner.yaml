@@ -18,6 +18,8 @@ planner:
       resend_after_s: 2.0        # no progress this long [wall s]: the waypoint is sent again (then 2x, 4x, ...)
       decide_after_s: 30.0       # arrived, map short of readings this long [wall s]: decide on it
       navigation_map_s: 10.0     # at the start, wait this long for /asv/navigation_map (land) [wall s]
+      waypoint_subscribers: 1    # before the first waypoint, wait for this many waypoint subscriptions (asv launch: all it starts)
+      start_wait_s: 20.0         # ... at most this long [wall s]
     greedy:
       radius_cells: 30.0         # candidates within this distance (eps/value/uncertainty greedy)
     eps_greedy:

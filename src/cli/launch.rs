@@ -330,6 +330,14 @@ pub fn run(args: LaunchArgs) -> Result<()> {
     // With the simulator here, the run's time is its /clock (as a ROS 2 launch file of a
     // simulation sets use_sim_time); without it, a vessel's nodes stamp with the system clock.
     let simulated = nodes.contains(&"sensor_sim");
+    // The first waypoint waits for its readers: the vessel's (the simulated nodes here, or a
+    // vessel of its own) and the monitor's two (its own and the recorder's).
+    let vessel_readers = nodes
+        .iter()
+        .filter(|n| ["sensor_sim", "waypoint_follower"].contains(n))
+        .count()
+        .max(1);
+    set.planner.watchdog.waypoint_subscribers = 2 + vessel_readers as u32;
     let params_dir = out.join("params");
     set.write(&params_dir, simulated)?;
     let bin_dir = match &args.bin_dir {

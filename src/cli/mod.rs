@@ -10,6 +10,7 @@ pub mod mission;
 pub mod param;
 pub mod reevaluate;
 pub mod scenario;
+pub mod security;
 pub mod topic;
 pub mod train;
 

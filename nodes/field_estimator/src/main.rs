@@ -30,6 +30,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+/// How long the first map waits for a sensor's publisher to match.
+const SENSOR_WAIT: Duration = Duration::from_secs(10);
+
 /// How long after the last published map an estimate may still be given up for newer data.
 const SUPERSEDE_WITHIN: Duration = Duration::from_secs(1);
 
@@ -79,6 +82,20 @@ fn ground_truth(
 
 async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
     let subscription = ctx.subscription(topics::OBSERVATIONS)?;
+    // Readings written before this subscription has matched their writer never arrive (a
+    // volatile topic); the vessel moves only once the planner has the first map, so the first
+    // map waits for a sensor to match (over DDS Security the handshake takes a while), at most
+    // SENSOR_WAIT (a sensor that starts later is taken when it comes).
+    if !subscription
+        .wait_for_publisher(&ctx.node, SENSOR_WAIT)
+        .await
+    {
+        tracing::warn!(
+            "no sensor on {} after {} s: publishing the first map anyway",
+            subscription.name(),
+            SENSOR_WAIT.as_secs()
+        );
+    }
     // Observations are taken by a task of their own, so that their arrival is seen while a map
     // is being computed (`arrived`).
     let (tx, mut observations) = tokio::sync::mpsc::unbounded_channel::<Observation>();

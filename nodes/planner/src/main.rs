@@ -271,15 +271,24 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
     let (mut mission, mut log, expected) =
         mission_of(&params, checkpoint.as_deref(), &frame, start, water)?;
     let resumed_target = log.moves.last().copied();
+    // Whoever must hear the first waypoint (the vessel; a recorder) has matched, or the wait
+    // is over (said): a waypoint sent before a match is never delivered to that reader.
+    let want = params.watchdog.waypoint_subscribers as usize;
+    let waited = std::time::Instant::now();
+    while waypoint_pub.subscription_count(&ctx.node) < want
+        && waited.elapsed().as_secs_f64() < params.watchdog.start_wait_s
+    {
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let have = waypoint_pub.subscription_count(&ctx.node);
+    if have < want {
+        tracing::warn!(
+            "{have} of {want} waypoint subscriptions matched after {} s (watchdog.waypoint_subscribers): starting anyway",
+            params.watchdog.start_wait_s
+        );
+    }
     if let Some(t) = resumed_target {
-        // The waypoint may not have gone out before the old process died: send it (again), once
-        // the follower has matched this new publisher.
-        for _ in 0..50 {
-            if waypoint_pub.subscription_count(&ctx.node) > 0 {
-                break;
-            }
-            tokio::time::sleep(Duration::from_millis(100)).await;
-        }
+        // The waypoint may not have gone out before the old process died: send it (again).
         waypoint_pub.publish(pose(&frame, t, clock.now()))?;
     }
     let t0 = std::time::Instant::now();

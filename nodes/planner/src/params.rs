@@ -274,6 +274,12 @@ pub struct WatchdogParams {
     /// cells are land) before its first decision; without one it plans as if every cell were
     /// water, and says so.
     pub navigation_map_s: f64,
+    /// Before the first waypoint, the node waits (up to `start_wait_s`) until this many
+    /// subscriptions of `waypoint` have matched (the vessel's, and any recorder that must not
+    /// miss the first one: over DDS Security each match takes a handshake).
+    pub waypoint_subscribers: u32,
+    /// The longest wait for `waypoint_subscribers` [s]; then the mission starts anyway, said.
+    pub start_wait_s: f64,
 }
 
 impl Default for WatchdogParams {
@@ -282,6 +288,8 @@ impl Default for WatchdogParams {
             resend_after_s: 2.0,
             decide_after_s: 30.0,
             navigation_map_s: 10.0,
+            waypoint_subscribers: 1,
+            start_wait_s: 20.0,
         }
     }
 }
@@ -350,6 +358,7 @@ impl NodeParams for PlannerParams {
             3600.0,
         )?;
         in_range("watchdog.navigation_map_s", w.navigation_map_s, 0.0, 3600.0)?;
+        in_range("watchdog.start_wait_s", w.start_wait_s, 0.0, 3600.0)?;
         positive("greedy.radius_cells", self.greedy.radius_cells)?;
         let e = &self.eps_greedy;
         in_range("eps_greedy.epsilon_start", e.epsilon_start, 0.0, 1.0)?;

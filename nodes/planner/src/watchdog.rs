@@ -73,6 +73,7 @@ mod tests {
             resend_after_s: 2.0,
             decide_after_s: 10.0,
             navigation_map_s: 0.0,
+            ..WatchdogParams::default()
         }
     }
 

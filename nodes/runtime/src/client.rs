@@ -15,9 +15,15 @@ pub fn discovery_range() -> Result<DiscoveryRange, DdsError> {
     }
 }
 
-/// The ROS 2 context of a command: `ROS_DOMAIN_ID`, and [`discovery_range`].
+/// The ROS 2 context of a command: `ROS_DOMAIN_ID`, [`discovery_range`], and with
+/// `ROS_SECURITY_ENABLE` the operator's enclave (`/asv/operator`, or
+/// `ROS_SECURITY_ENCLAVE_OVERRIDE`).
 pub fn context() -> Result<Context, DdsError> {
-    dds::context(dds::domain_id_from_env()?, discovery_range()?)
+    dds::context(
+        dds::domain_id_from_env()?,
+        discovery_range()?,
+        &crate::security::operator_enclave(dds::DEFAULT_NAMESPACE),
+    )
 }
 
 /// A node of a command: no rosout, no parameter services of its own.

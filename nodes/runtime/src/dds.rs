@@ -92,19 +92,52 @@ pub fn domain_id_from_env() -> Result<u16, DdsError> {
     parse_domain_id(std::env::var("ROS_DOMAIN_ID").ok().as_deref())
 }
 
-/// A ROS 2 context on the environment's domain and discovery range. ros2-client's default context would
-/// ignore both (it always joins domain 0 on every interface), so the participant is built here.
-pub fn context_from_env() -> Result<Context, DdsError> {
+/// A ROS 2 context on the environment's domain, discovery range and security (`ROS_SECURITY_*`,
+/// with `enclave` the participant's own enclave). ros2-client's default context would ignore
+/// the first two (it always joins domain 0 on every interface), so the participant is built here.
+pub fn context_from_env(enclave: &str) -> Result<Context, DdsError> {
     let domain = domain_id_from_env()?;
     let range = DiscoveryRange::from_env()?;
-    context(domain, range)
+    context(domain, range, enclave)
 }
 
-/// A ROS 2 context on `domain` with discovery limited to `range`.
-pub fn context(domain: u16, range: DiscoveryRange) -> Result<Context, DdsError> {
+/// A ROS 2 context on `domain` with discovery limited to `range`, secured as the environment
+/// says for `enclave` ([`crate::security`]).
+pub fn context(domain: u16, range: DiscoveryRange, enclave: &str) -> Result<Context, DdsError> {
+    let security =
+        crate::security::Settings::from_env(enclave).map_err(|e| DdsError::Participant {
+            domain,
+            reason: format!("security: {e}"),
+        })?;
+    secured_context(domain, range, security.as_ref())
+}
+
+/// A ROS 2 context on `domain` with discovery limited to `range`, with `security` (None: off).
+pub fn secured_context(
+    domain: u16,
+    range: DiscoveryRange,
+    security: Option<&crate::security::Settings>,
+) -> Result<Context, DdsError> {
     let mut builder = rustdds::DomainParticipantBuilder::new(domain);
     if range == DiscoveryRange::Localhost {
         builder = builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)]);
+    }
+    let secured = security
+        .map(crate::security::Settings::resolve)
+        .transpose()
+        .map_err(|e| DdsError::Participant {
+            domain,
+            reason: format!("security: {e}"),
+        })?
+        .flatten();
+    if let (Some(dir), Some(s)) = (&secured, security) {
+        tracing::info!("security: enclave {} from {}", s.enclave, dir.display());
+        builder = builder.builtin_security(
+            rustdds::DomainParticipantSecurityConfigFiles::with_ros_default_names(
+                dir,
+                String::new(),
+            ),
+        );
     }
     let participant = builder.build().map_err(|e| DdsError::Participant {
         domain,
@@ -270,6 +303,18 @@ impl<M: RosMessage> Sub<M> {
                 reason: e.to_string(),
             })?;
         Ok(Sub { inner, name })
+    }
+
+    /// Matched publishers right now.
+    pub fn publisher_count(&self, node: &Node) -> usize {
+        self.inner.get_publisher_count(node)
+    }
+
+    /// Waits until a publisher has matched (true), or `limit` has passed (false).
+    pub async fn wait_for_publisher(&self, node: &Node, limit: std::time::Duration) -> bool {
+        tokio::time::timeout(limit, self.inner.wait_for_publisher(node))
+            .await
+            .is_ok()
     }
 
     /// The next sample; a sample that cannot be decoded is logged (naming the topic) and skipped.

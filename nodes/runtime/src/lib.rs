@@ -13,6 +13,7 @@ pub mod params;
 pub mod record;
 pub mod replay;
 pub mod rosout;
+pub mod security;
 pub mod supervise;
 
 pub use ros2_client;
@@ -116,14 +117,17 @@ pub fn system_now() -> Time {
 struct NodeArgs {
     params_file: Option<PathBuf>,
     namespace: Option<String>,
+    /// The security enclave (`--enclave /E`; default `<namespace>/<node>`).
+    enclave: Option<String>,
     print: bool,
 }
 
 fn parse_args(node: &str, args: impl Iterator<Item = String>) -> Result<NodeArgs, String> {
     let mut out = NodeArgs::default();
     let mut args = args.peekable();
-    let usage =
-        format!("usage: {node} [--params-file FILE] [--print-params] [--ros-args -r __ns:=/NS]");
+    let usage = format!(
+        "usage: {node} [--params-file FILE] [--print-params] [--ros-args -r __ns:=/NS] [--enclave /ENCLAVE]"
+    );
     while let Some(arg) = args.next() {
         match arg.as_str() {
             "--ros-args" | "--" => {}
@@ -131,6 +135,12 @@ fn parse_args(node: &str, args: impl Iterator<Item = String>) -> Result<NodeArgs
                 out.params_file = Some(args.next().ok_or("--params-file needs a file")?.into());
             }
             "--print-params" => out.print = true,
+            "-e" | "--enclave" => {
+                out.enclave = Some(
+                    args.next()
+                        .ok_or("--enclave needs an enclave (/asv/planner)")?,
+                );
+            }
             "-r" | "--remap" => {
                 let remap = args.next().ok_or("-r needs a remapping")?;
                 match remap.strip_prefix("__ns:=") {
@@ -211,7 +221,11 @@ where
         .namespace
         .unwrap_or_else(|| dds::DEFAULT_NAMESPACE.to_owned());
     let result = runtime.block_on(async move {
-        let context = dds::context_from_env()?;
+        let enclave = args
+            .enclave
+            .clone()
+            .unwrap_or_else(|| format!("{}/{}", namespace.trim_end_matches('/'), P::NODE));
+        let context = dds::context_from_env(&enclave)?;
         let (live, options) = LiveParams::declare(
             params,
             ros2_client::NodeOptions::new()
