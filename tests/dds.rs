@@ -1895,3 +1895,70 @@ fn a_secured_mission_is_the_plain_one_and_strangers_get_nothing() {
         "the planner ran without its enclave:\n{logs}"
     );
 }
+
+/// A full disk stops the recording, not the mission: the bag directory on a 400 kB tmpfs (a
+/// mount namespace of the test's own) fills within seconds; the mission still runs to its end
+/// (the planner logs that it goes on without its checkpoint), `asv launch` then fails naming
+/// the cause (no space left on device) and `asv bag recover` makes a bag of what was written.
+#[test]
+fn a_full_disk_stops_the_recording_not_the_mission() {
+    let domain = 147;
+    let tmp = tempfile::tempdir().unwrap();
+    let small = tmp.path().join("small");
+    let kept = tmp.path().join("kept");
+    std::fs::create_dir_all(&small).unwrap();
+    std::fs::create_dir_all(&kept).unwrap();
+    let script = format!(
+        "mount -t tmpfs -o size=400k tmpfs {small} || exit 99; \
+         \"$0\" \"$@\"; rc=$?; cp -r {small}/run/logs {small}/run/run.mcap {kept}/; exit $rc",
+        small = small.display(),
+        kept = kept.display()
+    );
+    let out = Command::new("unshare")
+        .args(["-m", "sh", "-c", &script])
+        .arg(env!("CARGO_BIN_EXE_asv"))
+        .args(["launch", "--model", "myopic", "--planner", "value_greedy"])
+        .args(["--budget", "20", "--timeout-s", "120", "--bin-dir"])
+        .arg(bin_dir())
+        .arg("--out")
+        .arg(small.join("run"))
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .env("RUST_LOG", "info,rustdds=off,ros2_client=error")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_ne!(out.status.code(), Some(99), "no tmpfs: {err}");
+    assert!(
+        !out.status.success()
+            && err.contains("the recording stopped")
+            && err.contains("No space left on device")
+            && err.contains("the mission itself completed"),
+        "{}: {err}\n{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let planner = std::fs::read_to_string(kept.join("logs/planner.log")).unwrap();
+    assert!(
+        planner.contains("mission finished") && planner.contains("without a checkpoint"),
+        "{planner}"
+    );
+    let fixed = tmp.path().join("fixed");
+    let rec = common::asv()
+        .args(["bag", "recover"])
+        .arg(kept.join("run.mcap"))
+        .arg("--out")
+        .arg(&fixed)
+        .output()
+        .unwrap();
+    ok(&rec, "asv bag recover");
+    let info = bag_info(&fixed);
+    assert!(
+        info["topics"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|t| t["name"] == "/asv/ground_truth" && t["count"] == 1),
+        "{info}"
+    );
+}

@@ -357,10 +357,10 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         nodes: &nodes,
     };
     let summary = runtime.block_on(mission(&run))?;
-    write_file(
+    let written = write_file(
         &out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
+    );
     let p50 = summary.latency_ms.observation_to_waypoint.p50;
     println!(
         "launch {} + {} on scenario {}: {} decisions, final nRMSE {}, IoU {}, obs->waypoint p50 {} ms; wrote {}",
@@ -376,6 +376,18 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         p50.map_or("-".into(), |v| v.to_string()),
         out.display()
     );
+    let recording = summary.bag.as_ref().and_then(|b| b.error.clone());
+    match (recording, written) {
+        (None, Ok(())) => {}
+        (None, Err(e)) => return Err(e),
+        (Some(r), written) => bail!(
+            "the recording stopped: {r}{} (the mission itself completed; `asv bag recover {}` rebuilds what was written)",
+            written
+                .err()
+                .map_or(String::new(), |e| format!("; and {e:#}")),
+            out.display()
+        ),
+    }
     Ok(())
 }
 
@@ -463,11 +475,20 @@ async fn mission(run: &Run<'_>) -> Result<LaunchSummary> {
         },
     )
     .await;
-    let topics = recorder.finish(Duration::from_millis(500)).await?;
+    // A recording that failed (a full disk) did not stop the mission: the summary says so.
+    let recorded = recorder.finish(Duration::from_millis(500)).await;
     let mut summary = result?;
-    summary.bag = Some(BagSummary {
-        dir: out.display().to_string(),
-        messages: topics.iter().map(|t| (t.name.clone(), t.count)).collect(),
+    summary.bag = Some(match recorded {
+        Ok(topics) => BagSummary {
+            dir: out.display().to_string(),
+            messages: topics.iter().map(|t| (t.name.clone(), t.count)).collect(),
+            error: None,
+        },
+        Err(e) => BagSummary {
+            dir: out.display().to_string(),
+            messages: BTreeMap::new(),
+            error: Some(e.to_string()),
+        },
     });
     Ok(summary)
 }
@@ -686,7 +707,8 @@ async fn watch(
         ),
         None => (&w.mean, None, "final map, no ground truth".to_owned()),
     };
-    write_map_png(
+    // A picture that cannot be written (a full disk) is said, and the summary still made.
+    if let Err(e) = write_map_png(
         &MapPicture {
             title: format!(
                 "Launch: {} + {}, {what}",
@@ -702,7 +724,9 @@ async fn watch(
             colour_bar_label: "normalised oil concentration".into(),
         },
         &out.join("mission.png"),
-    )?;
+    ) {
+        tracing::error!("{e:#}");
+    }
     Ok(LaunchSummary {
         seed: set.sim.seed,
         model: set.field_estimator.model,

@@ -89,6 +89,9 @@ pub struct Respawn {
 pub struct BagSummary {
     pub dir: String,
     pub messages: BTreeMap<String, u64>,
+    /// Why the recording stopped before the mission's end (a full disk), if it did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
 }
 
 /// What `asv launch` writes to summary.json (and what a test or a script reads back).

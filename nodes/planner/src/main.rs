@@ -459,7 +459,11 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
         gate.sent(waypoint, read.len() as u64, now_s());
         log.moves.push(waypoint);
         if let Some(path) = &checkpoint {
-            save(path, &log)?;
+            // A checkpoint that cannot be written (a full disk) does not stop the vessel: the
+            // mission goes on, said at every decision; only a restart would lose it.
+            if let Err(e) = save(path, &log) {
+                tracing::error!("step {step}: {e:#}; the mission goes on without a checkpoint");
+            }
         }
         let sent = pose(&frame, waypoint, stamp);
         waypoint_geo_pub.publish(geo_pose(&params.map_origin, &sent))?;

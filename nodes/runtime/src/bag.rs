@@ -37,8 +37,22 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> BagError + '_ {
 fn mcap_err(path: &Path) -> impl Fn(mcap::McapError) -> BagError + '_ {
     move |e| BagError::Mcap {
         path: path.display().to_string(),
-        reason: e.to_string(),
+        reason: with_causes(&e),
     }
+}
+
+/// An error with its causes: "I/O error from writing...: No space left on device (os error 28)".
+pub fn with_causes(e: &dyn std::error::Error) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let more = c.to_string();
+        if !text.contains(&more) {
+            text = format!("{text}: {more}");
+        }
+        cause = c.source();
+    }
+    text
 }
 
 /// A topic of a bag: name, type, QoS and how many messages it holds.

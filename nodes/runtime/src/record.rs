@@ -115,6 +115,39 @@ impl TopicVisitor for Subscribe<'_> {
     }
 }
 
+/// Writes samples until the subscriptions end or `stop` comes, closing a chunk every
+/// [`CHUNK_PERIOD`], then completes the bag.
+async fn record_loop(
+    mut bag: BagWriter,
+    mut rx: mpsc::UnboundedReceiver<Sample>,
+    mut stop_rx: oneshot::Receiver<()>,
+) -> Result<Vec<TopicCount>, BagError> {
+    let mut tick = tokio::time::interval(CHUNK_PERIOD);
+    let mut dirty = false;
+    loop {
+        tokio::select! {
+            s = rx.recv() => match s {
+                Some(s) => {
+                    bag.write(s.channel, s.log_ns, s.publish_ns, &s.data)?;
+                    dirty = true;
+                }
+                None => break,
+            },
+            _ = tick.tick() => {
+                if std::mem::take(&mut dirty) {
+                    bag.close_chunk()?;
+                }
+            }
+            _ = &mut stop_rx => break,
+        }
+    }
+    // What has arrived until now goes in too.
+    while let Ok(s) = rx.try_recv() {
+        bag.write(s.channel, s.log_ns, s.publish_ns, &s.data)?;
+    }
+    bag.finish()
+}
+
 impl Recorder {
     /// Starts recording every topic under `namespace` into the bag directory `dir`, with
     /// `metadata` (name -> entries) written as metadata records first; and serving each sample
@@ -130,7 +163,7 @@ impl Recorder {
         for (name, entries) in metadata {
             bag.metadata(&name, entries)?;
         }
-        let (tx, mut rx) = mpsc::unbounded_channel::<Sample>();
+        let (tx, rx) = mpsc::unbounded_channel::<Sample>();
         let mut visitor = Subscribe {
             node,
             namespace,
@@ -144,32 +177,15 @@ impl Recorder {
             return Err(e);
         }
         let path = bag.path().to_path_buf();
-        let (stop_tx, mut stop_rx) = oneshot::channel::<()>();
+        let (stop_tx, stop_rx) = oneshot::channel::<()>();
+        let failed_path = path.clone();
         let done = tokio::spawn(async move {
-            let mut tick = tokio::time::interval(CHUNK_PERIOD);
-            let mut dirty = false;
-            loop {
-                tokio::select! {
-                    s = rx.recv() => match s {
-                        Some(s) => {
-                            bag.write(s.channel, s.log_ns, s.publish_ns, &s.data)?;
-                            dirty = true;
-                        }
-                        None => break,
-                    },
-                    _ = tick.tick() => {
-                        if std::mem::take(&mut dirty) {
-                            bag.close_chunk()?;
-                        }
-                    }
-                    _ = &mut stop_rx => break,
-                }
+            let r = record_loop(bag, rx, stop_rx).await;
+            if let Err(e) = &r {
+                // Said at once: the mission goes on, the recording does not.
+                tracing::error!("the recording into {} stopped: {e}", failed_path.display());
             }
-            // What has arrived until now goes in too.
-            while let Ok(s) = rx.try_recv() {
-                bag.write(s.channel, s.log_ns, s.publish_ns, &s.data)?;
-            }
-            bag.finish()
+            r
         });
         Ok(Recorder {
             stop: Some(stop_tx),
