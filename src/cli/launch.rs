@@ -25,6 +25,10 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use waypoint_follower::WaypointFollowerParams;
 
+/// How long the nodes stay up after the mission's end, for the recorder to receive what is
+/// still in flight.
+const RECORDER_CATCH_UP: Duration = Duration::from_millis(1500);
+
 /// The node executables, started in this order.
 pub const NODES: [&str; 4] = [
     "sensor_sim",
@@ -238,25 +242,10 @@ impl Watch {
 
 /// `bags/<UTC date>_<time>_<seed>`: where a run goes by default.
 fn default_run_dir(seed: u64) -> PathBuf {
-    let secs = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
-    let (days, rest) = (secs / 86_400, secs % 86_400);
-    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
-    let z = days as i64 + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let day = doy - (153 * mp + 2) / 5 + 1;
-    let month = if mp < 10 { mp + 3 } else { mp - 9 };
-    let year = yoe + era * 400 + i64::from(month <= 2);
+    let t = asv_runtime::Utc::now();
     PathBuf::from("bags").join(format!(
-        "{year:04}{month:02}{day:02}_{:02}{:02}{:02}_{seed}",
-        rest / 3600,
-        rest / 60 % 60,
-        rest % 60
+        "{:04}{:02}{:02}_{:02}{:02}{:02}_{seed}",
+        t.year, t.month, t.day, t.hour, t.minute, t.second
     ))
 }
 
@@ -678,6 +667,10 @@ async fn watch(
         }
     }
     bar.finish();
+    // The last samples (the final status, the last map) may still be on their way to the
+    // recorder, or waiting for a reliable resend: their writers must be alive for that, so the
+    // nodes stop only after a moment (a bag missed the final status once without it).
+    tokio::time::sleep(RECORDER_CATCH_UP).await;
     procs.stop(Duration::from_secs(3));
     let wall_s = started.elapsed().as_secs_f64();
     let Some(done) = w.finished.clone() else {
