@@ -869,7 +869,7 @@ fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
             .args(["--params-file"])
             .arg(out_dir.join(format!("params/{node}.yaml")))
             .stdout(Stdio::null())
-            .stderr(Stdio::null())
+            .stderr(std::fs::File::create(nodes.join(format!("{node}.log"))).unwrap())
             .spawn()
             .unwrap()
     };
@@ -902,6 +902,7 @@ fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
             "--seconds",
             "30",
             "--bad",
+            "--hostile",
         ])
         .env("ROS_DOMAIN_ID", (domain + 1).to_string())
         .output()
@@ -917,6 +918,11 @@ fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
     }
     let infos = wait_with_timeout(echo, Duration::from_secs(70), "asv topic echo");
     let maps = wait_with_timeout(maps, Duration::from_secs(70), "cyclone map listener");
+    // Hostile bytes under the Observation type's name: dropped, said, and the node runs on.
+    assert!(
+        fe.try_wait().unwrap().is_none(),
+        "the field estimator died of hostile samples"
+    );
     let _ = sim.kill();
     let _ = fe.kill();
     let _ = (sim.wait(), fe.wait());
@@ -940,6 +946,12 @@ fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
     // launch interpolates between readings: nothing above 0.5.
     let top = map["max"]["mean"].as_f64().unwrap();
     assert!((top - 0.5).abs() < 1e-6, "largest mean {top}");
+    let log = std::fs::read_to_string(nodes.join("field_estimator.log")).unwrap();
+    let dropped = log
+        .lines()
+        .filter(|l| l.contains("dropped an undecodable sample") && l.contains("/asv/observations"))
+        .count();
+    assert_eq!(dropped, 3, "{log}");
 }
 
 /// Two network namespaces joined by a veth pair, both made (and removed) by the test, so nothing

@@ -25,7 +25,11 @@ Subcommands:
       whose value is NaN (sequence K, column 51+K) and a repeat of sequence 0 with
       the value 0.9 (a receiver keeps the first).  --maps/--waypoints
       (default 0) additionally publish test GridMaps / PoseStamped waypoints;
-      they exist only for self-testing ``listen``.
+      they exist only for self-testing ``listen``.  --hostile: first, from a second
+      participant, samples on the observations topic under the Observation type's name whose
+      bytes are not an Observation: one too short to be one, one whose frame_id claims
+      2^31 - 1 bytes, and one of 64 kB of 0xff (a receiver must drop each, naming the topic,
+      and keep running).
 
   vessel  --namespace /asv --field FIELD.npy --seconds S [--truth] [--speed V --noise-std N --seed K]
       A foreign vessel under our planner (the README's vessel contract, nothing of sensor_sim
@@ -137,6 +141,12 @@ class Observation(IdlStruct, typename="asv_msgs::msg::dds_::Observation_"):
     position: Point = field(default_factory=Point)
     value: t.float32 = 0.0
     noise_std: t.float32 = 0.0
+
+
+@dataclass
+class HostileObservation(IdlStruct, typename="asv_msgs::msg::dds_::Observation_"):
+    """Not an Observation: bytes that a receiver of the real type must refuse."""
+    junk: t.sequence[t.uint32] = field(default_factory=list)
 
 
 @dataclass
@@ -375,7 +385,22 @@ def wait_matched(writer, deadline):
     return bool(writer.get_matched_subscriptions())
 
 
+def publish_hostile(namespace, seconds):
+    """The --hostile samples, from a participant of their own (one type per topic name)."""
+    dp = make_participant()
+    w = DataWriter(dp, Topic(dp, topic_name(namespace, "observations"), HostileObservation),
+                   qos=qos_observations())
+    matched = wait_matched(w, time.monotonic() + seconds)
+    for junk in ([7], [2, 1, 0x7FFFFFFF], [0xFFFFFFFF] * 16384):
+        w.write(HostileObservation(junk=junk))
+    if matched and not w.wait_for_acks(duration(seconds=5)):
+        log("warning: hostile samples not all acknowledged within 5s")
+    log(f"wrote 3 hostile samples (matched {matched})")
+    return dp
+
+
 def cmd_publish(args):
+    hostile = publish_hostile(args.namespace, args.seconds) if args.hostile else None
     dp = make_participant()
     t_obs = Topic(dp, topic_name(args.namespace, "observations"), Observation)
     w_obs = DataWriter(dp, t_obs, qos=qos_observations())
@@ -443,6 +468,7 @@ def cmd_publish(args):
                 log("warning: not all samples acknowledged within 5s")
     # Keep the participant (and writer history) alive so reliable delivery completes.
     time.sleep(2.0)
+    del hostile  # kept alive until here, so its samples were delivered
     print(json.dumps({"published": args.count, "matched": bool(matched)}), flush=True)
     return 0
 
@@ -599,6 +625,7 @@ def main(argv=None):
     pp.add_argument("--count", type=int, required=True)
     pp.add_argument("--seconds", type=float, required=True)
     pp.add_argument("--bad", action="store_true")
+    pp.add_argument("--hostile", action="store_true")
     pp.add_argument("--maps", type=int, default=0, help=argparse.SUPPRESS)
     pp.add_argument("--waypoints", type=int, default=0, help=argparse.SUPPRESS)
 
