@@ -125,6 +125,33 @@ fn summary(dir: &Path) -> Value {
     serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap()
 }
 
+/// The summary of `asv mission --model myopic ARGS --out DIR`: what a launch is compared with.
+fn myopic_mission(dir: &Path, args: &[&str]) -> Value {
+    let out = common::asv()
+        .args(["mission", "--model", "myopic"])
+        .args(args)
+        .arg("--out")
+        .arg(dir)
+        .output()
+        .unwrap();
+    ok(&out, "asv mission");
+    summary(dir)
+}
+
+/// The same mission in `l` (`what`: a launch of some kind) and `m` (in process): the same
+/// decisions and readings, and `keys` equal to float round-off.
+fn assert_same_mission(what: &str, l: &Value, m: &Value, keys: &[&str]) {
+    assert_eq!(l["decisions"], m["decisions"], "{what}: decisions");
+    assert_eq!(l["observations"], m["observations"], "{what}: readings");
+    for key in keys {
+        let (a, b) = (l[key].as_f64().unwrap(), m[key].as_f64().unwrap());
+        assert!(
+            (a - b).abs() <= 1e-9 * b.abs().max(1.0),
+            "{key}: {what} {a} vs in process {b}"
+        );
+    }
+}
+
 /// The summary.json of an `asv launch` run, which must read back whole as the typed summary.
 fn launch_summary(dir: &Path) -> Value {
     let bytes = std::fs::read(dir.join("summary.json")).unwrap();
@@ -158,28 +185,15 @@ fn a_mission_through_the_nodes_is_the_in_process_mission() {
     let child = launch(121, &tmp.path().join("launch"), &args);
     let out = wait_with_timeout(child, Duration::from_secs(180), "asv launch");
     ok(&out, "asv launch");
-    let inproc = common::asv()
-        .args(["mission", "--model", "myopic"])
-        .args(args)
-        .arg("--out")
-        .arg(tmp.path().join("mission"))
-        .output()
-        .unwrap();
-    ok(&inproc, "asv mission");
-    let (l, m) = (
-        launch_summary(&tmp.path().join("launch")),
-        summary(&tmp.path().join("mission")),
-    );
+    let m = myopic_mission(&tmp.path().join("mission"), &args);
+    let l = launch_summary(&tmp.path().join("launch"));
     // Same decisions, same readings, same maps: the metrics agree to float round-off.
-    assert_eq!(l["decisions"], m["decisions"]);
-    assert_eq!(l["observations"], m["observations"]);
-    for key in ["final_nrmse", "final_iou", "final_rmse", "distance_cells"] {
-        let (a, b) = (l[key].as_f64().unwrap(), m[key].as_f64().unwrap());
-        assert!(
-            (a - b).abs() <= 1e-9 * b.abs().max(1.0),
-            "{key}: launch {a} vs in process {b}"
-        );
-    }
+    assert_same_mission(
+        "launch",
+        &l,
+        &m,
+        &["final_nrmse", "final_iou", "final_rmse", "distance_cells"],
+    );
     // Every decision reported once, in order, the last one finishing the mission.
     let steps: Vec<u64> = l["statuses"]
         .as_array()
@@ -1125,25 +1139,8 @@ fn a_killed_planner_is_respawned_and_the_mission_completes_unchanged() {
     assert_eq!(s["respawned"][0]["node"], "planner");
     // The resumed planner (same map from the estimator's latched topic, the same mission from its
     // checkpoint) makes the mission of an uninterrupted run: uncertainty greedy is deterministic.
-    let inproc = common::asv()
-        .args(["mission", "--model", "myopic"])
-        .args(args)
-        .arg("--out")
-        .arg(tmp.path().join("mission"))
-        .output()
-        .unwrap();
-    ok(&inproc, "asv mission");
-    let m = summary(&tmp.path().join("mission"));
-    assert_eq!(s["decisions"], m["decisions"]);
-    assert_eq!(s["observations"], m["observations"]);
-    let (a, b) = (
-        s["final_nrmse"].as_f64().unwrap(),
-        m["final_nrmse"].as_f64().unwrap(),
-    );
-    assert!(
-        (a - b).abs() <= 1e-9,
-        "final nRMSE: respawned {a} vs in process {b}"
-    );
+    let m = myopic_mission(&tmp.path().join("mission"), &args);
+    assert_same_mission("respawned", &s, &m, &["final_nrmse"]);
 }
 
 #[test]
@@ -1880,27 +1877,10 @@ fn a_secured_mission_is_the_plain_one_and_strangers_get_nothing() {
 
     // The same mission as in process (and so as without security): the injected waypoints
     // moved nothing.
-    let inproc = common::asv()
-        .args(["mission", "--model", "myopic"])
-        .args(args)
-        .arg("--out")
-        .arg(tmp.path().join("mission"))
-        .output()
-        .unwrap();
-    ok(&inproc, "asv mission");
-    let (l, m) = (
-        launch_summary(&out_dir),
-        summary(&tmp.path().join("mission")),
-    );
+    let m = myopic_mission(&tmp.path().join("mission"), &args);
+    let l = launch_summary(&out_dir);
     assert_eq!(l["path"], m["path"]);
-    assert_eq!(l["observations"], m["observations"]);
-    for key in ["final_nrmse", "final_iou"] {
-        let (a, b) = (l[key].as_f64().unwrap(), m[key].as_f64().unwrap());
-        assert!(
-            (a - b).abs() <= 1e-9,
-            "{key}: secured {a} vs in process {b}"
-        );
-    }
+    assert_same_mission("secured", &l, &m, &["final_nrmse", "final_iou"]);
     let logs = std::fs::read_to_string(out_dir.join("logs/planner.log")).unwrap();
     assert!(
         logs.contains("security: enclave /asv/planner"),
