@@ -42,3 +42,4 @@ sensor_sim:
     seed: 8589934592               # scenario of the node's mission: the first held-out test seed (2^33)
     time_scale: 100.0              # /clock: sim seconds per wall second (live)
     clock_rate_hz: 50.0            # /clock ticks per wall second (live)
+    state_file: ""                 # checkpoint for a restarted node (asv launch: DIR/sensor_state.json)

@@ -1116,7 +1116,22 @@ fn the_planner_on_a_second_host_reaches_the_same_result() {
 
 #[test]
 fn a_killed_planner_is_respawned_and_the_mission_completes_unchanged() {
-    let domain = 126;
+    // The resumed planner (same map from the estimator's latched topic, the same mission from its
+    // checkpoint) makes the mission of an uninterrupted run: uncertainty greedy is deterministic.
+    killed_and_respawned(126, "planner");
+}
+
+/// A respawned sensor_sim goes on from its checkpoint: the next sequence number (no reading is
+/// taken for a repeat and rejected), the noise it would have drawn, the segment under way; the
+/// vessel waits meanwhile (no /clock), so the mission is the uninterrupted one.
+#[test]
+fn a_killed_sensor_sim_is_respawned_and_the_mission_completes_unchanged() {
+    killed_and_respawned(148, "sensor_sim");
+}
+
+/// SIGKILLs `node` mid-mission (a decision or two taken) under `asv launch --respawn`: no chance
+/// to clean up. The mission then completes as in process.
+fn killed_and_respawned(domain: u16, node: &str) {
     let tmp = tempfile::tempdir().unwrap();
     let out_dir = tmp.path().join("launch");
     let args = ["--planner", "uncertainty_greedy", "--budget", "120"];
@@ -1124,9 +1139,8 @@ fn a_killed_planner_is_respawned_and_the_mission_completes_unchanged() {
     // Slow sim time, so that the kill lands mid-mission even on a loaded machine.
     extra.extend(["--respawn", "--time-scale", "40"]);
     let mut child = launch(domain, &out_dir, &extra);
-    // Mid-mission (a decision or two taken), SIGKILL the planner: no chance to clean up.
     wait_for_step(domain, &mut child, &out_dir, 2);
-    kill_node(&out_dir, "planner");
+    kill_node(&out_dir, node);
     let out = wait_with_timeout(child, Duration::from_secs(180), "asv launch");
     ok(&out, "asv launch");
     let s = launch_summary(&out_dir);
@@ -1136,11 +1150,10 @@ fn a_killed_planner_is_respawned_and_the_mission_completes_unchanged() {
         "{}",
         s["respawned"]
     );
-    assert_eq!(s["respawned"][0]["node"], "planner");
-    // The resumed planner (same map from the estimator's latched topic, the same mission from its
-    // checkpoint) makes the mission of an uninterrupted run: uncertainty greedy is deterministic.
+    assert_eq!(s["respawned"][0]["node"], node);
     let m = myopic_mission(&tmp.path().join("mission"), &args);
     assert_same_mission("respawned", &s, &m, &["final_nrmse"]);
+    assert_eq!(s["path"], m["path"]);
 }
 
 #[test]

@@ -307,6 +307,13 @@ pub fn run(args: LaunchArgs) -> Result<()> {
             .with_context(|| format!("cannot remove {}", state.display()))?;
     }
     set.planner.state_file = state.display().to_string();
+    // The simulator's too: a respawned sensor_sim goes on with the next reading and its noise.
+    let sensor_state = out.join("sensor_state.json");
+    if sensor_state.exists() {
+        std::fs::remove_file(&sensor_state)
+            .with_context(|| format!("cannot remove {}", sensor_state.display()))?;
+    }
+    set.sim.state_file = sensor_state.display().to_string();
     let nodes: Vec<&'static str> = args
         .nodes
         .iter()

@@ -1,6 +1,8 @@
 //! The `sensor_sim` node: owns the scenario (the ground truth, published once, transient-local),
 //! reads the point sensor in every cell the vessel crosses (from its waypoints and odometry) and
-//! publishes `/clock` at `time_scale` sim seconds per wall second.
+//! publishes `/clock` at `time_scale` sim seconds per wall second. With `state_file` it checkpoints
+//! the next sequence number, sim time and the segment under way after each change, so a
+//! restarted sensor_sim goes on with the next reading and the noise it would have drawn.
 
 use asv_core::grid::{FRAME, GridFrame};
 use asv_msgs::builtin_interfaces::Time;
@@ -11,8 +13,41 @@ use asv_msgs::std_msgs::Header;
 use asv_msgs::topics;
 use asv_runtime::{ChangeGuard, NodeContext};
 use sensor_sim::SensorSimParams;
-use sensor_sim::survey::Survey;
+use sensor_sim::survey::{Survey, SurveyState};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
+
+/// What a restarted sensor_sim needs to go on where it stopped.
+#[derive(Serialize, Deserialize)]
+struct Checkpoint {
+    /// The next reading's sequence number (and the readings made, whose noise is drawn).
+    sequence: u64,
+    sim_s: f64,
+    survey: SurveyState,
+}
+
+fn load(path: &Path) -> anyhow::Result<Checkpoint> {
+    let text = std::fs::read(path)
+        .map_err(|e| anyhow::anyhow!("cannot read the checkpoint {}: {e}", path.display()))?;
+    serde_json::from_slice(&text)
+        .map_err(|e| anyhow::anyhow!("the checkpoint {} is not one: {e}", path.display()))
+}
+
+/// Writes the checkpoint (through a temporary file); a failure (a full disk) is said, not fatal.
+fn save(path: &Path, c: &Checkpoint) {
+    let tmp = path.with_extension("partial");
+    let written = serde_json::to_vec(c)
+        .map_err(std::io::Error::other)
+        .and_then(|text| std::fs::write(&tmp, text))
+        .and_then(|()| std::fs::rename(&tmp, path));
+    if let Err(e) = written {
+        tracing::error!(
+            "cannot write the checkpoint {}: {e}; the mission goes on without it",
+            path.display()
+        );
+    }
+}
 
 fn main() -> std::process::ExitCode {
     // The scenario, its seed and the sensor are the mission: they cannot change under it.
@@ -60,6 +95,18 @@ async fn run(mut ctx: NodeContext<SensorSimParams>) -> anyhow::Result<()> {
     let mut survey = Survey::new(frame, p.sensor.sampling);
     let mut sequence = 0u64;
     let mut sim_s = 0.0f64;
+    let checkpoint = (!p.state_file.is_empty()).then(|| PathBuf::from(&p.state_file));
+    if let Some(path) = checkpoint.as_deref().filter(|f| f.exists()) {
+        let c = load(path)?;
+        sequence = c.sequence;
+        sim_s = c.sim_s;
+        survey = Survey::resume(frame, p.sensor.sampling, c.survey);
+        sensor.skip(sequence);
+        tracing::info!(
+            "resumed from {}: reading {sequence} next, sim time {sim_s:.1} s",
+            path.display()
+        );
+    }
     let mut rate = p.clock_rate_hz;
     let mut ticker = tokio::time::interval(std::time::Duration::from_secs_f64(1.0 / rate));
     ticker.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
@@ -80,7 +127,15 @@ async fn run(mut ctx: NodeContext<SensorSimParams>) -> anyhow::Result<()> {
             w = waypoints.next() => {
                 let at = w.pose.position;
                 match frame.cell(at.x, at.y) {
-                    Some(cell) => survey.on_waypoint(cell),
+                    Some(cell) => {
+                        let read = survey.on_waypoint(cell);
+                        if read.is_empty()
+                            && let Some(path) = &checkpoint
+                        {
+                            save(path, &Checkpoint { sequence, sim_s, survey: survey.state() });
+                        }
+                        read
+                    }
                     None => {
                         tracing::warn!("ignored a waypoint off the map: ({}, {})", at.x, at.y);
                         continue;
@@ -92,7 +147,7 @@ async fn run(mut ctx: NodeContext<SensorSimParams>) -> anyhow::Result<()> {
                 survey.on_position(at.x, at.y)
             }
         };
-        for (r, c) in cells {
+        for &(r, c) in &cells {
             let value = match sensor.read(&truth, r, c) {
                 Ok(v) => v,
                 Err(e) => {
@@ -113,6 +168,18 @@ async fn run(mut ctx: NodeContext<SensorSimParams>) -> anyhow::Result<()> {
             };
             obs_pub.publish(obs)?;
             sequence += 1;
+        }
+        if !cells.is_empty()
+            && let Some(path) = &checkpoint
+        {
+            save(
+                path,
+                &Checkpoint {
+                    sequence,
+                    sim_s,
+                    survey: survey.state(),
+                },
+            );
         }
     }
 }

@@ -266,6 +266,9 @@ pub struct SensorSimParams {
     pub time_scale: f64,
     /// `/clock` ticks per wall second.
     pub clock_rate_hz: f64,
+    /// Where the node checkpoints its mission (the next sequence number, sim time, the segment
+    /// under way), so that a restarted sensor_sim goes on where it stopped; empty: none.
+    pub state_file: String,
 }
 
 impl Default for SensorSimParams {
@@ -276,6 +279,7 @@ impl Default for SensorSimParams {
             seed: asv_core::Split::Test.base(),
             time_scale: 100.0,
             clock_rate_hz: 50.0,
+            state_file: String::new(),
         }
     }
 }

@@ -33,6 +33,14 @@ impl Sensor {
     }
 
     /// field(row, col) + N(0, noise_std^2), clipped to [0, 1].
+    /// Draws the noise of `readings` readings and forgets it: a restarted sensor that has made
+    /// that many goes on with the noise the uninterrupted one would have.
+    pub fn skip(&mut self, readings: u64) {
+        for _ in 0..readings {
+            self.rng.normal();
+        }
+    }
+
     pub fn read(&mut self, field: &Field, row: usize, col: usize) -> Result<f32, SensorError> {
         let value = field.get(row, col).ok_or(SensorError::OutsideMap {
             row,

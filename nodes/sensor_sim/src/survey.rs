@@ -6,6 +6,7 @@
 use asv_core::Cell;
 use asv_core::grid::GridFrame;
 use asv_core::track::{Sampling, for_each_sample};
+use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
 /// Slack on the along-track distance at which a cell counts as passed [m].
@@ -26,7 +27,41 @@ pub struct Survey {
     pending: VecDeque<(Cell, f64)>,
 }
 
+/// What a [`Survey`] knows, for a checkpoint: a restarted sensor resumes the segment under way.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SurveyState {
+    anchor: Option<Cell>,
+    waiting: Vec<Cell>,
+    from_xy: (f64, f64),
+    direction: (f64, f64),
+    pending: Vec<(Cell, f64)>,
+}
+
 impl Survey {
+    /// What the survey knows now.
+    pub fn state(&self) -> SurveyState {
+        SurveyState {
+            anchor: self.anchor,
+            waiting: self.waiting.iter().copied().collect(),
+            from_xy: self.from_xy,
+            direction: self.direction,
+            pending: self.pending.iter().copied().collect(),
+        }
+    }
+
+    /// The survey of `state`, on `frame` with `sampling`.
+    pub fn resume(frame: GridFrame, sampling: Sampling, state: SurveyState) -> Self {
+        Survey {
+            frame,
+            sampling,
+            anchor: state.anchor,
+            waiting: state.waiting.into(),
+            from_xy: state.from_xy,
+            direction: state.direction,
+            pending: state.pending.into(),
+        }
+    }
+
     pub fn new(frame: GridFrame, sampling: Sampling) -> Self {
         Survey {
             frame,
@@ -130,6 +165,23 @@ mod tests {
         size: 100,
         resolution: 25.0,
     };
+
+    #[test]
+    fn a_resumed_survey_reads_the_rest_of_its_segment() {
+        let mut s = Survey::new(F, Sampling::CellsTouched);
+        let start = F.centre((50, 50));
+        s.on_position(start.0, start.1);
+        s.on_waypoint((50, 60));
+        let half = F.centre((50, 55));
+        let first = s.on_position(half.0, half.1);
+        let mut resumed = Survey::resume(F, Sampling::CellsTouched, s.state());
+        let end = F.centre((50, 60));
+        let rest = resumed.on_position(end.0, end.1);
+        assert_eq!(rest, s.on_position(end.0, end.1));
+        assert_eq!(first.len() + rest.len(), 10, "{first:?} {rest:?}");
+        // The waypoint sent again changes nothing in the resumed survey either.
+        assert!(resumed.on_waypoint((50, 60)).is_empty());
+    }
 
     #[test]
     fn cells_are_read_in_segment_order_as_the_vessel_passes_them() {
