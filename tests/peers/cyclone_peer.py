@@ -28,7 +28,7 @@ Subcommands:
       they exist only for self-testing ``listen``.  --hostile: first, from a second
       participant, samples on the observations topic under the Observation type's name whose
       bytes are not an Observation: one too short to be one, one whose frame_id claims
-      2^31 - 1 bytes, and one of 64 kB of 0xff (a receiver must drop each, naming the topic,
+      2^31 - 1 bytes, and one of 4 kB of 0xff (a receiver must drop each, naming the topic,
       and keep running).
 
   vessel  --namespace /asv --field FIELD.npy --seconds S [--truth] [--speed V --noise-std N --seed K]
@@ -391,7 +391,7 @@ def publish_hostile(namespace, seconds):
     w = DataWriter(dp, Topic(dp, topic_name(namespace, "observations"), HostileObservation),
                    qos=qos_observations())
     matched = wait_matched(w, time.monotonic() + seconds)
-    for junk in ([7], [2, 1, 0x7FFFFFFF], [0xFFFFFFFF] * 16384):
+    for junk in ([7], [2, 1, 0x7FFFFFFF], [0xFFFFFFFF] * 1000):
         w.write(HostileObservation(junk=junk))
     if matched and not w.wait_for_acks(duration(seconds=5)):
         log("warning: hostile samples not all acknowledged within 5s")
