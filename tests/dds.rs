@@ -1129,6 +1129,15 @@ fn a_killed_sensor_sim_is_respawned_and_the_mission_completes_unchanged() {
     killed_and_respawned(148, "sensor_sim");
 }
 
+/// A respawned follower goes on from its checkpoint (the pose at most 0.2 s old, the waypoint):
+/// the vessel drives on to the same waypoint, so the mission is the uninterrupted one, and the
+/// vessel does not jump (one restarted at its start cell would; the mission alone would not
+/// show it: the same waypoints, read along the same segments).
+#[test]
+fn a_killed_follower_is_respawned_and_the_mission_completes_unchanged() {
+    killed_and_respawned(149, "waypoint_follower");
+}
+
 /// SIGKILLs `node` mid-mission (a decision or two taken) under `asv launch --respawn`: no chance
 /// to clean up. The mission then completes as in process.
 fn killed_and_respawned(domain: u16, node: &str) {
@@ -1154,6 +1163,12 @@ fn killed_and_respawned(domain: u16, node: &str) {
     let m = myopic_mission(&tmp.path().join("mission"), &args);
     assert_same_mission("respawned", &s, &m, &["final_nrmse"]);
     assert_eq!(s["path"], m["path"]);
+    // The vessel moves at most 1.6 m a tick (2 m/s, time scale 40, 50 ticks a second); a
+    // respawned follower resumes at most 0.2 s of wall time behind (16 m).
+    let bag: Value =
+        serde_json::from_str(&common::run_peer("check_bag.py", &[out_dir.as_os_str()])).unwrap();
+    let jump = bag["mcap_ros2"]["tf"]["largest_jump_m"].as_f64().unwrap();
+    assert!(jump <= 25.0, "the vessel jumped {jump:.1} m");
 }
 
 #[test]

@@ -314,6 +314,13 @@ pub fn run(args: LaunchArgs) -> Result<()> {
             .with_context(|| format!("cannot remove {}", sensor_state.display()))?;
     }
     set.sim.state_file = sensor_state.display().to_string();
+    // And the vessel's: a respawned follower goes on from where the vessel was.
+    let follower_state = out.join("follower_state.json");
+    if follower_state.exists() {
+        std::fs::remove_file(&follower_state)
+            .with_context(|| format!("cannot remove {}", follower_state.display()))?;
+    }
+    set.follower.state_file = follower_state.display().to_string();
     let nodes: Vec<&'static str> = args
         .nodes
         .iter()

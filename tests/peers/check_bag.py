@@ -167,8 +167,13 @@ def check_tf(out):
             chained += 1
         else:
             unchained.append(list(stamp))
+    # The vessel's largest move between two odometry messages in their recorded order (a vessel
+    # restarted at its start cell jumps).
+    jump = max((((x1 - x0) ** 2 + (y1 - y0) ** 2) ** 0.5
+                for (_s0, _f0, _c0, x0, y0), (_s1, _f1, _c1, x1, y1) in zip(odometry, odometry[1:])),
+               default=0.0)
     return {"static": static, "odometry": len(odometry), "chained_to_map": chained,
-            "unchained_stamps": unchained,
+            "unchained_stamps": unchained, "largest_jump_m": jump,
             "last_odometry_stamp": list(max(s for s, *_ in odometry)) if odometry else None,
             "odometry_frames": sorted({f"{f}->{c}" for _s, f, c, _x, _y in odometry})}
 

@@ -21,6 +21,9 @@ pub struct WaypointFollowerParams {
     pub map_origin: asv_core::geo::MapOrigin,
     /// The standard deviation of the fix's position, east and north [m] (its covariance).
     pub fix_std_m: f64,
+    /// Where the node checkpoints the vessel (pose and waypoint; on each waypoint, each arrival
+    /// and every 0.2 s under way), so that a restarted follower goes on from there; empty: none.
+    pub state_file: String,
 }
 
 impl Default for WaypointFollowerParams {
@@ -32,6 +35,7 @@ impl Default for WaypointFollowerParams {
             start_y_m: 1262.5,
             map_origin: asv_core::geo::MapOrigin::default(),
             fix_std_m: 0.5,
+            state_file: String::new(),
         }
     }
 }
@@ -54,7 +58,7 @@ impl NodeParams for WaypointFollowerParams {
 }
 
 /// The vessel's kinematic state in the map frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Vessel {
     pub x_m: f64,
     pub y_m: f64,

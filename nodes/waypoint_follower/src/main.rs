@@ -107,6 +107,28 @@ fn transform(header: Header, child: &str, transform: Transform) -> TransformStam
     }
 }
 
+/// What a restarted follower needs: where the vessel was and where it was going.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Checkpoint {
+    vessel: Vessel,
+    target: Option<(f64, f64)>,
+}
+
+/// Writes the checkpoint (through a temporary file); a failure (a full disk) is said, not fatal.
+fn save(path: &std::path::Path, c: &Checkpoint) {
+    let tmp = path.with_extension("partial");
+    let written = serde_json::to_vec(c)
+        .map_err(std::io::Error::other)
+        .and_then(|text| std::fs::write(&tmp, text))
+        .and_then(|()| std::fs::rename(&tmp, path));
+    if let Err(e) = written {
+        tracing::error!(
+            "cannot write the checkpoint {}: {e}; the vessel goes on without it",
+            path.display()
+        );
+    }
+}
+
 async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()> {
     let p = ctx.params.get();
     let clock = ctx.subscription(topics::CLOCK)?;
@@ -142,6 +164,37 @@ async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()>
         heading_rad: 0.0,
     };
     let mut target: Option<(f64, f64)> = None;
+    let checkpoint = (!p.state_file.is_empty()).then(|| std::path::PathBuf::from(&p.state_file));
+    if let Some(path) = checkpoint.as_deref().filter(|f| f.exists()) {
+        let text = std::fs::read(path)
+            .map_err(|e| anyhow::anyhow!("cannot read the checkpoint {}: {e}", path.display()))?;
+        let c: Checkpoint = serde_json::from_slice(&text)
+            .map_err(|e| anyhow::anyhow!("the checkpoint {} is not one: {e}", path.display()))?;
+        vessel = c.vessel;
+        target = c.target;
+        tracing::info!(
+            "resumed from {}: at ({:.1}, {:.1}), waypoint {:?}",
+            path.display(),
+            vessel.x_m,
+            vessel.y_m,
+            target
+        );
+    }
+    let mut saved = std::time::Instant::now();
+    let mut keep = |vessel: &Vessel, target: Option<(f64, f64)>, now: bool| {
+        if let Some(path) = &checkpoint
+            && (now || saved.elapsed() >= std::time::Duration::from_millis(200))
+        {
+            save(
+                path,
+                &Checkpoint {
+                    vessel: *vessel,
+                    target,
+                },
+            );
+            saved = std::time::Instant::now();
+        }
+    };
     let mut last: Option<f64> = None;
     loop {
         tokio::select! {
@@ -149,6 +202,7 @@ async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()>
                 let at = w.pose.position;
                 if at.x.is_finite() && at.y.is_finite() {
                     target = Some((at.x, at.y));
+                    keep(&vessel, target, true);
                 } else {
                     tracing::warn!("ignored a non-finite waypoint ({}, {})", at.x, at.y);
                 }
@@ -167,6 +221,7 @@ async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()>
                     }
                     if arrived {
                         target = None;
+                        keep(&vessel, target, true);
                         let reached = PoseStamped {
                             header: header(tick.clock),
                             pose: Pose {
@@ -181,6 +236,9 @@ async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()>
                     }
                 }
                 publish_odometry(&vessel, tick.clock, speed, &p)?;
+                if target.is_some() {
+                    keep(&vessel, target, false);
+                }
             }
         }
     }
