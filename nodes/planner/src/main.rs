@@ -94,26 +94,13 @@ async fn model_of(infos: &Sub<MapInfo>, seen: &mut VecDeque<MapInfo>, stamp: Tim
 
 /// The mission of a checkpoint, if there is one.
 fn resume(path: &std::path::Path) -> Result<Option<(Mission, MissionLog, usize)>> {
-    let text = match std::fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => bail!("cannot read the checkpoint {}: {e}", path.display()),
+    let Some(log) = asv_runtime::checkpoint::load::<MissionLog>(path)? else {
+        return Ok(None);
     };
-    let log: MissionLog = serde_json::from_str(&text)
-        .with_context(|| format!("the checkpoint {} is not a mission log", path.display()))?;
     let (m, readings) = log
         .replay()
         .with_context(|| format!("the checkpoint {} does not replay", path.display()))?;
     Ok(Some((m, log, readings)))
-}
-
-/// Writes the checkpoint through a temporary file and a rename (never half a file).
-fn save(path: &std::path::Path, log: &MissionLog) -> Result<()> {
-    let tmp = path.with_extension("partial");
-    let text = serde_json::to_vec(log)?;
-    std::fs::write(&tmp, text)
-        .and_then(|()| std::fs::rename(&tmp, path))
-        .with_context(|| format!("cannot write the checkpoint {}", path.display()))
 }
 
 /// The mission this process runs, its log and the readings taken so far: a restarted planner
@@ -461,8 +448,8 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
         if let Some(path) = &checkpoint {
             // A checkpoint that cannot be written (a full disk) does not stop the vessel: the
             // mission goes on, said at every decision; only a restart would lose it.
-            if let Err(e) = save(path, &log) {
-                tracing::error!("step {step}: {e:#}; the mission goes on without a checkpoint");
+            if let Err(e) = asv_runtime::checkpoint::save(path, &log) {
+                tracing::error!("step {step}: {e}; the mission goes on without a checkpoint");
             }
         }
         let sent = pose(&frame, waypoint, stamp);

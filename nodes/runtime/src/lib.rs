@@ -4,6 +4,7 @@
 //! (arguments, logging, the spinner, sim time, SIGINT/SIGTERM).
 
 pub mod bag;
+pub mod checkpoint;
 pub mod client;
 pub mod dds;
 pub mod foxglove;

@@ -27,25 +27,10 @@ struct Checkpoint {
     survey: SurveyState,
 }
 
-fn load(path: &Path) -> anyhow::Result<Checkpoint> {
-    let text = std::fs::read(path)
-        .map_err(|e| anyhow::anyhow!("cannot read the checkpoint {}: {e}", path.display()))?;
-    serde_json::from_slice(&text)
-        .map_err(|e| anyhow::anyhow!("the checkpoint {} is not one: {e}", path.display()))
-}
-
-/// Writes the checkpoint (through a temporary file); a failure (a full disk) is said, not fatal.
+/// Writes the checkpoint; a failure (a full disk) is said, not fatal.
 fn save(path: &Path, c: &Checkpoint) {
-    let tmp = path.with_extension("partial");
-    let written = serde_json::to_vec(c)
-        .map_err(std::io::Error::other)
-        .and_then(|text| std::fs::write(&tmp, text))
-        .and_then(|()| std::fs::rename(&tmp, path));
-    if let Err(e) = written {
-        tracing::error!(
-            "cannot write the checkpoint {}: {e}; the mission goes on without it",
-            path.display()
-        );
+    if let Err(e) = asv_runtime::checkpoint::save(path, c) {
+        tracing::error!("{e}; the mission goes on without it");
     }
 }
 
@@ -96,8 +81,9 @@ async fn run(mut ctx: NodeContext<SensorSimParams>) -> anyhow::Result<()> {
     let mut sequence = 0u64;
     let mut sim_s = 0.0f64;
     let checkpoint = (!p.state_file.is_empty()).then(|| PathBuf::from(&p.state_file));
-    if let Some(path) = checkpoint.as_deref().filter(|f| f.exists()) {
-        let c = load(path)?;
+    if let Some(path) = checkpoint.as_deref()
+        && let Some(c) = asv_runtime::checkpoint::load::<Checkpoint>(path)?
+    {
         sequence = c.sequence;
         sim_s = c.sim_s;
         survey = Survey::resume(frame, p.sensor.sampling, c.survey);

@@ -114,18 +114,10 @@ struct Checkpoint {
     target: Option<(f64, f64)>,
 }
 
-/// Writes the checkpoint (through a temporary file); a failure (a full disk) is said, not fatal.
+/// Writes the checkpoint; a failure (a full disk) is said, not fatal.
 fn save(path: &std::path::Path, c: &Checkpoint) {
-    let tmp = path.with_extension("partial");
-    let written = serde_json::to_vec(c)
-        .map_err(std::io::Error::other)
-        .and_then(|text| std::fs::write(&tmp, text))
-        .and_then(|()| std::fs::rename(&tmp, path));
-    if let Err(e) = written {
-        tracing::error!(
-            "cannot write the checkpoint {}: {e}; the vessel goes on without it",
-            path.display()
-        );
+    if let Err(e) = asv_runtime::checkpoint::save(path, c) {
+        tracing::error!("{e}; the vessel goes on without it");
     }
 }
 
@@ -165,11 +157,9 @@ async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()>
     };
     let mut target: Option<(f64, f64)> = None;
     let checkpoint = (!p.state_file.is_empty()).then(|| std::path::PathBuf::from(&p.state_file));
-    if let Some(path) = checkpoint.as_deref().filter(|f| f.exists()) {
-        let text = std::fs::read(path)
-            .map_err(|e| anyhow::anyhow!("cannot read the checkpoint {}: {e}", path.display()))?;
-        let c: Checkpoint = serde_json::from_slice(&text)
-            .map_err(|e| anyhow::anyhow!("the checkpoint {} is not one: {e}", path.display()))?;
+    if let Some(path) = checkpoint.as_deref()
+        && let Some(c) = asv_runtime::checkpoint::load::<Checkpoint>(path)?
+    {
         vessel = c.vessel;
         target = c.target;
         tracing::info!(
