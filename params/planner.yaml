@@ -41,6 +41,8 @@ planner:
                                  # zero at observed cells, so the vessel's own cell steps at r_max)
       rollout: greedy            # greedy (towards the most informative cell) | random (authors' code)
       final_choice: most_visited # most_visited | best_mean (authors' code)
+      visit_marks: track         # cells a simulated move marks visited: track | swath (and their 8 neighbours)
+      actuation_cells: 0.0       # plan followed before searching again (0: search every move, the paper)
       rollout_cutoff: 0.01       # depth = budget left, cut where gamma^depth < this
       tree_reuse: true
       rebuild_threshold: 0.0001  # rebuild when mean |change| of the rebuild_on map exceeds this

@@ -13,10 +13,13 @@
 //! authors' code's rules are options: the radius read off the information map (so the vessel's
 //! own, observed cell always steps at r_max), random rollouts, the final choice by mean value.
 //! Visited cells are tracked with per-simulation stamps, so a simulation
-//! allocates nothing.
+//! allocates nothing. With `actuation_cells` > 0 the vessel follows a plan that far before the
+//! next search (as orienteering does), instead of searching after every move.
 
 use crate::candidates::dilate3;
-use crate::params::{FinalChoice, MctsParams, RadiusFrom, RadiusScale, RebuildOn, Rollout};
+use crate::params::{
+    FinalChoice, MctsParams, RadiusFrom, RadiusScale, RebuildOn, Rollout, VisitMarks,
+};
 use crate::{Cell, Plan, PlanError, PlanRequest, Planner, PlannerParams, UncertaintySource};
 use asv_core::for_each_cell_crossed;
 use asv_core::rng::SimRng;
@@ -178,6 +181,14 @@ pub struct Mcts {
     row_col: Vec<[u32; 2]>,
     /// Whether the last call reused the previous tree (for tests and logs).
     reused: bool,
+    /// Where the vessel was at the last call (the cell it comes from if it executed that plan).
+    last_position: Option<Cell>,
+    /// With `actuation_cells` > 0: the rest of the last search's plan, and how far the vessel
+    /// has followed it.
+    current: Vec<Cell>,
+    followed_cells: f64,
+    /// Whether the last call followed the last plan instead of searching (for tests and logs).
+    followed: bool,
 }
 
 impl Mcts {
@@ -205,12 +216,44 @@ impl Mcts {
             path: Vec::new(),
             row_col: Vec::new(),
             reused: false,
+            last_position: None,
+            current: Vec::new(),
+            followed_cells: 0.0,
+            followed: false,
         }
     }
 
     /// True when the last call re-rooted the previous tree instead of building a new one.
     pub fn reused_tree(&self) -> bool {
         self.reused
+    }
+
+    /// True when the last call followed the previous plan (`actuation_cells`) without searching.
+    pub fn followed_plan(&self) -> bool {
+        self.followed
+    }
+
+    /// The rest of the last plan, if the vessel executed its first waypoint and has followed it
+    /// for less than `actuation_cells`, it fits the budget and the water mask is unchanged.
+    fn follow(&mut self, req: &PlanRequest) -> Option<Vec<Cell>> {
+        if self.p.actuation_cells <= 0.0 {
+            return None;
+        }
+        if self.current.first() == Some(&req.position) && self.expected_next == Some(req.position) {
+            self.current.remove(0);
+        } else {
+            self.current.clear();
+        }
+        let first = *self.current.first()?;
+        let fits = crate::path_length(req.position, &self.current) <= req.budget_left + 1e-9;
+        if self.followed_cells >= self.p.actuation_cells - 1e-9
+            || !fits
+            || self.water.as_slice() != req.water
+        {
+            return None;
+        }
+        self.followed_cells += crate::distance(req.position, first);
+        Some(self.current.clone())
     }
 
     /// Visits of the last call's root: the simulations run through it, this call's and (a
@@ -372,7 +415,18 @@ impl Mcts {
         let n = self.n;
         let (from, to) = (self.cell(from), self.cell(to));
         let (stamps, stamp) = (&mut self.stamps, self.stamp);
-        for_each_cell_crossed(from, to, |(r, c)| stamps[r * n + c] = stamp);
+        match self.p.visit_marks {
+            VisitMarks::Track => {
+                for_each_cell_crossed(from, to, |(r, c)| stamps[r * n + c] = stamp)
+            }
+            VisitMarks::Swath => for_each_cell_crossed(from, to, |(r, c)| {
+                for rr in r.saturating_sub(1)..(r + 2).min(n) {
+                    for cc in c.saturating_sub(1)..(c + 2).min(n) {
+                        stamps[rr * n + cc] = stamp;
+                    }
+                }
+            }),
+        }
     }
 
     fn expand(&mut self, id: u32) {
@@ -598,14 +652,24 @@ impl Planner for Mcts {
                 .collect();
             self.root = NONE;
         }
+        // The cell the vessel came from, if it executed the last plan's first waypoint.
+        let came_from = (self.expected_next == Some(req.position))
+            .then_some(self.last_position)
+            .flatten()
+            .map(|(r, c)| (r * n + c) as u32);
+        self.last_position = Some(req.position);
+        self.reused = false;
+        self.followed = false;
+        if let Some(waypoints) = self.follow(req) {
+            self.followed = true;
+            self.expected_next = waypoints.first().copied();
+            return Ok(Plan { waypoints });
+        }
         self.prepare_maps(req);
         self.prepare_goals();
         let position = (req.position.0 * n + req.position.1) as u32;
 
         // Re-root on the child the vessel executed, if the map barely moved.
-        self.reused = false;
-        let came_from = (self.expected_next == Some(req.position) && self.root != NONE)
-            .then(|| self.nodes[self.root as usize].cell);
         if self.p.tree_reuse
             && self.root != NONE
             && self.expected_next == Some(req.position)
@@ -657,6 +721,10 @@ impl Planner for Mcts {
                 crate::uncertainty_greedy::choose(req, GOAL_RADIUS as f64, self.source).waypoints;
         }
         self.expected_next = waypoints.first().copied();
+        self.followed_cells = waypoints
+            .first()
+            .map_or(0.0, |&w| crate::distance(req.position, w));
+        self.current = waypoints.clone();
         if !self.reused {
             self.last_compared = std::mem::take(&mut self.compared);
         }
@@ -669,6 +737,9 @@ impl Planner for Mcts {
         self.expected_next = None;
         self.last_compared.clear();
         self.root_prev = NONE;
+        self.last_position = None;
+        self.current.clear();
+        self.followed_cells = 0.0;
         self.rng = SimRng::new(self.seed);
     }
 }

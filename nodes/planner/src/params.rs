@@ -151,6 +151,19 @@ pub enum Rollout {
     Random,
 }
 
+/// Which cells a simulated move marks as visited (their information is not collected again in
+/// that simulation).
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum VisitMarks {
+    /// The cells the move crosses.
+    #[default]
+    Track,
+    /// The cells it crosses and their 8 neighbours: the information map's own rule for cells
+    /// already observed (zeroed with a 3x3 dilation), applied to the simulated path.
+    Swath,
+}
+
 /// Which map the tree-rebuild test compares between calls.
 #[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[serde(rename_all = "snake_case")]
@@ -199,6 +212,11 @@ pub struct MctsParams {
     pub rollout: Rollout,
     /// How the plan picks a child at each level.
     pub final_choice: FinalChoice,
+    /// Which cells a simulated move marks as visited.
+    pub visit_marks: VisitMarks,
+    /// Path of the last plan followed before searching again [cells], as orienteering's
+    /// `actuation_cells` (0: search at every call, the paper's receding horizon of one move).
+    pub actuation_cells: f64,
     /// Depth is the remaining budget, but a rollout stops where gamma^depth falls below this:
     /// the rest is worth less than this fraction of one step's reward.
     pub rollout_cutoff: f64,
@@ -224,6 +242,8 @@ impl Default for MctsParams {
             radius_from: RadiusFrom::Uncertainty,
             rollout: Rollout::Greedy,
             final_choice: FinalChoice::MostVisited,
+            visit_marks: VisitMarks::Track,
+            actuation_cells: 0.0,
             rollout_cutoff: 0.01,
             tree_reuse: true,
             rebuild_threshold: 1e-4,
@@ -377,6 +397,7 @@ impl NodeParams for PlannerParams {
             50.0,
         )?;
         positive("mcts.radius_epsilon", m.radius_epsilon)?;
+        non_negative("mcts.actuation_cells", m.actuation_cells)?;
         in_range("mcts.rollout_cutoff", m.rollout_cutoff, 1e-9, 1.0)?;
         non_negative("mcts.rebuild_threshold", m.rebuild_threshold)?;
         let o = &self.orienteering;

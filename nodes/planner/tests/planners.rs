@@ -369,6 +369,76 @@ fn mcts_reuses_its_tree_only_when_the_normalised_map_barely_changed() {
 }
 
 #[test]
+fn mcts_follows_its_plan_for_the_actuation_horizon_then_searches_again() {
+    use planner::Planner;
+    let m = mid_mission(11, 2).unwrap();
+    let mut p = params("mcts", 0);
+    p.mcts.actuation_cells = 6.0;
+    let mut mcts = planner::mcts::Mcts::new(&p);
+    let mut mission = m.mission.clone();
+    let first = mcts.plan(&request(&m, &mission, 0)).unwrap();
+    assert!(!mcts.followed_plan());
+    assert!(first.waypoints.len() >= 3, "{:?}", first.waypoints);
+    // Along the plan: each call hands the rest of it, without a search, until 6 cells are
+    // travelled; then a new search.
+    let mut travelled = distance(mission.position(), first.waypoints[0]);
+    let mut rest = first.waypoints.clone();
+    for step in 1..first.waypoints.len() as u32 {
+        mission.move_to(rest[0]).unwrap();
+        let plan = mcts.plan(&request(&m, &mission, step)).unwrap();
+        if travelled >= 6.0 - 1e-9 {
+            assert!(
+                !mcts.followed_plan(),
+                "step {step}: {travelled} cells followed"
+            );
+            break;
+        }
+        assert!(mcts.followed_plan(), "step {step}");
+        assert_eq!(plan.waypoints[..], rest[1..], "step {step}");
+        travelled += distance(mission.position(), plan.waypoints[0]);
+        rest = plan.waypoints;
+    }
+    assert!(travelled >= 6.0 - 1e-9, "the plan ended first: {travelled}");
+    // Off the plan (the vessel went elsewhere): a new search at once.
+    let mut mcts = planner::mcts::Mcts::new(&p);
+    let mut mission = m.mission.clone();
+    let plan = mcts.plan(&request(&m, &mission, 0)).unwrap();
+    let (r, c) = plan.waypoints[0];
+    let elsewhere = (r.min(98) + 1, c.max(1) - 1);
+    assert_ne!(elsewhere, plan.waypoints[0]);
+    mission.move_to(elsewhere).unwrap();
+    mcts.plan(&request(&m, &mission, 1)).unwrap();
+    assert!(!mcts.followed_plan());
+    // Without actuation (the default) every call searches.
+    let mut mcts = planner::mcts::Mcts::new(&params("mcts", 0));
+    let mut mission = m.mission.clone();
+    let plan = mcts.plan(&request(&m, &mission, 0)).unwrap();
+    mission.move_to(plan.waypoints[0]).unwrap();
+    mcts.plan(&request(&m, &mission, 1)).unwrap();
+    assert!(!mcts.followed_plan());
+}
+
+#[test]
+fn mcts_swath_marks_change_the_search_and_plan_validly() {
+    // The swath rule credits a simulated path with fewer cells (their neighbours count as
+    // visited), so on some maps the plan differs; every plan stays valid.
+    let mut differs = 0;
+    for seed in 0..6 {
+        let m = mid_mission(seed, 2).unwrap();
+        let req = m.request(2);
+        let track = params("mcts", seed);
+        let mut swath = track.clone();
+        swath.mcts.visit_marks = planner::params::VisitMarks::Swath;
+        let a = build(&track).plan(&req).unwrap();
+        let b = build(&swath).plan(&req).unwrap();
+        assert!(!b.waypoints.is_empty());
+        assert!(path_length(req.position, &b.waypoints) <= req.budget_left + 1e-9);
+        differs += usize::from(a != b);
+    }
+    assert!(differs > 0, "the swath rule never changed a plan");
+}
+
+#[test]
 fn the_authors_mcts_rules_plan_validly_and_change_the_plan() {
     use planner::params::{FinalChoice, RadiusFrom, Rollout};
     let m = mid_mission(3, 2).unwrap();
