@@ -39,5 +39,5 @@ candidate() {
 candidate shipped
 candidate visit_swath visit_marks=swath
 candidate discount_0.95 discount=0.95
-candidate swath_discount_0.95 visit_marks=swath discount=0.95
 candidate actuation_5 actuation_cells=5.0
+candidate exploration_0.5 exploration_c=0.5

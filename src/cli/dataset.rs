@@ -123,6 +123,7 @@ fn policy_mask(
         planner.as_mut(),
         MissionSetup::start(n),
         budget_cells,
+        asv_mission::Estimate::EveryStep,
         &mut |_, _| {},
     )
     .with_context(|| format!("the {algorithm} mission of scenario {}", scenario.seed))?;

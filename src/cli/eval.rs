@@ -7,7 +7,7 @@ use crate::plot::{
 use anyhow::{Context, Result, bail};
 use asv_core::Split;
 use asv_mission::stats::{Ratio, Statistic, mean_std, median, over_distance, paired_ratio};
-use asv_mission::{MissionSetup, episode};
+use asv_mission::{Estimate, MissionSetup, episode};
 use clap::{Args, Subcommand};
 use field_estimator::{FieldEstimatorParams, ModelKind};
 use indicatif::{ParallelProgressIterator, ProgressBar, ProgressStyle};
@@ -283,7 +283,7 @@ fn evaluate(args: RunArgs) -> Result<()> {
             let scenario = pair.scenario(seed)?;
             let mut m = field_estimator::build_with(&pair.field_estimator, ensemble.as_ref())?;
             let result = pair
-                .run(&scenario, m.as_mut(), &mut |_, _| {})
+                .run(&scenario, m.as_mut(), Estimate::WhenRead, &mut |_, _| {})
                 .with_context(|| format!("{model} + {policy}, scenario {seed}"))?;
             Ok(Run {
                 model,
@@ -484,13 +484,22 @@ fn report(setup: &Setup, runs: &[Run], timing: &str, out: &Path) -> Result<()> {
                     })
                     .collect()
             };
+            // The model's time: the decisions whose maps were estimated.
+            let estimated = |f: &dyn Fn(&episode::StepRecord) -> f64| -> Vec<f64> {
+                mine.iter()
+                    .flat_map(|r| {
+                        let decisions = r.steps.len().saturating_sub(1);
+                        r.steps[..decisions].iter().filter(|s| s.estimated).map(f)
+                    })
+                    .collect()
+            };
             results.push(serde_json::json!({
                 "model": m, "policy": p,
                 "nrmse_mean": nm, "nrmse_std": ns, "iou_mean": im, "iou_std": is,
                 "nrmse_median": median(&last(&|s| s.nrmse)),
                 "iou_median": median(&last(&|s| s.iou)),
                 "plan_ms_median": median(&all(&|s| s.plan_ms)),
-                "model_ms_median": median(&all(&|s| s.model_ms)),
+                "model_ms_median": median(&estimated(&|s| s.model_ms)),
                 "n": mine.len(),
             }));
         }
@@ -517,12 +526,12 @@ fn report(setup: &Setup, runs: &[Run], timing: &str, out: &Path) -> Result<()> {
 
     // episodes.csv
     let mut csv = String::from(
-        "model,policy,episode,seed,step,row,col,distance_cells,observations,rmse,nrmse,iou,nll,within_2_sigma,plan_ms,model_ms\n",
+        "model,policy,episode,seed,step,row,col,distance_cells,observations,rmse,nrmse,iou,nll,within_2_sigma,plan_ms,model_ms,estimated\n",
     );
     for r in runs {
         for s in &r.steps {
             csv.push_str(&format!(
-                "{},{},{},{},{},{},{},{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.3},{:.3}\n",
+                "{},{},{},{},{},{},{},{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.3},{:.3},{}\n",
                 r.model,
                 r.policy,
                 r.episode,
@@ -538,7 +547,8 @@ fn report(setup: &Setup, runs: &[Run], timing: &str, out: &Path) -> Result<()> {
                 s.nll,
                 s.within_2_sigma,
                 s.plan_ms,
-                s.model_ms
+                s.model_ms,
+                u8::from(s.estimated)
             ));
         }
     }

@@ -3,7 +3,7 @@
 use super::write_file;
 use crate::plot::{MapPicture, write_map_png};
 use anyhow::{Context, Result};
-use asv_mission::{MissionSetup, episode};
+use asv_mission::{Estimate, MissionSetup, episode};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
@@ -36,13 +36,18 @@ pub fn run(args: MissionArgs) -> Result<()> {
         ProgressStyle::with_template("mission [{bar:40}] {percent}% of the budget {msg} eta {eta}")
             .context("progress bar template")?,
     );
-    let ep = setup.run(&scenario, model.as_mut(), &mut |rec, fraction| {
-        bar.set_position((fraction * 1000.0) as u64);
-        bar.set_message(format!(
-            "step {} nRMSE {:.3} IoU {:.3}",
-            rec.step, rec.nrmse, rec.iou
-        ));
-    })?;
+    let ep = setup.run(
+        &scenario,
+        model.as_mut(),
+        Estimate::EveryStep,
+        &mut |rec, fraction| {
+            bar.set_position((fraction * 1000.0) as u64);
+            bar.set_message(format!(
+                "step {} nRMSE {:.3} IoU {:.3}",
+                rec.step, rec.nrmse, rec.iou
+            ));
+        },
+    )?;
     bar.finish();
 
     let last = ep

@@ -54,7 +54,27 @@ pub struct StepRecord {
     /// Fraction of unobserved cells whose error is within 2 predicted standard deviations.
     pub within_2_sigma: f64,
     pub plan_ms: f64,
+    /// Time of the estimate this step's metrics are of (0 when not estimated).
     pub model_ms: f64,
+    /// Whether the maps were estimated for this step. Under [`Estimate::WhenRead`] a step whose
+    /// planner reads no map (it follows its plan) is not: its metrics are the last estimate's.
+    #[serde(default = "estimated_by_default")]
+    pub estimated: bool,
+}
+
+fn estimated_by_default() -> bool {
+    true
+}
+
+/// When the episode loop estimates the maps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Estimate {
+    /// After every move (a mission as the node set flies it: a map per batch of readings).
+    EveryStep,
+    /// After a move only if the planner's next call reads the maps
+    /// ([`Planner::follows_next`]), and always after the last move: the same decisions and final
+    /// maps for less model time (`asv eval`).
+    WhenRead,
 }
 
 /// A finished mission.
@@ -130,11 +150,35 @@ fn record(
         within_2_sigma,
         plan_ms,
         model_ms,
+        estimated: true,
+    }
+}
+
+/// A step whose maps were not estimated: where the vessel is, with the metrics of `last`.
+fn carried(
+    last: &StepRecord,
+    mission: &Mission,
+    step: u32,
+    waypoint: Cell,
+    observations: usize,
+    plan_ms: f64,
+) -> StepRecord {
+    StepRecord {
+        step,
+        position: mission.position(),
+        waypoint,
+        distance_cells: mission.travelled(),
+        observations,
+        plan_ms,
+        model_ms: 0.0,
+        estimated: false,
+        ..last.clone()
     }
 }
 
 /// Runs one mission on `scenario` (its field the truth, its land closed to the vessel) from
-/// `start` with `budget_cells` of path, the moves read as `sampling` says.
+/// `start` with `budget_cells` of path, the moves read as `sampling` says, the maps estimated as
+/// `estimate` says.
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     scenario: &Scenario,
@@ -144,6 +188,7 @@ pub fn run(
     planner: &mut dyn Planner,
     start: Cell,
     budget_cells: f64,
+    estimate: Estimate,
     on_step: &mut dyn FnMut(&StepRecord, f64),
 ) -> Result<Episode, EpisodeError> {
     let truth = &scenario.field;
@@ -159,6 +204,8 @@ pub fn run(
     let mut steps = Vec::new();
     let mut path = vec![start];
     let mut step = 0u32;
+    // Whether `maps` hold every reading so far.
+    let mut fresh = true;
     while !mission.finished() {
         let req = mission.request(planner_maps(&maps), step);
         let t0 = Instant::now();
@@ -174,17 +221,20 @@ pub fn run(
                 budget_left: mission.budget_left(),
             });
         }
-        let record = record(
-            truth,
-            &maps,
-            &mission,
-            step,
-            waypoint,
-            samples.len(),
-            normaliser,
-            plan_ms,
-            model_ms,
-        );
+        let record = match steps.last() {
+            Some(last) if !fresh => carried(last, &mission, step, waypoint, samples.len(), plan_ms),
+            _ => record(
+                truth,
+                &maps,
+                &mission,
+                step,
+                waypoint,
+                samples.len(),
+                normaliser,
+                plan_ms,
+                model_ms,
+            ),
+        };
         on_step(&record, mission.travelled() / budget_cells.max(1e-9));
         steps.push(record);
         for (r, c) in mission.move_to(waypoint).map_err(EpisodeError::Mission)? {
@@ -195,12 +245,22 @@ pub fn run(
             });
         }
         path.push(waypoint);
+        fresh = estimate == Estimate::EveryStep
+            || mission.finished()
+            || !planner.follows_next(mission.position(), mission.budget_left());
+        if fresh {
+            let t0 = Instant::now();
+            maps = model.estimate(&samples, n).map_err(EpisodeError::Model)?;
+            model_ms = t0.elapsed().as_secs_f64() * 1e3;
+        }
+        step += 1;
+    }
+    // The state after the last move, as a final record (of maps that hold every reading).
+    if !fresh {
         let t0 = Instant::now();
         maps = model.estimate(&samples, n).map_err(EpisodeError::Model)?;
         model_ms = t0.elapsed().as_secs_f64() * 1e3;
-        step += 1;
     }
-    // The state after the last move, as a final record.
     let here = mission.position();
     let record = record(
         truth,

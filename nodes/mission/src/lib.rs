@@ -21,5 +21,5 @@ pub mod setup;
 pub mod stats;
 pub mod summary;
 
-pub use episode::{Episode, EpisodeError, StepRecord};
+pub use episode::{Episode, EpisodeError, Estimate, StepRecord};
 pub use setup::{MissionSetup, SetupError};

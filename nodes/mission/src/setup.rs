@@ -3,7 +3,7 @@
 //! parameters and seed give the same scenario, noise, planner seed and start in process, through
 //! the nodes and in a replay.
 
-use crate::episode::{self, Episode, EpisodeError, StepRecord};
+use crate::episode::{self, Episode, EpisodeError, Estimate, StepRecord};
 use asv_core::{Cell, InvalidParam, NodeParams};
 use field_estimator::{FieldEstimatorParams, FieldModel};
 use planner::{Planner, PlannerParams};
@@ -99,12 +99,13 @@ impl MissionSetup {
     }
 
     /// The mission of `scenario` with `model`: its sensor, planner and start as above, the
-    /// planner's budget; `on_step` sees every decision's record and the fraction of the budget
-    /// spent.
+    /// planner's budget, the maps estimated as `estimate` says; `on_step` sees every decision's
+    /// record and the fraction of the budget spent.
     pub fn run(
         &self,
         scenario: &Scenario,
         model: &mut dyn FieldModel,
+        estimate: Estimate,
         on_step: &mut dyn FnMut(&StepRecord, f64),
     ) -> Result<Episode, EpisodeError> {
         let mut sensor = self.sensor(scenario.seed);
@@ -117,6 +118,7 @@ impl MissionSetup {
             planner.as_mut(),
             Self::start(scenario.field.size),
             self.planner.budget_cells,
+            estimate,
             on_step,
         )
     }
@@ -143,6 +145,57 @@ mod tests {
             err.starts_with("planner parameters: parameter `budget_cells`"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn estimating_only_the_maps_a_planner_reads_changes_no_decision() {
+        // Orienteering follows its plan for 5 cells, MCTS (with actuation) for 8: the steps in
+        // between read no map. Estimated only where read, a mission takes the same path and ends
+        // on the same maps, with fewer estimates; a step not estimated carries the metrics before it.
+        let mut setup = MissionSetup::default();
+        setup.field_estimator.model = field_estimator::ModelKind::Myopic;
+        setup.planner.budget_cells = 60.0;
+        setup.planner.mcts.simulations = 200;
+        setup.planner.mcts.actuation_cells = 8.0;
+        for algorithm in [planner::Algorithm::Orienteering, planner::Algorithm::Mcts] {
+            setup.planner.algorithm = algorithm;
+            let scenario = setup.scenario(asv_core::Split::Test.base() + 3).unwrap();
+            let run = |estimate| {
+                let mut model = field_estimator::build(&setup.field_estimator).unwrap();
+                setup
+                    .run(&scenario, model.as_mut(), estimate, &mut |_, _| {})
+                    .unwrap()
+            };
+            let every = run(Estimate::EveryStep);
+            let when_read = run(Estimate::WhenRead);
+            assert_eq!(every.path, when_read.path, "{algorithm}");
+            assert!(every.steps.iter().all(|s| s.estimated), "{algorithm}");
+            let (a, b) = (every.steps.last().unwrap(), when_read.steps.last().unwrap());
+            assert!(
+                b.estimated,
+                "{algorithm}: the final record is of fresh maps"
+            );
+            assert_eq!(
+                (a.nrmse, a.iou, a.nll),
+                (b.nrmse, b.iou, b.nll),
+                "{algorithm}"
+            );
+            assert_eq!(every.maps.mean, when_read.maps.mean, "{algorithm}");
+            let skipped = when_read.steps.iter().filter(|s| !s.estimated).count();
+            assert!(skipped > 0, "{algorithm}: every step estimated");
+            for (k, pair) in when_read.steps.windows(2).enumerate() {
+                let (before, s) = (&pair[0], &pair[1]);
+                assert_eq!(s.step, before.step + 1);
+                if !s.estimated {
+                    assert_eq!(
+                        (s.nrmse, s.iou, s.model_ms),
+                        (before.nrmse, before.iou, 0.0)
+                    );
+                } else {
+                    assert_eq!(s.nrmse, every.steps[k + 1].nrmse, "{algorithm} step {k}");
+                }
+            }
+        }
     }
 
     #[test]

@@ -199,6 +199,14 @@ pub trait Planner: Send {
     /// never empty.
     fn plan(&mut self, req: &PlanRequest) -> Result<Plan, PlanError>;
 
+    /// Whether the next call, once the vessel has executed this call's first waypoint (it is then
+    /// at `position` with `budget_left`) and with the same water mask, reads no map: it hands on
+    /// the rest of its current plan. An evaluation may leave that call's maps unestimated (`asv
+    /// eval`); its decisions are the same. False unless the planner knows.
+    fn follows_next(&self, _position: Cell, _budget_left: f64) -> bool {
+        false
+    }
+
     /// Forgets state carried between calls (a new mission, a model or planner swap).
     fn reset(&mut self) {}
 }

@@ -244,16 +244,22 @@ impl Mcts {
         } else {
             self.current.clear();
         }
-        let first = *self.current.first()?;
-        let fits = crate::path_length(req.position, &self.current) <= req.budget_left + 1e-9;
-        if self.followed_cells >= self.p.actuation_cells - 1e-9
-            || !fits
+        if !self.keeps(&self.current, req.position, req.budget_left)
             || self.water.as_slice() != req.water
         {
             return None;
         }
-        self.followed_cells += crate::distance(req.position, first);
+        self.followed_cells += crate::distance(req.position, self.current[0]);
         Some(self.current.clone())
+    }
+
+    /// Whether `rest`, the plan still ahead from `position`, is followed instead of searched
+    /// again: actuation on, less than its horizon followed so far, and it fits the budget left.
+    fn keeps(&self, rest: &[Cell], position: Cell, budget_left: f64) -> bool {
+        self.p.actuation_cells > 0.0
+            && !rest.is_empty()
+            && self.followed_cells < self.p.actuation_cells - 1e-9
+            && crate::path_length(position, rest) <= budget_left + 1e-9
     }
 
     /// Visits of the last call's root: the simulations run through it, this call's and (a
@@ -639,6 +645,12 @@ impl Mcts {
 impl Planner for Mcts {
     fn name(&self) -> &'static str {
         "mcts"
+    }
+
+    fn follows_next(&self, position: Cell, budget_left: f64) -> bool {
+        self.current.first() == Some(&position)
+            && self.expected_next == Some(position)
+            && self.keeps(&self.current[1..], position, budget_left)
     }
 
     fn plan(&mut self, req: &PlanRequest) -> Result<Plan, PlanError> {

@@ -324,9 +324,25 @@ impl Orienteering {
     }
 }
 
+impl Orienteering {
+    /// Whether `rest`, the plan still ahead from `position`, is followed instead of replanned:
+    /// less than the actuation horizon followed so far, and it fits the budget left.
+    fn keeps(&self, rest: &[Cell], position: Cell, budget_left: f64) -> bool {
+        !rest.is_empty()
+            && self.followed_cells < self.p.actuation_cells - 1e-9
+            && path_length(position, rest) <= budget_left + 1e-9
+    }
+}
+
 impl Planner for Orienteering {
     fn name(&self) -> &'static str {
         "orienteering"
+    }
+
+    fn follows_next(&self, position: Cell, budget_left: f64) -> bool {
+        budget_left >= 1.0
+            && self.current.first() == Some(&position)
+            && self.keeps(&self.current[1..], position, budget_left)
     }
 
     fn plan(&mut self, req: &PlanRequest) -> Result<Plan, PlanError> {
@@ -342,10 +358,7 @@ impl Planner for Orienteering {
         } else {
             self.current.clear();
         }
-        let stale = self.current.is_empty()
-            || self.followed_cells >= self.p.actuation_cells - 1e-9
-            || path_length(req.position, &self.current) > req.budget_left + 1e-9;
-        if stale {
+        if !self.keeps(&self.current, req.position, req.budget_left) {
             self.current = self.new_plan(req);
             self.followed_cells = 0.0;
         }
