@@ -6,6 +6,8 @@ field_estimator:
     weights_dir: models/ensemble # ensemble.json + one safetensors file per member
     grid_cells: 100              # the maps' grid: cells per side (asv launch: scenario.grid_cells)
     cell_size_m: 25.0            # [m] (asv launch: scenario.cell_size_m)
+    observations_durability: volatile  # volatile (any sensor) | transient_local (also readings kept from
+                                 # before the node started: a respawn keeps them; asv launch with sensor_sim)
     gp:                          # scikit-learn's C x RBF + White, as the authors ran it
       constant_init: 1.0
       length_scale_init: 10.0    # in coordinates normalised to [0, 1]

@@ -1163,6 +1163,10 @@ fn killed_and_respawned(domain: u16, node: &str) {
     let m = myopic_mission(&tmp.path().join("mission"), &args);
     assert_same_mission("respawned", &s, &m, &["final_nrmse"]);
     assert_eq!(s["path"], m["path"]);
+    // No reading lost: the last decision's map holds every reading the bag recorded.
+    let last = s["statuses"].as_array().unwrap().last().unwrap().clone();
+    let recorded = s["bag"]["messages"]["/asv/observations"].as_u64().unwrap();
+    assert_eq!(last["observations"].as_u64(), Some(recorded), "{last}");
     // The vessel moves at most 1.6 m a tick (2 m/s, time scale 40, 50 ticks a second); a
     // respawned follower resumes at most 0.2 s of wall time behind (16 m).
     let bag: Value =
@@ -1249,59 +1253,14 @@ fn an_interrupted_launch_stops_its_nodes_and_finishes_its_bag() {
     );
 }
 
+/// A respawned estimator has every reading again: sensor_sim keeps them for readers that join
+/// later (transient local) and `asv launch` has the estimator ask for them, so the mission is
+/// the uninterrupted one. (Before, a restarted estimator lost every reading it had, and the
+/// planner decided on a map short of them once its watchdog gave them up; that path stays for a
+/// vessel whose sensor keeps nothing, and the gate's unit tests hold it.)
 #[test]
-fn a_restarted_estimator_loses_its_readings_and_the_mission_still_completes() {
-    let domain = 130;
-    let tmp = tempfile::tempdir().unwrap();
-    let out_dir = tmp.path().join("run");
-    // One parameter file: short watchdog times for the planner, defaults for the others.
-    let params = tmp.path().join("mission.yaml");
-    std::fs::write(
-        &params,
-        "planner:\n  ros__parameters:\n    watchdog:\n      resend_after_s: 0.5\n      decide_after_s: 3.0\n",
-    )
-    .unwrap();
-    let mut child = launch(
-        domain,
-        &out_dir,
-        &[
-            params.to_str().unwrap(),
-            "--planner",
-            "value_greedy",
-            "--budget",
-            "80",
-            "--time-scale",
-            "50",
-            "--respawn",
-        ],
-    );
-    wait_for_step(domain, &mut child, &out_dir, 2);
-    // The estimator comes back without the readings it had: the map stays short of them.
-    kill_node(&out_dir, "field_estimator");
-    let out = wait_with_timeout(child, Duration::from_secs(180), "asv launch");
-    ok(&out, "asv launch");
-    let s = launch_summary(&out_dir);
-    assert_eq!(
-        s["respawned"][0]["node"], "field_estimator",
-        "{}",
-        s["respawned"]
-    );
-    let statuses = s["statuses"].as_array().unwrap();
-    assert!(statuses.last().unwrap()["finished"].as_bool().unwrap());
-    // The planner said why it went on.
-    let log = std::fs::read_to_string(out_dir.join("logs/planner.log")).unwrap();
-    assert!(
-        log.contains("readings were lost; deciding on the map as it is"),
-        "{log}"
-    );
-    // The final map counts only the readings taken after the restart; the bag has them all.
-    let last = statuses.last().unwrap();
-    let recorded = s["bag"]["messages"]["/asv/observations"].as_u64().unwrap();
-    assert!(
-        last["observations"].as_u64().unwrap() < recorded,
-        "{last} vs {recorded} recorded"
-    );
-    assert!(last["step"].as_u64().unwrap() > 3, "{last}");
+fn a_killed_estimator_is_respawned_with_every_reading_and_the_mission_completes_unchanged() {
+    killed_and_respawned(130, "field_estimator");
 }
 
 #[test]

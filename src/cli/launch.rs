@@ -16,7 +16,7 @@ use asv_msgs::topics;
 use asv_runtime::Sub;
 use asv_runtime::supervise::{Processes, node_binary};
 use clap::Args;
-use field_estimator::{FieldEstimatorParams, ModelKind};
+use field_estimator::{FieldEstimatorParams, ModelKind, ObservationsDurability};
 use indicatif::{ProgressBar, ProgressStyle};
 use planner::PlannerParams;
 use sensor_sim::SensorSimParams;
@@ -341,6 +341,11 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         .count()
         .max(1);
     set.planner.watchdog.waypoint_subscribers = 2 + vessel_readers as u32;
+    // Our simulator keeps every reading for late joiners: an estimator respawned mid-mission
+    // takes them all again (a vessel's own sensor may not keep them: volatile then).
+    if simulated {
+        set.field_estimator.observations_durability = ObservationsDurability::TransientLocal;
+    }
     let params_dir = out.join("params");
     set.write(&params_dir, simulated)?;
     let bin_dir = match &args.bin_dir {

@@ -183,6 +183,19 @@ pub fn build_with(
     })
 }
 
+/// The durability the node's observations reader asks for.
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ObservationsDurability {
+    /// Live readings only: matches any sensor (a ROS 2 publisher is volatile by default).
+    #[default]
+    Volatile,
+    /// Also the readings a sensor kept from before this node matched it (`sensor_sim` keeps
+    /// every one): a restarted estimator has all its readings again. Matches only a
+    /// transient-local writer (`asv launch` sets it when it runs `sensor_sim`).
+    TransientLocal,
+}
+
 /// Parameters of the `field_estimator` node.
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 #[serde(default, deny_unknown_fields)]
@@ -196,6 +209,9 @@ pub struct FieldEstimatorParams {
     pub grid_cells: u32,
     /// The grid's cell size [m] (the simulator's `scenario.cell_size_m`; fixed once the node runs).
     pub cell_size_m: f64,
+    /// Whether the readings a sensor kept from before this node started are taken too (fixed
+    /// once the node runs).
+    pub observations_durability: ObservationsDurability,
     /// The Gaussian Process baseline.
     pub gp: gp::GpParams,
     /// The kNN + IDW baseline.
@@ -209,6 +225,7 @@ impl Default for FieldEstimatorParams {
             weights_dir: "models/ensemble".into(),
             grid_cells: 100,
             cell_size_m: 25.0,
+            observations_durability: ObservationsDurability::Volatile,
             gp: gp::GpParams::default(),
             myopic: myopic::MyopicParams::default(),
         }
@@ -238,6 +255,12 @@ pub fn check_change(
         return Err(format!(
             "`{name}` is fixed while the node runs: the maps are on a grid of {} cells of {} m",
             now.grid_cells, now.cell_size_m
+        ));
+    }
+    if updated.observations_durability != now.observations_durability {
+        return Err(format!(
+            "`{name}` is fixed while the node runs: its observations reader is {:?}",
+            now.observations_durability
         ));
     }
     build(updated)
@@ -286,6 +309,15 @@ mod tests {
             ..now.clone()
         };
         assert_eq!(check_change(&now, &gp, "model"), Ok(()));
+        let kept = FieldEstimatorParams {
+            observations_durability: ObservationsDurability::TransientLocal,
+            ..now.clone()
+        };
+        let err = check_change(&now, &kept, "observations_durability").unwrap_err();
+        assert!(
+            err.contains("`observations_durability` is fixed") && err.contains("Volatile"),
+            "{err}"
+        );
     }
 
     #[test]

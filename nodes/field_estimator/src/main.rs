@@ -24,7 +24,7 @@ use asv_msgs::msg::{MapInfo, MapMetrics, Observation};
 use asv_msgs::std_msgs::Header;
 use asv_msgs::topics;
 use asv_runtime::{ChangeGuard, NodeContext};
-use field_estimator::{FieldEstimatorParams, ModelError, Sample};
+use field_estimator::{FieldEstimatorParams, ModelError, ObservationsDurability, Sample};
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -81,7 +81,13 @@ fn ground_truth(
 }
 
 async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
-    let subscription = ctx.subscription(topics::OBSERVATIONS)?;
+    let subscription = match ctx.params.get().observations_durability {
+        ObservationsDurability::Volatile => ctx.subscription(topics::OBSERVATIONS)?,
+        // The readings a sensor kept too (a restarted node has them all again).
+        ObservationsDurability::TransientLocal => {
+            ctx.subscription_asking(topics::OBSERVATIONS, topics::OBSERVATIONS_KEPT)?
+        }
+    };
     // Readings written before this subscription has matched their writer never arrive (a
     // volatile topic); the vessel moves only once the planner has the first map, so the first
     // map waits for a sensor to match (over DDS Security the handshake takes a while), at most
@@ -122,7 +128,8 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
     let frame = ctx.params.get().frame();
     tracing::info!("grid {0}x{0} cells of {1} m", frame.size, frame.resolution);
     let truth = ground_truth(&mut ctx, frame)?;
-    // The mean of this node's first map (no readings yet): the nRMSE's normaliser.
+    // The mean of the map of no readings (this node's first map, unless it restarted): the
+    // nRMSE's normaliser.
     let mut prior: Option<Vec<f32>> = None;
 
     let mut params = ctx.params.get();
@@ -212,7 +219,23 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
             // Foxglove's form: the four layers an operator looks at.
             grid_pub.publish(frame.to_foxglove_grid(stamp, &layers[..4]))?;
             info_pub.publish(info)?;
-            let prior = prior.get_or_insert_with(|| maps.mean.clone());
+            if prior.is_none() {
+                // The map of no readings (a restarted node's first map may hold many).
+                prior = Some(if samples.is_empty() {
+                    maps.mean.clone()
+                } else {
+                    match tokio::task::block_in_place(|| model.estimate(&[], frame.size)) {
+                        Ok(m) => m.mean,
+                        Err(e) => {
+                            tracing::warn!(
+                                "the map of no readings failed ({e}): map_metrics' nRMSE is against this first map"
+                            );
+                            maps.mean.clone()
+                        }
+                    }
+                });
+            }
+            let prior = prior.as_deref().unwrap_or(&maps.mean);
             let truth = truth
                 .lock()
                 .unwrap_or_else(std::sync::PoisonError::into_inner)

@@ -240,9 +240,20 @@ pub struct Pub<M: RosMessage> {
 
 impl<M: RosMessage> Pub<M> {
     pub fn new(node: &mut Node, namespace: &str, topic: Topic<M>) -> Result<Self, DdsError> {
+        Self::offering(node, namespace, topic, None)
+    }
+
+    /// Like [`Pub::new`], offering `qos` instead of the table's (more than readers ask: a
+    /// stream kept for late joiners).
+    pub fn offering(
+        node: &mut Node,
+        namespace: &str,
+        topic: Topic<M>,
+        qos: Option<Qos>,
+    ) -> Result<Self, DdsError> {
         let (t, name) = ros_topic(node, namespace, &topic)?;
         let inner = node
-            .create_publisher(&t, None)
+            .create_publisher(&t, qos.map(qos_profile))
             .map_err(|e| DdsError::Entity {
                 what: "a publisher",
                 topic: name.clone(),
@@ -277,7 +288,7 @@ pub struct Sub<M: RosMessage> {
 
 impl<M: RosMessage> Sub<M> {
     pub fn new(node: &mut Node, namespace: &str, topic: Topic<M>) -> Result<Self, DdsError> {
-        Self::keeping(node, namespace, topic, None)
+        Self::asking(node, namespace, topic, None)
     }
 
     /// Like [`Sub::new`], keeping up to `depth` unread samples instead of the table's depth (a
@@ -288,15 +299,23 @@ impl<M: RosMessage> Sub<M> {
         topic: Topic<M>,
         depth: Option<u32>,
     ) -> Result<Self, DdsError> {
-        let (t, name) = ros_topic(node, namespace, &topic)?;
-        let qos = depth.map(|d| {
-            qos_profile(Qos {
-                depth: d,
-                ..topic.qos
-            })
+        let qos = depth.map(|d| Qos {
+            depth: d,
+            ..topic.qos
         });
+        Self::asking(node, namespace, topic, qos)
+    }
+
+    /// Like [`Sub::new`], asking `qos` instead of the table's.
+    pub fn asking(
+        node: &mut Node,
+        namespace: &str,
+        topic: Topic<M>,
+        qos: Option<Qos>,
+    ) -> Result<Self, DdsError> {
+        let (t, name) = ros_topic(node, namespace, &topic)?;
         let inner = node
-            .create_subscription(&t, qos)
+            .create_subscription(&t, qos.map(qos_profile))
             .map_err(|e| DdsError::Entity {
                 what: "a subscription",
                 topic: name.clone(),

@@ -52,12 +52,30 @@ impl<P: NodeParams> NodeContext<P> {
         Pub::new(&mut self.node, &self.namespace, topic)
     }
 
+    /// A publisher of `topic` offering `qos` instead of the table's ([`Pub::offering`]).
+    pub fn publisher_offering<M: asv_msgs::RosMessage>(
+        &mut self,
+        topic: topics::Topic<M>,
+        qos: topics::Qos,
+    ) -> Result<Pub<M>, DdsError> {
+        Pub::offering(&mut self.node, &self.namespace, topic, Some(qos))
+    }
+
     /// A subscription of `topic` under this node's namespace.
     pub fn subscription<M: asv_msgs::RosMessage>(
         &mut self,
         topic: topics::Topic<M>,
     ) -> Result<Sub<M>, DdsError> {
         Sub::new(&mut self.node, &self.namespace, topic)
+    }
+
+    /// A subscription of `topic` asking `qos` instead of the table's ([`Sub::asking`]).
+    pub fn subscription_asking<M: asv_msgs::RosMessage>(
+        &mut self,
+        topic: topics::Topic<M>,
+        qos: topics::Qos,
+    ) -> Result<Sub<M>, DdsError> {
+        Sub::asking(&mut self.node, &self.namespace, topic, Some(qos))
     }
 
     /// The clock this node stamps with: `/clock` when its `use_sim_time` parameter is true

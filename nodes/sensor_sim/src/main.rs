@@ -59,7 +59,8 @@ async fn run(mut ctx: NodeContext<SensorSimParams>) -> anyhow::Result<()> {
     let truth_pub = ctx.publisher(topics::GROUND_TRUTH)?;
     let truth_grid_pub = ctx.publisher(topics::GROUND_TRUTH_GRID)?;
     let clock_pub = ctx.publisher(topics::CLOCK)?;
-    let obs_pub = ctx.publisher(topics::OBSERVATIONS)?;
+    // Every reading kept for a reader that joins later (a restarted estimator).
+    let obs_pub = ctx.publisher_offering(topics::OBSERVATIONS, topics::OBSERVATIONS_KEPT)?;
     let odom = ctx.subscription(topics::ODOMETRY)?;
     let waypoints = ctx.subscription(topics::WAYPOINT)?;
     let navigation_pub = ctx.publisher(topics::NAVIGATION_MAP)?;
