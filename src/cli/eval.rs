@@ -526,12 +526,12 @@ fn report(setup: &Setup, runs: &[Run], timing: &str, out: &Path) -> Result<()> {
 
     // episodes.csv
     let mut csv = String::from(
-        "model,policy,episode,seed,step,row,col,distance_cells,observations,rmse,nrmse,iou,nll,within_2_sigma,plan_ms,model_ms,estimated\n",
+        "model,policy,episode,seed,step,row,col,distance_cells,observations,rmse,nrmse,iou,nll,within_2_sigma,estimated,plan_ms,model_ms\n",
     );
     for r in runs {
         for s in &r.steps {
             csv.push_str(&format!(
-                "{},{},{},{},{},{},{},{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.3},{:.3},{}\n",
+                "{},{},{},{},{},{},{},{:.4},{},{:.6},{:.6},{:.6},{:.6},{:.6},{},{:.3},{:.3}\n",
                 r.model,
                 r.policy,
                 r.episode,
@@ -546,9 +546,9 @@ fn report(setup: &Setup, runs: &[Run], timing: &str, out: &Path) -> Result<()> {
                 s.iou,
                 s.nll,
                 s.within_2_sigma,
+                u8::from(s.estimated),
                 s.plan_ms,
-                s.model_ms,
-                u8::from(s.estimated)
+                s.model_ms
             ));
         }
     }

@@ -7,11 +7,8 @@ use crate::plot::{MapPicture, write_map_png};
 use anyhow::{Context, Result, bail};
 use asv_core::NodeParams;
 use asv_core::grid::GridFrame;
-use asv_core::metrics;
 use asv_mission::MissionSetup;
-use asv_mission::summary::{
-    BagSummary, Latencies, LaunchSummary, Percentiles, PlannerSpan, Respawn, StatusRecord,
-};
+use asv_mission::summary::{BagSummary, LaunchSummary, Respawn};
 use asv_msgs::topics;
 use asv_runtime::Sub;
 use asv_runtime::supervise::{Processes, node_binary};
@@ -24,6 +21,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use waypoint_follower::WaypointFollowerParams;
+
+mod monitor;
+use monitor::Watch;
 
 /// How long the nodes stay up after the mission's end, for the recorder to receive what is
 /// still in flight.
@@ -189,55 +189,6 @@ fn own_dir() -> Result<PathBuf> {
         .parent()
         .context("the asv executable has no directory")?
         .to_path_buf())
-}
-
-/// What the monitor saw of a mission.
-struct Watch {
-    /// The ground truth, once someone publishes it.
-    truth: Option<Vec<f32>>,
-    frame: GridFrame,
-    observed: Vec<bool>,
-    observations: u64,
-    /// The mean of the estimator's first map (no observations): the nRMSE's normaliser.
-    prior: Option<Vec<f32>>,
-    mean: Vec<f32>,
-    map_count: u64,
-    /// Sum of each layer of the latest map (a fingerprint peers can check).
-    map_sums: BTreeMap<String, f64>,
-    decisions: Vec<StatusRecord>,
-    history: Vec<PlannerSpan>,
-    path: Vec<(usize, usize)>,
-    model_ms: Vec<f64>,
-    obs_to_map_ms: Vec<f64>,
-    map_to_waypoint_ms: Vec<f64>,
-    obs_to_waypoint_ms: Vec<f64>,
-    finished: Option<asv_msgs::msg::MissionStatus>,
-}
-
-impl Watch {
-    /// Takes a ground truth, which must lie on the run's grid.
-    fn take_truth(&mut self, map: &asv_msgs::grid_map_msgs::GridMap) -> Result<()> {
-        let frame = GridFrame::of(map)?;
-        if frame != self.frame {
-            bail!(
-                "the ground truth's grid ({} cells of {} m) is not the run's ({} cells of {} m)",
-                frame.size,
-                frame.resolution,
-                self.frame.size,
-                self.frame.resolution
-            );
-        }
-        self.truth = Some(frame.layer(map, "ground_truth")?);
-        Ok(())
-    }
-
-    /// (RMSE, nRMSE) of the latest map over the cells not observed, the nRMSE normalised by the
-    /// prior map's RMSE (as `asv mission` does); None without a ground truth or a prior.
-    fn nrmse(&self) -> Option<(f64, f64)> {
-        let (truth, prior) = (self.truth.as_ref()?, self.prior.as_ref()?);
-        let rmse = metrics::rmse_unobserved(truth, &self.mean, &self.observed);
-        Some((rmse, rmse / metrics::nrmse_normaliser(truth, prior)))
-    }
 }
 
 /// `bags/<UTC date>_<time>_<seed>`: where a run goes by default.
@@ -428,29 +379,7 @@ async fn mission(run: &Run<'_>) -> Result<LaunchSummary> {
     let wp_sub = Sub::keeping(&mut node, ns, topics::WAYPOINT, Some(10_000))?;
     let status_sub = Sub::keeping(&mut node, ns, topics::STATUS, Some(10_000))?;
     // The recording: every topic, from before the first node starts.
-    let mut run_meta = std::collections::BTreeMap::new();
-    run_meta.insert("git_revision".to_owned(), git_revision());
-    run_meta.insert("seed".to_owned(), set.sim.seed.to_string());
-    run_meta.insert("namespace".to_owned(), ns.to_owned());
-    run_meta.insert(
-        "command".to_owned(),
-        std::env::args().collect::<Vec<_>>().join(" "),
-    );
-    run_meta.insert(
-        "weights_hash".to_owned(),
-        weights_hash(Path::new(&set.field_estimator.weights_dir)),
-    );
-    let mut node_params = std::collections::BTreeMap::new();
-    for node_name in NODES {
-        let file = params_dir.join(format!("{node_name}.yaml"));
-        let text = std::fs::read_to_string(&file)
-            .with_context(|| format!("cannot read {}", file.display()))?;
-        node_params.insert(node_name.to_owned(), text);
-    }
-    let metadata = std::collections::BTreeMap::from([
-        ("asv_run".to_owned(), run_meta),
-        ("asv_params".to_owned(), node_params),
-    ]);
+    let metadata = run_metadata(set, ns, params_dir)?;
     // The live view (held until the mission ends) is served what the recorder receives.
     let mut view = match args.foxglove {
         Some(addr) => {
@@ -561,24 +490,7 @@ async fn watch(
         resolution: set.sim.scenario.cell_size_m,
     };
     let n = frame.size;
-    let mut w = Watch {
-        truth: None,
-        frame,
-        observed: vec![false; n * n],
-        observations: 0,
-        prior: None,
-        mean: vec![0.0; n * n],
-        map_count: 0,
-        map_sums: BTreeMap::new(),
-        decisions: Vec::new(),
-        history: Vec::new(),
-        path: vec![MissionSetup::start(n)],
-        model_ms: Vec::new(),
-        obs_to_map_ms: Vec::new(),
-        map_to_waypoint_ms: Vec::new(),
-        obs_to_waypoint_ms: Vec::new(),
-        finished: None,
-    };
+    let mut w = Watch::new(frame, MissionSetup::start(n));
     // A simulated run is measured against its ground truth, which sensor_sim publishes first; a
     // vessel's run has one only where the vessel's own simulator publishes it (then measured
     // too), else its summary has no nRMSE or IoU.
@@ -596,85 +508,22 @@ async fn watch(
         };
         w.take_truth(&truth)?;
     }
-    let mut last_obs: Option<Instant> = None;
-    let mut last_map: Option<Instant> = None;
-    let mut segment_done: Option<Instant> = None;
     let deadline = started + Duration::from_secs_f64(args.timeout_s);
     let mut poll = tokio::time::interval(Duration::from_millis(200));
     let mut interrupted = std::pin::pin!(asv_runtime::shutdown_signal());
-    loop {
-        if w.finished
-            .as_ref()
-            .is_some_and(|done| w.map_count >= done.observation_count)
-        {
-            break;
-        }
+    while !w.done() {
         tokio::select! {
             t = truth_sub.next() => w.take_truth(&t)?,
-            o = obs_sub.next() => {
-                if let Some(c) = w.frame.cell(o.position.x, o.position.y) {
-                    w.observed[c.0 * n + c.1] = true;
-                }
-                w.observations += 1;
-                last_obs = Some(Instant::now());
-            }
+            o = obs_sub.next() => w.observation(&o, Instant::now()),
             m = map_sub.next() => {
-                let count = w.frame.readings(&m)?;
-                w.mean = w.frame.layer(&m, "mean")?;
-                w.map_count = count;
-                w.map_sums = m
-                    .layers
-                    .iter()
-                    .zip(&m.data)
-                    .map(|(l, d)| (l.clone(), d.data.iter().map(|v| f64::from(*v)).sum::<f64>()))
-                    .collect();
-                if w.prior.is_none() {
-                    if count != 0 {
-                        bail!("the monitor missed the field estimator's prior map (first map seen has {count} observations)");
-                    }
-                    w.prior = Some(w.mean.clone());
-                }
-                if count == w.observations && count > 0 {
-                    if let Some(t) = last_obs {
-                        w.obs_to_map_ms.push(t.elapsed().as_secs_f64() * 1e3);
-                    }
-                    segment_done = last_obs;
-                    last_map = Some(Instant::now());
-                }
-                bar.set_message(match w.nrmse() {
-                    Some((_, nrmse)) => format!("{count} observations, nRMSE {nrmse:.3}"),
-                    None => format!("{count} observations"),
-                });
+                w.map(&m, Instant::now())?;
+                bar.set_message(w.progress());
             }
-            i = info_sub.next() => w.model_ms.push(i.model_ms),
-            p = wp_sub.next() => {
-                // A waypoint sent again (the planner's watchdog) is one point of the path.
-                if let Some(c) = w.frame.cell(p.pose.position.x, p.pose.position.y).filter(|c| w.path.last() != Some(c)) {
-                    w.path.push(c);
-                }
-                if let Some(t) = segment_done.take() {
-                    w.obs_to_waypoint_ms.push(t.elapsed().as_secs_f64() * 1e3);
-                }
-                if let Some(t) = last_map.take() {
-                    w.map_to_waypoint_ms.push(t.elapsed().as_secs_f64() * 1e3);
-                }
-            }
+            i = info_sub.next() => w.model_ms(i.model_ms),
+            p = wp_sub.next() => w.waypoint(&p, Instant::now()),
             s = status_sub.next() => {
                 bar.set_position(((1.0 - s.budget_left_m / budget_m.max(1e-9)) * 1000.0).clamp(0.0, 1000.0) as u64);
-                if w.history.last().map(|h| h.planner.as_str()) != Some(s.active_planner.as_str()) {
-                    w.history.push(PlannerSpan { step: s.step, planner: s.active_planner.clone() });
-                }
-                w.decisions.push(StatusRecord {
-                    step: s.step,
-                    planner: s.active_planner.clone(),
-                    model: s.active_model.clone(),
-                    observations: s.observation_count,
-                    distance_m: s.distance_travelled_m,
-                    finished: s.finished,
-                });
-                if s.finished {
-                    w.finished = Some(s);
-                }
+                w.status(s);
             }
             s = &mut interrupted => bail!("{s}: the mission was interrupted (the bag keeps what was recorded)"),
             _ = poll.tick() => {
@@ -697,48 +546,9 @@ async fn watch(
     };
     // Without a ground truth: NaN, which the summary writes as null.
     let (rmse, final_nrmse) = w.nrmse().unwrap_or((f64::NAN, f64::NAN));
-    let final_iou = w
-        .truth
-        .as_ref()
-        .map_or(f64::NAN, |t| metrics::iou(t, &w.mean));
-    let observed: Vec<(usize, usize)> = (0..n * n)
-        .filter(|&i| w.observed[i])
-        .map(|i| (i / n, i % n))
-        .collect();
-    // The picture: the path over the ground truth (the simulated scenario's land), or over the
-    // final map when there is no truth.
-    let scenario = sensor_sim::generate(&set.sim.scenario, set.sim.seed)?;
-    let (values, water, what) = match &w.truth {
-        Some(t) => (
-            t,
-            Some(&scenario.land.water),
-            format!(
-                "scenario {} (nRMSE {final_nrmse:.3}, IoU {final_iou:.3})",
-                set.sim.seed
-            ),
-        ),
-        None => (&w.mean, None, "final map, no ground truth".to_owned()),
-    };
-    // A picture that cannot be written (a full disk) is said, and the summary still made.
-    if let Err(e) = write_map_png(
-        &MapPicture {
-            title: format!(
-                "Launch: {} + {}, {what}",
-                set.field_estimator.model, set.planner.algorithm
-            ),
-            size: n,
-            values,
-            water: water.map(Vec::as_slice),
-            marker: Some((MissionSetup::start(n), "start".into())),
-            arrow: None,
-            observed: &observed,
-            path: &w.path,
-            colour_bar_label: "normalised oil concentration".into(),
-        },
-        &out.join("mission.png"),
-    ) {
-        tracing::error!("{e:#}");
-    }
+    let final_iou = w.iou();
+    write_picture(set, &w, final_nrmse, final_iou, &out.join("mission.png"))?;
+    let latency_ms = w.latencies();
     Ok(LaunchSummary {
         seed: set.sim.seed,
         model: set.field_estimator.model,
@@ -766,12 +576,86 @@ async fn watch(
             .collect(),
         statuses: w.decisions,
         path: w.path,
-        latency_ms: Latencies {
-            model: Percentiles::of(&w.model_ms),
-            observation_to_map: Percentiles::of(&w.obs_to_map_ms),
-            map_to_waypoint: Percentiles::of(&w.map_to_waypoint_ms),
-            observation_to_waypoint: Percentiles::of(&w.obs_to_waypoint_ms),
-        },
+        latency_ms,
         bag: None,
     })
+}
+
+/// `mission.png`: the path over the ground truth (the simulated scenario's land), or over the
+/// final map when there is no truth. A picture that cannot be written (a full disk) is said, and
+/// the summary still made.
+fn write_picture(
+    set: &NodeSet,
+    w: &Watch,
+    final_nrmse: f64,
+    final_iou: f64,
+    file: &Path,
+) -> Result<()> {
+    let n = w.frame.size;
+    let observed = w.observed_cells();
+    let scenario = sensor_sim::generate(&set.sim.scenario, set.sim.seed)?;
+    let (values, water, what) = match &w.truth {
+        Some(t) => (
+            t,
+            Some(&scenario.land.water),
+            format!(
+                "scenario {} (nRMSE {final_nrmse:.3}, IoU {final_iou:.3})",
+                set.sim.seed
+            ),
+        ),
+        None => (&w.mean, None, "final map, no ground truth".to_owned()),
+    };
+    if let Err(e) = write_map_png(
+        &MapPicture {
+            title: format!(
+                "Launch: {} + {}, {what}",
+                set.field_estimator.model, set.planner.algorithm
+            ),
+            size: n,
+            values,
+            water: water.map(Vec::as_slice),
+            marker: Some((MissionSetup::start(n), "start".into())),
+            arrow: None,
+            observed: &observed,
+            path: &w.path,
+            colour_bar_label: "normalised oil concentration".into(),
+        },
+        file,
+    ) {
+        tracing::error!("{e:#}");
+    }
+    Ok(())
+}
+
+/// The bag's metadata records: `asv_run` (git revision, seed, namespace, command line, weights
+/// hash) and `asv_params` (every node's parameter file as written), which `asv reevaluate` reads.
+fn run_metadata(
+    set: &NodeSet,
+    ns: &str,
+    params_dir: &Path,
+) -> Result<BTreeMap<String, BTreeMap<String, String>>> {
+    let run_meta = BTreeMap::from([
+        ("git_revision".to_owned(), git_revision()),
+        ("seed".to_owned(), set.sim.seed.to_string()),
+        ("namespace".to_owned(), ns.to_owned()),
+        (
+            "command".to_owned(),
+            std::env::args().collect::<Vec<_>>().join(" "),
+        ),
+        (
+            "weights_hash".to_owned(),
+            weights_hash(Path::new(&set.field_estimator.weights_dir)),
+        ),
+    ]);
+    let mut node_params = BTreeMap::new();
+    for node_name in NODES {
+        let file = params_dir.join(format!("{node_name}.yaml"));
+        let text = std::fs::read_to_string(&file)
+            .with_context(|| format!("cannot read {}", file.display()))?;
+        node_params.insert(node_name.to_owned(), text);
+    }
+    Ok(BTreeMap::from([
+        ("asv_run".to_owned(), run_meta),
+        ("asv_params".to_owned(), node_params),
+    ]))
 }

@@ -16,17 +16,18 @@ use asv_msgs::geographic_msgs::{GeoPoint, GeoPose, GeoPoseStamped};
 use asv_msgs::geometry_msgs::{Point, Pose, PoseStamped, Quaternion};
 use asv_msgs::grid_map_msgs::GridMap;
 use asv_msgs::msg::{MapInfo, MissionStatus};
+use asv_msgs::nav_msgs::Odometry;
 use asv_msgs::nav_msgs::Path;
 use asv_msgs::std_msgs::Header;
 use asv_msgs::topics;
-use asv_runtime::{ChangeGuard, NodeContext, Sub};
+use asv_runtime::{ChangeGuard, Clock, LiveParams, NodeContext, Pub, Sub};
 use planner::gate::{Check, DecisionGate};
 use planner::mission::MissionLog;
 use planner::travelled::Travelled;
-use planner::{Cell, Maps, Mission, Planner, PlannerParams};
+use planner::{Cell, Maps, Mission, Planner, PlannerParams, WatchdogParams};
 use std::collections::VecDeque;
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 fn main() -> std::process::ExitCode {
     let guard: ChangeGuard<PlannerParams> = Arc::new(|_, _, name: &str| {
@@ -220,145 +221,338 @@ fn water_of(map: &GridMap, frame: &GridFrame) -> Result<Vec<bool>> {
     Ok(f.water(map)?)
 }
 
-async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
-    let maps = ctx.subscription(topics::MAP)?;
-    let infos = ctx.subscription(topics::MAP_INFO)?;
-    let odom = ctx.subscription(topics::ODOMETRY)?;
-    let arrivals = ctx.subscription(topics::ARRIVAL)?;
-    let navigation = ctx.subscription(topics::NAVIGATION_MAP)?;
-    let waypoint_pub = ctx.publisher(topics::WAYPOINT)?;
-    let waypoint_geo_pub = ctx.publisher(topics::WAYPOINT_GEO)?;
-    let plan_pub = ctx.publisher(topics::PLAN)?;
-    let track_pub = ctx.publisher(topics::TRACK)?;
-    let status_pub = ctx.publisher(topics::STATUS)?;
-    let clock = ctx.clock()?;
+/// The node's topics and clock.
+struct Io {
+    maps: Sub<GridMap>,
+    infos: Sub<MapInfo>,
+    odom: Sub<Odometry>,
+    arrivals: Sub<PoseStamped>,
+    navigation: Sub<GridMap>,
+    waypoint: Pub<PoseStamped>,
+    waypoint_geo: Pub<GeoPoseStamped>,
+    plan: Pub<Path>,
+    track: Pub<Path>,
+    status: Pub<MissionStatus>,
+    clock: Clock,
+}
 
-    // The start: the vessel's first odometry, on the grid of the first map.
-    let start_xy = {
-        let o = odom.next().await;
-        (o.pose.pose.position.x, o.pose.pose.position.y)
-    };
-    let mut estimate = loop {
-        match decode(&maps.next().await) {
-            Ok(e) => break e,
-            Err(e) => tracing::warn!("ignored a map: {e}"),
+impl Io {
+    fn open(ctx: &mut NodeContext<PlannerParams>) -> Result<Self> {
+        Ok(Io {
+            maps: ctx.subscription(topics::MAP)?,
+            infos: ctx.subscription(topics::MAP_INFO)?,
+            odom: ctx.subscription(topics::ODOMETRY)?,
+            arrivals: ctx.subscription(topics::ARRIVAL)?,
+            navigation: ctx.subscription(topics::NAVIGATION_MAP)?,
+            waypoint: ctx.publisher(topics::WAYPOINT)?,
+            waypoint_geo: ctx.publisher(topics::WAYPOINT_GEO)?,
+            plan: ctx.publisher(topics::PLAN)?,
+            track: ctx.publisher(topics::TRACK)?,
+            status: ctx.publisher(topics::STATUS)?,
+            clock: ctx.clock()?,
+        })
+    }
+}
+
+/// The mission under way: what the gate waits on and the decisions act on.
+struct Run {
+    frame: GridFrame,
+    mission: Mission,
+    log: MissionLog,
+    checkpoint: Option<std::path::PathBuf>,
+    gate: DecisionGate,
+    /// The latest map on the mission's grid.
+    estimate: Estimate,
+    travelled: Travelled,
+    step: u32,
+    t0: Instant,
+}
+
+impl Run {
+    /// The mission's start: the vessel's first odometry on the grid of the first map, the
+    /// navigation map (or open water after `watchdog.navigation_map_s`), the mission resumed from
+    /// `state_file` if it holds one; then the wait for the first waypoint's readers.
+    async fn start(
+        io: &Io,
+        node: &asv_runtime::ros2_client::Node,
+        params: &PlannerParams,
+    ) -> Result<Self> {
+        let start_xy = {
+            let o = io.odom.next().await;
+            (o.pose.pose.position.x, o.pose.pose.position.y)
+        };
+        let estimate = loop {
+            match decode(&io.maps.next().await) {
+                Ok(e) => break e,
+                Err(e) => tracing::warn!("ignored a map: {e}"),
+            }
+        };
+        let frame = estimate.frame;
+        let start = frame
+            .cell(start_xy.0, start_xy.1)
+            .ok_or_else(|| anyhow!("the vessel starts off the map at {start_xy:?}"))?;
+        let mut travelled = Travelled::new(frame.resolution / 2.0);
+        travelled.odometry(start_xy.0, start_xy.1);
+        let water = navigation_map(&io.navigation, &frame, params.watchdog.navigation_map_s).await;
+        let checkpoint =
+            (!params.state_file.is_empty()).then(|| std::path::PathBuf::from(&params.state_file));
+        let (mission, log, expected) =
+            mission_of(params, checkpoint.as_deref(), &frame, start, water)?;
+        let resumed_target = log.moves.last().copied();
+        wait_for_subscribers(io, node, &params.watchdog).await;
+        if let Some(t) = resumed_target {
+            // The waypoint may not have gone out before the old process died: send it (again).
+            io.waypoint.publish(pose(&frame, t, io.clock.now()))?;
         }
-    };
-    let frame = estimate.frame;
-    let start = frame
-        .cell(start_xy.0, start_xy.1)
-        .ok_or_else(|| anyhow!("the vessel starts off the map at {start_xy:?}"))?;
-    let mut travelled = Travelled::new(frame.resolution / 2.0);
-    travelled.odometry(start_xy.0, start_xy.1);
-    let mut params = ctx.params.get();
-    let water = navigation_map(&navigation, &frame, params.watchdog.navigation_map_s).await;
-    let mut planner: Box<dyn Planner> = planner::build(&params);
-    let checkpoint =
-        (!params.state_file.is_empty()).then(|| std::path::PathBuf::from(&params.state_file));
-    let (mut mission, mut log, expected) =
-        mission_of(&params, checkpoint.as_deref(), &frame, start, water)?;
-    let resumed_target = log.moves.last().copied();
-    // Whoever must hear the first waypoint (the vessel; a recorder) has matched, or the wait
-    // is over (said): a waypoint sent before a match is never delivered to that reader.
-    let want = params.watchdog.waypoint_subscribers as usize;
-    let waited = std::time::Instant::now();
-    while waypoint_pub.subscription_count(&ctx.node) < want
-        && waited.elapsed().as_secs_f64() < params.watchdog.start_wait_s
+        let t0 = Instant::now();
+        let mut gate = DecisionGate::new(frame, resumed_target, expected, 0.0);
+        gate.map(estimate.observations, 0.0);
+        // A resumed vessel may already be at its waypoint.
+        gate.odometry(start_xy.0, start_xy.1, 0.0, 0.0);
+        let step = log.moves.len() as u32;
+        Ok(Run {
+            frame,
+            mission,
+            log,
+            checkpoint,
+            gate,
+            estimate,
+            travelled,
+            step,
+            t0,
+        })
+    }
+
+    fn now_s(&self) -> f64 {
+        self.t0.elapsed().as_secs_f64()
+    }
+
+    /// Takes what DDS brings until the gate is ready (the vessel at its waypoint, the map holding
+    /// the segment's readings), sending the waypoint again when the watchdog says so. True if a
+    /// parameter changed meanwhile.
+    async fn until_ready(&mut self, io: &Io, params: &mut LiveParams<PlannerParams>) -> bool {
+        let mut changed = false;
+        let mut check = tokio::time::interval(Duration::from_millis(250));
+        check.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        while !self.gate.ready() {
+            tokio::select! {
+                m = io.maps.next() => match decode(&m) {
+                    Ok(e) if e.frame == self.frame => {
+                        self.gate.map(e.observations, self.now_s());
+                        self.estimate = e;
+                    }
+                    Ok(_) => tracing::warn!("ignored a map on another grid"),
+                    Err(e) => tracing::warn!("ignored a map: {e}"),
+                },
+                m = io.navigation.next() => self.navigation_map(&m),
+                a = io.arrivals.next() => {
+                    let now = self.now_s();
+                    self.gate.arrival(a.pose.position.x, a.pose.position.y, now);
+                }
+                o = io.odom.next() => {
+                    // An arrival missed (a restart) shows in the odometry.
+                    let p = o.pose.pose.position;
+                    let now = self.now_s();
+                    self.gate.odometry(p.x, p.y, o.twist.twist.linear.x, now);
+                    self.travelled.odometry(p.x, p.y);
+                }
+                () = params.changed() => changed = true,
+                _ = check.tick() => {
+                    let now = self.now_s();
+                    let c = self.gate.check(&params.get().watchdog, now);
+                    self.watchdog(io, c);
+                }
+            }
+        }
+        changed
+    }
+
+    /// A navigation map that comes late (or changes) counts from the next decision.
+    fn navigation_map(&mut self, m: &GridMap) {
+        match water_of(m, &self.frame) {
+            Ok(w) if w.as_slice() != self.mission.water() => {
+                match self.mission.clone().with_water(w) {
+                    Ok(m) => {
+                        tracing::info!("step {}: a new navigation map", self.step);
+                        self.mission = m;
+                    }
+                    Err(e) => tracing::warn!("ignored a navigation map: {e}"),
+                }
+            }
+            Ok(_) => {}
+            Err(e) => tracing::warn!("ignored a navigation map: {e:#}"),
+        }
+    }
+
+    /// What the gate's watchdog answered.
+    fn watchdog(&self, io: &Io, check: Check) {
+        let step = self.step;
+        match check {
+            Check::Wait => {}
+            Check::Resend {
+                waypoint,
+                idle_s,
+                arrived,
+            } => {
+                // The follower or the sensor may not have had it.
+                tracing::warn!(
+                    "step {step}: no progress for {idle_s:.1} s (waiting for {}; the map has {} of {} readings): waypoint {waypoint:?} sent again",
+                    if arrived { "the map" } else { "the arrival" },
+                    self.estimate.observations,
+                    self.gate.expected()
+                );
+                // Not fatal: the next check tries again.
+                if let Err(e) = io
+                    .waypoint
+                    .publish(pose(&self.frame, waypoint, io.clock.now()))
+                {
+                    tracing::warn!("step {step}: {e}");
+                }
+            }
+            Check::GiveUpReadings {
+                have,
+                expected,
+                idle_s,
+            } => tracing::warn!(
+                "step {step}: the map has {have} of the {expected} readings taken {idle_s:.1} s after the arrival: readings were lost; deciding on the map as it is"
+            ),
+        }
+    }
+
+    /// The planner's request for this decision, on the latest map.
+    fn request(&self) -> planner::PlanRequest<'_> {
+        self.mission.request(
+            Maps {
+                size: self.frame.size,
+                mean: &self.estimate.mean,
+                epistemic: &self.estimate.epistemic,
+                aleatoric: &self.estimate.aleatoric,
+            },
+            self.step,
+        )
+    }
+
+    /// The mission's status at this decision.
+    fn status(&self, stamp: Time, finished: bool, planner: &str, model: &str) -> MissionStatus {
+        MissionStatus {
+            header: Header {
+                stamp,
+                frame_id: FRAME.into(),
+            },
+            step: self.step,
+            distance_travelled_m: self.mission.travelled() * self.frame.resolution,
+            budget_left_m: self.mission.budget_left() * self.frame.resolution,
+            active_planner: planner.into(),
+            active_model: model.into(),
+            observation_count: self.estimate.observations,
+            finished,
+        }
+    }
+
+    /// The path travelled so far, as `track` carries it.
+    fn track(&self, stamp: Time) -> Path {
+        Path {
+            header: Header {
+                stamp,
+                frame_id: FRAME.into(),
+            },
+            poses: self
+                .travelled
+                .points()
+                .into_iter()
+                .map(|(x, y)| point_pose(x, y, stamp))
+                .collect(),
+        }
+    }
+
+    /// Executes the decision: the plan goes out, the move is taken into the mission and its
+    /// checkpoint (before the waypoint leaves, so that a restart sends it again), then the
+    /// waypoint, in the map frame and as a latitude and longitude.
+    fn execute(
+        &mut self,
+        io: &Io,
+        origin: &MapOrigin,
+        waypoints: &[Cell],
+        stamp: Time,
+    ) -> Result<()> {
+        let step = self.step;
+        io.plan.publish(Path {
+            header: Header {
+                stamp,
+                frame_id: FRAME.into(),
+            },
+            poses: waypoints
+                .iter()
+                .map(|c| pose(&self.frame, *c, stamp))
+                .collect(),
+        })?;
+        let waypoint = waypoints[0];
+        let read = self.mission.move_to(waypoint)?;
+        let now = self.now_s();
+        self.gate.sent(waypoint, read.len() as u64, now);
+        self.log.moves.push(waypoint);
+        if let Some(path) = &self.checkpoint {
+            // A checkpoint that cannot be written (a full disk) does not stop the vessel: the
+            // mission goes on, said at every decision; only a restart would lose it.
+            if let Err(e) = asv_runtime::checkpoint::save(path, &self.log) {
+                tracing::error!("step {step}: {e}; the mission goes on without a checkpoint");
+            }
+        }
+        let sent = pose(&self.frame, waypoint, stamp);
+        io.waypoint_geo.publish(geo_pose(origin, &sent))?;
+        io.waypoint.publish(sent)?;
+        self.step += 1;
+        Ok(())
+    }
+}
+
+/// Whoever must hear the first waypoint (the vessel; a recorder) has matched, or the wait is
+/// over (said): a waypoint sent before a match is never delivered to that reader.
+async fn wait_for_subscribers(
+    io: &Io,
+    node: &asv_runtime::ros2_client::Node,
+    watchdog: &WatchdogParams,
+) {
+    let want = watchdog.waypoint_subscribers as usize;
+    let waited = Instant::now();
+    while io.waypoint.subscription_count(node) < want
+        && waited.elapsed().as_secs_f64() < watchdog.start_wait_s
     {
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
-    let have = waypoint_pub.subscription_count(&ctx.node);
+    let have = io.waypoint.subscription_count(node);
     if have < want {
         tracing::warn!(
             "{have} of {want} waypoint subscriptions matched after {} s (watchdog.waypoint_subscribers): starting anyway",
-            params.watchdog.start_wait_s
+            watchdog.start_wait_s
         );
     }
-    if let Some(t) = resumed_target {
-        // The waypoint may not have gone out before the old process died: send it (again).
-        waypoint_pub.publish(pose(&frame, t, clock.now()))?;
-    }
-    let t0 = std::time::Instant::now();
-    let now_s = || t0.elapsed().as_secs_f64();
-    let mut gate = DecisionGate::new(frame, resumed_target, expected, now_s());
-    gate.map(estimate.observations, now_s());
-    // A resumed vessel may already be at its waypoint.
-    gate.odometry(start_xy.0, start_xy.1, 0.0, now_s());
-    let mut step = log.moves.len() as u32;
+}
+
+async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
+    let io = Io::open(&mut ctx)?;
+    let mut params = ctx.params.get();
+    let mut run = Run::start(&io, &ctx.node, &params).await?;
+    let mut planner: Box<dyn Planner> = planner::build(&params);
     tracing::info!(
         "mission from cell {:?}, budget {} cells, planner {}",
-        log.start,
+        run.log.start,
         params.budget_cells,
         planner.name()
     );
     let mut seen_infos = VecDeque::new();
     let mut rebuild = false;
-    let mut check = tokio::time::interval(Duration::from_millis(250));
-    check.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
     loop {
         // Wait until the vessel is at its waypoint and the map holds the segment's observations.
-        while !gate.ready() {
-            tokio::select! {
-                m = maps.next() => match decode(&m) {
-                    Ok(e) if e.frame == frame => {
-                        gate.map(e.observations, now_s());
-                        estimate = e;
-                    }
-                    Ok(_) => tracing::warn!("ignored a map on another grid"),
-                    Err(e) => tracing::warn!("ignored a map: {e}"),
-                },
-                m = navigation.next() => {
-                    // A navigation map that comes late (or changes) counts from the next decision.
-                    match water_of(&m, &frame) {
-                        Ok(w) if w.as_slice() != mission.water() => {
-                            match mission.clone().with_water(w) {
-                                Ok(m) => {
-                                    tracing::info!("step {step}: a new navigation map");
-                                    mission = m;
-                                }
-                                Err(e) => tracing::warn!("ignored a navigation map: {e}"),
-                            }
-                        }
-                        Ok(_) => {}
-                        Err(e) => tracing::warn!("ignored a navigation map: {e:#}"),
-                    }
-                }
-                a = arrivals.next() => gate.arrival(a.pose.position.x, a.pose.position.y, now_s()),
-                o = odom.next() => {
-                    // An arrival missed (a restart) shows in the odometry.
-                    let p = o.pose.pose.position;
-                    gate.odometry(p.x, p.y, o.twist.twist.linear.x, now_s());
-                    travelled.odometry(p.x, p.y);
-                }
-                () = ctx.params.changed() => rebuild = true,
-                _ = check.tick() => match gate.check(&ctx.params.get().watchdog, now_s()) {
-                    Check::Wait => {}
-                    Check::Resend { waypoint, idle_s, arrived } => {
-                        // The follower or the sensor may not have had it.
-                        tracing::warn!(
-                            "step {step}: no progress for {idle_s:.1} s (waiting for {}; the map has {} of {} readings): waypoint {waypoint:?} sent again",
-                            if arrived { "the map" } else { "the arrival" },
-                            estimate.observations,
-                            gate.expected()
-                        );
-                        // Not fatal: the next check tries again.
-                        if let Err(e) = waypoint_pub.publish(pose(&frame, waypoint, clock.now())) {
-                            tracing::warn!("step {step}: {e}");
-                        }
-                    }
-                    Check::GiveUpReadings { have, expected, idle_s } => tracing::warn!(
-                        "step {step}: the map has {have} of the {expected} readings taken {idle_s:.1} s after the arrival: readings were lost; deciding on the map as it is"
-                    ),
-                },
-            }
-        }
-        let model = model_of(&infos, &mut seen_infos, estimate.stamp).await;
+        rebuild |= run.until_ready(&io, &mut ctx.params).await;
+        let model = model_of(&io.infos, &mut seen_infos, run.estimate.stamp).await;
         if std::mem::take(&mut rebuild) || ctx.params.take_change() {
             // The parameters were validated when set: every value builds a planner.
             let now = ctx.params.get();
             if now.algorithm != params.algorithm {
                 tracing::info!(
-                    "step {step}: planner {} -> {}",
+                    "step {}: planner {} -> {}",
+                    run.step,
                     params.algorithm,
                     now.algorithm
                 );
@@ -366,39 +560,17 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
             planner = planner::build(&now);
             params = now;
         }
-        let stamp = clock.now();
-        let active = planner.name();
-        let status = |finished: bool, mission: &Mission| MissionStatus {
-            header: Header {
-                stamp,
-                frame_id: FRAME.into(),
-            },
-            step,
-            distance_travelled_m: mission.travelled() * frame.resolution,
-            budget_left_m: mission.budget_left() * frame.resolution,
-            active_planner: active.into(),
-            active_model: model.clone(),
-            observation_count: estimate.observations,
-            finished,
-        };
-        let plan = if mission.finished() {
+        let stamp = io.clock.now();
+        let plan = if run.mission.finished() {
             None
         } else {
-            let req = mission.request(
-                Maps {
-                    size: frame.size,
-                    mean: &estimate.mean,
-                    epistemic: &estimate.epistemic,
-                    aleatoric: &estimate.aleatoric,
-                },
-                step,
-            );
-            match planner.plan(&req) {
+            match planner.plan(&run.request()) {
                 Ok(p) => Some(p),
                 Err(e) => {
                     // Wait for an operator's change (another algorithm, other parameters).
                     tracing::error!(
-                        "step {step}: the {} planner failed: {e}; waiting for a parameter change",
+                        "step {}: the {} planner failed: {e}; waiting for a parameter change",
+                        run.step,
                         planner.name()
                     );
                     ctx.params.changed().await;
@@ -407,54 +579,25 @@ async fn run(mut ctx: NodeContext<PlannerParams>) -> Result<()> {
                 }
             }
         };
-        track_pub.publish(Path {
-            header: Header {
-                stamp,
-                frame_id: FRAME.into(),
-            },
-            poses: travelled
-                .points()
-                .into_iter()
-                .map(|(x, y)| point_pose(x, y, stamp))
-                .collect(),
-        })?;
-        let next = plan.as_ref().and_then(|p| p.waypoints.first().copied());
-        let Some(waypoint) = next.filter(|w| *w != mission.position()) else {
-            status_pub.publish(status(true, &mission))?;
+        io.track.publish(run.track(stamp))?;
+        let waypoints = plan.map(|p| p.waypoints).unwrap_or_default();
+        if waypoints
+            .first()
+            .is_none_or(|w| *w == run.mission.position())
+        {
+            io.status
+                .publish(run.status(stamp, true, planner.name(), &model))?;
             tracing::info!(
-                "mission finished after {step} decisions, {:.1} cells",
-                mission.travelled()
+                "mission finished after {} decisions, {:.1} cells",
+                run.step,
+                run.mission.travelled()
             );
             // Stay up: the parameter services and the last status remain available.
             std::future::pending::<()>().await;
             return Ok(());
-        };
-        status_pub.publish(status(false, &mission))?;
-        let path = Path {
-            header: Header {
-                stamp,
-                frame_id: FRAME.into(),
-            },
-            poses: plan
-                .iter()
-                .flat_map(|p| p.waypoints.iter())
-                .map(|c| pose(&frame, *c, stamp))
-                .collect(),
-        };
-        plan_pub.publish(path)?;
-        let read = mission.move_to(waypoint)?;
-        gate.sent(waypoint, read.len() as u64, now_s());
-        log.moves.push(waypoint);
-        if let Some(path) = &checkpoint {
-            // A checkpoint that cannot be written (a full disk) does not stop the vessel: the
-            // mission goes on, said at every decision; only a restart would lose it.
-            if let Err(e) = asv_runtime::checkpoint::save(path, &log) {
-                tracing::error!("step {step}: {e}; the mission goes on without a checkpoint");
-            }
         }
-        let sent = pose(&frame, waypoint, stamp);
-        waypoint_geo_pub.publish(geo_pose(&params.map_origin, &sent))?;
-        waypoint_pub.publish(sent)?;
-        step += 1;
+        io.status
+            .publish(run.status(stamp, false, planner.name(), &model))?;
+        run.execute(&io, &params.map_origin, &waypoints, stamp)?;
     }
 }
