@@ -876,12 +876,25 @@ fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
     // keeps the first reading.
     let nodes = tmp.path().join("nodes");
     std::fs::create_dir_all(&nodes).unwrap();
+    // The launch's files, but the estimator reading live observations: a volatile writer (the
+    // Cyclone peer's, as a ROS 2 publisher's default) matches no transient-local reader.
+    for node in ["sensor_sim", "field_estimator"] {
+        let text = std::fs::read_to_string(out_dir.join(format!("params/{node}.yaml"))).unwrap();
+        let text = text.replace(
+            "observations_durability: transient_local",
+            "observations_durability: volatile",
+        );
+        if node == "field_estimator" {
+            assert!(text.contains("observations_durability: volatile"), "{text}");
+        }
+        std::fs::write(nodes.join(format!("{node}.yaml")), text).unwrap();
+    }
     let spawn = |node: &str| {
         Command::new(bin_dir().join(node))
             .env("ROS_DOMAIN_ID", (domain + 1).to_string())
             .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
             .args(["--params-file"])
-            .arg(out_dir.join(format!("params/{node}.yaml")))
+            .arg(nodes.join(format!("{node}.yaml")))
             .stdout(Stdio::null())
             .stderr(std::fs::File::create(nodes.join(format!("{node}.log"))).unwrap())
             .spawn()

@@ -8,6 +8,7 @@ pub mod ensemble;
 pub mod gp;
 pub mod linalg;
 pub mod myopic;
+pub mod readings;
 
 use asv_core::params::{InvalidParam, NodeParams};
 use serde::{Deserialize, Serialize};

@@ -20,15 +20,20 @@
 use asv_core::grid::{FRAME, GridFrame, OBSERVATIONS, REJECTED};
 use asv_core::metrics;
 use asv_msgs::builtin_interfaces::Time;
+use asv_msgs::foxglove_msgs::Grid;
+use asv_msgs::grid_map_msgs::GridMap;
 use asv_msgs::msg::{MapInfo, MapMetrics, Observation};
 use asv_msgs::std_msgs::Header;
 use asv_msgs::topics;
-use asv_runtime::{ChangeGuard, NodeContext};
-use field_estimator::{FieldEstimatorParams, ModelError, ObservationsDurability, Sample};
-use std::collections::BTreeMap;
+use asv_runtime::{ChangeGuard, Clock, NodeContext, Pub};
+use field_estimator::readings::{Readings, Taken};
+use field_estimator::{
+    FieldEstimatorParams, FieldMaps, FieldModel, ModelError, ObservationsDurability, Sample,
+};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
+use tokio::sync::mpsc::UnboundedReceiver;
 
 /// How long the first map waits for a sensor's publisher to match.
 const SENSOR_WAIT: Duration = Duration::from_secs(10);
@@ -80,8 +85,14 @@ fn ground_truth(
     Ok(latest)
 }
 
-async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
-    let subscription = match ctx.params.get().observations_durability {
+/// The observations subscription (`observations_durability`), read by a task of its own so that
+/// an arrival is seen while a map is being computed: the readings come through the channel, and
+/// the flag says one arrived.
+async fn observations(
+    ctx: &mut NodeContext<FieldEstimatorParams>,
+) -> anyhow::Result<(UnboundedReceiver<Observation>, Arc<AtomicBool>)> {
+    let durability = ctx.params.get().observations_durability;
+    let subscription = match durability {
         ObservationsDurability::Volatile => ctx.subscription(topics::OBSERVATIONS)?,
         // The readings a sensor kept too (a restarted node has them all again).
         ObservationsDurability::TransientLocal => {
@@ -96,48 +107,178 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
         .wait_for_publisher(&ctx.node, SENSOR_WAIT)
         .await
     {
+        let why = match durability {
+            ObservationsDurability::TransientLocal => {
+                " (observations_durability is transient_local: a volatile sensor, a ROS 2 publisher's default, never matches it; set volatile for such a sensor)"
+            }
+            ObservationsDurability::Volatile => "",
+        };
         tracing::warn!(
-            "no sensor on {} after {} s: publishing the first map anyway",
+            "no sensor on {} after {} s{why}: publishing the first map anyway",
             subscription.name(),
             SENSOR_WAIT.as_secs()
         );
     }
-    // Observations are taken by a task of their own, so that their arrival is seen while a map
-    // is being computed (`arrived`).
-    let (tx, mut observations) = tokio::sync::mpsc::unbounded_channel::<Observation>();
+    let (tx, rx) = tokio::sync::mpsc::unbounded_channel::<Observation>();
     let arrived = Arc::new(AtomicBool::new(false));
-    {
-        let arrived = arrived.clone();
-        tokio::spawn(async move {
-            loop {
-                let o = subscription.next().await;
-                if tx.send(o).is_err() {
-                    break;
-                }
-                arrived.store(true, Ordering::Release);
+    let flag = arrived.clone();
+    tokio::spawn(async move {
+        loop {
+            let o = subscription.next().await;
+            if tx.send(o).is_err() {
+                break;
             }
-        });
+            flag.store(true, Ordering::Release);
+        }
+    });
+    Ok((rx, arrived))
+}
+
+/// What the node publishes for each map, and the state that goes with it.
+struct Out {
+    frame: GridFrame,
+    map: Pub<GridMap>,
+    grid: Pub<Grid>,
+    info: Pub<MapInfo>,
+    metrics: Pub<MapMetrics>,
+    clock: Clock,
+    last_stamp: Time,
+    /// The mean of the map of no readings: the nRMSE's normaliser.
+    prior: Option<Vec<f32>>,
+}
+
+impl Out {
+    /// The map (GridMap and Foxglove grid), its MapInfo and, with a ground truth, its metrics.
+    fn publish(
+        &mut self,
+        model: &mut dyn FieldModel,
+        samples: &[Sample],
+        maps: &FieldMaps,
+        model_ms: f64,
+        refused: u64,
+        truth: Option<Vec<f32>>,
+    ) -> anyhow::Result<()> {
+        let frame = self.frame;
+        let (counts, unusable) = reading_layers(samples, frame.size);
+        // A unique stamp per map, so that a map and its MapInfo pair up.
+        let mut stamp = self.clock.now();
+        if stamp <= self.last_stamp {
+            stamp = Time::from_secs_f64(self.last_stamp.as_secs_f64() + 1e-6);
+        }
+        self.last_stamp = stamp;
+        let header = Header {
+            stamp,
+            frame_id: FRAME.into(),
+        };
+        let layers: [(&str, &[f32]); 5] = [
+            ("mean", &maps.mean),
+            ("epistemic", &maps.epistemic),
+            ("aleatoric", &maps.aleatoric),
+            (OBSERVATIONS, &counts),
+            (REJECTED, &unusable),
+        ];
+        self.map.publish(frame.to_grid_map(stamp, &layers))?;
+        // Foxglove's form: the four layers an operator looks at.
+        self.grid
+            .publish(frame.to_foxglove_grid(stamp, &layers[..4]))?;
+        self.info.publish(MapInfo {
+            header: header.clone(),
+            observation_count: samples.len() as u64,
+            rejected_count: maps.rejected as u64 + refused,
+            model: model.name().into(),
+            model_ms,
+        })?;
+        if self.prior.is_none() {
+            // The map of no readings (a restarted node's first map may hold many).
+            self.prior = Some(if samples.is_empty() {
+                maps.mean.clone()
+            } else {
+                match tokio::task::block_in_place(|| model.estimate(&[], frame.size)) {
+                    Ok(m) => m.mean,
+                    Err(e) => {
+                        tracing::warn!(
+                            "the map of no readings failed ({e}): map_metrics' nRMSE is against this first map"
+                        );
+                        maps.mean.clone()
+                    }
+                }
+            });
+        }
+        let (Some(truth), Some(prior)) = (truth, self.prior.as_deref()) else {
+            return Ok(());
+        };
+        // Every cell a reading was taken in, usable or not (as the missions count them).
+        let observed: Vec<bool> = counts
+            .iter()
+            .zip(&unusable)
+            .map(|(c, u)| *c > 0.0 || *u > 0.0)
+            .collect();
+        let rmse = metrics::rmse_unobserved(&truth, &maps.mean, &observed);
+        self.metrics.publish(MapMetrics {
+            header,
+            observation_count: samples.len() as u64,
+            rmse,
+            nrmse: rmse / metrics::nrmse_normaliser(&truth, prior),
+            iou: metrics::iou(&truth, &maps.mean),
+        })?;
+        Ok(())
     }
-    let map_pub = ctx.publisher(topics::MAP)?;
-    let grid_pub = ctx.publisher(topics::MAP_GRID)?;
-    let info_pub = ctx.publisher(topics::MAP_INFO)?;
-    let metrics_pub = ctx.publisher(topics::MAP_METRICS)?;
-    let clock = ctx.clock()?;
+}
+
+/// Takes one observation into `readings`, saying what was refused; true if it is new.
+fn take(readings: &mut Readings, frame: &GridFrame, o: &Observation) -> bool {
+    let cell = frame.cell(o.position.x, o.position.y);
+    match readings.take(o.sequence, cell, o.value) {
+        Taken::New => true,
+        Taken::NotFinite => {
+            tracing::warn!(
+                "observation {} has the value {}: counted as rejected, not used",
+                o.sequence,
+                o.value
+            );
+            true
+        }
+        Taken::Repeat { first } => {
+            tracing::warn!(
+                "observation {} arrived again (value {}, first {first}): the first is kept",
+                o.sequence,
+                o.value
+            );
+            false
+        }
+        Taken::OffGrid => {
+            tracing::warn!(
+                "observation {} is off the grid at ({}, {}): not used",
+                o.sequence,
+                o.position.x,
+                o.position.y
+            );
+            false
+        }
+    }
+}
+
+async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
+    let (mut observations, arrived) = observations(&mut ctx).await?;
     // The grid of its parameters (the vessel's survey area), not of any ground truth: a vessel
     // has none.
     let frame = ctx.params.get().frame();
+    let mut out = Out {
+        frame,
+        map: ctx.publisher(topics::MAP)?,
+        grid: ctx.publisher(topics::MAP_GRID)?,
+        info: ctx.publisher(topics::MAP_INFO)?,
+        metrics: ctx.publisher(topics::MAP_METRICS)?,
+        clock: ctx.clock()?,
+        last_stamp: Time::default(),
+        prior: None,
+    };
     tracing::info!("grid {0}x{0} cells of {1} m", frame.size, frame.resolution);
     let truth = ground_truth(&mut ctx, frame)?;
-    // The mean of the map of no readings (this node's first map, unless it restarted): the
-    // nRMSE's normaliser.
-    let mut prior: Option<Vec<f32>> = None;
 
     let mut params = ctx.params.get();
     let mut model = field_estimator::build(&params)?;
-    // Readings by sequence number (a repeated sequence number: the first reading is kept).
-    let mut readings: BTreeMap<u64, Sample> = BTreeMap::new();
-    let (mut off_grid, mut duplicates) = (0u64, 0u64);
-    let mut last_stamp = Time::default();
+    let mut readings = Readings::default();
     let mut dirty = true;
     let mut rebuild = false;
     let mut published = Instant::now();
@@ -159,19 +300,30 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
                 ),
             }
         }
-        'estimate: {
-            if !std::mem::take(&mut dirty) {
-                break 'estimate;
-            }
-            let samples: Vec<Sample> = readings.values().copied().collect();
+        if std::mem::take(&mut dirty) {
+            let samples = readings.samples();
             let t0 = Instant::now();
             let may_stop = published.elapsed() < SUPERSEDE_WITHIN;
             let stop = || may_stop && arrived.load(Ordering::Acquire);
             let maps =
                 tokio::task::block_in_place(|| model.estimate_until(&samples, frame.size, &stop));
             let model_ms = t0.elapsed().as_secs_f64() * 1e3;
-            let maps = match maps {
-                Ok(m) => m,
+            match maps {
+                Ok(maps) => {
+                    let truth = truth
+                        .lock()
+                        .unwrap_or_else(std::sync::PoisonError::into_inner)
+                        .clone();
+                    out.publish(
+                        model.as_mut(),
+                        &samples,
+                        &maps,
+                        model_ms,
+                        readings.refused(),
+                        truth,
+                    )?;
+                    published = Instant::now();
+                }
                 Err(ModelError::Superseded) => {
                     superseded += 1;
                     tracing::debug!(
@@ -180,86 +332,13 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
                     );
                     // Take the newer observations, then start again.
                     dirty = true;
-                    break 'estimate;
                 }
-                Err(e) => {
-                    tracing::error!(
-                        "the {} model failed on {} readings: {e}",
-                        model.name(),
-                        samples.len()
-                    );
-                    break 'estimate;
-                }
-            };
-            let (counts, unusable) = reading_layers(&samples, frame.size);
-            // A unique stamp per map, so that a map and its MapInfo pair up.
-            let mut stamp = clock.now();
-            if stamp <= last_stamp {
-                stamp = Time::from_secs_f64(last_stamp.as_secs_f64() + 1e-6);
+                Err(e) => tracing::error!(
+                    "the {} model failed on {} readings: {e}",
+                    model.name(),
+                    samples.len()
+                ),
             }
-            last_stamp = stamp;
-            let info = MapInfo {
-                header: Header {
-                    stamp,
-                    frame_id: FRAME.into(),
-                },
-                observation_count: samples.len() as u64,
-                rejected_count: maps.rejected as u64 + off_grid + duplicates,
-                model: model.name().into(),
-                model_ms,
-            };
-            let layers: [(&str, &[f32]); 5] = [
-                ("mean", &maps.mean),
-                ("epistemic", &maps.epistemic),
-                ("aleatoric", &maps.aleatoric),
-                (OBSERVATIONS, &counts),
-                (REJECTED, &unusable),
-            ];
-            map_pub.publish(frame.to_grid_map(stamp, &layers))?;
-            // Foxglove's form: the four layers an operator looks at.
-            grid_pub.publish(frame.to_foxglove_grid(stamp, &layers[..4]))?;
-            info_pub.publish(info)?;
-            if prior.is_none() {
-                // The map of no readings (a restarted node's first map may hold many).
-                prior = Some(if samples.is_empty() {
-                    maps.mean.clone()
-                } else {
-                    match tokio::task::block_in_place(|| model.estimate(&[], frame.size)) {
-                        Ok(m) => m.mean,
-                        Err(e) => {
-                            tracing::warn!(
-                                "the map of no readings failed ({e}): map_metrics' nRMSE is against this first map"
-                            );
-                            maps.mean.clone()
-                        }
-                    }
-                });
-            }
-            let prior = prior.as_deref().unwrap_or(&maps.mean);
-            let truth = truth
-                .lock()
-                .unwrap_or_else(std::sync::PoisonError::into_inner)
-                .clone();
-            if let Some(truth) = truth {
-                // Every cell a reading was taken in, usable or not (as the missions count them).
-                let observed: Vec<bool> = counts
-                    .iter()
-                    .zip(&unusable)
-                    .map(|(c, u)| *c > 0.0 || *u > 0.0)
-                    .collect();
-                let rmse = metrics::rmse_unobserved(&truth, &maps.mean, &observed);
-                metrics_pub.publish(MapMetrics {
-                    header: Header {
-                        stamp,
-                        frame_id: FRAME.into(),
-                    },
-                    observation_count: samples.len() as u64,
-                    rmse,
-                    nrmse: rmse / metrics::nrmse_normaliser(&truth, prior),
-                    iou: metrics::iou(&truth, &maps.mean),
-                })?;
-            }
-            published = Instant::now();
         }
         // Wait for an observation or a parameter change, then take every observation waiting
         // (after clearing `arrived`, so that any later one stops the next estimate).
@@ -275,41 +354,7 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
             batch.push(o);
         }
         for o in batch {
-            let Some(cell) = frame.cell(o.position.x, o.position.y) else {
-                off_grid += 1;
-                tracing::warn!(
-                    "observation {} is off the grid at ({}, {}): not used",
-                    o.sequence,
-                    o.position.x,
-                    o.position.y
-                );
-                continue;
-            };
-            match readings.entry(o.sequence) {
-                std::collections::btree_map::Entry::Vacant(slot) => {
-                    if !o.value.is_finite() {
-                        tracing::warn!(
-                            "observation {} has the value {}: counted as rejected, not used",
-                            o.sequence,
-                            o.value
-                        );
-                    }
-                    slot.insert(Sample {
-                        cell,
-                        value: o.value,
-                    });
-                    dirty = true;
-                }
-                std::collections::btree_map::Entry::Occupied(first) => {
-                    duplicates += 1;
-                    tracing::warn!(
-                        "observation {} arrived again (value {}, first {}): the first is kept",
-                        o.sequence,
-                        o.value,
-                        first.get().value
-                    );
-                }
-            }
+            dirty |= take(&mut readings, &frame, &o);
         }
     }
 }
