@@ -78,6 +78,72 @@ impl Recorded {
         };
         self.undecodable += usize::from(!ok);
     }
+
+    /// The readings in sequence order, as samples on `frame` (one off it: a cell past the grid,
+    /// which every model rejects); a gap in the sequence is an error naming it.
+    fn samples(&mut self, frame: &GridFrame) -> Result<Vec<Sample>> {
+        let n = frame.size;
+        self.observations.sort_by_key(|o| o.sequence);
+        if let Some((i, o)) = self
+            .observations
+            .iter()
+            .enumerate()
+            .find(|(i, o)| o.sequence != *i as u64)
+        {
+            bail!(
+                "the bag misses observation {i} (next recorded: {})",
+                o.sequence
+            );
+        }
+        Ok(self
+            .observations
+            .iter()
+            .map(|o| Sample {
+                cell: frame.cell(o.position.x, o.position.y).unwrap_or((n, n)),
+                value: o.value,
+            })
+            .collect())
+    }
+
+    /// The decisions, one per step, each with its waypoint in `waypoints` (resends removed).
+    fn decisions(&mut self, report: &bag::BagReport) -> Result<Vec<MissionStatus>> {
+        // One decision per step: a planner killed after publishing a decision's status but
+        // before checkpointing its move decides that step again when respawned; the last status
+        // counts.
+        let mut decisions: Vec<MissionStatus> = Vec::new();
+        for s in self.statuses.iter().filter(|s| !s.finished) {
+            match decisions.last_mut() {
+                Some(last) if last.step == s.step => *last = s.clone(),
+                _ => decisions.push(s.clone()),
+            }
+        }
+        // The planner sends a waypoint again when the vessel or the map makes no progress (its
+        // watchdog) and after a respawn; a decision never picks the cell the vessel is in, so a
+        // waypoint equal to the one before it is such a repeat, not a decision.
+        self.waypoints.dedup();
+        // The recording (or the planner) stopped between a decision's status and its waypoint.
+        if decisions.len() == self.waypoints.len() + 1 {
+            eprintln!(
+                "warning: the last decision has no waypoint in {}{}; reevaluating the {} decisions before it",
+                report.file,
+                if report.complete {
+                    ""
+                } else {
+                    " (the recording was cut)"
+                },
+                self.waypoints.len()
+            );
+            decisions.pop();
+        }
+        if decisions.len() > self.waypoints.len() {
+            bail!(
+                "the bag has {} decisions but {} waypoints",
+                decisions.len(),
+                self.waypoints.len()
+            );
+        }
+        Ok(decisions)
+    }
 }
 
 pub fn run(args: ReevaluateArgs) -> Result<()> {
@@ -98,23 +164,7 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
             report.file
         );
     }
-    let params = report.metadata.get("asv_params").with_context(|| {
-        format!(
-            "{} has no `asv_params` metadata record: it was not recorded by asv launch",
-            report.file
-        )
-    })?;
-    let text = |node: &str| {
-        params
-            .get(node)
-            .with_context(|| format!("the bag records no parameters for {node}"))
-    };
-    let source = format!("{} (asv_params)", report.file);
-    let mut fe: FieldEstimatorParams =
-        asv_runtime::params::from_yaml_str(text("field_estimator")?, &source)?;
-    let pp: PlannerParams = asv_runtime::params::from_yaml_str(text("planner")?, &source)?;
-    let wf: WaypointFollowerParams =
-        asv_runtime::params::from_yaml_str(text("waypoint_follower")?, &source)?;
+    let (mut fe, pp, wf) = recorded_params(&report)?;
     let recorded_model = fe.model;
     if let Some(m) = args.model {
         fe.model = m;
@@ -129,29 +179,7 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
     let frame = GridFrame::of(truth_map)?;
     let n = frame.size;
     let truth = frame.layer(truth_map, "ground_truth")?;
-    rec.observations.sort_by_key(|o| o.sequence);
-    if let Some((i, o)) = rec
-        .observations
-        .iter()
-        .enumerate()
-        .find(|(i, o)| o.sequence != *i as u64)
-    {
-        bail!(
-            "the bag misses observation {i} (next recorded: {})",
-            o.sequence
-        );
-    }
-    let samples: Vec<Sample> = rec
-        .observations
-        .iter()
-        .map(|o| {
-            let cell = frame.cell(o.position.x, o.position.y).unwrap_or((n, n));
-            Sample {
-                cell,
-                value: o.value,
-            }
-        })
-        .collect();
+    let samples = rec.samples(&frame)?;
     let mut recorded_maps: Vec<RecordedMap> = Vec::new();
     for m in &rec.maps {
         recorded_maps.push(RecordedMap {
@@ -174,41 +202,7 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
             vec![true; n * n]
         }
     };
-    // One decision per step: a planner killed after publishing a decision's status but before
-    // checkpointing its move decides that step again when respawned; the last status counts.
-    let mut decisions: Vec<&MissionStatus> = Vec::new();
-    for s in rec.statuses.iter().filter(|s| !s.finished) {
-        match decisions.last_mut() {
-            Some(last) if last.step == s.step => *last = s,
-            _ => decisions.push(s),
-        }
-    }
-    // The planner sends a waypoint again when the vessel or the map makes no progress (its
-    // watchdog) and after a respawn; a decision never picks the cell the vessel is in, so a
-    // waypoint equal to the one before it is such a repeat, not a decision.
-    rec.waypoints.dedup();
-    // The recording (or the planner) stopped between a decision's status and its waypoint.
-    if decisions.len() == rec.waypoints.len() + 1 {
-        eprintln!(
-            "warning: the last decision has no waypoint in {}{}; reevaluating the {} decisions before it",
-            report.file,
-            if report.complete {
-                ""
-            } else {
-                " (the recording was cut)"
-            },
-            rec.waypoints.len()
-        );
-        decisions.pop();
-    }
-    if decisions.len() > rec.waypoints.len() {
-        bail!(
-            "the bag has {} decisions but {} waypoints",
-            decisions.len(),
-            rec.waypoints.len()
-        );
-    }
-
+    let decisions = rec.decisions(&report)?;
     let mut model = super::build_model(&fe)?;
     let mut mission =
         Mission::new(n, start, pp.budget_cells, pp.sensor_sampling)?.with_water(water)?;
@@ -297,10 +291,66 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
         &args.out.join("reevaluation.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
+    write_steps(&args, &rows, recorded_model, fe.model)?;
+    let reproduced = summary["reproduces_the_recording"] == true;
+    if args.model.is_none() && args.planner.is_none() {
+        println!(
+            "{}: {agree}/{total} waypoints identical, {compared}/{total} maps compared, largest map difference {max_diff:.2e} -> {}",
+            report.file,
+            if reproduced {
+                "the recording is reproduced"
+            } else {
+                "NOT reproduced"
+            }
+        );
+    } else {
+        println!(
+            "{}: model {} / planner {} would have chosen the recorded waypoint at {agree} of {total} decisions (largest difference of the mean maps {max_diff:.3}); wrote {}",
+            report.file,
+            fe.model,
+            args.planner
+                .map_or_else(|| "as recorded".into(), |a| a.to_string()),
+            args.out.display()
+        );
+    }
+    Ok(())
+}
+
+/// The node parameters the bag's `asv_params` metadata record holds (as `asv launch` wrote them).
+fn recorded_params(
+    report: &bag::BagReport,
+) -> Result<(FieldEstimatorParams, PlannerParams, WaypointFollowerParams)> {
+    let params = report.metadata.get("asv_params").with_context(|| {
+        format!(
+            "{} has no `asv_params` metadata record: it was not recorded by asv launch",
+            report.file
+        )
+    })?;
+    let text = |node: &str| {
+        params
+            .get(node)
+            .with_context(|| format!("the bag records no parameters for {node}"))
+    };
+    let source = format!("{} (asv_params)", report.file);
+    Ok((
+        asv_runtime::params::from_yaml_str(text("field_estimator")?, &source)?,
+        asv_runtime::params::from_yaml_str(text("planner")?, &source)?,
+        asv_runtime::params::from_yaml_str(text("waypoint_follower")?, &source)?,
+    ))
+}
+
+/// `steps.csv` and `reevaluation.png`: each decision's result, and the nRMSE recorded and
+/// re-evaluated over the decisions.
+fn write_steps(
+    args: &ReevaluateArgs,
+    rows: &[serde_json::Value],
+    recorded_model: ModelKind,
+    model: ModelKind,
+) -> Result<()> {
     let mut csv = String::from(
         "step,observations,recorded_planner,planner,same_waypoint,max_mean_difference,nrmse,recorded_nrmse\n",
     );
-    for r in &rows {
+    for r in rows {
         csv.push_str(&format!(
             "{},{},{},{},{},{},{},{}\n",
             r["step"],
@@ -330,31 +380,10 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
                     format!("recorded ({recorded_model})"),
                     line("recorded_nrmse"),
                 ),
-                (format!("re-evaluated ({})", fe.model), line("nrmse")),
+                (format!("re-evaluated ({model})"), line("nrmse")),
             ],
         }],
         &args.out.join("reevaluation.png"),
     )?;
-    let reproduced = summary["reproduces_the_recording"] == true;
-    if args.model.is_none() && args.planner.is_none() {
-        println!(
-            "{}: {agree}/{total} waypoints identical, {compared}/{total} maps compared, largest map difference {max_diff:.2e} -> {}",
-            report.file,
-            if reproduced {
-                "the recording is reproduced"
-            } else {
-                "NOT reproduced"
-            }
-        );
-    } else {
-        println!(
-            "{}: model {} / planner {} would have chosen the recorded waypoint at {agree} of {total} decisions (largest difference of the mean maps {max_diff:.3}); wrote {}",
-            report.file,
-            fe.model,
-            args.planner
-                .map_or_else(|| "as recorded".into(), |a| a.to_string()),
-            args.out.display()
-        );
-    }
     Ok(())
 }

@@ -85,7 +85,7 @@ def main():
     report["extent_valid"] = bool(extent.is_valid)
     report["extent_reason"] = shapely.is_valid_reason(extent)
     report["extent_area_m2"] = float(local.area)
-    report["map_cells_above"] = int((layers["mean"] >= 0.05).sum())
+    report["map_cells_above"] = int((layers["mean"] > 0.05).sum())
     report["cell_area_m2"] = res * res
     track = shape(by_name["track"][0]["geometry"]) if "track" in by_name else None
     report["track_points"] = len(track.coords) if track is not None else 0

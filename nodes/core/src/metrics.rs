@@ -6,6 +6,12 @@
 /// The paper's threshold tau: a cell with more than this normalised concentration is spill.
 pub const SPILL_THRESHOLD: f32 = 0.05;
 
+/// Whether a cell of normalised concentration `value` is spill (above [`SPILL_THRESHOLD`]): the
+/// IoU's test, and the exported spill outline's.
+pub fn is_spill(value: f32) -> bool {
+    value > SPILL_THRESHOLD
+}
+
 /// RMSE of `mean` against `truth` over the cells not `observed` (0 when every cell is).
 pub fn rmse_unobserved(truth: &[f32], mean: &[f32], observed: &[bool]) -> f64 {
     let (mut se, mut n) = (0.0, 0usize);
@@ -29,7 +35,7 @@ pub fn nrmse_normaliser(truth: &[f32], prior: &[f32]) -> f64 {
 pub fn iou(truth: &[f32], mean: &[f32]) -> f64 {
     let (mut inter, mut union) = (0usize, 0usize);
     for (t, m) in truth.iter().zip(mean) {
-        let (a, b) = (*t > SPILL_THRESHOLD, *m > SPILL_THRESHOLD);
+        let (a, b) = (is_spill(*t), is_spill(*m));
         inter += usize::from(a && b);
         union += usize::from(a || b);
     }

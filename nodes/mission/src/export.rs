@@ -9,7 +9,7 @@ use serde_json::{Value, json};
 use std::io::Cursor;
 
 /// The concentration above which a cell counts as spill (the paper's IoU threshold).
-pub const SPILL_THRESHOLD: f32 = 0.05;
+pub use asv_core::metrics::SPILL_THRESHOLD;
 
 /// Why a GeoTIFF could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -240,7 +240,10 @@ pub fn geojson(
     readings: &[Reading],
 ) -> Value {
     let n = frame.size;
-    let mask: Vec<bool> = mean.iter().map(|&v| v >= SPILL_THRESHOLD).collect();
+    let mask: Vec<bool> = mean
+        .iter()
+        .map(|&v| asv_core::metrics::is_spill(v))
+        .collect();
     let res = frame.resolution;
     let polygons: Vec<Value> = outlines(&mask, n)
         .iter()
