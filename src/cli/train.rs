@@ -148,19 +148,6 @@ pub fn run(args: TrainArgs) -> Result<()> {
         "unet": cfg,
         "seed": args.seed,
     });
-    let same_training = |log: &Path| -> Result<bool> {
-        let Some(v) = read_json(log) else {
-            return Ok(false);
-        };
-        if v["identity"] != identity {
-            bail!(
-                "{} was trained with other data or settings ({}); use --restart to retrain it or another --out",
-                log.display(),
-                v["identity"]
-            );
-        }
-        Ok(true)
-    };
 
     let which: Vec<usize> = match args.member {
         Some(m) if m < args.members => vec![m],
@@ -170,7 +157,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
             for m in 0..args.members {
                 let log = args.out.join(format!("member_{m}.json"));
                 let done = !args.restart
-                    && same_training(&log)?
+                    && same_training(&log, &identity)?
                     && finished(&log, args.epochs)
                     && args.out.join(member_file(m)).exists();
                 if done {
@@ -207,15 +194,67 @@ pub fn run(args: TrainArgs) -> Result<()> {
     let steps_per_epoch = (data.count - split_val(count, tc.val_fraction)) * k;
     let steps_per_epoch = steps_per_epoch.div_ceil(tc.batch_size.max(1));
     for m in which {
+        let member = Member {
+            args: &args,
+            cfg: &cfg,
+            tc: &tc,
+            data: &data,
+            identity: &identity,
+            steps_per_epoch,
+        };
+        member.train(m)?;
+    }
+    Ok(())
+}
+
+/// Whether the member log at `log` was trained from `identity` (false when there is none); a log
+/// of other data or settings is an error.
+fn same_training(log: &Path, identity: &serde_json::Value) -> Result<bool> {
+    let Some(v) = read_json(log) else {
+        return Ok(false);
+    };
+    if v["identity"] != *identity {
+        bail!(
+            "{} was trained with other data or settings ({}); use --restart to retrain it or another --out",
+            log.display(),
+            v["identity"]
+        );
+    }
+    Ok(true)
+}
+
+/// What training one member of the ensemble takes.
+struct Member<'a> {
+    args: &'a TrainArgs,
+    cfg: &'a UNetConfig,
+    tc: &'a TrainConfig,
+    data: &'a TrainData<'a>,
+    identity: &'a serde_json::Value,
+    steps_per_epoch: usize,
+}
+
+impl Member<'_> {
+    /// Trains member `m` (or resumes it after its last finished epoch, or skips it when it is
+    /// trained), checkpointing its weights and log every epoch.
+    fn train(&self, m: usize) -> Result<()> {
+        let Member {
+            args,
+            cfg,
+            tc,
+            data,
+            identity,
+            steps_per_epoch,
+        } = *self;
+        let member_file = |m: usize| format!("member_{m}.safetensors");
         let log_path = args.out.join(format!("member_{m}.json"));
         let weights = args.out.join(member_file(m));
-        let same = !args.restart && same_training(&log_path)?;
+        let same = !args.restart && same_training(&log_path, identity)?;
         if same && finished(&log_path, args.epochs) && weights.exists() {
             println!(
                 "member {m}: already trained ({}), skipping",
                 log_path.display()
             );
-            continue;
+            return Ok(());
         }
         // An interrupted member resumes after its last finished epoch.
         let done_before = if !same || !weights.exists() {
@@ -250,9 +289,9 @@ pub fn run(args: TrainArgs) -> Result<()> {
         let last_val = std::cell::Cell::new(f64::NAN);
         let mut save_error = None;
         let result = train_member(
-            &cfg,
-            &tc,
-            &data,
+            cfg,
+            tc,
+            data,
             args.seed + m as u64,
             saved
                 .as_ref()
@@ -330,8 +369,8 @@ pub fn run(args: TrainArgs) -> Result<()> {
                 r.val_nll
             );
         }
+        Ok(())
     }
-    Ok(())
 }
 
 /// Trains `members` in child processes (`asv train --member K`), `--jobs` at a time, each with one
