@@ -134,7 +134,6 @@ pub fn run(args: TrainArgs) -> Result<()> {
     };
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
-    let member_file = |m: usize| format!("member_{m}.safetensors");
     if count < 2 {
         bail!("need at least 2 fields (one to train on, one to validate), got {count}");
     }
@@ -207,6 +206,11 @@ pub fn run(args: TrainArgs) -> Result<()> {
     Ok(())
 }
 
+/// Member `m`'s weights file in the ensemble's directory.
+fn member_file(m: usize) -> String {
+    format!("member_{m}.safetensors")
+}
+
 /// Whether the member log at `log` was trained from `identity` (false when there is none); a log
 /// of other data or settings is an error.
 fn same_training(log: &Path, identity: &serde_json::Value) -> Result<bool> {
@@ -245,7 +249,6 @@ impl Member<'_> {
             identity,
             steps_per_epoch,
         } = *self;
-        let member_file = |m: usize| format!("member_{m}.safetensors");
         let log_path = args.out.join(format!("member_{m}.json"));
         let weights = args.out.join(member_file(m));
         let same = !args.restart && same_training(&log_path, identity)?;
