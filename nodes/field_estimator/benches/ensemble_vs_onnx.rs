@@ -6,13 +6,12 @@
 //! members in sequence, two at a time or in one graph), each printed, the ratios against its best.
 //! Needs the test venv (`tests/run.sh` creates it) or $ASV_PYTHON.
 
+#[path = "../../benches/common.rs"]
 mod common;
+mod ensemble_input;
 use common::median;
 
-use asv_core::{Split, cells_crossed};
 use field_estimator::ensemble::{Ensemble, combine, crop, encode};
-use field_estimator::{FieldModel, Sample};
-use sensor_sim::{ScenarioParams, Sensor, generate};
 use std::process::Command;
 use std::time::Instant;
 
@@ -21,38 +20,13 @@ fn main() {
     let models = root.join("models/ensemble");
     let mut ens = Ensemble::load(&models).expect("the shipped ensemble");
     let size = 100;
-    let field = generate(&ScenarioParams::default(), Split::Test.seed(0).unwrap_or(0))
-        .map(|s| s.field)
-        .expect("scenario");
-    let mut sensor = Sensor::new(0.1, 1);
-    let mut samples = Vec::new();
-    let mut at = (50, 50);
-    for target in [(50, 80), (80, 70), (60, 20), (20, 30), (30, 75)] {
-        for cell in cells_crossed(at, target) {
-            let value = sensor.read(&field, cell.0, cell.1).unwrap_or(0.0);
-            samples.push(Sample { cell, value });
-        }
-        at = target;
-    }
+    let samples = ensemble_input::legs();
     let repeats = 20;
-    let mut maps = ens.estimate(&samples, size).expect("estimate");
-    let mut ours = Vec::new();
-    for _ in 0..repeats {
-        let t0 = Instant::now();
-        maps = ens.estimate(&samples, size).expect("estimate");
-        ours.push(t0.elapsed().as_secs_f64());
-    }
-    let ours = median(ours);
-    // As in the node, where an estimate follows about 125 ms without work (the vessel crossing a
-    // cell at the default time scale): caches and idle cores make it slower than back to back.
-    let mut rested = Vec::new();
-    for _ in 0..repeats {
-        std::thread::sleep(std::time::Duration::from_millis(125));
-        let t0 = Instant::now();
-        maps = ens.estimate(&samples, size).expect("estimate");
-        rested.push(t0.elapsed().as_secs_f64());
-    }
-    let rested = median(rested);
+    let ensemble_input::Ours {
+        maps,
+        back_to_back: ours,
+        rested,
+    } = ensemble_input::time_ours(&mut ens, &samples, size, repeats);
     let x = encode(&samples, size, 128).expect("encode");
     let mut candle = Vec::new();
     for _ in 0..3 {

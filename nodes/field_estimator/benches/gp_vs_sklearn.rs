@@ -2,6 +2,7 @@
 //! observations along vessel legs, ours against scikit-learn's on the same data in the same run;
 //! prints a table with the ratio. Needs the test venv (`tests/run.sh` creates it) or $ASV_PYTHON.
 
+#[path = "../../benches/common.rs"]
 mod common;
 use common::median;
 

@@ -60,6 +60,8 @@ pub struct Simulation {
     particles: Vec<Particle>,
     /// Cell index of each particle, parallel to `particles`.
     cells: Vec<u32>,
+    /// Scratch of `step`: each particle's position before the land and cap checks.
+    proposed: Vec<(f64, f64)>,
     per_cell: Vec<u16>,
     step: u32,
     /// Particles placed by the source (initial release included).
@@ -128,6 +130,7 @@ impl Simulation {
             rng,
             particles: Vec::with_capacity(params.initial_particles as usize * 2),
             cells: Vec::with_capacity(params.initial_particles as usize * 2),
+            proposed: Vec::new(),
             per_cell: vec![0; n * n],
             step: 0,
             emitted: 0,
@@ -218,9 +221,12 @@ impl Simulation {
         let tide_scale = modulation(self.time_s(), p.tide_period_s, self.draw.tide_phase_rad) * dt;
         let cap = p.max_particles_per_cell as u16;
 
-        let mut kept = 0;
-        for i in 0..self.particles.len() {
-            let Particle { x, y } = self.particles[i];
+        // Two passes: every particle's proposed position first (no particle depends on another,
+        // so the tide's lookups of many particles overlap), then the moves, one after another
+        // (the per-cell cap makes them sequential). The random draws keep their order.
+        let mut proposed = std::mem::take(&mut self.proposed);
+        proposed.clear();
+        proposed.extend(self.particles.iter().map(|&Particle { x, y }| {
             let (tu, tv) = self.tide.velocity(x, y);
             let mut nx = x + drift_x + tide_scale * tu;
             let mut ny = y + drift_y + tide_scale * tv;
@@ -229,6 +235,11 @@ impl Simulation {
                 nx += walk * ux;
                 ny += walk * uy;
             }
+            (nx, ny)
+        }));
+        let mut kept = 0;
+        for (i, &(nx, ny)) in proposed.iter().enumerate() {
+            let Particle { x, y } = self.particles[i];
             let from = self.cells[i] as usize;
             let (moved, cell) = match self.cell_of(nx, ny) {
                 None => {
@@ -248,6 +259,7 @@ impl Simulation {
             self.cells[kept] = cell as u32;
             kept += 1;
         }
+        self.proposed = proposed;
         self.particles.truncate(kept);
         self.cells.truncate(kept);
         self.step += 1;

@@ -80,6 +80,7 @@ impl TideField {
 
     /// Velocity (dx/dt, dy/dt) at position (x, y) in cells, by linear interpolation of the face
     /// velocities (clamped at the map edge).
+    #[inline(always)]
     pub fn velocity(&self, x: f64, y: f64) -> (f64, f64) {
         let n = self.n;
         let nodes = n + 1;
@@ -112,6 +113,7 @@ impl TideField {
 
 /// Bilinear interpolation on a row-major `width x height` lattice at fractional (x, y) inside it
 /// (x, y >= 0: the callers clamp, so truncation is the floor).
+#[inline(always)]
 fn bilinear(data: &[f64], width: usize, height: usize, x: f64, y: f64) -> f64 {
     let c0 = (x as usize).min(width.saturating_sub(2));
     let r0 = (y as usize).min(height.saturating_sub(2));

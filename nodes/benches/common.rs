@@ -1,4 +1,6 @@
-//! What the benches that compare us with a Python peer share.
+//! What the benches that compare us with a Python peer share (each node crate's bench includes
+//! this file by path: `#[path = "../../benches/common.rs"] mod common;`); each uses a part of it.
+#![allow(dead_code)]
 
 use std::path::PathBuf;
 
@@ -12,6 +14,14 @@ pub fn python() -> PathBuf {
     std::env::var_os("ASV_PYTHON")
         .map(PathBuf::from)
         .unwrap_or_else(|| root().join(".venv/bin/python"))
+}
+
+/// The Python with torch for the PyTorch peer: $ASV_TORCH_PYTHON, else the bench-only venv that
+/// `tests/peers/bench_torch.sh` makes (never the test venv: torch brings about 5 GB).
+pub fn torch_python() -> PathBuf {
+    std::env::var_os("ASV_TORCH_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join("target/peer-venv-torch/bin/python"))
 }
 
 pub fn median(mut v: Vec<f64>) -> f64 {
