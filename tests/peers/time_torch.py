@@ -12,7 +12,8 @@ it compiles for minutes per member on 2 cores), each configuration's maps checke
 Training: the same step as ours (batch of 8 inputs 2 x P x P built from the fields and masks
 the bench hands over, sensor noise added at the observed cells, heteroscedastic Gaussian NLL over
 the cropped n x n output, AdamW lr 1e-3 weight decay 1e-4, BatchNorm on the batch's statistics)
-on 1 and `threads` threads; samples per second over the steps after the first.
+on 1 and `threads` threads, memory in the default layout and channels-last; samples per second
+over the steps after the first.
 
 Run by the bench with the bench-only venv (tests/peers/torch_venv.sh). Prints JSON.
 
@@ -128,6 +129,7 @@ def inference(nets, data, manifest, threads):
     x_last = x.contiguous(memory_format=torch.channels_last)
     last = [n.to(memory_format=torch.channels_last) for n in [member_copy(n) for n in nets]]
     folded = [fold_batch_norm(member_copy(n)) for n in nets]
+    folded_last = [m.to(memory_format=torch.channels_last) for m in [member_copy(n) for n in folded]]
     pool = ThreadPoolExecutor(threads)
 
     def seq(ms, inp):
@@ -141,6 +143,8 @@ def inference(nets, data, manifest, threads):
         (f"BatchNorm folded into the convolutions, 5 in sequence, {threads} threads", threads, seq(folded, x)),
         ("BatchNorm folded into the convolutions, 5 in sequence, 1 thread", 1, seq(folded, x)),
         (f"BatchNorm folded, 5 one-thread members, {threads} at a time", 1, lambda: list(pool.map(lambda m: m(x), folded))),
+        (f"BatchNorm folded, channels-last, 5 one-thread members, {threads} at a time", 1,
+         lambda: list(pool.map(lambda m: m(x_last), folded_last))),
     ]
 
     def maps_of(outs):
@@ -212,13 +216,17 @@ def training(net, data, manifest, threads):
         return torch.from_numpy(x), torch.from_numpy(fields[idx][:, None].copy())
 
     results = []
-    for config_threads in sorted({1, threads}):
+    for config_threads, last in [(t, l) for l in (False, True) for t in sorted({1, threads})]:
         torch.set_num_threads(config_threads)
         model = member_copy(net).train()
+        if last:
+            model = model.to(memory_format=torch.channels_last)
         opt = torch.optim.AdamW(model.parameters(), lr=1e-3, weight_decay=1e-4)
         stamps = []
         for step in range(steps):
             x, y = make_batch(step)
+            if last:
+                x = x.contiguous(memory_format=torch.channels_last)
             mu, lv = model(x)
             mu, lv = mu[:, :, off : off + n, off : off + n], lv[:, :, off : off + n, off : off + n]
             loss = 0.5 * (lv + (mu - y) ** 2 * torch.exp(-lv)).mean()
@@ -228,7 +236,8 @@ def training(net, data, manifest, threads):
             stamps.append(time.perf_counter())
         secs = stamps[-1] - stamps[0]
         sps = (steps - 1) * batch / secs
-        results.append({"config": f"{config_threads} thread{'s' if config_threads > 1 else ''}", "threads": config_threads,
+        name = f"{config_threads} thread{'s' if config_threads > 1 else ''}" + (", channels-last" if last else "")
+        results.append({"config": name, "threads": config_threads,
                         "samples_per_s": sps, "per_core": sps / config_threads, "last_loss": float(loss)})
     best = max(results, key=lambda r: r["per_core"])
     return {"configs": results, "best_per_core": best}

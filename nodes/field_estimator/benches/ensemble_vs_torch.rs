@@ -172,9 +172,14 @@ fn main() {
         let name = c["config"].as_str().unwrap_or("?");
         println!("| PyTorch: {name} | {:.1} ms | {:.2}x |", t * 1e3, t / best);
     }
+    // Ours again after PyTorch's run: the two sides run one after the other, not in turn, so the
+    // spread of ours shows how much the machine drifted meanwhile.
+    let again = ensemble_input::time_ours(&mut ens, &samples, size, repeats);
     for (name, t) in [
-        ("ours: inference path (2 threads)", ours.back_to_back),
-        ("ours, each after 125 ms idle (2 threads)", ours.rested),
+        ("ours: inference path (2 threads), before PyTorch's run", ours.back_to_back),
+        ("ours: inference path (2 threads), after it", again.back_to_back),
+        ("ours, each after 125 ms idle (2 threads), before", ours.rested),
+        ("ours, each after 125 ms idle (2 threads), after", again.rested),
     ] {
         println!("| {name} | {:.1} ms | **{:.2}x** |", t * 1e3, t / best);
     }

@@ -1,6 +1,7 @@
 //! One GP step (fit with 2 restarts + mean and std on all 10,000 cells) for n = 50, 150, 300
-//! observations along vessel legs, ours against scikit-learn's on the same data in the same run;
-//! prints a table with the ratio. Needs the test venv (`tests/run.sh` creates it) or $ASV_PYTHON.
+//! observations along vessel legs, ours (one thread) against scikit-learn's on the same data in
+//! the same run, its BLAS on one thread and on two; prints a table with the ratios against its
+//! single-threaded step and against its best. Needs the test venv (`tests/run.sh` creates it) or $ASV_PYTHON.
 
 #[path = "../../benches/common.rs"]
 mod common;
@@ -42,9 +43,9 @@ fn main() {
     let repeats = 5;
     println!("CPU: {}", common::cpu_model());
     println!(
-        "| n | ours (median of {repeats}) | scikit-learn (median of {repeats}) | speed-up | LML ours / sklearn |"
+        "| n | ours, 1 thread (median of {repeats}) | scikit-learn, BLAS 1 thread | scikit-learn, BLAS 2 threads | speed-up on 1 thread | against scikit-learn's best | LML ours / sklearn |"
     );
-    println!("|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|");
     for n in [50, 150, 300] {
         let s = samples(n);
         let mut times = Vec::new();
@@ -69,12 +70,24 @@ fn main() {
             .expect("run the scikit-learn timing (create the venv with tests/run.sh)");
         let theirs: serde_json::Value = serde_json::from_slice(&out.stdout)
             .unwrap_or_else(|_| panic!("{}", String::from_utf8_lossy(&out.stderr)));
-        let sk = theirs["median_s"].as_f64().unwrap_or(f64::NAN);
+        let config = |threads: u64| {
+            theirs["configs"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .find(|c| c["threads"].as_u64() == Some(threads))
+                .and_then(|c| c["median_s"].as_f64())
+                .unwrap_or(f64::NAN)
+        };
+        let (one, two) = (config(1), config(2));
+        let best = theirs["best"]["median_s"].as_f64().unwrap_or(f64::NAN);
         println!(
-            "| {n} | {:.1} ms | {:.1} ms | {:.1}x | {lml:.3} / {:.3} |",
+            "| {n} | {:.1} ms | {:.1} ms | {:.1} ms | {:.1}x | {:.1}x | {lml:.3} / {:.3} |",
             ours * 1e3,
-            sk * 1e3,
-            sk / ours,
+            one * 1e3,
+            two * 1e3,
+            one / ours,
+            best / ours,
             theirs["lml"].as_f64().unwrap_or(f64::NAN)
         );
     }
