@@ -986,6 +986,9 @@ fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
 struct TwoHosts {
     a: String,
     b: String,
+    /// The veth ends, in `a` and in `b`.
+    dev_a: String,
+    dev_b: String,
 }
 
 fn ip(args: &[&str]) {
@@ -1000,11 +1003,13 @@ fn ip(args: &[&str]) {
 impl TwoHosts {
     fn new(tag: &str) -> Self {
         let id = std::process::id() % 100_000;
+        let (va, vb) = (format!("v{tag}a{id}"), format!("v{tag}b{id}"));
         let hosts = TwoHosts {
             a: format!("asv{tag}a{id}"),
             b: format!("asv{tag}b{id}"),
+            dev_a: va.clone(),
+            dev_b: vb.clone(),
         };
-        let (va, vb) = (format!("v{tag}a{id}"), format!("v{tag}b{id}"));
         ip(&["netns", "add", &hosts.a]);
         ip(&["netns", "add", &hosts.b]);
         ip(&["link", "add", &va, "type", "veth", "peer", "name", &vb]);
@@ -1032,6 +1037,23 @@ impl TwoHosts {
             .env("RUST_LOG", "warn,rustdds=off,ros2_client=error");
         c
     }
+
+    /// Both ends: `program args` run in each host's namespace (iptables, tc).
+    fn on_both(&self, program: &str, args: impl Fn(&str) -> Vec<String>) {
+        for (ns, dev) in [(&self.a, &self.dev_a), (&self.b, &self.dev_b)] {
+            let out = Command::new("ip")
+                .args(["netns", "exec", ns, program])
+                .args(args(dev))
+                .output()
+                .unwrap_or_else(|e| panic!("{program}: {e} (tests/run.sh installs it)"));
+            assert!(
+                out.status.success(),
+                "{program} {:?} in {ns} (tests/run.sh installs Debian's iptables): {}",
+                args(dev),
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+    }
 }
 
 impl Drop for TwoHosts {
@@ -1043,16 +1065,45 @@ impl Drop for TwoHosts {
     }
 }
 
-#[test]
-fn the_planner_on_a_second_host_reaches_the_same_result() {
+/// What the link between the two hosts does during the mission.
+#[derive(Clone, Copy, PartialEq)]
+enum Link {
+    Sound,
+    /// Down for 5 s once the mission is under way, then up again.
+    CutFor5s,
+    /// 20 % of the packets dropped at random each way, and a radio-like 2 Mbit/s rate.
+    LossySlowRadio,
+}
+
+/// The shore station's planner on host b, the rest of the node set on host a (`asv launch`); the
+/// mission's decisions, readings and final metrics must be the in-process mission's, whatever
+/// `link` does.
+fn planner_on_a_second_host(tag: &str, link: Link, budget: u32) {
+    let budget_arg = budget.to_string();
     let tmp = tempfile::tempdir().unwrap();
-    let hosts = TwoHosts::new("p");
+    let hosts = TwoHosts::new(tag);
+    if link == Link::LossySlowRadio {
+        hosts.on_both("iptables-legacy", |dev| {
+            "-A INPUT -i DEV -m statistic --mode random --probability 0.2 -j DROP"
+                .replace("DEV", dev)
+                .split(' ')
+                .map(str::to_owned)
+                .collect()
+        });
+        hosts.on_both("tc", |dev| {
+            "qdisc add dev DEV root tbf rate 2mbit burst 64kb latency 500ms"
+                .replace("DEV", dev)
+                .split(' ')
+                .map(str::to_owned)
+                .collect()
+        });
+    }
     // The shore station's planner: the parameters `asv launch` would give it (first test
     // scenario: planner seed 0).
     let planner_params = tmp.path().join("planner.yaml");
     std::fs::write(
         &planner_params,
-        "planner:\n  ros__parameters:\n    algorithm: value_greedy\n    budget_cells: 40.0\n    seed: 0\n",
+        format!("planner:\n  ros__parameters:\n    algorithm: value_greedy\n    budget_cells: {budget}.0\n    seed: 0\n"),
     )
     .unwrap();
     let mut planner = TwoHosts::command(&hosts.b, &bin_dir().join("planner"))
@@ -1063,7 +1114,7 @@ fn the_planner_on_a_second_host_reaches_the_same_result() {
         .spawn()
         .unwrap();
     let out_dir = tmp.path().join("launch");
-    let child = TwoHosts::command(&hosts.a, Path::new(env!("CARGO_BIN_EXE_asv")))
+    let mut child = TwoHosts::command(&hosts.a, Path::new(env!("CARGO_BIN_EXE_asv")))
         .args([
             "launch",
             "--model",
@@ -1071,13 +1122,13 @@ fn the_planner_on_a_second_host_reaches_the_same_result() {
             "--planner",
             "value_greedy",
             "--budget",
-            "40",
+            &budget_arg,
         ])
         .args([
             "--nodes",
             "sensor_sim,waypoint_follower,field_estimator",
             "--timeout-s",
-            "150",
+            "240",
         ])
         .arg("--bin-dir")
         .arg(bin_dir())
@@ -1087,7 +1138,53 @@ fn the_planner_on_a_second_host_reaches_the_same_result() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let out = wait_with_timeout(child, Duration::from_secs(180), "asv launch on host a");
+    if link == Link::CutFor5s {
+        // Under way: the bag on host a holds waypoints from the planner on host b.
+        let until = Instant::now() + Duration::from_secs(120);
+        loop {
+            let info = common::asv()
+                .args(["bag", "info", "--json"])
+                .arg(&out_dir)
+                .output()
+                .unwrap();
+            let waypoints = serde_json::from_slice::<Value>(&info.stdout)
+                .ok()
+                .and_then(|i| {
+                    i["topics"]
+                        .as_array()?
+                        .iter()
+                        .find(|t| t["name"] == "/asv/waypoint")
+                        .and_then(|t| t["count"].as_u64())
+                })
+                .unwrap_or(0);
+            if waypoints >= 3 {
+                break;
+            }
+            assert!(Instant::now() < until, "no waypoint recorded in 120 s");
+            assert!(child.try_wait().unwrap().is_none(), "the launch ended");
+            std::thread::sleep(Duration::from_millis(250));
+        }
+        ip(&["-n", &hosts.a, "link", "set", &hosts.dev_a, "down"]);
+        std::thread::sleep(Duration::from_secs(5));
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the mission ended while the link was down: the cut was not mid-mission"
+        );
+        ip(&["-n", &hosts.a, "link", "set", &hosts.dev_a, "up"]);
+        // Taking the link down took its routes; the address's own comes back, the multicast one not.
+        let _ = Command::new("ip")
+            .args([
+                "-n",
+                &hosts.a,
+                "route",
+                "replace",
+                "224.0.0.0/4",
+                "dev",
+                &hosts.dev_a,
+            ])
+            .status();
+    }
+    let out = wait_with_timeout(child, Duration::from_secs(270), "asv launch on host a");
     let _ = planner.kill();
     let planner_log = planner.wait_with_output().unwrap();
     assert!(
@@ -1105,7 +1202,7 @@ fn the_planner_on_a_second_host_reaches_the_same_result() {
             "--planner",
             "value_greedy",
             "--budget",
-            "40",
+            &budget_arg,
             "--out",
         ])
         .arg(tmp.path().join("mission"))
@@ -1125,6 +1222,23 @@ fn the_planner_on_a_second_host_reaches_the_same_result() {
             "{key}: two hosts {a} vs in process {b}"
         );
     }
+}
+
+#[test]
+fn the_planner_on_a_second_host_reaches_the_same_result() {
+    planner_on_a_second_host("p", Link::Sound, 40);
+}
+
+#[test]
+fn a_link_to_the_second_host_cut_for_5_s_delays_the_mission_not_its_result() {
+    planner_on_a_second_host("c", Link::CutFor5s, 40);
+}
+
+#[test]
+fn a_lossy_slow_radio_link_to_the_second_host_delays_the_mission_not_its_result() {
+    // A short mission: with 20 % of the datagrams lost, each map (160 kB, about 115 datagrams)
+    // needs several repair rounds of the reliable protocol, about 10 s (measured here).
+    planner_on_a_second_host("l", Link::LossySlowRadio, 10);
 }
 
 #[test]

@@ -176,10 +176,22 @@ fn main() {
     // spread of ours shows how much the machine drifted meanwhile.
     let again = ensemble_input::time_ours(&mut ens, &samples, size, repeats);
     for (name, t) in [
-        ("ours: inference path (2 threads), before PyTorch's run", ours.back_to_back),
-        ("ours: inference path (2 threads), after it", again.back_to_back),
-        ("ours, each after 125 ms idle (2 threads), before", ours.rested),
-        ("ours, each after 125 ms idle (2 threads), after", again.rested),
+        (
+            "ours: inference path (2 threads), before PyTorch's run",
+            ours.back_to_back,
+        ),
+        (
+            "ours: inference path (2 threads), after it",
+            again.back_to_back,
+        ),
+        (
+            "ours, each after 125 ms idle (2 threads), before",
+            ours.rested,
+        ),
+        (
+            "ours, each after 125 ms idle (2 threads), after",
+            again.rested,
+        ),
     ] {
         println!("| {name} | {:.1} ms | **{:.2}x** |", t * 1e3, t / best);
     }
