@@ -1038,18 +1038,19 @@ impl TwoHosts {
         c
     }
 
-    /// Both ends: `program args` run in each host's namespace (iptables, tc).
-    fn on_both(&self, program: &str, args: impl Fn(&str) -> Vec<String>) {
+    /// Both ends: `program args` run in each host's namespace (iptables, tc), `DEV` in `args`
+    /// standing for that host's end of the link.
+    fn on_both(&self, program: &str, args: &str) {
         for (ns, dev) in [(&self.a, &self.dev_a), (&self.b, &self.dev_b)] {
+            let args: Vec<String> = args.split(' ').map(|a| a.replace("DEV", dev)).collect();
             let out = Command::new("ip")
                 .args(["netns", "exec", ns, program])
-                .args(args(dev))
+                .args(&args)
                 .output()
-                .unwrap_or_else(|e| panic!("{program}: {e} (tests/run.sh installs it)"));
+                .unwrap_or_else(|e| panic!("{program}: {e}"));
             assert!(
                 out.status.success(),
-                "{program} {:?} in {ns} (tests/run.sh installs Debian's iptables): {}",
-                args(dev),
+                "{program} {args:?} in {ns} (tests/run.sh installs Debian's iptables): {}",
                 String::from_utf8_lossy(&out.stderr)
             );
         }
@@ -1083,20 +1084,14 @@ fn planner_on_a_second_host(tag: &str, link: Link, budget: u32) {
     let tmp = tempfile::tempdir().unwrap();
     let hosts = TwoHosts::new(tag);
     if link == Link::LossySlowRadio {
-        hosts.on_both("iptables-legacy", |dev| {
-            "-A INPUT -i DEV -m statistic --mode random --probability 0.2 -j DROP"
-                .replace("DEV", dev)
-                .split(' ')
-                .map(str::to_owned)
-                .collect()
-        });
-        hosts.on_both("tc", |dev| {
-            "qdisc add dev DEV root tbf rate 2mbit burst 64kb latency 500ms"
-                .replace("DEV", dev)
-                .split(' ')
-                .map(str::to_owned)
-                .collect()
-        });
+        hosts.on_both(
+            "iptables-legacy",
+            "-A INPUT -i DEV -m statistic --mode random --probability 0.2 -j DROP",
+        );
+        hosts.on_both(
+            "tc",
+            "qdisc add dev DEV root tbf rate 2mbit burst 64kb latency 500ms",
+        );
     }
     // The shore station's planner: the parameters `asv launch` would give it (first test
     // scenario: planner seed 0).

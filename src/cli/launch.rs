@@ -22,7 +22,9 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use waypoint_follower::WaypointFollowerParams;
 
+mod memory;
 mod monitor;
+use memory::MemoryLog;
 use monitor::Watch;
 
 /// How long the nodes stay up after the mission's end, for the recorder to receive what is
@@ -374,7 +376,9 @@ async fn mission(run: &Run<'_>) -> Result<LaunchSummary> {
     let truth_sub = Sub::new(&mut node, ns, topics::GROUND_TRUTH)?;
     let obs_sub = Sub::keeping(&mut node, ns, topics::OBSERVATIONS, Some(100_000))?;
     // Every map, not only the latest: the first one (no observations) is the nRMSE normaliser.
-    let map_sub = Sub::keeping(&mut node, ns, topics::MAP, Some(1000))?;
+    // A few seconds' worth, as the recorder keeps (this participant's topic cache holds the
+    // deepest of its readers' depths of 160 kB maps, taken or not).
+    let map_sub = Sub::keeping(&mut node, ns, topics::MAP, Some(64))?;
     let info_sub = Sub::keeping(&mut node, ns, topics::MAP_INFO, Some(1000))?;
     let wp_sub = Sub::keeping(&mut node, ns, topics::WAYPOINT, Some(10_000))?;
     let status_sub = Sub::keeping(&mut node, ns, topics::STATUS, Some(10_000))?;
@@ -475,6 +479,7 @@ async fn watch(
     let ns = args.namespace.as_str();
     let started = Instant::now();
     let mut procs = Processes::start(bin_dir, nodes, params_dir, &out.join("logs"), ns)?;
+    let mut memory = MemoryLog::new(started);
     let bar = ProgressBar::new(1000).with_style(
         ProgressStyle::with_template(
             "launch [{bar:40}] {percent}% of the budget {msg} [{elapsed_precise}]",
@@ -528,6 +533,7 @@ async fn watch(
             s = &mut interrupted => bail!("{s}: the mission was interrupted (the bag keeps what was recorded)"),
             _ = poll.tick() => {
                 procs.check(args.respawn)?;
+                memory.sample(&procs, Instant::now());
                 if Instant::now() > deadline {
                     bail!("the mission did not finish within {} s (logs in {})", args.timeout_s, out.join("logs").display());
                 }
@@ -548,6 +554,7 @@ async fn watch(
     let (rmse, final_nrmse) = w.nrmse().unwrap_or((f64::NAN, f64::NAN));
     let final_iou = w.iou();
     write_picture(set, &w, final_nrmse, final_iou, &out.join("mission.png"))?;
+    memory.write(out);
     let latency_ms = w.latencies();
     Ok(LaunchSummary {
         seed: set.sim.seed,
@@ -578,6 +585,7 @@ async fn watch(
         path: w.path,
         latency_ms,
         bag: None,
+        memory: memory.summary(),
     })
 }
 

@@ -95,6 +95,67 @@ pub struct BagSummary {
 }
 
 /// What `asv launch` writes to summary.json (and what a test or a script reads back).
+/// One process's resident memory over a launch (sampled every second from /proc).
+#[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
+pub struct MemoryUse {
+    /// A node, or `asv_launch` (the recorder and monitor).
+    pub process: String,
+    pub samples: usize,
+    /// At the first sample [MiB].
+    pub first_mib: f64,
+    /// At the end of the warm-up: the first sample at or after `WARM_UP` of the run [MiB].
+    pub warm_mib: f64,
+    /// The largest sample from the end of the warm-up on [MiB].
+    pub peak_after_warm_mib: f64,
+    pub final_mib: f64,
+}
+
+impl MemoryUse {
+    /// The share of the run counted as warm-up (models loaded, queues filled).
+    pub const WARM_UP: f64 = 0.2;
+
+    /// Each process's figures from `(seconds since the start, process, resident MiB)` samples, in
+    /// the order processes first appear; a process with no sample is left out.
+    pub fn of(samples: &[(f64, String, f64)]) -> Vec<MemoryUse> {
+        let mut names: Vec<&str> = Vec::new();
+        for (_, name, _) in samples {
+            if !names.contains(&name.as_str()) {
+                names.push(name);
+            }
+        }
+        names
+            .into_iter()
+            .filter_map(|name| {
+                let own: Vec<(f64, f64)> = samples
+                    .iter()
+                    .filter(|s| s.1 == name)
+                    .map(|s| (s.0, s.2))
+                    .collect();
+                let (t0, t1) = (own.first()?.0, own.last()?.0);
+                let warm_t = t0 + Self::WARM_UP * (t1 - t0);
+                let after: Vec<f64> = own
+                    .iter()
+                    .filter(|(t, _)| *t >= warm_t)
+                    .map(|s| s.1)
+                    .collect();
+                Some(MemoryUse {
+                    process: name.to_owned(),
+                    samples: own.len(),
+                    first_mib: own[0].1,
+                    warm_mib: *after.first()?,
+                    peak_after_warm_mib: after.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                    final_mib: own[own.len() - 1].1,
+                })
+            })
+            .collect()
+    }
+
+    /// How much the process grew after its warm-up: peak / warm - 1.
+    pub fn growth_after_warm(&self) -> f64 {
+        self.peak_after_warm_mib / self.warm_mib - 1.0
+    }
+}
+
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 pub struct LaunchSummary {
     pub seed: u64,
@@ -130,11 +191,41 @@ pub struct LaunchSummary {
     pub path: Vec<(usize, usize)>,
     pub latency_ms: Latencies,
     pub bag: Option<BagSummary>,
+    /// Each process's resident memory (empty where /proc is not readable).
+    #[serde(default)]
+    pub memory: Vec<MemoryUse>,
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn memory_is_summed_up_per_process_after_its_warm_up() {
+        let mut samples = Vec::new();
+        for t in 0..=10 {
+            let t = f64::from(t);
+            // The planner grows during its warm-up, then by 5 % at most; the estimator leaks.
+            samples.push((
+                t,
+                "planner".to_owned(),
+                if t < 2.0 { 10.0 + t } else { 20.0 + (t % 2.0) },
+            ));
+            samples.push((t, "field_estimator".to_owned(), 30.0 + 3.0 * t));
+        }
+        let m = MemoryUse::of(&samples);
+        assert_eq!(m.len(), 2);
+        assert_eq!(m[0].process, "planner");
+        assert_eq!(
+            (m[0].samples, m[0].first_mib, m[0].final_mib),
+            (11, 10.0, 20.0)
+        );
+        assert_eq!((m[0].warm_mib, m[0].peak_after_warm_mib), (20.0, 21.0));
+        assert!((m[0].growth_after_warm() - 0.05).abs() < 1e-12);
+        assert_eq!((m[1].warm_mib, m[1].peak_after_warm_mib), (36.0, 60.0));
+        assert!(m[1].growth_after_warm() > 0.6);
+        assert!(MemoryUse::of(&[]).is_empty());
+    }
 
     #[test]
     fn percentiles_pick_the_nearest_rank_and_none_for_nothing() {

@@ -6,7 +6,7 @@
 use crate::bag::{BagError, BagWriter, TopicCount};
 use crate::dds::{DdsError, Sub, topic_name};
 use asv_msgs::RosMessage;
-use asv_msgs::topics::{self, Topic, TopicVisitor};
+use asv_msgs::topics::{self, Durability, Qos, Topic, TopicVisitor};
 use ros2_client::Node;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -16,8 +16,23 @@ use tokio::sync::{mpsc, oneshot};
 /// Longest time a message waits in memory before its chunk is written out.
 pub const CHUNK_PERIOD: Duration = Duration::from_secs(1);
 
-/// Unread samples each recording subscription keeps (far above any burst of the mission).
-const DEPTH: u32 = 100_000;
+/// Samples each recording subscription keeps: for a stream (readings, odometry and clock at
+/// 50 Hz, logs), 20 s of the fastest; for a latched state topic (maps, grids, the track: each
+/// sample supersedes the last, and they are the large ones, 160 kB a map), a few seconds' worth.
+/// The recorder takes each sample as it comes; the depth matters only if it falls behind. But
+/// the participant's topic cache keeps this many samples of a topic even after they are taken
+/// (rustdds 0.15; at least 64), so the depth is also the recorder's memory: with 100,000 for every
+/// topic, a 3,000-cell mission's launcher grew past 1.2 GB (`tests/soak.sh`, BENCHMARKS.md).
+const STREAM_DEPTH: u32 = 1000;
+const STATE_DEPTH: u32 = 64;
+
+/// The recording depth of a topic of QoS `qos`.
+fn recording_depth(qos: Qos) -> u32 {
+    match qos.durability {
+        Durability::TransientLocal => STATE_DEPTH,
+        Durability::Volatile => STREAM_DEPTH,
+    }
+}
 
 struct Sample {
     channel: u16,
@@ -81,7 +96,12 @@ impl TopicVisitor for Subscribe<'_> {
                 return;
             }
         };
-        let sub = match Sub::keeping(self.node, self.namespace, topic, Some(DEPTH)) {
+        let sub = match Sub::keeping(
+            self.node,
+            self.namespace,
+            topic,
+            Some(recording_depth(topic.qos)),
+        ) {
             Ok(s) => s,
             Err(e) => {
                 self.error = Some(e.into());

@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 #[derive(Debug, thiserror::Error)]
 pub enum SuperviseError {
     #[error(
-        "node executable {} not found (build the node set with `cargo build --release --bins`, or pass --bin-dir)",
+        "node executable {} not found (build the node set with `cargo build --release --workspace --bins`, or pass --bin-dir)",
         .0.display()
     )]
     NotBuilt(PathBuf),
@@ -137,6 +137,14 @@ impl Processes {
         self.children.clear();
     }
 
+    /// Each running node's resident memory [MiB] (None where /proc does not say).
+    pub fn resident_mib(&self) -> Vec<(&'static str, Option<f64>)> {
+        self.children
+            .iter()
+            .map(|(node, child)| (*node, resident_mib(child.id())))
+            .collect()
+    }
+
     fn spawn(&self, node: &str) -> Result<Child, SuperviseError> {
         let exe = node_binary(&self.bin_dir, node)?;
         let log_path = self.logs.join(format!("{node}.log"));
@@ -161,8 +169,34 @@ impl Processes {
     }
 }
 
+/// The resident memory of process `pid` [MiB], from `/proc/<pid>/status` (Linux).
+pub fn resident_mib(pid: u32) -> Option<f64> {
+    let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let kib: f64 = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))?
+        .trim()
+        .strip_suffix("kB")?
+        .trim()
+        .parse()
+        .ok()?;
+    Some(kib / 1024.0)
+}
+
 impl Drop for Processes {
     fn drop(&mut self) {
         self.stop(Duration::from_secs(3));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resident_memory_is_read_from_proc() {
+        let own = resident_mib(std::process::id()).expect("this process's VmRSS");
+        assert!(own > 0.5 && own < 100_000.0, "{own} MiB");
+        assert_eq!(resident_mib(u32::MAX), None);
     }
 }
