@@ -458,11 +458,35 @@ fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
 
 /// The tables, files and figures of an evaluation from its episodes.
 fn report(setup: &Setup, runs: &[Run], timing: &str, out: &Path) -> Result<()> {
-    let (models, policies) = (&setup.models, &setup.policies);
-    let (seed_base, episodes) = (setup.seed_base, setup.episodes);
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let claims = claims(runs, &setup.models, &setup.policies);
+    let summary = summary_json(setup, runs, &claims);
+    super::write_file(
+        &out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    super::write_file(&out.join("episodes.csv"), episodes_csv(runs).as_bytes())?;
+    let table_model = table_model(&setup.models);
+    let md = table_md(setup, runs, timing, table_model, &claims);
+    super::write_file(&out.join("table.md"), md.as_bytes())?;
+    write_figures(setup, runs, table_model, out)?;
+    print!("{md}");
+    println!("wrote {}", out.display());
+    Ok(())
+}
 
-    // summary.json
+/// The model of Table II, the curves and the trajectories: the ensemble when it ran, else the first.
+fn table_model(models: &[String]) -> &str {
+    if models.iter().any(|m| m == "ensemble") {
+        "ensemble"
+    } else {
+        models[0].as_str()
+    }
+}
+
+/// `summary.json`: each model / policy pair's figures, Table I and the paper's claims.
+fn summary_json(setup: &Setup, runs: &[Run], claims: &[Claim]) -> serde_json::Value {
+    let (models, policies) = (&setup.models, &setup.policies);
     let mut results = Vec::new();
     for m in models {
         for p in policies {
@@ -504,7 +528,6 @@ fn report(setup: &Setup, runs: &[Run], timing: &str, out: &Path) -> Result<()> {
             }));
         }
     }
-    let claims = claims(runs, models, policies);
     let table1: Vec<serde_json::Value> = models
         .iter()
         .map(|m| {
@@ -513,18 +536,16 @@ fn report(setup: &Setup, runs: &[Run], timing: &str, out: &Path) -> Result<()> {
             serde_json::json!({"model": m, "nrmse_median": median(&v), "nrmse_mean": mean, "nrmse_std": std, "n": v.len()})
         })
         .collect();
-    let summary = serde_json::json!({
-        "episodes": episodes, "seed_base": seed_base, "budget": setup.budget,
+    serde_json::json!({
+        "episodes": setup.episodes, "seed_base": setup.seed_base, "budget": setup.budget,
         "sensor_sampling": setup.sensor_sampling, "uncertainty_source": setup.uncertainty_source,
         "results": results, "table1": table1,
         "claims": claims.iter().map(Claim::json).collect::<Vec<_>>(),
-    });
-    super::write_file(
-        &out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
+    })
+}
 
-    // episodes.csv
+/// `episodes.csv`: every record of every episode.
+fn episodes_csv(runs: &[Run]) -> String {
     let mut csv = String::from(
         "model,policy,episode,seed,step,row,col,distance_cells,observations,rmse,nrmse,iou,nll,within_2_sigma,estimated,plan_ms,model_ms\n",
     );
@@ -552,9 +573,19 @@ fn report(setup: &Setup, runs: &[Run], timing: &str, out: &Path) -> Result<()> {
             ));
         }
     }
-    super::write_file(&out.join("episodes.csv"), csv.as_bytes())?;
+    csv
+}
 
-    // table.md
+/// `table.md`: Tables I and II beside the paper's, and the paper's claims.
+fn table_md(
+    setup: &Setup,
+    runs: &[Run],
+    timing: &str,
+    table_model: &str,
+    claims: &[Claim],
+) -> String {
+    let (models, policies) = (&setup.models, &setup.policies);
+    let (seed_base, episodes) = (setup.seed_base, setup.episodes);
     let fmt = |v: &[f64]| {
         let (m, s) = mean_std(v);
         format!("{m:.4} ± {s:.4}")
@@ -578,11 +609,6 @@ fn report(setup: &Setup, runs: &[Run], timing: &str, out: &Path) -> Result<()> {
             fmt(&v)
         ));
     }
-    let table_model = if models.iter().any(|m| m == "ensemble") {
-        "ensemble"
-    } else {
-        models[0].as_str()
-    };
     md.push_str(&format!(
         "\n## Table II: per policy, model `{table_model}`\n\n| policy | nRMSE | paper nRMSE | IoU | paper IoU |\n|---|---|---|---|---|\n"
     ));
@@ -610,7 +636,7 @@ fn report(setup: &Setup, runs: &[Run], timing: &str, out: &Path) -> Result<()> {
         md.push_str(
             "\n## The paper's claims\n\n| claim | paper | ours ± SE | ours - paper |\n|---|---|---|---|\n",
         );
-        for c in &claims {
+        for c in claims {
             md.push_str(&c.row());
             md.push('\n');
         }
@@ -621,9 +647,13 @@ fn report(setup: &Setup, runs: &[Run], timing: &str, out: &Path) -> Result<()> {
             asv_mission::stats::BOOTSTRAP
         ));
     }
-    super::write_file(&out.join("table.md"), md.as_bytes())?;
+    md
+}
 
-    // Figures.
+/// `boxplot.png`, `curves.png` and `trajectories.png`.
+fn write_figures(setup: &Setup, runs: &[Run], table_model: &str, out: &Path) -> Result<()> {
+    let (models, policies) = (&setup.models, &setup.policies);
+    let seed_base = setup.seed_base;
     write_boxplot_png(
         "Final normalised RMSE per model / policy",
         "final nRMSE",
@@ -667,8 +697,6 @@ fn report(setup: &Setup, runs: &[Run], timing: &str, out: &Path) -> Result<()> {
         })
         .collect();
     write_panels_png(&pics, 3, &out.join("trajectories.png"))?;
-    print!("{md}");
-    println!("wrote {}", out.display());
     Ok(())
 }
 
