@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use asv_mission::{Estimate, MissionSetup, episode};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Args)]
 pub struct MissionArgs {
@@ -29,8 +29,6 @@ pub fn run(args: MissionArgs) -> Result<()> {
     setup.validate()?;
     let scenario = setup.scenario(seed)?;
     let mut model = super::build_model(&setup.field_estimator)?;
-    let n = scenario.field.size;
-    let start = MissionSetup::start(n);
 
     let bar = ProgressBar::new(1000).with_style(
         ProgressStyle::with_template("mission [{bar:40}] {percent}% of the budget {msg} eta {eta}")
@@ -54,12 +52,39 @@ pub fn run(args: MissionArgs) -> Result<()> {
         .steps
         .last()
         .context("a mission has at least one record")?;
+    write_file(
+        &args.out.join("summary.json"),
+        serde_json::to_string_pretty(&summary_json(&setup, seed, &ep, last))?.as_bytes(),
+    )?;
+    write_file(&args.out.join("steps.csv"), steps_csv(&ep).as_bytes())?;
+    write_pictures(&setup, seed, &scenario, &ep, last, &args.out)?;
+    println!(
+        "mission {} + {} on scenario {seed}: {} decisions, {:.1} cells, {} readings, final nRMSE {:.4}, IoU {:.4}; wrote {}",
+        setup.field_estimator.model,
+        setup.planner.algorithm,
+        ep.steps.len() - 1,
+        last.distance_cells,
+        last.observations,
+        last.nrmse,
+        last.iou,
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// `summary.json`: the mission's final figures, its path and the final map's layer sums.
+fn summary_json(
+    setup: &MissionSetup,
+    seed: u64,
+    ep: &episode::Episode,
+    last: &episode::StepRecord,
+) -> serde_json::Value {
     let median = |f: &dyn Fn(&episode::StepRecord) -> f64| {
         let mut v: Vec<f64> = ep.steps.iter().map(f).collect();
         v.sort_by(f64::total_cmp);
         v.get(v.len() / 2).copied().unwrap_or(0.0)
     };
-    let summary = serde_json::json!({
+    serde_json::json!({
         "seed": seed,
         "model": setup.field_estimator.model,
         "planner": setup.planner.algorithm,
@@ -78,11 +103,11 @@ pub fn run(args: MissionArgs) -> Result<()> {
             "epistemic": layer_sum(&ep.maps.epistemic),
             "aleatoric": layer_sum(&ep.maps.aleatoric),
         },
-    });
-    write_file(
-        &args.out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
+    })
+}
+
+/// `steps.csv`: every record of the mission.
+fn steps_csv(ep: &episode::Episode) -> String {
     let mut csv = String::from(
         "step,row,col,waypoint_row,waypoint_col,distance_cells,observations,rmse,nrmse,iou,plan_ms,model_ms\n",
     );
@@ -103,8 +128,20 @@ pub fn run(args: MissionArgs) -> Result<()> {
             s.model_ms
         ));
     }
-    write_file(&args.out.join("steps.csv"), csv.as_bytes())?;
+    csv
+}
 
+/// `mission.png` (the truth and the path), `estimate.png` and `uncertainty.png`.
+fn write_pictures(
+    setup: &MissionSetup,
+    seed: u64,
+    scenario: &sensor_sim::Scenario,
+    ep: &episode::Episode,
+    last: &episode::StepRecord,
+    out: &Path,
+) -> Result<()> {
+    let n = scenario.field.size;
+    let start = MissionSetup::start(n);
     let observed: Vec<(usize, usize)> = (0..n * n)
         .filter(|&i| ep.observed[i])
         .map(|i| (i / n, i % n))
@@ -127,7 +164,7 @@ pub fn run(args: MissionArgs) -> Result<()> {
             path: &ep.path,
             colour_bar_label: "normalised oil concentration".into(),
         },
-        &args.out.join("mission.png"),
+        &out.join("mission.png"),
     )?;
     write_map_png(
         &MapPicture {
@@ -146,7 +183,7 @@ pub fn run(args: MissionArgs) -> Result<()> {
             path: &ep.path,
             colour_bar_label: "estimated concentration".into(),
         },
-        &args.out.join("estimate.png"),
+        &out.join("estimate.png"),
     )?;
     let peak = ep
         .maps
@@ -168,19 +205,8 @@ pub fn run(args: MissionArgs) -> Result<()> {
             path: &ep.path,
             colour_bar_label: format!("epistemic variance / {peak:.3e}"),
         },
-        &args.out.join("uncertainty.png"),
+        &out.join("uncertainty.png"),
     )?;
-    println!(
-        "mission {} + {} on scenario {seed}: {} decisions, {:.1} cells, {} readings, final nRMSE {:.4}, IoU {:.4}; wrote {}",
-        setup.field_estimator.model,
-        setup.planner.algorithm,
-        ep.steps.len() - 1,
-        last.distance_cells,
-        last.observations,
-        last.nrmse,
-        last.iou,
-        args.out.display()
-    );
     Ok(())
 }
 
