@@ -10,12 +10,13 @@ use crate::plot::{LinePanel, MapPicture, write_lines_png, write_panels_png};
 use anyhow::{Context, Result, bail};
 use asv_core::Split;
 use asv_core::rng::SimRng;
+use asv_mission::MissionSetup;
 use asv_mission::calibration::{ErrorPool, LEVELS, MIN_VARIANCE};
 use clap::Args;
 use field_estimator::{FieldEstimatorParams, Sample, roughness};
 use indicatif::{ProgressBar, ProgressStyle};
 use sensor_sim::dataset::{MaskKind, random_mask};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Args)]
 pub struct CalibrateArgs {
@@ -103,23 +104,7 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         })
         .collect::<Result<_>>()?;
     if args.write_scale {
-        let i = models
-            .iter()
-            .position(|m| m == "ensemble")
-            .context("--write-scale needs the ensemble among --models")?;
-        let s = fitted[i].context("no fitted factor for the ensemble")?;
-        let file = PathBuf::from(&p.field_estimator.weights_dir).join("ensemble.json");
-        let text = std::fs::read_to_string(&file)
-            .with_context(|| format!("cannot read {}", file.display()))?;
-        let mut manifest: field_estimator::ensemble::EnsembleManifest =
-            serde_json::from_str(&text).with_context(|| format!("{}", file.display()))?;
-        manifest.variance_scale *= s;
-        write_file(&file, serde_json::to_string_pretty(&manifest)?.as_bytes())?;
-        eprintln!(
-            "wrote variance_scale {:.4} into {}",
-            manifest.variance_scale,
-            file.display()
-        );
+        write_scale(&p, &models, &fitted)?;
     }
     let summary = serde_json::json!({
         "split": "val",
@@ -133,6 +118,37 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         &args.out.join("calibration.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
+    let md = calibration_md(&args, &p, &results);
+    write_file(&args.out.join("calibration.md"), md.as_bytes())?;
+    write_figures(&results, &priors, &models, size, &args.out)?;
+    print!("{md}");
+    Ok(())
+}
+
+/// The ensemble's fitted factor multiplied into its `ensemble.json` (`--write-scale`).
+fn write_scale(p: &MissionSetup, models: &[String], fitted: &[Option<f64>]) -> Result<()> {
+    let i = models
+        .iter()
+        .position(|m| m == "ensemble")
+        .context("--write-scale needs the ensemble among --models")?;
+    let s = fitted[i].context("no fitted factor for the ensemble")?;
+    let file = PathBuf::from(&p.field_estimator.weights_dir).join("ensemble.json");
+    let text = std::fs::read_to_string(&file)
+        .with_context(|| format!("cannot read {}", file.display()))?;
+    let mut manifest: field_estimator::ensemble::EnsembleManifest =
+        serde_json::from_str(&text).with_context(|| format!("{}", file.display()))?;
+    manifest.variance_scale *= s;
+    write_file(&file, serde_json::to_string_pretty(&manifest)?.as_bytes())?;
+    eprintln!(
+        "wrote variance_scale {:.4} into {}",
+        manifest.variance_scale,
+        file.display()
+    );
+    Ok(())
+}
+
+/// `calibration.md`: one row per model (and per fitted factor).
+fn calibration_md(args: &CalibrateArgs, p: &MissionSetup, results: &[serde_json::Value]) -> String {
     let mut md = format!(
         "# Calibration on {} validation scenarios (coverage {:.0}-{:.0} % of the water, noise std {})\n\n\
          | model | RMSE | NLL | ECE | UCE | Spearman(epistemic std, abs error) | ms per map | roughness of the no-data epistemic map |\n|---|---|---|---|---|---|---|---|\n",
@@ -141,7 +157,7 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         args.coverage_max * 100.0,
         p.sim.sensor.noise_std
     );
-    for r in &results {
+    for r in results {
         md.push_str(&format!(
             "| {} | {:.4} | {:.3} | {:.3} | {:.5} | {:.3} | {:.1} | {} |\n",
             r["model"].as_str().unwrap_or(""),
@@ -164,12 +180,22 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
             },
         ));
     }
-    write_file(&args.out.join("calibration.md"), md.as_bytes())?;
+    md
+}
+
+/// `reliability.png` (observed against expected coverage) and `prior_epistemic.png`.
+fn write_figures(
+    results: &[serde_json::Value],
+    priors: &[std::result::Result<(Vec<f32>, f64), String>],
+    models: &[String],
+    size: usize,
+    out: &Path,
+) -> Result<()> {
     let mut series = vec![(
         "ideal".to_owned(),
         LEVELS.iter().map(|p| (*p, *p, 0.0)).collect(),
     )];
-    for r in &results {
+    for r in results {
         let pts = r["coverage"]
             .as_array()
             .map(|a| {
@@ -188,11 +214,11 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
             y_max: Some(1.0),
             series,
         }],
-        &args.out.join("reliability.png"),
+        &out.join("reliability.png"),
     )?;
     let pics: Vec<MapPicture> = priors
         .iter()
-        .zip(&models)
+        .zip(models)
         .filter_map(|(prior, name)| {
             let (map, r) = prior.as_ref().ok()?;
             Some(MapPicture {
@@ -209,9 +235,8 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         })
         .collect();
     if !pics.is_empty() {
-        write_panels_png(&pics, pics.len(), &args.out.join("prior_epistemic.png"))?;
+        write_panels_png(&pics, pics.len(), &out.join("prior_epistemic.png"))?;
     }
-    print!("{md}");
     Ok(())
 }
 
