@@ -206,71 +206,20 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
     let mut model = super::build_model(&fe)?;
     let mut mission =
         Mission::new(n, start, pp.budget_cells, pp.sensor_sampling)?.with_water(water)?;
-    let mut planner: Option<(planner::Algorithm, Box<dyn Planner>)> = None;
-    let prior = model.estimate(&[], n)?;
-    let normaliser = asv_core::metrics::nrmse_normaliser(&truth, &prior.mean);
-    let mut rows = Vec::new();
-    let (mut agree, mut max_diff, mut compared) = (0usize, 0.0f32, 0usize);
-    for (k, status) in decisions.iter().enumerate() {
-        let count = usize::try_from(status.observation_count)
-            .unwrap_or(usize::MAX)
-            .min(samples.len());
-        let maps = model.estimate(&samples[..count], n)?;
-        let algorithm: planner::Algorithm = match &args.planner {
-            Some(a) => *a,
-            None => status
-                .active_planner
-                .parse()
-                .with_context(|| format!("decision {k}'s status in {}", report.file))?,
-        };
-        // The planner of the last decision, or a new one when the recorded planner changed.
-        let p = match &mut planner {
-            Some((a, p)) if *a == algorithm => p,
-            slot => {
-                let params = PlannerParams {
-                    algorithm,
-                    ..pp.clone()
-                };
-                &mut slot.insert((algorithm, planner::build(&params))).1
-            }
-        };
-        let req = mission.request(episode::planner_maps(&maps), k as u32);
-        let ours = p.plan(&req)?.waypoints.first().copied();
-        let (wx, wy) = rec.waypoints[k];
-        let recorded = frame
-            .cell(wx, wy)
-            .context("a recorded waypoint is off the map")?;
-        agree += usize::from(ours == Some(recorded));
-        let rec_map = recorded_maps.iter().rev().find(|m| m.count == count as u64);
-        let diff = rec_map.map(|m| {
-            m.mean
-                .iter()
-                .zip(&maps.mean)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0f32, f32::max)
-        });
-        if let Some(d) = diff {
-            max_diff = max_diff.max(d);
-            compared += 1;
-        }
-        let nrmse = episode::rmse_unobserved(&truth, &maps.mean, mission.observed()) / normaliser;
-        let rec_nrmse = rec_map
-            .map(|m| episode::rmse_unobserved(&truth, &m.mean, mission.observed()) / normaliser);
-        rows.push(serde_json::json!({
-            "step": k,
-            "observations": count,
-            "recorded_planner": status.active_planner,
-            "planner": algorithm,
-            "recorded_waypoint": recorded,
-            "waypoint": ours,
-            "same_waypoint": ours == Some(recorded),
-            "max_mean_difference": diff,
-            "nrmse": nrmse,
-            "recorded_nrmse": rec_nrmse,
-        }));
-        // Along the recorded path, so that every later decision is compared on the same state.
-        mission.move_to(recorded)?;
-    }
+    let replay = Replay {
+        file: &report.file,
+        frame,
+        truth,
+        samples,
+        recorded_maps,
+        waypoints: &rec.waypoints,
+    };
+    let Tally {
+        rows,
+        agree,
+        compared,
+        max_diff,
+    } = replay.decide(&decisions, model.as_mut(), &mut mission, args.planner, &pp)?;
     let total = decisions.len();
     let summary = serde_json::json!({
         "bag": report.file,
@@ -314,6 +263,117 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// What replaying the recorded decisions needs from the bag.
+struct Replay<'a> {
+    file: &'a str,
+    frame: GridFrame,
+    truth: Vec<f32>,
+    samples: Vec<Sample>,
+    recorded_maps: Vec<RecordedMap>,
+    waypoints: &'a [(f64, f64)],
+}
+
+/// How the replayed decisions compare with the recorded ones.
+struct Tally {
+    rows: Vec<serde_json::Value>,
+    agree: usize,
+    compared: usize,
+    max_diff: f32,
+}
+
+impl Replay<'_> {
+    /// Each recorded decision taken again by `model` and the planner (`chosen`, else the one the
+    /// status names) on the map of the same readings, along the recorded path.
+    fn decide(
+        &self,
+        decisions: &[MissionStatus],
+        model: &mut dyn field_estimator::FieldModel,
+        mission: &mut Mission,
+        chosen: Option<planner::Algorithm>,
+        pp: &PlannerParams,
+    ) -> Result<Tally> {
+        let mut planner: Option<(planner::Algorithm, Box<dyn Planner>)> = None;
+        let n = self.frame.size;
+        let prior = model.estimate(&[], n)?;
+        let normaliser = asv_core::metrics::nrmse_normaliser(&self.truth, &prior.mean);
+        let mut rows = Vec::new();
+        let (mut agree, mut max_diff, mut compared) = (0usize, 0.0f32, 0usize);
+        for (k, status) in decisions.iter().enumerate() {
+            let count = usize::try_from(status.observation_count)
+                .unwrap_or(usize::MAX)
+                .min(self.samples.len());
+            let maps = model.estimate(&self.samples[..count], n)?;
+            let algorithm: planner::Algorithm = match &chosen {
+                Some(a) => *a,
+                None => status
+                    .active_planner
+                    .parse()
+                    .with_context(|| format!("decision {k}'s status in {}", self.file))?,
+            };
+            // The planner of the last decision, or a new one when the recorded planner changed.
+            let p = match &mut planner {
+                Some((a, p)) if *a == algorithm => p,
+                slot => {
+                    let params = PlannerParams {
+                        algorithm,
+                        ..pp.clone()
+                    };
+                    &mut slot.insert((algorithm, planner::build(&params))).1
+                }
+            };
+            let req = mission.request(episode::planner_maps(&maps), k as u32);
+            let ours = p.plan(&req)?.waypoints.first().copied();
+            let (wx, wy) = self.waypoints[k];
+            let recorded = self
+                .frame
+                .cell(wx, wy)
+                .context("a recorded waypoint is off the map")?;
+            agree += usize::from(ours == Some(recorded));
+            let rec_map = self
+                .recorded_maps
+                .iter()
+                .rev()
+                .find(|m| m.count == count as u64);
+            let diff = rec_map.map(|m| {
+                m.mean
+                    .iter()
+                    .zip(&maps.mean)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0f32, f32::max)
+            });
+            if let Some(d) = diff {
+                max_diff = max_diff.max(d);
+                compared += 1;
+            }
+            let nrmse =
+                episode::rmse_unobserved(&self.truth, &maps.mean, mission.observed()) / normaliser;
+            let rec_nrmse = rec_map.map(|m| {
+                episode::rmse_unobserved(&self.truth, &m.mean, mission.observed()) / normaliser
+            });
+            rows.push(serde_json::json!({
+                "step": k,
+                "observations": count,
+                "recorded_planner": status.active_planner,
+                "planner": algorithm,
+                "recorded_waypoint": recorded,
+                "waypoint": ours,
+                "same_waypoint": ours == Some(recorded),
+                "max_mean_difference": diff,
+                "nrmse": nrmse,
+                "recorded_nrmse": rec_nrmse,
+            }));
+            // Along the recorded path, so that every later decision is compared on the same state.
+            mission.move_to(recorded)?;
+        }
+        Ok(Tally {
+            rows,
+            agree,
+            compared,
+            max_diff,
+        })
+    }
 }
 
 /// The node parameters the bag's `asv_params` metadata record holds (as `asv launch` wrote them).
