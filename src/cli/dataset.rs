@@ -11,6 +11,7 @@ use indicatif::{ParallelProgressIterator, ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use sensor_sim::dataset::{MaskKind, npy_bytes, random_mask};
 use sensor_sim::land::land_mask;
+use sensor_sim::{LandMask, SensorSimParams};
 use std::path::PathBuf;
 
 #[derive(Args)]
@@ -168,7 +169,6 @@ pub fn run(args: DatasetArgs) -> Result<()> {
     let p = &params.scenario;
     p.validate()?;
     let land = land_mask(p);
-    let n = p.grid_cells as usize;
     let k = args.masks_per_field;
     let kinds = parse_kinds(&args.mask_kinds)?;
     if kinds.contains(&Kind::Policy)
@@ -188,42 +188,74 @@ pub fn run(args: DatasetArgs) -> Result<()> {
     let items: Vec<(Vec<f32>, Vec<u8>)> = (first..=last)
         .into_par_iter()
         .progress_with(bar.clone())
-        .map(|seed| -> Result<(Vec<f32>, Vec<u8>)> {
-            let scenario = sensor_sim::generate(p, seed)?;
-            let mut rng = SimRng::new(seed ^ MASK_STREAM);
-            let mut masks = Vec::with_capacity(k * n * n);
-            for m in 0..k {
-                // The kinds in turn over masks and fields: one mask per field still mixes them.
-                let turn = seed as usize + m;
-                match kinds[turn % kinds.len()] {
-                    Kind::Random(kind) => {
-                        let coverage = rng.uniform_in(args.coverage_min, args.coverage_max);
-                        masks.extend(random_mask(
-                            &land,
-                            kind,
-                            coverage,
-                            args.leg_radius_cells,
-                            &mut rng,
-                        ));
-                    }
-                    Kind::Policy => masks.extend(policy_mask(
-                        &scenario,
-                        MASK_POLICIES[turn / kinds.len() % MASK_POLICIES.len()],
-                        args.policy_budget_cells,
-                        &params.sensor,
-                        &mut rng,
-                    )?),
-                }
-            }
-            Ok((scenario.field.data, masks))
-        })
+        .map(|seed| field_and_masks(&args, &params, &kinds, &land, seed))
         .collect::<Result<_>>()?;
     bar.finish();
 
+    write_dataset(&args, &params, &land, &items, first)?;
+    let secs = started.elapsed().as_secs_f64();
+    println!(
+        "wrote {} {} scenarios (seeds {first}..={last}) x {k} masks to {} in {secs:.1} s",
+        args.count,
+        args.split.name(),
+        args.out.display()
+    );
+    Ok(())
+}
+
+/// One scenario's field and its masks (the kinds in turn), from the seed's own mask stream.
+fn field_and_masks(
+    args: &DatasetArgs,
+    params: &SensorSimParams,
+    kinds: &[Kind],
+    land: &LandMask,
+    seed: u64,
+) -> Result<(Vec<f32>, Vec<u8>)> {
+    let n = params.scenario.grid_cells as usize;
+    let scenario = sensor_sim::generate(&params.scenario, seed)?;
+    let mut rng = SimRng::new(seed ^ MASK_STREAM);
+    let mut masks = Vec::with_capacity(args.masks_per_field * n * n);
+    for m in 0..args.masks_per_field {
+        // The kinds in turn over masks and fields: one mask per field still mixes them.
+        let turn = seed as usize + m;
+        match kinds[turn % kinds.len()] {
+            Kind::Random(kind) => {
+                let coverage = rng.uniform_in(args.coverage_min, args.coverage_max);
+                masks.extend(random_mask(
+                    land,
+                    kind,
+                    coverage,
+                    args.leg_radius_cells,
+                    &mut rng,
+                ));
+            }
+            Kind::Policy => masks.extend(policy_mask(
+                &scenario,
+                MASK_POLICIES[turn / kinds.len() % MASK_POLICIES.len()],
+                args.policy_budget_cells,
+                &params.sensor,
+                &mut rng,
+            )?),
+        }
+    }
+    Ok((scenario.field.data, masks))
+}
+
+/// The dataset's files: fields.npy, masks.npy, seeds.npy, water.npy, meta.json, preview.png.
+fn write_dataset(
+    args: &DatasetArgs,
+    params: &SensorSimParams,
+    land: &LandMask,
+    items: &[(Vec<f32>, Vec<u8>)],
+    first: u64,
+) -> Result<()> {
+    let n = params.scenario.grid_cells as usize;
+    let k = args.masks_per_field;
+    let last = first + args.count - 1;
     let count = args.count as usize;
     let mut fields = Vec::with_capacity(count * n * n);
     let mut masks = Vec::with_capacity(count * k * n * n);
-    for (f, m) in &items {
+    for (f, m) in items {
         fields.extend_from_slice(f);
         masks.extend_from_slice(m);
     }
@@ -286,11 +318,5 @@ pub fn run(args: DatasetArgs) -> Result<()> {
         },
         &dir.join("preview.png"),
     )?;
-    let secs = started.elapsed().as_secs_f64();
-    println!(
-        "wrote {count} {} scenarios (seeds {first}..={last}) x {k} masks to {} in {secs:.1} s",
-        args.split.name(),
-        dir.display()
-    );
     Ok(())
 }
