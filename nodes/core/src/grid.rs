@@ -325,4 +325,45 @@ mod tests {
             Err(GridError::MissingLayer(..))
         ));
     }
+
+    #[test]
+    fn a_grid_map_whose_layers_do_not_fit_its_grid_is_refused_by_layer() {
+        // What a hostile or broken peer could send: layers of mismatched sizes, a layer name
+        // without data, a geometry that is no square grid.
+        let f = GridFrame {
+            size: 4,
+            resolution: 25.0,
+        };
+        let full: Vec<f32> = vec![0.5; 16];
+        let mut m = f.to_grid_map(Time::default(), &[("mean", &full), ("epistemic", &full)]);
+        m.data[1].data.truncate(15);
+        assert_eq!(f.layer(&m, "mean").unwrap(), full);
+        let err = f.layer(&m, "epistemic").unwrap_err();
+        assert_eq!(
+            err,
+            GridError::WrongLength {
+                layer: "epistemic".into(),
+                got: 15,
+                expected: 16
+            }
+        );
+        assert!(
+            err.to_string()
+                .contains("`epistemic` has 15 values, expected 16")
+        );
+        m.data.pop();
+        assert!(matches!(
+            f.layer(&m, "epistemic"),
+            Err(GridError::MissingLayer(..))
+        ));
+        let mut skewed = m.clone();
+        skewed.info.length_y *= 2.0;
+        assert!(matches!(
+            GridFrame::of(&skewed),
+            Err(GridError::Geometry(..))
+        ));
+        let mut zero = m;
+        zero.info.resolution = 0.0;
+        assert!(matches!(GridFrame::of(&zero), Err(GridError::Geometry(..))));
+    }
 }
