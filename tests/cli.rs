@@ -1000,7 +1000,8 @@ fn calibrate_fits_a_variance_scale_that_the_ensemble_then_applies() {
     let fit = calibrate("fit", &["--fit-scale", "--write-scale"]);
     let rows = fit["results"].as_array().unwrap();
     let names: Vec<&str> = rows.iter().map(|r| r["model"].as_str().unwrap()).collect();
-    assert_eq!(names.len(), 4, "{names:?}");
+    assert_eq!(names.len(), 6, "{names:?}");
+    assert!(names[2].starts_with("ensemble x ") && names[2].ends_with(", fitted intervals"));
     let fitted = &rows[1];
     assert!(names[1].starts_with("ensemble x ") && names[1].ends_with("(fitted)"));
     let scale = fitted["variance_scale"].as_f64().unwrap();
@@ -1018,6 +1019,30 @@ fn calibrate_fits_a_variance_scale_that_the_ensemble_then_applies() {
     let now = &again["results"][0];
     for key in ["ece", "nll", "uce"] {
         let (a, b) = (now[key].as_f64().unwrap(), fitted[key].as_f64().unwrap());
+        assert!(
+            (a - b).abs() <= 1e-3 * b.abs().max(1e-3),
+            "{key}: {a} vs {b}"
+        );
+    }
+    assert!(now.get("intervals").is_none(), "{now}");
+    // --write-intervals stores the UCE factor and the intervals; the ensemble as loaded is then
+    // that row: its own intervals, scored as fitted.
+    let fit2 = calibrate("fit2", &["--fit-scale", "--write-intervals"]);
+    let row = &fit2["results"][2];
+    let u = row["variance_scale"].as_f64().unwrap();
+    let m = manifest_of();
+    let now_stored = m["variance_scale"].as_f64().unwrap();
+    assert!(
+        (now_stored - stored * u).abs() <= 1e-12 * stored * u,
+        "{now_stored} vs {stored} x {u}"
+    );
+    assert_eq!(m["intervals"], row["intervals"], "{m}");
+    assert_eq!(m["intervals"].as_array().unwrap().len(), 9);
+    let again2 = calibrate("again2", &[]);
+    let now = &again2["results"][0];
+    assert_eq!(now["intervals"], row["intervals"]);
+    for key in ["ece", "ece_gaussian", "nll", "uce"] {
+        let (a, b) = (now[key].as_f64().unwrap(), row[key].as_f64().unwrap());
         assert!(
             (a - b).abs() <= 1e-3 * b.abs().max(1e-3),
             "{key}: {a} vs {b}"

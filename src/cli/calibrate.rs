@@ -13,7 +13,7 @@ use asv_core::rng::SimRng;
 use asv_mission::MissionSetup;
 use asv_mission::calibration::{ErrorPool, LEVELS, MIN_VARIANCE};
 use clap::Args;
-use field_estimator::{FieldEstimatorParams, Sample, roughness};
+use field_estimator::{FieldEstimatorParams, IntervalLevel, Sample, roughness};
 use indicatif::{ProgressBar, ProgressStyle};
 use sensor_sim::dataset::{MaskKind, random_mask};
 use std::path::{Path, PathBuf};
@@ -37,14 +37,30 @@ pub struct CalibrateArgs {
     /// Output directory: calibration.json, calibration.md, reliability.png, prior_epistemic.png.
     #[arg(long)]
     out: PathBuf,
-    /// Also fit one factor on each model's variance (the one with the lowest ECE) on other
-    /// validation scenarios (seeds from FIT_START on), and report the models with it beside them.
+    /// Also fit two recalibrations of each model on other validation scenarios (seeds from
+    /// FIT_START on) and report the models with them beside them: one factor on the variance
+    /// with the lowest ECE (Gaussian intervals), and the factor with the lowest UCE with
+    /// intervals read off the errors (the quantiles of |error| / std at each level).
     #[arg(long)]
     fit_scale: bool,
-    /// With --fit-scale: store the ensemble's factor in its ensemble.json (`variance_scale`,
-    /// multiplied into the one already there), so every estimate applies it.
-    #[arg(long, requires = "fit_scale")]
+    /// With --fit-scale: store the ensemble's ECE factor in its ensemble.json (`variance_scale`,
+    /// multiplied into the one already there; Gaussian intervals), so every estimate applies it.
+    #[arg(long, requires = "fit_scale", conflicts_with = "write_intervals")]
     write_scale: bool,
+    /// With --fit-scale: store the ensemble's UCE factor and its fitted intervals in its
+    /// ensemble.json (`variance_scale`, `intervals`).
+    #[arg(long, requires = "fit_scale")]
+    write_intervals: bool,
+}
+
+/// One model's recalibrations fitted on the FIT_START scenarios.
+struct Fitted {
+    /// The factor with the lowest ECE (Gaussian intervals).
+    ece_scale: f64,
+    /// The factor with the lowest UCE ...
+    uce_scale: f64,
+    /// ... and the intervals that hold each level of the errors after it.
+    intervals: Vec<IntervalLevel>,
 }
 
 /// Index (in the validation partition) of the first scenario the variance factor is fitted on,
@@ -75,36 +91,74 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
     let size = p.sim.scenario.grid_cells as usize;
     let priors = prior_maps(&mut built, &models, size);
     let pools = pool_errors(&mut built, &models, &p, (0, args.maps), &args)?;
-    let fitted: Vec<Option<f64>> = if args.fit_scale {
+    let fitted: Vec<Option<Fitted>> = if args.fit_scale {
         let fit = pool_errors(&mut built, &models, &p, (FIT_START, args.maps), &args)?;
-        fit.iter().map(|pool| Some(pool.fit_scale())).collect()
+        fit.iter()
+            .map(|pool| {
+                let uce_scale = pool.fit_uce_scale();
+                Some(Fitted {
+                    ece_scale: pool.fit_scale(),
+                    uce_scale,
+                    intervals: pool.scaled(uce_scale).fit_intervals(),
+                })
+            })
+            .collect()
     } else {
         models.iter().map(|_| None).collect()
     };
-    // One row per model as it estimates, and one with its fitted factor: (model, name, pool, factor).
-    let mut rows: Vec<(usize, String, ErrorPool, Option<f64>)> = Vec::new();
-    for (k, ((name, pool), scale)) in models.iter().zip(pools).zip(&fitted).enumerate() {
-        let after = scale.map(|s| pool.scaled(s));
-        rows.push((k, name.clone(), pool, None));
-        if let (Some(s), Some(after)) = (scale, after) {
-            rows.push((k, format!("{name} x {s:.3} (fitted)"), after, Some(*s)));
+    // One row per model as it estimates (its own intervals), and one per fitted recalibration:
+    // (model, name, pool, factor, intervals).
+    type Row<'a> = (
+        usize,
+        String,
+        ErrorPool,
+        Option<f64>,
+        Option<&'a [IntervalLevel]>,
+    );
+    let mut rows: Vec<Row> = Vec::new();
+    for (k, ((name, pool), fit)) in models.iter().zip(pools).zip(&fitted).enumerate() {
+        if let Some(f) = fit {
+            let s = f.ece_scale;
+            rows.push((k, name.clone(), pool.clone(), None, built[k].intervals()));
+            rows.push((
+                k,
+                format!("{name} x {s:.3} (fitted)"),
+                pool.scaled(s),
+                Some(s),
+                None,
+            ));
+            let u = f.uce_scale;
+            rows.push((
+                k,
+                format!("{name} x {u:.3}, fitted intervals"),
+                pool.scaled(u),
+                Some(u),
+                Some(&f.intervals),
+            ));
+        } else {
+            rows.push((k, name.clone(), pool, None, built[k].intervals()));
         }
     }
     let results: Vec<serde_json::Value> = rows
         .iter()
-        .map(|(k, name, pool, scale)| -> Result<serde_json::Value> {
-            let mut v = serde_json::to_value(pool.metrics())?;
-            v["model"] = serde_json::json!(name);
-            v["variance_scale"] = serde_json::json!(scale.unwrap_or(1.0));
-            v["prior_epistemic_roughness"] = match &priors[*k] {
-                Ok((_, r)) => serde_json::json!(r),
-                Err(e) => serde_json::json!({ "error": e }),
-            };
-            Ok(v)
-        })
+        .map(
+            |(k, name, pool, scale, intervals)| -> Result<serde_json::Value> {
+                let metrics = pool
+                    .metrics(*intervals)
+                    .with_context(|| format!("model `{name}`"))?;
+                let mut v = serde_json::to_value(metrics)?;
+                v["model"] = serde_json::json!(name);
+                v["variance_scale"] = serde_json::json!(scale.unwrap_or(1.0));
+                v["prior_epistemic_roughness"] = match &priors[*k] {
+                    Ok((_, r)) => serde_json::json!(r),
+                    Err(e) => serde_json::json!({ "error": e }),
+                };
+                Ok(v)
+            },
+        )
         .collect::<Result<_>>()?;
-    if args.write_scale {
-        write_scale(&p, &models, &fitted)?;
+    if args.write_scale || args.write_intervals {
+        write_recalibration(&p, &models, &fitted, args.write_intervals)?;
     }
     let summary = serde_json::json!({
         "split": "val",
@@ -125,23 +179,38 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
     Ok(())
 }
 
-/// The ensemble's fitted factor multiplied into its `ensemble.json` (`--write-scale`).
-fn write_scale(p: &MissionSetup, models: &[String], fitted: &[Option<f64>]) -> Result<()> {
+/// The ensemble's fitted factor multiplied into its `ensemble.json`, with Gaussian intervals
+/// (`--write-scale`) or with the fitted ones (`--write-intervals`).
+fn write_recalibration(
+    p: &MissionSetup,
+    models: &[String],
+    fitted: &[Option<Fitted>],
+    intervals: bool,
+) -> Result<()> {
     let i = models
         .iter()
         .position(|m| m == "ensemble")
-        .context("--write-scale needs the ensemble among --models")?;
-    let s = fitted[i].context("no fitted factor for the ensemble")?;
+        .context("--write-scale and --write-intervals need the ensemble among --models")?;
+    let f = fitted[i]
+        .as_ref()
+        .context("no fitted recalibration for the ensemble")?;
     let file = PathBuf::from(&p.field_estimator.weights_dir).join("ensemble.json");
     let text = std::fs::read_to_string(&file)
         .with_context(|| format!("cannot read {}", file.display()))?;
     let mut manifest: field_estimator::ensemble::EnsembleManifest =
         serde_json::from_str(&text).with_context(|| format!("{}", file.display()))?;
-    manifest.variance_scale *= s;
+    if intervals {
+        manifest.variance_scale *= f.uce_scale;
+        manifest.intervals = Some(f.intervals.clone());
+    } else {
+        manifest.variance_scale *= f.ece_scale;
+        manifest.intervals = None;
+    }
     write_file(&file, serde_json::to_string_pretty(&manifest)?.as_bytes())?;
     eprintln!(
-        "wrote variance_scale {:.4} into {}",
+        "wrote variance_scale {:.4} and {} intervals into {}",
         manifest.variance_scale,
+        if intervals { "fitted" } else { "Gaussian" },
         file.display()
     );
     Ok(())
@@ -151,7 +220,7 @@ fn write_scale(p: &MissionSetup, models: &[String], fitted: &[Option<f64>]) -> R
 fn calibration_md(args: &CalibrateArgs, p: &MissionSetup, results: &[serde_json::Value]) -> String {
     let mut md = format!(
         "# Calibration on {} validation scenarios (coverage {:.0}-{:.0} % of the water, noise std {})\n\n\
-         | model | RMSE | NLL | ECE | UCE | Spearman(epistemic std, abs error) | ms per map | roughness of the no-data epistemic map |\n|---|---|---|---|---|---|---|---|\n",
+         | model | RMSE | NLL | ECE (its intervals) | ECE (Gaussian intervals) | UCE | Spearman(epistemic std, abs error) | ms per map | roughness of the no-data epistemic map |\n|---|---|---|---|---|---|---|---|---|\n",
         args.maps,
         args.coverage_min * 100.0,
         args.coverage_max * 100.0,
@@ -159,11 +228,12 @@ fn calibration_md(args: &CalibrateArgs, p: &MissionSetup, results: &[serde_json:
     );
     for r in results {
         md.push_str(&format!(
-            "| {} | {:.4} | {:.3} | {:.3} | {:.5} | {:.3} | {:.1} | {} |\n",
+            "| {} | {:.4} | {:.3} | {:.3} | {:.3} | {:.5} | {:.3} | {:.1} | {} |\n",
             r["model"].as_str().unwrap_or(""),
             r["rmse"].as_f64().unwrap_or(f64::NAN),
             r["nll"].as_f64().unwrap_or(f64::NAN),
             r["ece"].as_f64().unwrap_or(f64::NAN),
+            r["ece_gaussian"].as_f64().unwrap_or(f64::NAN),
             r["uce"].as_f64().unwrap_or(f64::NAN),
             r["spearman_epistemic_std_vs_abs_error"]
                 .as_f64()

@@ -182,6 +182,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
                 unet: cfg.clone(),
                 members: (0..args.members).map(member_file).collect(),
                 variance_scale: 1.0,
+                intervals: None,
             };
             write_file(
                 &args.out.join("ensemble.json"),

@@ -75,6 +75,54 @@ pub enum ModelError {
     Superseded,
 }
 
+/// One central-interval level of a model's recalibrated predictive distribution: the interval
+/// holding `level` of the errors is the mean +- `z` predicted standard deviations (a Gaussian has
+/// z = probit((1 + level) / 2), e.g. 1.645 at 0.9).
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct IntervalLevel {
+    pub level: f64,
+    pub z: f64,
+}
+
+/// Why a table of [`IntervalLevel`]s cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("interval table: {0}")]
+pub struct IntervalError(String);
+
+/// Checks a table of interval levels: levels strictly increasing inside (0, 1), each `z` finite,
+/// positive and not below the one before (a wider interval never holds fewer errors).
+pub fn check_intervals(table: &[IntervalLevel]) -> Result<(), IntervalError> {
+    if table.is_empty() {
+        return Err(IntervalError("no levels".into()));
+    }
+    let mut prev: Option<IntervalLevel> = None;
+    for l in table {
+        if !(l.level > 0.0 && l.level < 1.0) {
+            return Err(IntervalError(format!(
+                "level {} is not inside (0, 1)",
+                l.level
+            )));
+        }
+        if !(l.z.is_finite() && l.z > 0.0) {
+            return Err(IntervalError(format!(
+                "z {} at level {} is not a finite positive number",
+                l.z, l.level
+            )));
+        }
+        if let Some(p) = prev
+            && (l.level <= p.level || l.z < p.z)
+        {
+            return Err(IntervalError(format!(
+                "level {} (z {}) after level {} (z {}): levels must increase and z must not fall",
+                l.level, l.z, p.level, p.z
+            )));
+        }
+        prev = Some(*l);
+    }
+    Ok(())
+}
+
 /// Asked between the stages of an estimate: true means its result is no longer wanted.
 pub type Stop<'a> = &'a (dyn Fn() -> bool + Sync);
 
@@ -98,6 +146,12 @@ pub trait FieldModel: Send {
     ) -> Result<FieldMaps, ModelError> {
         let _ = stop;
         self.estimate(samples, size)
+    }
+
+    /// The model's recalibrated central intervals in predicted standard deviations, where it has
+    /// them (the ensemble's `intervals` in its manifest); `None`: Gaussian intervals.
+    fn intervals(&self) -> Option<&[IntervalLevel]> {
+        None
     }
 }
 

@@ -255,6 +255,7 @@ fn write_ensemble(dir: &std::path::Path, cfg: &UNetConfig, members: usize) {
         unet: cfg.clone(),
         members: files,
         variance_scale: 1.0,
+        intervals: None,
     };
     std::fs::write(
         dir.join("ensemble.json"),
@@ -310,8 +311,31 @@ fn a_first_format_manifest_loads_and_the_variance_scale_applies() {
             "{err}"
         );
     }
-    // A nearest-conv manifest over first-format weights names the tensor it misses.
+    // Recalibrated intervals load and are the model's; a broken table is refused by name.
     v["variance_scale"] = serde_json::json!(1.0);
+    v["intervals"] = serde_json::json!([{"level": 0.5, "z": 0.3}, {"level": 0.9, "z": 1.2}]);
+    std::fs::write(&file, v.to_string()).unwrap();
+    let with = Ensemble::load(d).unwrap();
+    let table = with.intervals().unwrap();
+    assert_eq!((table.len(), table[1].z), (2, 1.2));
+    assert!(first.intervals().is_none());
+    for bad in [
+        serde_json::json!([]),
+        serde_json::json!([{"level": 0.9, "z": 1.2}, {"level": 0.5, "z": 0.3}]),
+        serde_json::json!([{"level": 0.5, "z": 1.3}, {"level": 0.9, "z": 1.2}]),
+        serde_json::json!([{"level": 1.5, "z": 1.2}]),
+        serde_json::json!([{"level": 0.5, "z": -1.0}]),
+    ] {
+        v["intervals"] = bad.clone();
+        std::fs::write(&file, v.to_string()).unwrap();
+        let err = Ensemble::load(d).err().unwrap().to_string();
+        assert!(
+            err.contains("ensemble.json") && err.contains("interval"),
+            "{bad}: {err}"
+        );
+    }
+    v.as_object_mut().unwrap().remove("intervals");
+    // A nearest-conv manifest over first-format weights names the tensor it misses.
     v["unet"]["upsample"] = serde_json::json!("nearest_conv");
     std::fs::write(&file, v.to_string()).unwrap();
     let err = Ensemble::load(d).err().unwrap().to_string();

@@ -36,6 +36,11 @@ pub struct EnsembleManifest {
     /// planners' min-max normalised maps, and so their decisions, unchanged.
     #[serde(default = "unit_scale")]
     pub variance_scale: f64,
+    /// Post-hoc recalibration of the intervals (`asv calibrate --fit-scale --write-intervals`):
+    /// the central interval holding each level of the errors, in predicted standard deviations
+    /// (after `variance_scale`), fitted on validation scenarios. Absent: Gaussian intervals.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub intervals: Option<Vec<crate::IntervalLevel>>,
 }
 
 fn unit_scale() -> f64 {
@@ -170,6 +175,8 @@ pub struct Ensemble {
     fast: std::sync::Arc<[FastUNet]>,
     /// Factor on both variance maps ([`EnsembleManifest::variance_scale`]).
     variance_scale: f32,
+    /// Recalibrated intervals ([`EnsembleManifest::intervals`]).
+    intervals: Option<std::sync::Arc<[crate::IntervalLevel]>>,
 }
 
 impl Ensemble {
@@ -188,6 +195,7 @@ impl Ensemble {
             members,
             fast,
             variance_scale: 1.0,
+            intervals: None,
         })
     }
 
@@ -199,6 +207,16 @@ impl Ensemble {
             ))));
         }
         self.variance_scale = scale as f32;
+        Ok(self)
+    }
+
+    /// The same ensemble with recalibrated intervals (checked by [`crate::check_intervals`]).
+    pub fn with_intervals(
+        mut self,
+        table: Vec<crate::IntervalLevel>,
+    ) -> Result<Self, crate::IntervalError> {
+        crate::check_intervals(&table)?;
+        self.intervals = Some(table.into());
         Ok(self)
     }
 
@@ -248,6 +266,12 @@ impl Ensemble {
                 ),
             });
         }
+        if let Some(Err(e)) = manifest.intervals.as_deref().map(crate::check_intervals) {
+            return Err(EnsembleError::Manifest {
+                path: manifest_path,
+                reason: e.to_string(),
+            });
+        }
         let mut members = Vec::new();
         for file in &manifest.members {
             let path = dir.join(file);
@@ -255,7 +279,17 @@ impl Ensemble {
             load_weights(&varmap, &path)?;
             members.push(net);
         }
-        Ensemble::from_members(manifest.unet, members)?.with_variance_scale(manifest.variance_scale)
+        let ensemble = Ensemble::from_members(manifest.unet, members)?
+            .with_variance_scale(manifest.variance_scale)?;
+        match manifest.intervals {
+            Some(table) => ensemble
+                .with_intervals(table)
+                .map_err(|e| EnsembleError::Manifest {
+                    path: manifest_path,
+                    reason: e.to_string(),
+                }),
+            None => Ok(ensemble),
+        }
     }
 }
 
@@ -361,6 +395,10 @@ impl FieldModel for Ensemble {
 
     fn estimate(&mut self, samples: &[Sample], size: usize) -> Result<FieldMaps, ModelError> {
         self.estimate_until(samples, size, &|| false)
+    }
+
+    fn intervals(&self) -> Option<&[crate::IntervalLevel]> {
+        self.intervals.as_deref()
     }
 
     fn estimate_until(
