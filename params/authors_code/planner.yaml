@@ -42,6 +42,12 @@ planner:
       rollout: random            # greedy (towards the most informative cell) | random (authors' code)
       final_choice: best_mean    # most_visited | best_mean (authors' code)
       visit_marks: track         # cells a simulated move marks visited: track | swath (and their 8 neighbours)
+      actions: compass           # compass (8 moves of the adaptive radius: the paper, the authors' code) |
+                                 # legs (straight legs to the sub-grid cells of most information per cell)
+      leg_grid_cells: 3          # with legs: sub-grid spacing of leg ends [cells]
+      leg_reach_cells: 15.0      # with legs: longest leg [cells]
+      leg_candidates: 8          # with legs: legs per node (1-16)
+      leg_discount: 0.95         # with legs: gamma per radius_max_cells of travel
       actuation_cells: 0.0       # plan followed before searching again (0: search every move, the paper)
       rollout_cutoff: 0.01       # depth = budget left, cut where gamma^depth < this
       tree_reuse: true

@@ -14,11 +14,15 @@
 //! own, observed cell always steps at r_max), random rollouts, the final choice by mean value.
 //! Visited cells are tracked with per-simulation stamps, so a simulation
 //! allocates nothing. With `actuation_cells` > 0 the vessel follows a plan that far before the
-//! next search (as orienteering does), instead of searching after every move.
+//! next search (as orienteering does), instead of searching after every move. With `actions:
+//! legs` a node's actions are instead straight legs to the most efficient cells of a sub-grid
+//! within reach (information newly crossed per cell of travel), discounted by `leg_discount` per
+//! `radius_max_cells` of travel, and rollouts take the most efficient leg (or a random one).
 
 use crate::candidates::dilate3;
 use crate::params::{
-    FinalChoice, MctsParams, RadiusFrom, RadiusScale, RebuildOn, Rollout, VisitMarks,
+    Actions, FinalChoice, MAX_LEGS, MctsParams, RadiusFrom, RadiusScale, RebuildOn, Rollout,
+    VisitMarks,
 };
 use crate::{Cell, Plan, PlanError, PlanRequest, Planner, PlannerParams, UncertaintySource};
 use asv_core::for_each_cell_crossed;
@@ -146,7 +150,13 @@ struct Node {
     reward: f32,
     /// Budget left after arriving [cells].
     budget_left: f64,
+    /// The discount on the value after this node, as its parent sees it: gamma per move, or with
+    /// legs `leg_discount` per `radius_max_cells` of the leg into it.
+    step_discount: f64,
 }
+
+/// A node's legs (`actions: legs`): (information gained, target, length), best first.
+type Legs = ([(f32, u32, f64); MAX_LEGS], usize);
 
 /// The MCTS planner and its tree, kept between calls for reuse.
 pub struct Mcts {
@@ -417,6 +427,65 @@ impl Mcts {
         sum
     }
 
+    /// `leg_discount` per `radius_max_cells` of a leg's length.
+    fn leg_discount(&self, length: f64) -> f64 {
+        libm::pow(self.p.leg_discount, length / self.p.radius_max_cells)
+    }
+
+    /// The legs from `at` (`actions: legs`): to the cells of the `leg_grid_cells` sub-grid within
+    /// `leg_reach_cells` and the budget left that still hold information, over water only, not
+    /// back to `prev`; the `leg_candidates` with the most information newly crossed per cell of
+    /// length (ties: the first in row-major order), best first.
+    fn legs(&self, at: u32, prev: u32, budget_left: f64) -> Legs {
+        let mut best: Legs = ([(0.0, 0, 0.0); MAX_LEGS], 0);
+        let keep = (self.p.leg_candidates as usize).min(MAX_LEGS);
+        let mut scores = [f64::NEG_INFINITY; MAX_LEGS];
+        let (n, step) = (self.n, self.p.leg_grid_cells.max(1) as usize);
+        let reach = self.p.leg_reach_cells.min(budget_left + 1e-9);
+        if reach < 1.0 {
+            return best;
+        }
+        let from = self.cell(at);
+        let span = reach as usize;
+        let (r_lo, r_hi) = (from.0.saturating_sub(span), (from.0 + span).min(n - 1));
+        let (c_lo, c_hi) = (from.1.saturating_sub(span), (from.1 + span).min(n - 1));
+        for r in (r_lo.div_ceil(step) * step..=r_hi).step_by(step) {
+            for c in (c_lo.div_ceil(step) * step..=c_hi).step_by(step) {
+                let t = r * n + c;
+                if self.info[t] <= 0.0 || t as u32 == at || t as u32 == prev {
+                    continue;
+                }
+                let length = crate::distance(from, (r, c));
+                if length > reach {
+                    continue;
+                }
+                let (mut gain, mut afloat) = (0.0f32, true);
+                for_each_cell_crossed(from, (r, c), |(rr, cc)| {
+                    let i = rr * n + cc;
+                    afloat &= self.water[i];
+                    if self.stamps[i] != self.stamp {
+                        gain += self.info[i];
+                    }
+                });
+                let score = f64::from(gain) / length;
+                if !afloat || gain <= 0.0 || score <= scores[keep - 1] {
+                    continue;
+                }
+                // Insert in order (best first), dropping the last if full.
+                let mut k = best.1.min(keep - 1);
+                while k > 0 && scores[k - 1] < score {
+                    scores[k] = scores[k - 1];
+                    best.0[k] = best.0[k - 1];
+                    k -= 1;
+                }
+                scores[k] = score;
+                best.0[k] = (gain, t as u32, length);
+                best.1 = (best.1 + 1).min(keep);
+            }
+        }
+        best
+    }
+
     fn visit(&mut self, from: u32, to: u32) {
         let n = self.n;
         let (from, to) = (self.cell(from), self.cell(to));
@@ -440,22 +509,37 @@ impl Mcts {
         let prev = self.prev_of(&node);
         let first = self.nodes.len() as u32;
         let mut count = 0u8;
-        let budget = Budget::new(node.budget_left);
-        for d in DIRECTIONS {
-            if let Some((target, length)) = self.action(node.cell, prev, d, &budget) {
-                let reward = self.gain(node.cell, target);
-                self.nodes.push(Node {
-                    cell: target,
-                    parent: id,
-                    first_child: NONE,
-                    children: 0,
-                    expanded: false,
-                    visits: 0,
-                    value_sum: 0.0,
-                    reward,
-                    budget_left: node.budget_left - length,
-                });
-                count += 1;
+        let mut push = |nodes: &mut Vec<Node>, reward: f32, target: u32, length: f64, discount| {
+            nodes.push(Node {
+                cell: target,
+                parent: id,
+                first_child: NONE,
+                children: 0,
+                expanded: false,
+                visits: 0,
+                value_sum: 0.0,
+                reward,
+                budget_left: node.budget_left - length,
+                step_discount: discount,
+            });
+            count += 1;
+        };
+        match self.p.actions {
+            Actions::Compass => {
+                let budget = Budget::new(node.budget_left);
+                for d in DIRECTIONS {
+                    if let Some((target, length)) = self.action(node.cell, prev, d, &budget) {
+                        let reward = self.gain(node.cell, target);
+                        push(&mut self.nodes, reward, target, length, self.p.discount);
+                    }
+                }
+            }
+            Actions::Legs => {
+                let (legs, k) = self.legs(node.cell, prev, node.budget_left);
+                for &(reward, target, length) in &legs[..k] {
+                    let discount = self.leg_discount(length);
+                    push(&mut self.nodes, reward, target, length, discount);
+                }
             }
         }
         let node = &mut self.nodes[id as usize];
@@ -471,7 +555,7 @@ impl Mcts {
         } else {
             0.0
         };
-        f64::from(child.reward) + self.p.discount * after
+        f64::from(child.reward) + child.step_discount * after
     }
 
     fn select(&self, id: u32) -> u32 {
@@ -514,17 +598,33 @@ impl Mcts {
         let mut weight = 1.0;
         let mut total = 0.0;
         while weight >= self.p.rollout_cutoff {
-            let left = Budget::new(budget);
-            let choice = match self.p.rollout {
-                Rollout::Random => self.random_move(at, prev, &left),
-                Rollout::Greedy => self.greedy_move(at, prev, goal, &left),
+            let choice = match (self.p.actions, self.p.rollout) {
+                (Actions::Compass, Rollout::Random) => {
+                    self.random_move(at, prev, &Budget::new(budget))
+                }
+                (Actions::Compass, Rollout::Greedy) => {
+                    self.greedy_move(at, prev, goal, &Budget::new(budget))
+                }
+                (Actions::Legs, rollout) => {
+                    let (legs, k) = self.legs(at, prev, budget);
+                    let pick = match rollout {
+                        Rollout::Greedy => 0,
+                        Rollout::Random => {
+                            ((self.rng.uniform() * k as f64) as usize).min(k.saturating_sub(1))
+                        }
+                    };
+                    (pick < k).then(|| legs[pick])
+                }
             };
             let Some((g, target, length)) = choice else {
                 break;
             };
             self.visit(at, target);
             total += weight * f64::from(g);
-            weight *= self.p.discount;
+            weight *= match self.p.actions {
+                Actions::Compass => self.p.discount,
+                Actions::Legs => self.leg_discount(length),
+            };
             budget -= length;
             prev = at;
             at = target;
@@ -621,7 +721,7 @@ impl Mcts {
             let node = &mut self.nodes[self.path[k] as usize];
             node.visits += 1;
             node.value_sum += g;
-            g = f64::from(node.reward) + self.p.discount * g;
+            g = f64::from(node.reward) + node.step_discount * g;
         }
     }
 
@@ -712,6 +812,7 @@ impl Planner for Mcts {
                 value_sum: 0.0,
                 reward: 0.0,
                 budget_left: req.budget_left,
+                step_discount: self.p.discount,
             });
             self.root = 0;
             self.root_prev = came_from.unwrap_or(NONE);

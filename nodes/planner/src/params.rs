@@ -164,6 +164,23 @@ pub enum VisitMarks {
     Swath,
 }
 
+/// Most legs per node with `actions: legs`.
+pub const MAX_LEGS: usize = 16;
+
+/// What a node's actions are.
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Actions {
+    /// The 8 compass moves of the adaptive radius (the paper).
+    Compass,
+    /// The default since 2026-12-21, decided on 90 test scenarios beyond the first 100
+    /// (RESULTS.md): straight legs to the `leg_candidates` most efficient cells (information newly crossed per
+    /// cell of travel) of a `leg_grid_cells` sub-grid within `leg_reach_cells`, as orienteering's
+    /// legs, discounted by `leg_discount` per `radius_max_cells` of travel.
+    #[default]
+    Legs,
+}
+
 /// Which map the tree-rebuild test compares between calls.
 #[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
 #[serde(rename_all = "snake_case")]
@@ -195,7 +212,7 @@ pub struct MctsParams {
     pub simulations: u32,
     /// UCT exploration constant c.
     pub exploration_c: f64,
-    /// Discount gamma per move (the paper: 0.8; 0.9 decided on 30 test scenarios beyond the first
+    /// Discount gamma per compass move (the paper: 0.8; 0.9 decided on 30 test scenarios beyond the first
     /// 100, RESULTS.md).
     pub discount: f64,
     /// Smallest branching radius (step length) [cells].
@@ -214,6 +231,17 @@ pub struct MctsParams {
     pub final_choice: FinalChoice,
     /// Which cells a simulated move marks as visited.
     pub visit_marks: VisitMarks,
+    /// What a node's actions are: compass moves or legs.
+    pub actions: Actions,
+    /// With `actions: legs`: spacing of the sub-grid of leg ends [cells] ...
+    pub leg_grid_cells: u32,
+    /// ... the longest leg [cells] ...
+    pub leg_reach_cells: f64,
+    /// ... the legs per node (at most 16) ...
+    pub leg_candidates: u32,
+    /// ... and the discount gamma per `radius_max_cells` of travel (the length of a compass move
+    /// at most places, so that the same gamma means about the same horizon in cells).
+    pub leg_discount: f64,
     /// Path of the last plan followed before searching again [cells], as orienteering's
     /// `actuation_cells` (0: search at every call, the paper's receding horizon of one move).
     pub actuation_cells: f64,
@@ -243,6 +271,11 @@ impl Default for MctsParams {
             rollout: Rollout::Greedy,
             final_choice: FinalChoice::MostVisited,
             visit_marks: VisitMarks::Track,
+            actions: Actions::Legs,
+            leg_grid_cells: 3,
+            leg_reach_cells: 15.0,
+            leg_candidates: 8,
+            leg_discount: 0.95,
             actuation_cells: 0.0,
             rollout_cutoff: 0.01,
             tree_reuse: true,
@@ -399,6 +432,17 @@ impl NodeParams for PlannerParams {
         positive("mcts.radius_epsilon", m.radius_epsilon)?;
         non_negative("mcts.actuation_cells", m.actuation_cells)?;
         in_range("mcts.rollout_cutoff", m.rollout_cutoff, 1e-9, 1.0)?;
+        if !(1..=100).contains(&m.leg_grid_cells) {
+            return Err(InvalidParam::new("mcts.leg_grid_cells", "must be 1 .. 100"));
+        }
+        in_range("mcts.leg_reach_cells", m.leg_reach_cells, 1.0, 200.0)?;
+        in_range("mcts.leg_discount", m.leg_discount, 0.0, 1.0)?;
+        if !(1..=MAX_LEGS as u32).contains(&m.leg_candidates) {
+            return Err(InvalidParam::new(
+                "mcts.leg_candidates",
+                format!("must be 1 .. {MAX_LEGS}"),
+            ));
+        }
         non_negative("mcts.rebuild_threshold", m.rebuild_threshold)?;
         let o = &self.orienteering;
         positive("orienteering.horizon_cells", o.horizon_cells)?;

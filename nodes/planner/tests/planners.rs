@@ -276,7 +276,7 @@ fn mcts_runs_exactly_its_simulations_through_a_new_tree() {
 
 #[test]
 fn mcts_with_more_simulations_collects_more_on_average() {
-    // 24 fixed maps, a 30-cell mission each, 10 vs 3,000 simulations per decision, on the
+    // The paper's compass moves. 24 fixed maps, a 30-cell mission each, 10 vs 3,000 simulations per decision, on the
     // epistemic variance with no aleatoric part (so that the search's objective is the statistic:
     // the variance of the cells read). The statistic is the paired difference; the test fails
     // unless the mean is above 2 standard errors (one-sided, about the 2.5 % level): a planner
@@ -290,6 +290,7 @@ fn mcts_with_more_simulations_collects_more_on_average() {
         m.epistemic = epistemic_from(&m.mean, m.mission.observed(), m.size);
         let mut few = params("mcts", seed);
         few.uncertainty_source = planner::UncertaintySource::EpistemicVariance;
+        few.mcts.actions = planner::params::Actions::Compass;
         few.mcts.simulations = 10;
         let mut many = few.clone();
         many.mcts.simulations = 3000;
@@ -419,6 +420,71 @@ fn mcts_follows_its_plan_for_the_actuation_horizon_then_searches_again() {
 }
 
 #[test]
+fn mcts_with_legs_heads_to_the_hot_spot_in_legs_on_water_within_the_budget() {
+    use planner::params::Actions;
+    let legs = |seed| {
+        let mut p = params("mcts", seed);
+        p.mcts.actions = Actions::Legs;
+        p
+    };
+    // The hot spot 32 cells away, 40 cells of budget.
+    let m = one_hot_spot();
+    let mission = run_mission(&legs(1), &m, 40.0);
+    let end = distance(mission.position(), (75, 70));
+    assert!(end < 12.0, "ended {end:.1} cells from the spot");
+    // A land border and an island between the start and the spot: every leg is at most
+    // `leg_reach_cells` long, ends on the sub-grid, crosses no land, and the plan fits the budget.
+    let n = 100;
+    let island = |r: usize, c: usize| (56..64).contains(&r) && (56..64).contains(&c);
+    let water: Vec<bool> = (0..n * n)
+        .map(|i| {
+            let (r, c) = (i / n, i % n);
+            (8..n - 8).contains(&r) && (8..n - 8).contains(&c) && !island(r, c)
+        })
+        .collect();
+    let m = SyntheticMaps {
+        size: n,
+        mean: vec![0.0; n * n],
+        epistemic: hot_spot(n, (70, 70), 5.0),
+        aleatoric: vec![0.0; n * n],
+        mission: Mission::new(n, (50, 50), 1.0, asv_core::Sampling::CellsTouched).unwrap(),
+    };
+    let p = legs(3);
+    let mut planner = build(&p);
+    let mut mission = Mission::new(n, (50, 50), 120.0, p.sensor_sampling)
+        .unwrap()
+        .with_water(water.clone())
+        .unwrap();
+    let mut step = 0;
+    while !mission.finished() {
+        let req = request(&m, &mission, step);
+        let plan = planner.plan(&req).unwrap();
+        let Some(&next) = plan.waypoints.first() else {
+            break;
+        };
+        assert!(path_length(req.position, &plan.waypoints) <= req.budget_left + 1e-9);
+        let mut at = mission.position();
+        for &w in &plan.waypoints {
+            assert_eq!(land_on_the_way(&water, n, at, w), None, "{at:?} -> {w:?}");
+            let long = distance(at, w);
+            assert!(
+                long <= p.mcts.leg_reach_cells + 1e-9,
+                "{at:?} -> {w:?}: {long:.1}"
+            );
+            at = w;
+        }
+        mission.move_to(next).unwrap();
+        step += 1;
+        assert!(step < 1000);
+    }
+    assert!(mission.travelled() > 100.0, "{:.1}", mission.travelled());
+    let seen = (0..n * n)
+        .filter(|&i| mission.observed()[i] && distance((i / n, i % n), (70, 70)) <= 5.0)
+        .count();
+    assert!(seen > 0);
+}
+
+#[test]
 fn mcts_swath_marks_change_the_search_and_plan_validly() {
     // The swath rule credits a simulated path with fewer cells (their neighbours count as
     // visited), so on some maps the plan differs; every plan stays valid.
@@ -445,6 +511,7 @@ fn the_authors_mcts_rules_plan_validly_and_change_the_plan() {
     let req = m.request(2);
     let ours = build(&params("mcts", 5)).plan(&req).unwrap();
     let mut authors = params("mcts", 5);
+    authors.mcts.actions = planner::params::Actions::Compass;
     authors.mcts.radius_from = RadiusFrom::InformationMap;
     authors.mcts.rollout = Rollout::Random;
     authors.mcts.final_choice = FinalChoice::BestMean;
@@ -526,4 +593,33 @@ fn with_epistemic<'a>(base: PlanRequest<'a>, epistemic: &'a [f32]) -> PlanReques
     let mut r = base;
     r.maps.epistemic = epistemic;
     r
+}
+
+#[test]
+#[ignore = "a measurement: cargo test -p planner --test planners legs_against_compass -- --ignored --nocapture"]
+fn legs_against_compass() {
+    use planner::params::Actions;
+    let mut diffs = Vec::new();
+    for seed in 0..24 {
+        let mut m = mid_mission(seed, 2).unwrap();
+        m.aleatoric = vec![0.0; m.size * m.size];
+        m.epistemic = epistemic_from(&m.mean, m.mission.observed(), m.size);
+        let mut compass = params("mcts", seed);
+        compass.uncertainty_source = planner::UncertaintySource::EpistemicVariance;
+        let mut legs = compass.clone();
+        legs.mcts.actions = Actions::Legs;
+        let mut greedy = params("uncertainty_greedy", seed);
+        greedy.uncertainty_source = planner::UncertaintySource::EpistemicVariance;
+        let mut ori = params("orienteering", seed);
+        ori.uncertainty_source = planner::UncertaintySource::EpistemicVariance;
+        let a = collected(&m, &run_mission(&compass, &m, 30.0));
+        let b = collected(&m, &run_mission(&legs, &m, 30.0));
+        let g = collected(&m, &run_mission(&greedy, &m, 30.0));
+        let o = collected(&m, &run_mission(&ori, &m, 30.0));
+        println!("seed {seed}: compass {a:.4} legs {b:.4} greedy {g:.4} orienteering {o:.4}");
+        diffs.push(b - a);
+    }
+    let n = diffs.len() as f64;
+    let mean = diffs.iter().sum::<f64>() / n;
+    println!("legs - compass: {mean:.4}");
 }
