@@ -317,9 +317,9 @@ fn land_from_the_navigation_map_is_closed_to_the_vessel_as_in_process() {
 fn the_default_path_and_the_gp_through_the_nodes_are_the_in_process_missions() {
     let tmp = tempfile::tempdir().unwrap();
     let seed = ((1u64 << 33) + 11).to_string();
-    // Budgets for a few decisions each (MCTS steps 1-4 cells, uncertainty greedy up to 30).
+    // Budgets for a few decisions each (MCTS legs up to 15 cells, uncertainty greedy up to 30).
     let runs = [
-        ("ensemble", "mcts", "15"),
+        ("ensemble", "mcts", "45"),
         ("gp", "uncertainty_greedy", "45"),
     ];
     for (k, (model, planner, budget)) in runs.into_iter().enumerate() {
