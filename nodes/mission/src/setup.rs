@@ -149,14 +149,15 @@ mod tests {
 
     #[test]
     fn estimating_only_the_maps_a_planner_reads_changes_no_decision() {
-        // Orienteering follows its plan for 5 cells, MCTS (with actuation) for 8: the steps in
-        // between read no map. Estimated only where read, a mission takes the same path and ends
+        // Orienteering follows its plan for 5 cells, the compass MCTS (1-4 cell moves, with
+        // actuation) for 8: the steps in between read no map. Estimated only where read, a mission takes the same path and ends
         // on the same maps, with fewer estimates; a step not estimated carries the metrics before it.
         let mut setup = MissionSetup::default();
         setup.field_estimator.model = field_estimator::ModelKind::Myopic;
         setup.planner.budget_cells = 60.0;
         setup.planner.mcts.simulations = 200;
         setup.planner.mcts.actuation_cells = 8.0;
+        setup.planner.mcts.actions = planner::params::Actions::Compass;
         for algorithm in [planner::Algorithm::Orienteering, planner::Algorithm::Mcts] {
             setup.planner.algorithm = algorithm;
             let scenario = setup.scenario(asv_core::Split::Test.base() + 3).unwrap();
