@@ -395,6 +395,56 @@ fn the_shipped_parameter_file_is_valid_and_gives_the_defaults() {
     assert_eq!(f, waypoint_follower::WaypointFollowerParams::default());
 }
 
+/// Each preset's shipped ensemble was trained on the preset's own scenario family and sensor
+/// noise, on training seeds only (`dataset.json`: the training data's meta.json, kept beside the
+/// weights), so the held-out test scenarios `asv eval` runs (from the test partition's first
+/// seed) are never in its training data.
+#[test]
+fn each_presets_ensemble_was_trained_on_its_own_family_and_training_seeds_only() {
+    use asv_core::Split;
+    for preset in ["params", "params/authors_code"] {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join(preset);
+        let sim: sensor_sim::SensorSimParams =
+            asv_runtime::params::load_file(&dir.join("scenario.yaml")).unwrap();
+        let fe: field_estimator::FieldEstimatorParams =
+            asv_runtime::params::load_file(&dir.join("field_estimator.yaml")).unwrap();
+        let weights = Path::new(env!("CARGO_MANIFEST_DIR")).join(&fe.weights_dir);
+        let read = |f: &str| -> serde_json::Value {
+            let path = weights.join(f);
+            let text = std::fs::read_to_string(&path)
+                .unwrap_or_else(|e| panic!("{preset}: {}: {e}", path.display()));
+            serde_json::from_str(&text).unwrap()
+        };
+        let (data, report) = (read("dataset.json"), read("report.json"));
+        assert_eq!(data["split"], "train", "{preset}");
+        let first = data["first_seed"].as_u64().unwrap();
+        let end = first + data["count"].as_u64().unwrap();
+        assert_eq!(Split::of_seed(first), Some(Split::Train), "{preset}");
+        assert_eq!(Split::of_seed(end - 1), Some(Split::Train), "{preset}");
+        assert!(
+            end <= Split::Val.base(),
+            "{preset}: training seeds {first}..{end}"
+        );
+        assert_eq!(Split::of_seed(Split::Test.base()), Some(Split::Test));
+        assert_eq!(
+            report["fields"].as_u64(),
+            data["count"].as_u64(),
+            "{preset}: the report's training data is this dataset"
+        );
+        let family: sensor_sim::ScenarioParams =
+            serde_json::from_value(data["params"]["scenario"].clone()).unwrap();
+        assert_eq!(
+            family, sim.scenario,
+            "{preset}: trained on another scenario family"
+        );
+        assert_eq!(
+            report["train"]["noise_std"].as_f64(),
+            Some(sim.sensor.noise_std),
+            "{preset}: trained for another sensor noise"
+        );
+    }
+}
+
 #[test]
 fn the_authors_code_preset_loads_and_holds_the_authors_settings() {
     use planner::params::{FinalChoice, RadiusFrom, Rollout};
@@ -432,28 +482,6 @@ fn the_authors_code_preset_loads_and_holds_the_authors_settings() {
     .unwrap();
     assert_eq!(pl.mcts.simulations, paper.mcts.simulations);
     assert_eq!(pl.budget_cells, paper.budget_cells);
-    // The preset's own ensemble was trained on its own scenario family and noise, on training
-    // seeds only (`dataset.json`: the training data's meta.json, kept beside the weights).
-    let weights = Path::new(env!("CARGO_MANIFEST_DIR")).join(&fe.weights_dir);
-    let read = |f: &str| -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(weights.join(f)).unwrap()).unwrap()
-    };
-    let (data, report) = (read("dataset.json"), read("report.json"));
-    assert_eq!(data["split"], "train");
-    let first = data["first_seed"].as_u64().unwrap();
-    let end = first + data["count"].as_u64().unwrap();
-    use asv_core::Split;
-    assert_eq!(Split::of_seed(first), Some(Split::Train));
-    assert_eq!(Split::of_seed(end - 1), Some(Split::Train));
-    assert!(end <= Split::Val.base(), "training seeds {first}..{end}");
-    let family: sensor_sim::ScenarioParams =
-        serde_json::from_value(data["params"]["scenario"].clone()).unwrap();
-    assert_eq!(family, sim.scenario, "trained on another scenario family");
-    assert_eq!(
-        report["train"]["noise_std"].as_f64(),
-        Some(sim.sensor.noise_std),
-        "trained for another sensor noise"
-    );
     // A mission runs on the preset, with a baseline and with its ensemble.
     for model in ["myopic", "ensemble"] {
         let out = tempfile::tempdir().unwrap();
