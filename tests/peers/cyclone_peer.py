@@ -21,9 +21,10 @@ Subcommands:
       Write K observations (sequence 0..K-1, cell centres of row 50, columns
       51..51+K-1 on a 25 m grid, value 0.5, noise_std 0.1, frame "map") once a
       subscriber has matched (waits up to S seconds), keep the participant
-      alive 2 s, print {"published": K, "matched": bool}.  --bad: then a reading
-      whose value is NaN (sequence K, column 51+K) and a repeat of sequence 0 with
-      the value 0.9 (a receiver keeps the first).  --maps/--waypoints
+      alive 2 s, print {"published": K, "matched": bool}.  --bad: then a repeat of
+      sequence 0 with the value 0.9 (a receiver keeps the first) and last a reading
+      whose value is NaN (sequence K, column 51+K): a receiver that maps on each new
+      reading has both counted by the map after the last.  --maps/--waypoints
       (default 0) additionally publish test GridMaps / PoseStamped waypoints;
       they exist only for self-testing ``listen``.  --hostile: first, from a second
       participant, samples on the observations topic under the Observation type's name whose
@@ -435,14 +436,16 @@ def cmd_publish(args):
             noise_std=0.1,
         ))
     if args.bad:
-        x, y = cell_centre(50, 51 + args.count)
-        w_obs.write(Observation(header=Header(stamp=now_stamp(), frame_id="map"),
-                                sequence=args.count, position=Point(x=x, y=y, z=0.0),
-                                value=float("nan"), noise_std=0.1))
+        # The repeat first: a repeat is no new reading, so a map made on new readings counts it
+        # only with the next one (the NaN, which is new and rejected).
         x, y = cell_centre(50, 51)
         w_obs.write(Observation(header=Header(stamp=now_stamp(), frame_id="map"),
                                 sequence=0, position=Point(x=x, y=y, z=0.0),
                                 value=0.9, noise_std=0.1))
+        x, y = cell_centre(50, 51 + args.count)
+        w_obs.write(Observation(header=Header(stamp=now_stamp(), frame_id="map"),
+                                sequence=args.count, position=Point(x=x, y=y, z=0.0),
+                                value=float("nan"), noise_std=0.1))
     for k in range(args.maps):
         n = 4 * 4
         layers = ["mean", "variance"]

@@ -274,10 +274,26 @@ fn mcts_runs_exactly_its_simulations_through_a_new_tree() {
     }
 }
 
+/// A mid-mission map whose utility is its epistemic variance alone (no aleatoric part), so that a
+/// search's objective is the statistic `collected` measures.
+fn epistemic_only(seed: u64) -> SyntheticMaps {
+    let mut m = mid_mission(seed, 2).unwrap();
+    m.aleatoric = vec![0.0; m.size * m.size];
+    m.epistemic = epistemic_from(&m.mean, m.mission.observed(), m.size);
+    m
+}
+
+/// A planner's parameters that maximise the epistemic variance.
+fn on_epistemic(algorithm: &str, seed: u64) -> PlannerParams {
+    let mut p = params(algorithm, seed);
+    p.uncertainty_source = planner::UncertaintySource::EpistemicVariance;
+    p
+}
+
 #[test]
 fn mcts_with_more_simulations_collects_more_on_average() {
-    // The paper's compass moves. 24 fixed maps, a 30-cell mission each, 10 vs 3,000 simulations per decision, on the
-    // epistemic variance with no aleatoric part (so that the search's objective is the statistic:
+    // The paper's compass moves. 24 fixed maps, a 30-cell mission each, 10 vs 3,000 simulations
+    // per decision, on the epistemic variance with no aleatoric part (so that the search's objective is the statistic:
     // the variance of the cells read). The statistic is the paired difference; the test fails
     // unless the mean is above 2 standard errors (one-sided, about the 2.5 % level): a planner
     // that ignored its simulation count would differ by exactly 0. (Measured 2026-12-18: +0.0078,
@@ -285,11 +301,8 @@ fn mcts_with_more_simulations_collects_more_on_average() {
     // plateaus early, which RESULTS.md discusses.)
     let mut diffs = Vec::new();
     for seed in 0..24 {
-        let mut m = mid_mission(seed, 2).unwrap();
-        m.aleatoric = vec![0.0; m.size * m.size];
-        m.epistemic = epistemic_from(&m.mean, m.mission.observed(), m.size);
-        let mut few = params("mcts", seed);
-        few.uncertainty_source = planner::UncertaintySource::EpistemicVariance;
+        let m = epistemic_only(seed);
+        let mut few = on_epistemic("mcts", seed);
         few.mcts.actions = planner::params::Actions::Compass;
         few.mcts.simulations = 10;
         let mut many = few.clone();
@@ -601,25 +614,26 @@ fn legs_against_compass() {
     use planner::params::Actions;
     let mut diffs = Vec::new();
     for seed in 0..24 {
-        let mut m = mid_mission(seed, 2).unwrap();
-        m.aleatoric = vec![0.0; m.size * m.size];
-        m.epistemic = epistemic_from(&m.mean, m.mission.observed(), m.size);
-        let mut compass = params("mcts", seed);
-        compass.uncertainty_source = planner::UncertaintySource::EpistemicVariance;
-        let mut legs = compass.clone();
-        legs.mcts.actions = Actions::Legs;
-        let mut greedy = params("uncertainty_greedy", seed);
-        greedy.uncertainty_source = planner::UncertaintySource::EpistemicVariance;
-        let mut ori = params("orienteering", seed);
-        ori.uncertainty_source = planner::UncertaintySource::EpistemicVariance;
-        let a = collected(&m, &run_mission(&compass, &m, 30.0));
-        let b = collected(&m, &run_mission(&legs, &m, 30.0));
-        let g = collected(&m, &run_mission(&greedy, &m, 30.0));
-        let o = collected(&m, &run_mission(&ori, &m, 30.0));
-        println!("seed {seed}: compass {a:.4} legs {b:.4} greedy {g:.4} orienteering {o:.4}");
-        diffs.push(b - a);
+        let m = epistemic_only(seed);
+        let legs = on_epistemic("mcts", seed);
+        let mut compass = legs.clone();
+        compass.mcts.actions = Actions::Compass;
+        let mut few = legs.clone();
+        few.mcts.simulations = 10;
+        let run = |p: &PlannerParams| collected(&m, &run_mission(p, &m, 30.0));
+        let (c, l, f) = (run(&compass), run(&legs), run(&few));
+        let g = run(&on_epistemic("uncertainty_greedy", seed));
+        let o = run(&on_epistemic("orienteering", seed));
+        println!(
+            "seed {seed}: compass {c:.4} legs {l:.4} legs with 10 simulations {f:.4} greedy {g:.4} orienteering {o:.4}"
+        );
+        diffs.push((l - c, l - f));
     }
     let n = diffs.len() as f64;
-    let mean = diffs.iter().sum::<f64>() / n;
-    println!("legs - compass: {mean:.4}");
+    let mean = |k: usize| diffs.iter().map(|d| [d.0, d.1][k]).sum::<f64>() / n;
+    println!(
+        "legs - compass: {:.4}; legs 2000 - 10 simulations: {:.4}",
+        mean(0),
+        mean(1)
+    );
 }
