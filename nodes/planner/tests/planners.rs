@@ -122,19 +122,25 @@ fn uncertainty_greedy_mcts_and_orienteering_head_to_the_hot_spot() {
     }
 }
 
+/// The water of an `n x n` map with an 8-cell land border and an 8 x 8 island at rows and columns
+/// 56..64, between the start (50, 50) and a hot spot at (70, 70).
+fn border_and_island(n: usize) -> Vec<bool> {
+    let island = |r: usize, c: usize| (56..64).contains(&r) && (56..64).contains(&c);
+    (0..n * n)
+        .map(|i| {
+            let (r, c) = (i / n, i % n);
+            (8..n - 8).contains(&r) && (8..n - 8).contains(&c) && !island(r, c)
+        })
+        .collect()
+}
+
 /// Every planner, a whole mission on a map with an 8-cell land border and an island between the
 /// start and a hot spot of uncertainty, with more uncertainty on the land itself (a model knows
 /// nothing there): no planned segment enters or crosses land, and every planner still collects.
 #[test]
 fn no_planner_enters_or_crosses_land() {
     let n = 100;
-    let island = |r: usize, c: usize| (56..64).contains(&r) && (56..64).contains(&c);
-    let water: Vec<bool> = (0..n * n)
-        .map(|i| {
-            let (r, c) = (i / n, i % n);
-            (8..n - 8).contains(&r) && (8..n - 8).contains(&c) && !island(r, c)
-        })
-        .collect();
+    let water = border_and_island(n);
     let mut epistemic = hot_spot(n, (70, 70), 5.0);
     for (e, w) in epistemic.iter_mut().zip(&water) {
         if !w {
@@ -446,15 +452,9 @@ fn mcts_with_legs_heads_to_the_hot_spot_in_legs_on_water_within_the_budget() {
     let end = distance(mission.position(), (75, 70));
     assert!(end < 12.0, "ended {end:.1} cells from the spot");
     // A land border and an island between the start and the spot: every leg is at most
-    // `leg_reach_cells` long, ends on the sub-grid, crosses no land, and the plan fits the budget.
+    // `leg_reach_cells` long and crosses no land, and the plan fits the budget.
     let n = 100;
-    let island = |r: usize, c: usize| (56..64).contains(&r) && (56..64).contains(&c);
-    let water: Vec<bool> = (0..n * n)
-        .map(|i| {
-            let (r, c) = (i / n, i % n);
-            (8..n - 8).contains(&r) && (8..n - 8).contains(&c) && !island(r, c)
-        })
-        .collect();
+    let water = border_and_island(n);
     let m = SyntheticMaps {
         size: n,
         mean: vec![0.0; n * n],
