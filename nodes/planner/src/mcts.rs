@@ -316,10 +316,16 @@ impl Mcts {
             info.iter_mut().for_each(|v| *v = 0.0);
         }
         // sigma: the std behind the utility (epistemic variance -> its square root), or the
-        // information map itself (the authors' code: zero at and next to observed cells).
-        let sigma: Vec<f64> = match self.p.radius_from {
-            RadiusFrom::Uncertainty => utility.iter().map(|&u| self.source.std_of(u)).collect(),
-            RadiusFrom::InformationMap => info.iter().map(|&v| f64::from(v)).collect(),
+        // information map itself (the authors' code: zero at and next to observed cells). Only
+        // compass moves have a radius.
+        let sigma: Vec<f64> = match (self.p.actions, self.p.radius_from) {
+            (Actions::Legs, _) => Vec::new(),
+            (Actions::Compass, RadiusFrom::Uncertainty) => {
+                utility.iter().map(|&u| self.source.std_of(u)).collect()
+            }
+            (Actions::Compass, RadiusFrom::InformationMap) => {
+                info.iter().map(|&v| f64::from(v)).collect()
+            }
         };
         self.compared = match self.p.rebuild_on {
             RebuildOn::InformationMap => info.clone(),
@@ -778,7 +784,10 @@ impl Planner for Mcts {
             return Ok(Plan { waypoints });
         }
         self.prepare_maps(req);
-        self.prepare_goals();
+        if self.p.actions == Actions::Compass {
+            // The compass rollouts' goals (legs rollouts take the most efficient leg).
+            self.prepare_goals();
+        }
         let position = (req.position.0 * n + req.position.1) as u32;
 
         // Re-root on the child the vessel executed, if the map barely moved.
