@@ -106,8 +106,40 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
     } else {
         models.iter().map(|_| None).collect()
     };
-    // One row per model as it estimates (its own intervals), and one per fitted recalibration:
-    // (model, name, pool, factor, intervals).
+    let results = scored(&models, pools, &fitted, &built, &priors)?;
+    if args.write_scale || args.write_intervals {
+        write_recalibration(&p, &models, &fitted, args.write_intervals)?;
+    }
+    let summary = serde_json::json!({
+        "split": "val",
+        "maps": args.maps,
+        "seed_base": Split::Val.base(),
+        "fit_seed_base": args.fit_scale.then(|| Split::Val.base() + FIT_START),
+        "coverage": [args.coverage_min, args.coverage_max],
+        "results": results,
+    });
+    write_file(
+        &args.out.join("calibration.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    let md = calibration_md(&args, &p, &results);
+    write_file(&args.out.join("calibration.md"), md.as_bytes())?;
+    write_figures(&results, &priors, &models, size, &args.out)?;
+    print!("{md}");
+    Ok(())
+}
+
+/// The report's rows, scored: one per model as it estimates (its own intervals), and, where a
+/// recalibration was fitted, one with the ECE factor and one with the UCE factor and the fitted
+/// intervals; each with its no-data map's roughness.
+fn scored(
+    models: &[String],
+    pools: Vec<ErrorPool>,
+    fitted: &[Option<Fitted>],
+    built: &[Box<dyn field_estimator::FieldModel>],
+    priors: &[std::result::Result<(Vec<f32>, f64), String>],
+) -> Result<Vec<serde_json::Value>> {
+    // (model, name, pool, factor, intervals)
     type Row<'a> = (
         usize,
         String,
@@ -116,7 +148,7 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         Option<&'a [IntervalLevel]>,
     );
     let mut rows: Vec<Row> = Vec::new();
-    for (k, ((name, pool), fit)) in models.iter().zip(pools).zip(&fitted).enumerate() {
+    for (k, ((name, pool), fit)) in models.iter().zip(pools).zip(fitted).enumerate() {
         if let Some(f) = fit {
             let s = f.ece_scale;
             rows.push((k, name.clone(), pool.clone(), None, built[k].intervals()));
@@ -139,8 +171,7 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
             rows.push((k, name.clone(), pool, None, built[k].intervals()));
         }
     }
-    let results: Vec<serde_json::Value> = rows
-        .iter()
+    rows.iter()
         .map(
             |(k, name, pool, scale, intervals)| -> Result<serde_json::Value> {
                 let metrics = pool
@@ -156,27 +187,7 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
                 Ok(v)
             },
         )
-        .collect::<Result<_>>()?;
-    if args.write_scale || args.write_intervals {
-        write_recalibration(&p, &models, &fitted, args.write_intervals)?;
-    }
-    let summary = serde_json::json!({
-        "split": "val",
-        "maps": args.maps,
-        "seed_base": Split::Val.base(),
-        "fit_seed_base": args.fit_scale.then(|| Split::Val.base() + FIT_START),
-        "coverage": [args.coverage_min, args.coverage_max],
-        "results": results,
-    });
-    write_file(
-        &args.out.join("calibration.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
-    let md = calibration_md(&args, &p, &results);
-    write_file(&args.out.join("calibration.md"), md.as_bytes())?;
-    write_figures(&results, &priors, &models, size, &args.out)?;
-    print!("{md}");
-    Ok(())
+        .collect()
 }
 
 /// The ensemble's fitted factor multiplied into its `ensemble.json`, with Gaussian intervals

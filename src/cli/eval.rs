@@ -216,43 +216,14 @@ fn evaluate(args: RunArgs) -> Result<()> {
     if models.is_empty() || policies.is_empty() || args.episodes == 0 {
         bail!("need at least one model, one policy and one episode");
     }
-    // Check every name before the long run starts. The ensemble is read and set up here, once:
-    // each episode gets a copy.
-    let mut ensemble = None;
-    for m in &models {
-        if m == "ensemble" && ensemble.is_none() {
-            if let Some(why) = super::weights_missing(&fe.weights_dir) {
-                bail!("model `{m}`: {why}");
-            }
-            let dir = std::path::Path::new(&fe.weights_dir);
-            let loaded = field_estimator::ensemble::Ensemble::load(dir)
-                .with_context(|| format!("model `{m}`"))?;
-            ensemble = Some(loaded);
-        }
-    }
-    for (p, &algorithm) in policies.iter().zip(&args.policies) {
-        asv_core::NodeParams::validate(&PlannerParams {
-            algorithm,
-            ..pp.clone()
-        })
-        .with_context(|| format!("policy `{p}`"))?;
-    }
+    // Every name checked before the long run starts; the ensemble read and set up once.
+    let ensemble = check_names(&models, &args.policies, fe, pp)?;
     let seed_base = args.seed_base.unwrap_or(Split::Test.base());
     if Split::of_seed(seed_base) != Some(Split::Test) {
         eprintln!("warning: seed base {seed_base} is not in the held-out test partition");
     }
     let (shard, of) = args.shard.unwrap_or((1, 1));
-    let jobs: Vec<(String, String, u64)> = models
-        .iter()
-        .flat_map(|m| {
-            policies
-                .iter()
-                .flat_map(move |p| (0..args.episodes).map(move |e| (m.clone(), p.clone(), e)))
-        })
-        .enumerate()
-        .filter(|(i, _)| *i as u64 % of == shard - 1)
-        .map(|(_, job)| job)
-        .collect();
+    let jobs = shard_jobs(&models, &policies, args.episodes, (shard, of));
 
     let bar = ProgressBar::new(jobs.len() as u64).with_style(
         ProgressStyle::with_template(
@@ -313,6 +284,57 @@ fn evaluate(args: RunArgs) -> Result<()> {
         return write_shard(&out, (shard, of), wall_s, setup, &runs);
     }
     report(&setup, &runs, &format!("{wall_s:.0} s wall"), &out)
+}
+
+/// Checks each policy's parameters and reads the ensemble, once, when a model needs it (each
+/// episode gets a copy): an error naming the model or policy that cannot run.
+fn check_names(
+    models: &[String],
+    policies: &[planner::Algorithm],
+    fe: &FieldEstimatorParams,
+    pp: &PlannerParams,
+) -> Result<Option<field_estimator::ensemble::Ensemble>> {
+    let mut ensemble = None;
+    for m in models {
+        if m == "ensemble" && ensemble.is_none() {
+            if let Some(why) = super::weights_missing(&fe.weights_dir) {
+                bail!("model `{m}`: {why}");
+            }
+            let dir = std::path::Path::new(&fe.weights_dir);
+            let loaded = field_estimator::ensemble::Ensemble::load(dir)
+                .with_context(|| format!("model `{m}`"))?;
+            ensemble = Some(loaded);
+        }
+    }
+    for &algorithm in policies {
+        asv_core::NodeParams::validate(&PlannerParams {
+            algorithm,
+            ..pp.clone()
+        })
+        .with_context(|| format!("policy `{algorithm}`"))?;
+    }
+    Ok(ensemble)
+}
+
+/// The (model, policy, episode) jobs of shard `shard` of `of`: every `of`-th of them in the order
+/// model, policy, episode, from the `shard`-th (1-based).
+fn shard_jobs(
+    models: &[String],
+    policies: &[String],
+    episodes: u64,
+    (shard, of): (u64, u64),
+) -> Vec<(String, String, u64)> {
+    models
+        .iter()
+        .flat_map(|m| {
+            policies
+                .iter()
+                .flat_map(move |p| (0..episodes).map(move |e| (m.clone(), p.clone(), e)))
+        })
+        .enumerate()
+        .filter(|(i, _)| *i as u64 % of == shard - 1)
+        .map(|(_, job)| job)
+        .collect()
 }
 
 /// A shard's output: shard.json (the setup) and runs.jsonl (one episode per line).

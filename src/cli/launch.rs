@@ -253,36 +253,13 @@ pub fn run(args: LaunchArgs) -> Result<()> {
             out.display()
         );
     }
-    // The planner's mission checkpoint, new for every run.
-    let state = out.join("planner_state.json");
-    if state.exists() {
-        std::fs::remove_file(&state)
-            .with_context(|| format!("cannot remove {}", state.display()))?;
-    }
-    set.planner.state_file = state.display().to_string();
-    // The simulator's too: a respawned sensor_sim goes on with the next reading and its noise.
-    let sensor_state = out.join("sensor_state.json");
-    if sensor_state.exists() {
-        std::fs::remove_file(&sensor_state)
-            .with_context(|| format!("cannot remove {}", sensor_state.display()))?;
-    }
-    set.sim.state_file = sensor_state.display().to_string();
-    // And the vessel's: a respawned follower goes on from where the vessel was.
-    let follower_state = out.join("follower_state.json");
-    if follower_state.exists() {
-        std::fs::remove_file(&follower_state)
-            .with_context(|| format!("cannot remove {}", follower_state.display()))?;
-    }
-    set.follower.state_file = follower_state.display().to_string();
-    let nodes: Vec<&'static str> = args
-        .nodes
-        .iter()
-        .map(|n| {
-            NODES.iter().copied().find(|k| k == n).with_context(|| {
-                format!("unknown node `{n}` (expected some of {})", NODES.join(", "))
-            })
-        })
-        .collect::<Result<_>>()?;
+    // Each node's checkpoint, new for every run: the planner's mission; the simulator's (a
+    // respawned sensor_sim goes on with the next reading and its noise); the vessel's (a
+    // respawned follower goes on from where the vessel was).
+    set.planner.state_file = fresh_state_file(&out, "planner_state.json")?;
+    set.sim.state_file = fresh_state_file(&out, "sensor_state.json")?;
+    set.follower.state_file = fresh_state_file(&out, "follower_state.json")?;
+    let nodes = nodes_named(&args.nodes)?;
     // With the simulator here, the run's time is its /clock (as a ROS 2 launch file of a
     // simulation sets use_sim_time); without it, a vessel's nodes stamp with the system clock.
     let simulated = nodes.contains(&"sensor_sim");
@@ -322,6 +299,46 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         &out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     );
+    say(&summary, &out);
+    let recording = summary.bag.as_ref().and_then(|b| b.error.clone());
+    match (recording, written) {
+        (None, Ok(())) => {}
+        (None, Err(e)) => return Err(e),
+        (Some(r), written) => bail!(
+            "the recording stopped: {r}{} (the mission itself completed; `asv bag recover {}` rebuilds what was written)",
+            written
+                .err()
+                .map_or(String::new(), |e| format!("; and {e:#}")),
+            out.display()
+        ),
+    }
+    Ok(())
+}
+
+/// `out/NAME` as a node's checkpoint file, with none left from an earlier run.
+fn fresh_state_file(out: &Path, name: &str) -> Result<String> {
+    let state = out.join(name);
+    if state.exists() {
+        std::fs::remove_file(&state)
+            .with_context(|| format!("cannot remove {}", state.display()))?;
+    }
+    Ok(state.display().to_string())
+}
+
+/// The nodes `--nodes` names, each one of [`NODES`].
+fn nodes_named(names: &[String]) -> Result<Vec<&'static str>> {
+    names
+        .iter()
+        .map(|n| {
+            NODES.iter().copied().find(|k| k == n).with_context(|| {
+                format!("unknown node `{n}` (expected some of {})", NODES.join(", "))
+            })
+        })
+        .collect()
+}
+
+/// The launch's result in one line.
+fn say(summary: &LaunchSummary, out: &Path) {
     let p50 = summary.latency_ms.observation_to_waypoint.p50;
     println!(
         "launch {} + {} on scenario {}: {} decisions, final nRMSE {}, IoU {}, obs->waypoint p50 {} ms; wrote {}",
@@ -337,19 +354,6 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         p50.map_or("-".into(), |v| v.to_string()),
         out.display()
     );
-    let recording = summary.bag.as_ref().and_then(|b| b.error.clone());
-    match (recording, written) {
-        (None, Ok(())) => {}
-        (None, Err(e)) => return Err(e),
-        (Some(r), written) => bail!(
-            "the recording stopped: {r}{} (the mission itself completed; `asv bag recover {}` rebuilds what was written)",
-            written
-                .err()
-                .map_or(String::new(), |e| format!("; and {e:#}")),
-            out.display()
-        ),
-    }
-    Ok(())
 }
 
 /// A metric to four places, or "-" where there is none (no ground truth).
@@ -500,17 +504,7 @@ async fn watch(
     // vessel's run has one only where the vessel's own simulator publishes it (then measured
     // too), else its summary has no nRMSE or IoU.
     if nodes.contains(&"sensor_sim") {
-        let truth = loop {
-            tokio::select! {
-                m = truth_sub.next() => break m,
-                () = tokio::time::sleep(Duration::from_millis(200)) => {
-                    procs.check(args.respawn)?;
-                    if started.elapsed() > Duration::from_secs(60) {
-                        bail!("no ground truth from sensor_sim within 60 s (logs in {})", out.join("logs").display());
-                    }
-                }
-            }
-        };
+        let truth = first_truth(&truth_sub, &mut procs, args.respawn, &out.join("logs")).await?;
         w.take_truth(&truth)?;
     }
     let deadline = started + Duration::from_secs_f64(args.timeout_s);
@@ -550,27 +544,72 @@ async fn watch(
     let Some(done) = w.finished.clone() else {
         bail!("the mission ended without a final status");
     };
-    // Without a ground truth: NaN, which the summary writes as null.
-    let (rmse, final_nrmse) = w.nrmse().unwrap_or((f64::NAN, f64::NAN));
-    let final_iou = w.iou();
-    write_picture(set, &w, final_nrmse, final_iou, &out.join("mission.png"))?;
+    let (_, final_nrmse) = w.nrmse().unwrap_or((f64::NAN, f64::NAN));
+    write_picture(set, &w, final_nrmse, w.iou(), &out.join("mission.png"))?;
     memory.write(out);
-    let latency_ms = w.latencies();
-    Ok(LaunchSummary {
+    Ok(summary(
+        run,
+        context.domain_id(),
+        w,
+        done,
+        &procs,
+        &memory,
+        wall_s,
+    ))
+}
+
+/// The ground truth sensor_sim publishes first; an error when none comes within 60 s or a node
+/// fails meanwhile.
+async fn first_truth(
+    truth_sub: &Sub<asv_msgs::grid_map_msgs::GridMap>,
+    procs: &mut Processes,
+    respawn: bool,
+    logs: &Path,
+) -> Result<asv_msgs::grid_map_msgs::GridMap> {
+    let started = Instant::now();
+    loop {
+        tokio::select! {
+            m = truth_sub.next() => return Ok(m),
+            () = tokio::time::sleep(Duration::from_millis(200)) => {
+                procs.check(respawn)?;
+                if started.elapsed() > Duration::from_secs(60) {
+                    bail!("no ground truth from sensor_sim within 60 s (logs in {})", logs.display());
+                }
+            }
+        }
+    }
+}
+
+/// The launch's summary: the run's set-up, the monitor's account of the mission that ended with
+/// `done`, the respawns and the memory use.
+fn summary(
+    run: &Run<'_>,
+    ros_domain_id: u16,
+    w: Watch,
+    done: asv_msgs::msg::MissionStatus,
+    procs: &Processes,
+    memory: &MemoryLog,
+    wall_s: f64,
+) -> LaunchSummary {
+    let set = run.set;
+    // Without a ground truth: NaN, which the summary writes as null.
+    let (final_rmse, final_nrmse) = w.nrmse().unwrap_or((f64::NAN, f64::NAN));
+    LaunchSummary {
         seed: set.sim.seed,
         model: set.field_estimator.model,
         planner: set.planner.algorithm,
         budget_cells: set.planner.budget_cells,
         time_scale: set.sim.time_scale,
-        namespace: args.namespace.clone(),
-        ros_domain_id: context.domain_id(),
+        namespace: run.args.namespace.clone(),
+        ros_domain_id,
         decisions: done.step,
         observations: w.map_count,
         distance_cells: done.distance_travelled_m / w.frame.resolution,
-        final_rmse: rmse,
+        final_rmse,
         final_nrmse,
-        final_iou,
+        final_iou: w.iou(),
         wall_s,
+        latency_ms: w.latencies(),
         final_map_layer_sums: w.map_sums,
         planner_history: w.history,
         respawned: procs
@@ -583,10 +622,9 @@ async fn watch(
             .collect(),
         statuses: w.decisions,
         path: w.path,
-        latency_ms,
         bag: None,
         memory: memory.summary(),
-    })
+    }
 }
 
 /// `mission.png`: the path over the ground truth (the simulated scenario's land), or over the

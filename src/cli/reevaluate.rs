@@ -15,7 +15,7 @@ use asv_runtime::bag;
 use clap::Args;
 use field_estimator::{FieldEstimatorParams, ModelKind, Sample};
 use planner::{Mission, Planner, PlannerParams};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use waypoint_follower::WaypointFollowerParams;
 
 #[derive(Args)]
@@ -148,23 +148,8 @@ impl Recorded {
 
 pub fn run(args: ReevaluateArgs) -> Result<()> {
     super::fresh_out(&args.out, "reevaluation.json")?;
-    let mut rec = Recorded::default();
-    let report = bag::read(&args.bag, |m| rec.take(m))?;
-    if !report.complete {
-        eprintln!(
-            "warning: {} is truncated (no footer); using its {} readable messages (`asv bag recover` makes it whole)",
-            report.file,
-            report.messages()
-        );
-    }
-    if rec.undecodable > 0 {
-        bail!(
-            "{} messages of {} do not decode as their types",
-            rec.undecodable,
-            report.file
-        );
-    }
-    let (mut fe, pp, wf) = recorded_params(&report)?;
+    let (report, mut rec) = read_recording(&args.bag)?;
+    let (mut fe, pp, wf, compass_added) = recorded_params(&report)?;
     let recorded_model = fe.model;
     if let Some(m) = args.model {
         fe.model = m;
@@ -203,6 +188,16 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
         }
     };
     let decisions = rec.decisions(&report)?;
+    let replays_mcts = match args.planner {
+        Some(a) => a == planner::Algorithm::Mcts,
+        None => decisions.iter().any(|d| d.active_planner == "mcts"),
+    };
+    if compass_added && replays_mcts {
+        eprintln!(
+            "note: {} predates `mcts.actions` (2026-12-21): its MCTS is replayed with `actions: compass`, the only MCTS then",
+            report.file
+        );
+    }
     let mut model = super::build_model(&fe)?;
     let mut mission =
         Mission::new(n, start, pp.budget_cells, pp.sensor_sampling)?.with_water(water)?;
@@ -214,55 +209,103 @@ pub fn run(args: ReevaluateArgs) -> Result<()> {
         recorded_maps,
         waypoints: &rec.waypoints,
     };
-    let Tally {
-        rows,
-        agree,
-        compared,
-        max_diff,
-    } = replay.decide(&decisions, model.as_mut(), &mut mission, args.planner, &pp)?;
-    let total = decisions.len();
-    let summary = serde_json::json!({
-        "bag": report.file,
-        "recorded_model": recorded_model,
-        "model": fe.model,
-        "navigation_map": rec.navigation.is_some(),
-        "planner": args.planner.map_or_else(|| "as recorded".into(), |a| a.to_string()),
-        "decisions": total,
-        "same_waypoint": agree,
-        "max_mean_difference": max_diff,
-        // Decisions whose recorded map (the one with the same reading count) was found: a step
-        // without one compares no map, so it cannot count as reproduced.
-        "maps_compared": compared,
-        "reproduces_the_recording": agree == total && compared == total && max_diff <= 1e-5,
-        "steps": rows,
-    });
-    write_file(
-        &args.out.join("reevaluation.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
-    write_steps(&args, &rows, recorded_model, fe.model)?;
-    let reproduced = summary["reproduces_the_recording"] == true;
-    if args.model.is_none() && args.planner.is_none() {
-        println!(
-            "{}: {agree}/{total} waypoints identical, {compared}/{total} maps compared, largest map difference {max_diff:.2e} -> {}",
+    let tally = replay.decide(&decisions, model.as_mut(), &mut mission, args.planner, &pp)?;
+    let outcome = Outcome {
+        file: &report.file,
+        recorded_model,
+        model: fe.model,
+        navigation_map: rec.navigation.is_some(),
+        decisions: decisions.len(),
+    };
+    outcome.write(&args, tally)
+}
+
+/// Reads the bag: what a replay needs, a truncated bag's readable part (said), and an error when
+/// a message does not decode as its type.
+fn read_recording(path: &Path) -> Result<(bag::BagReport, Recorded)> {
+    let mut rec = Recorded::default();
+    let report = bag::read(path, |m| rec.take(m))?;
+    if !report.complete {
+        eprintln!(
+            "warning: {} is truncated (no footer); using its {} readable messages (`asv bag recover` makes it whole)",
             report.file,
-            if reproduced {
-                "the recording is reproduced"
-            } else {
-                "NOT reproduced"
-            }
-        );
-    } else {
-        println!(
-            "{}: model {} / planner {} would have chosen the recorded waypoint at {agree} of {total} decisions (largest difference of the mean maps {max_diff:.3}); wrote {}",
-            report.file,
-            fe.model,
-            args.planner
-                .map_or_else(|| "as recorded".into(), |a| a.to_string()),
-            args.out.display()
+            report.messages()
         );
     }
-    Ok(())
+    if rec.undecodable > 0 {
+        bail!(
+            "{} messages of {} do not decode as their types",
+            rec.undecodable,
+            report.file
+        );
+    }
+    Ok((report, rec))
+}
+
+/// What a replay found, beside its decisions' tally.
+struct Outcome<'a> {
+    file: &'a str,
+    recorded_model: ModelKind,
+    model: ModelKind,
+    navigation_map: bool,
+    decisions: usize,
+}
+
+impl Outcome<'_> {
+    /// Writes `reevaluation.json`, `steps.csv` and the picture, and says in a line whether the
+    /// recording was reproduced (or, with another model or planner, how often it agreed).
+    fn write(&self, args: &ReevaluateArgs, tally: Tally) -> Result<()> {
+        let Tally {
+            rows,
+            agree,
+            compared,
+            max_diff,
+        } = tally;
+        let total = self.decisions;
+        let planner = args
+            .planner
+            .map_or_else(|| "as recorded".into(), |a| a.to_string());
+        // Decisions whose recorded map (the one with the same reading count) was found: a step
+        // without one compares no map, so it cannot count as reproduced.
+        let reproduced = agree == total && compared == total && max_diff <= 1e-5;
+        let summary = serde_json::json!({
+            "bag": self.file,
+            "recorded_model": self.recorded_model,
+            "model": self.model,
+            "navigation_map": self.navigation_map,
+            "planner": planner,
+            "decisions": total,
+            "same_waypoint": agree,
+            "max_mean_difference": max_diff,
+            "maps_compared": compared,
+            "reproduces_the_recording": reproduced,
+            "steps": rows,
+        });
+        write_file(
+            &args.out.join("reevaluation.json"),
+            serde_json::to_string_pretty(&summary)?.as_bytes(),
+        )?;
+        write_steps(args, &rows, self.recorded_model, self.model)?;
+        if args.model.is_none() && args.planner.is_none() {
+            println!(
+                "{}: {agree}/{total} waypoints identical, {compared}/{total} maps compared, largest map difference {max_diff:.2e} -> {}",
+                self.file,
+                if reproduced {
+                    "the recording is reproduced"
+                } else {
+                    "NOT reproduced"
+                }
+            );
+        } else {
+            println!(
+                "{}: model {} / planner {planner} would have chosen the recorded waypoint at {agree} of {total} decisions (largest difference of the mean maps {max_diff:.3}); wrote {}",
+                self.file,
+                self.model,
+                args.out.display()
+            );
+        }
+        Ok(())
+    }
 }
 
 /// What replaying the recorded decisions needs from the bag.
@@ -376,10 +419,16 @@ impl Replay<'_> {
     }
 }
 
-/// The node parameters the bag's `asv_params` metadata record holds (as `asv launch` wrote them).
+/// The node parameters the bag's `asv_params` metadata record holds (as `asv launch` wrote them), and
+/// whether its MCTS section predates `actions` (then `compass`, see [`with_mcts_actions`]).
 fn recorded_params(
     report: &bag::BagReport,
-) -> Result<(FieldEstimatorParams, PlannerParams, WaypointFollowerParams)> {
+) -> Result<(
+    FieldEstimatorParams,
+    PlannerParams,
+    WaypointFollowerParams,
+    bool,
+)> {
     let params = report.metadata.get("asv_params").with_context(|| {
         format!(
             "{} has no `asv_params` metadata record: it was not recorded by asv launch",
@@ -392,11 +441,45 @@ fn recorded_params(
             .with_context(|| format!("the bag records no parameters for {node}"))
     };
     let source = format!("{} (asv_params)", report.file);
+    let (planner, compass_added) = with_mcts_actions(text("planner")?, &source)?;
     Ok((
         asv_runtime::params::from_yaml_str(text("field_estimator")?, &source)?,
-        asv_runtime::params::from_yaml_str(text("planner")?, &source)?,
+        asv_runtime::params::from_yaml_str(&planner, &source)?,
         asv_runtime::params::from_yaml_str(text("waypoint_follower")?, &source)?,
+        compass_added,
     ))
+}
+
+/// The planner's recorded parameters as they were meant: a bag recorded before MCTS had legs
+/// (2026-12-21) has an `mcts` section without `actions`, and its MCTS moved by compass steps,
+/// which the default (`legs`) would not replay. Such a section gets `actions: compass`; the text
+/// and whether it was changed.
+fn with_mcts_actions(text: &str, source: &str) -> Result<(String, bool)> {
+    fn add(v: &mut serde_yaml::Value) -> bool {
+        let Some(map) = v.as_mapping_mut() else {
+            return false;
+        };
+        let mut added = false;
+        for (key, value) in map.iter_mut() {
+            if key.as_str() == Some("mcts")
+                && let Some(mcts) = value.as_mapping_mut()
+            {
+                if !mcts.contains_key("actions") {
+                    mcts.insert("actions".into(), "compass".into());
+                    added = true;
+                }
+            } else {
+                added |= add(value);
+            }
+        }
+        added
+    }
+    let mut value: serde_yaml::Value = serde_yaml::from_str(text)
+        .with_context(|| format!("{source}: the planner's parameters"))?;
+    if !add(&mut value) {
+        return Ok((text.to_owned(), false));
+    }
+    Ok((serde_yaml::to_string(&value)?, true))
 }
 
 /// `steps.csv` and `reevaluation.png`: each decision's result, and the nRMSE recorded and
@@ -446,4 +529,31 @@ fn write_steps(
         &args.out.join("reevaluation.png"),
     )?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::with_mcts_actions;
+
+    #[test]
+    fn a_bag_from_before_legs_replays_its_mcts_by_compass_and_a_newer_one_as_recorded() {
+        let old = "planner:\n  ros__parameters:\n    algorithm: mcts\n    mcts:\n      simulations: 2000\n";
+        let (text, added) = with_mcts_actions(old, "old.mcap").unwrap();
+        assert!(added);
+        let p: planner::PlannerParams =
+            asv_runtime::params::from_yaml_str(&text, "old.mcap").unwrap();
+        assert_eq!(p.mcts.actions, planner::params::Actions::Compass);
+        assert_eq!(p.mcts.simulations, 2000);
+
+        let new =
+            "planner:\n  ros__parameters:\n    algorithm: mcts\n    mcts:\n      actions: legs\n";
+        let (text, added) = with_mcts_actions(new, "new.mcap").unwrap();
+        assert!(!added);
+        assert_eq!(text, new);
+        let p: planner::PlannerParams =
+            asv_runtime::params::from_yaml_str(&text, "new.mcap").unwrap();
+        assert_eq!(p.mcts.actions, planner::params::Actions::Legs);
+
+        assert!(with_mcts_actions("planner: [unclosed", "bad.mcap").is_err());
+    }
 }

@@ -98,19 +98,13 @@ fn read(path: &Path) -> Result<Vec<u8>> {
 }
 
 pub fn run(args: TrainArgs) -> Result<()> {
-    let (fshape, fields) = read_npy_f32(&read(&args.data.join("fields.npy"))?)
-        .with_context(|| format!("{}", args.data.join("fields.npy").display()))?;
-    let (mshape, masks) = read_npy_u8(&read(&args.data.join("masks.npy"))?)
-        .with_context(|| format!("{}", args.data.join("masks.npy").display()))?;
-    let [count, n, n2] = fshape[..] else {
-        bail!("fields.npy has shape {fshape:?}, expected (count, n, n)");
-    };
-    let [mcount, k, mn, mn2] = mshape[..] else {
-        bail!("masks.npy has shape {mshape:?}, expected (count, masks, n, n)");
-    };
-    if n != n2 || mcount != count || mn != n || mn2 != n {
-        bail!("fields.npy {fshape:?} and masks.npy {mshape:?} do not match");
-    }
+    let Dataset {
+        count,
+        n,
+        k,
+        fields,
+        masks,
+    } = Dataset::read(&args.data)?;
     let count = args.max_fields.map_or(count, |m| m.min(count));
     let cfg = UNetConfig {
         base_channels: args.base_channels,
@@ -151,45 +145,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
     let which: Vec<usize> = match args.member {
         Some(m) if m < args.members => vec![m],
         Some(m) => bail!("--member {m} is outside 0..{}", args.members),
-        None => {
-            let mut todo = Vec::new();
-            for m in 0..args.members {
-                let log = args.out.join(format!("member_{m}.json"));
-                let done = !args.restart
-                    && same_training(&log, &identity)?
-                    && finished(&log, args.epochs)
-                    && args.out.join(member_file(m)).exists();
-                if done {
-                    println!("member {m}: already trained, skipping");
-                } else {
-                    todo.push(m);
-                }
-            }
-            run_members(&args, &todo)?;
-            for m in 0..args.members {
-                let log = args.out.join(format!("member_{m}.json"));
-                if !finished(&log, args.epochs) {
-                    bail!(
-                        "member {m} stopped before epoch {} (see {})",
-                        args.epochs,
-                        log.display()
-                    );
-                }
-            }
-            // The manifest last: a directory with one is a finished ensemble.
-            let manifest = EnsembleManifest {
-                format: MANIFEST_FORMAT.into(),
-                unet: cfg.clone(),
-                members: (0..args.members).map(member_file).collect(),
-                variance_scale: 1.0,
-                intervals: None,
-            };
-            write_file(
-                &args.out.join("ensemble.json"),
-                serde_json::to_string_pretty(&manifest)?.as_bytes(),
-            )?;
-            return write_report(&args, &cfg, &tc, count, k);
-        }
+        None => return train_all(&args, &cfg, &tc, (count, k), &identity),
     };
     let steps_per_epoch = (data.count - split_val(count, tc.val_fraction)) * k;
     let steps_per_epoch = steps_per_epoch.div_ceil(tc.batch_size.max(1));
@@ -205,6 +161,88 @@ pub fn run(args: TrainArgs) -> Result<()> {
         member.train(m)?;
     }
     Ok(())
+}
+
+/// A dataset that `asv dataset` wrote: `count` fields of `n` x `n` cells, `k` masks each.
+struct Dataset {
+    count: usize,
+    n: usize,
+    k: usize,
+    fields: Vec<f32>,
+    masks: Vec<u8>,
+}
+
+impl Dataset {
+    /// Reads `dir`'s fields.npy and masks.npy; an error when their shapes do not match.
+    fn read(dir: &Path) -> Result<Dataset> {
+        let (fshape, fields) = read_npy_f32(&read(&dir.join("fields.npy"))?)
+            .with_context(|| format!("{}", dir.join("fields.npy").display()))?;
+        let (mshape, masks) = read_npy_u8(&read(&dir.join("masks.npy"))?)
+            .with_context(|| format!("{}", dir.join("masks.npy").display()))?;
+        let [count, n, n2] = fshape[..] else {
+            bail!("fields.npy has shape {fshape:?}, expected (count, n, n)");
+        };
+        let [mcount, k, mn, mn2] = mshape[..] else {
+            bail!("masks.npy has shape {mshape:?}, expected (count, masks, n, n)");
+        };
+        if n != n2 || mcount != count || mn != n || mn2 != n {
+            bail!("fields.npy {fshape:?} and masks.npy {mshape:?} do not match");
+        }
+        Ok(Dataset {
+            count,
+            n,
+            k,
+            fields,
+            masks,
+        })
+    }
+}
+
+/// Trains every member not yet trained (in child processes), then writes the manifest (last: a
+/// directory with one is a finished ensemble) and the report.
+fn train_all(
+    args: &TrainArgs,
+    cfg: &UNetConfig,
+    tc: &TrainConfig,
+    (count, k): (usize, usize),
+    identity: &serde_json::Value,
+) -> Result<()> {
+    let mut todo = Vec::new();
+    for m in 0..args.members {
+        let log = args.out.join(format!("member_{m}.json"));
+        let done = !args.restart
+            && same_training(&log, identity)?
+            && finished(&log, args.epochs)
+            && args.out.join(member_file(m)).exists();
+        if done {
+            println!("member {m}: already trained, skipping");
+        } else {
+            todo.push(m);
+        }
+    }
+    run_members(args, &todo)?;
+    for m in 0..args.members {
+        let log = args.out.join(format!("member_{m}.json"));
+        if !finished(&log, args.epochs) {
+            bail!(
+                "member {m} stopped before epoch {} (see {})",
+                args.epochs,
+                log.display()
+            );
+        }
+    }
+    let manifest = EnsembleManifest {
+        format: MANIFEST_FORMAT.into(),
+        unet: cfg.clone(),
+        members: (0..args.members).map(member_file).collect(),
+        variance_scale: 1.0,
+        intervals: None,
+    };
+    write_file(
+        &args.out.join("ensemble.json"),
+        serde_json::to_string_pretty(&manifest)?.as_bytes(),
+    )?;
+    write_report(args, cfg, tc, count, k)
 }
 
 /// Member `m`'s weights file in the ensemble's directory.
@@ -261,34 +299,15 @@ impl Member<'_> {
             return Ok(());
         }
         // An interrupted member resumes after its last finished epoch.
-        let done_before = if !same || !weights.exists() {
-            0
+        let (done_before, saved, mut curve) = if same && weights.exists() {
+            resume_point(&log_path, &weights, args.epochs)?
         } else {
-            epochs_done(&log_path).min(args.epochs)
+            (0, None, Vec::new())
         };
-        let saved = if done_before > 0 {
+        if done_before > 0 {
             println!("member {m}: resuming after epoch {done_before}");
-            Some(field_estimator::ensemble::read_weights(&weights)?)
-        } else {
-            None
-        };
-        let mut curve: Vec<EpochReport> = if done_before > 0 {
-            read_curve(&log_path)
-        } else {
-            Vec::new()
-        };
-        let bar = if args.plain {
-            ProgressBar::hidden()
-        } else {
-            ProgressBar::new((steps_per_epoch * args.epochs) as u64)
-        };
-        let bar = bar.with_style(
-            ProgressStyle::with_template(
-                "member {prefix} [{bar:30}] {pos}/{len} steps {msg} eta {eta}",
-            )
-            .context("progress bar template")?,
-        );
-        bar.set_prefix(m.to_string());
+        }
+        let bar = member_bar(args.plain, (steps_per_epoch * args.epochs) as u64, m)?;
         let started = Instant::now();
         let last_val = std::cell::Cell::new(f64::NAN);
         let mut save_error = None;
@@ -325,22 +344,7 @@ impl Member<'_> {
                 }
                 curve.push(*report);
                 // Checkpoint every epoch: a killed run keeps its last finished epoch.
-                let dtype = if args.half {
-                    candle_core::DType::F16
-                } else {
-                    candle_core::DType::F32
-                };
-                // Weights first (through a temporary file), then the log that vouches for them.
-                let tmp = weights.with_extension("partial");
-                let saved = save_weights_as(varmap, &tmp, dtype)
-                    .map_err(anyhow::Error::from)
-                    .and_then(|()| std::fs::rename(&tmp, &weights).map_err(anyhow::Error::from));
-                let log = serde_json::json!({
-                    "member": m, "seed": args.seed + m as u64, "epochs_done": report.epoch + 1,
-                    "epochs": args.epochs, "curve": curve, "identity": identity,
-                });
-                let logged = saved.and_then(|()| write_file(&log_path, log.to_string().as_bytes()));
-                match logged {
+                match self.checkpoint(m, varmap, &curve) {
                     Ok(()) => true,
                     Err(e) => {
                         save_error = Some(e);
@@ -356,18 +360,16 @@ impl Member<'_> {
         let (_, _, new_reports) = result?;
         let secs = started.elapsed().as_secs_f64();
         let samples = (steps_per_epoch * tc.batch_size * new_reports.len()) as f64;
-        let reports = curve;
-        let last = reports.last().copied();
         let log = serde_json::json!({
-            "member": m, "seed": args.seed + m as u64, "epochs_done": reports.len(),
-            "epochs": args.epochs, "curve": reports, "seconds_this_run": secs, "identity": identity,
+            "member": m, "seed": args.seed + m as u64, "epochs_done": curve.len(),
+            "epochs": args.epochs, "curve": curve, "seconds_this_run": secs, "identity": identity,
             "samples_per_second": samples / secs.max(1e-9),
         });
         write_file(&log_path, serde_json::to_string_pretty(&log)?.as_bytes())?;
-        if let Some(r) = last {
+        if let Some(r) = curve.last() {
             println!(
                 "member {m}: {} epochs in {secs:.0} s ({:.1} samples/s), val RMSE {:.4}, val NLL {:.3}",
-                reports.len(),
+                curve.len(),
                 samples / secs.max(1e-9),
                 r.val_rmse,
                 r.val_nll
@@ -375,6 +377,69 @@ impl Member<'_> {
         }
         Ok(())
     }
+
+    /// Saves member `m`'s weights (through a temporary file) and then the log that vouches for
+    /// them: its finished epochs' `curve` and the training's identity.
+    fn checkpoint(
+        &self,
+        m: usize,
+        varmap: &field_estimator::ensemble::VarMap,
+        curve: &[EpochReport],
+    ) -> Result<()> {
+        let args = self.args;
+        let weights = args.out.join(member_file(m));
+        let dtype = if args.half {
+            candle_core::DType::F16
+        } else {
+            candle_core::DType::F32
+        };
+        let tmp = weights.with_extension("partial");
+        save_weights_as(varmap, &tmp, dtype)?;
+        std::fs::rename(&tmp, &weights)?;
+        let log = serde_json::json!({
+            "member": m, "seed": args.seed + m as u64, "epochs_done": curve.len(),
+            "epochs": args.epochs, "curve": curve, "identity": self.identity,
+        });
+        write_file(
+            &args.out.join(format!("member_{m}.json")),
+            log.to_string().as_bytes(),
+        )
+    }
+}
+
+/// A member's weights by variable name, as read back from its checkpoint.
+type Weights = std::collections::HashMap<String, candle_core::Tensor>;
+
+/// A member's finished epochs (at most `epochs`) by its log, with its weights and curve when
+/// there are any.
+fn resume_point(
+    log: &Path,
+    weights: &Path,
+    epochs: usize,
+) -> Result<(usize, Option<Weights>, Vec<EpochReport>)> {
+    let done = epochs_done(log).min(epochs);
+    if done == 0 {
+        return Ok((0, None, Vec::new()));
+    }
+    let saved = field_estimator::ensemble::read_weights(weights)?;
+    Ok((done, Some(saved), read_curve(log)))
+}
+
+/// One member's progress bar over its `steps` (hidden with `--plain`).
+fn member_bar(plain: bool, steps: u64, m: usize) -> Result<ProgressBar> {
+    let bar = if plain {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(steps)
+    };
+    let bar = bar.with_style(
+        ProgressStyle::with_template(
+            "member {prefix} [{bar:30}] {pos}/{len} steps {msg} eta {eta}",
+        )
+        .context("progress bar template")?,
+    );
+    bar.set_prefix(m.to_string());
+    Ok(bar)
 }
 
 /// Trains `members` in child processes (`asv train --member K`), `--jobs` at a time, each with one

@@ -401,28 +401,7 @@ pub fn read_bytes(
             .schema
             .as_ref()
             .map_or_else(String::new, |s| s.name.clone());
-        let qos = m
-            .channel
-            .metadata
-            .get("offered_qos_profiles")
-            .cloned()
-            .unwrap_or_default();
-        let type_hash = m
-            .channel
-            .metadata
-            .get("topic_type_hash")
-            .cloned()
-            .unwrap_or_default();
-        match topics.iter_mut().find(|t| t.name == m.channel.topic) {
-            Some(t) => t.count += 1,
-            None => topics.push(TopicCount {
-                name: m.channel.topic.clone(),
-                type_name: type_name.clone(),
-                count: 1,
-                qos_yaml: qos,
-                type_hash,
-            }),
-        }
+        count_message(&mut topics, &m.channel, &type_name);
         start = start.min(m.log_time);
         end = end.max(m.log_time);
         each(&BagMessage {
@@ -433,11 +412,48 @@ pub fn read_bytes(
             data: m.data.into_owned(),
         });
     }
-    // Metadata records are top-level records: a linear pass finds them even in a cut file.
+    let metadata = metadata_records(&bytes[..usable]);
+    Ok(BagReport {
+        file: path.display().to_string(),
+        size_bytes: bytes.len() as u64,
+        complete,
+        damage,
+        start_ns: if start == u64::MAX { 0 } else { start },
+        end_ns: end,
+        topics,
+        metadata,
+    })
+}
+
+/// Counts a message of `channel` in `topics` (a new topic with its type, QoS and type hash).
+fn count_message(topics: &mut Vec<TopicCount>, channel: &mcap::Channel, type_name: &str) {
+    match topics.iter_mut().find(|t| t.name == channel.topic) {
+        Some(t) => t.count += 1,
+        None => topics.push(TopicCount {
+            name: channel.topic.clone(),
+            type_name: type_name.to_owned(),
+            count: 1,
+            qos_yaml: channel
+                .metadata
+                .get("offered_qos_profiles")
+                .cloned()
+                .unwrap_or_default(),
+            type_hash: channel
+                .metadata
+                .get("topic_type_hash")
+                .cloned()
+                .unwrap_or_default(),
+        }),
+    }
+}
+
+/// The metadata records of `bytes`, by name. They are top-level records: a linear pass finds
+/// them even in a cut file, up to the first record that does not parse.
+fn metadata_records(bytes: &[u8]) -> BTreeMap<String, BTreeMap<String, String>> {
     let mut metadata = BTreeMap::new();
     let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         let Ok(records) = mcap::read::LinearReader::new_with_options(
-            &bytes[..usable],
+            bytes,
             enumset::EnumSet::only(mcap::read::Options::IgnoreEndMagic),
         ) else {
             return;
@@ -452,16 +468,7 @@ pub fn read_bytes(
             }
         }
     }));
-    Ok(BagReport {
-        file: path.display().to_string(),
-        size_bytes: bytes.len() as u64,
-        complete,
-        damage,
-        start_ns: if start == u64::MAX { 0 } else { start },
-        end_ns: end,
-        topics,
-        metadata,
-    })
+    metadata
 }
 
 /// Largest decompressed chunk believed (our writer closes chunks far below it).
@@ -496,22 +503,12 @@ fn framed(buf: &[u8], total: usize) -> Result<(), String> {
 fn sane_prefix(bytes: &[u8]) -> (usize, Option<String>) {
     const CHUNK: u8 = 0x06;
     const ATTACHMENT: u8 = 0x09;
-    let u64_at = |at: usize| -> Option<u64> {
-        bytes
-            .get(at..at.checked_add(8)?)
-            .map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])))
-    };
-    let u32_at = |at: usize| -> Option<u32> {
-        bytes
-            .get(at..at.checked_add(4)?)
-            .map(|b| u32::from_le_bytes(b.try_into().unwrap_or([0; 4])))
-    };
     let mut at = mcap::MAGIC.len();
     while at < bytes.len() {
         if bytes.len() - at == mcap::MAGIC.len() && bytes[at..].starts_with(mcap::MAGIC) {
             break; // the closing magic
         }
-        let Some(len) = u64_at(at + 1) else {
+        let Some(len) = u64_at(bytes, at + 1) else {
             return (
                 at,
                 Some(format!(
@@ -531,75 +528,17 @@ fn sane_prefix(bytes: &[u8]) -> (usize, Option<String>) {
                 )),
             );
         }
-        if bytes[at] == ATTACHMENT {
-            // log time, create time, name, media type, data (u64 + bytes), crc: all inside it.
-            let str_end = |from: usize| -> Option<usize> {
-                from.checked_add(4)?.checked_add(u32_at(from)? as usize)
-            };
-            let inside = str_end(content + 16)
-                .and_then(str_end)
-                .and_then(|d| {
-                    d.checked_add(8)?
-                        .checked_add(usize::try_from(u64_at(d)?).ok()?)?
-                        .checked_add(4)
-                })
-                .is_some_and(|e| Some(e) == end);
-            if !inside {
-                return (
-                    at,
-                    Some(format!("the attachment at byte {at} is malformed")),
-                );
-            }
+        if bytes[at] == ATTACHMENT && !attachment_framed(bytes, content, end) {
+            return (
+                at,
+                Some(format!("the attachment at byte {at} is malformed")),
+            );
         }
         if bytes[at] == CHUNK {
-            let bad = |why: String| {
-                (
-                    at,
-                    Some(format!("the chunk at byte {at} is corrupt: {why}")),
-                )
-            };
-            // start time, end time, uncompressed size, crc, compression (string), records (u64 + bytes)
-            let claimed = u64_at(content + 16).unwrap_or(0);
-            if claimed > MAX_CHUNK_BYTES.min(len.saturating_mul(1000).saturating_add(1 << 20)) {
-                return bad(format!("it claims {claimed} bytes uncompressed from {len}"));
-            }
-            let Some(clen) = u32_at(content + 28).map(|c| c as usize) else {
-                break;
-            };
-            let compression = bytes.get(content + 32..content + 32 + clen).unwrap_or(&[]);
-            let records_at = content + 32 + clen + 8;
-            let records_len = u64_at(content + 32 + clen)
-                .and_then(|l| usize::try_from(l).ok())
-                .unwrap_or(usize::MAX);
-            let Some(records) = records_at
-                .checked_add(records_len)
-                .and_then(|e| bytes.get(records_at..e))
-            else {
-                return (
-                    at,
-                    Some(format!(
-                        "the chunk at byte {at} is cut by the end of the file"
-                    )),
-                );
-            };
-            let checked = match compression {
-                b"" => framed(records, records.len()),
-                b"zstd" => zstd::bulk::decompress(records, claimed as usize)
-                    .map_err(|e| format!("zstd: {e}"))
-                    .and_then(|plain| {
-                        if plain.len() as u64 == claimed {
-                            framed(&plain, plain.len())
-                        } else {
-                            Err(format!(
-                                "{} bytes decompressed, {claimed} declared",
-                                plain.len()
-                            ))
-                        }
-                    }),
-                _ => Ok(()),
-            };
-            if let Err(why) = checked {
-                return bad(why);
+            match chunk_sane(bytes, at, content, len) {
+                Chunk::Sane => {}
+                Chunk::Unreadable => break,
+                Chunk::Bad(why) => return (at, Some(why)),
             }
         }
         match end {
@@ -608,6 +547,93 @@ fn sane_prefix(bytes: &[u8]) -> (usize, Option<String>) {
         }
     }
     (bytes.len(), None)
+}
+
+/// The little-endian u64 at byte `at` of `bytes`, if it is there.
+fn u64_at(bytes: &[u8], at: usize) -> Option<u64> {
+    bytes
+        .get(at..at.checked_add(8)?)
+        .map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])))
+}
+
+/// The little-endian u32 at byte `at` of `bytes`, if it is there.
+fn u32_at(bytes: &[u8], at: usize) -> Option<u32> {
+    bytes
+        .get(at..at.checked_add(4)?)
+        .map(|b| u32::from_le_bytes(b.try_into().unwrap_or([0; 4])))
+}
+
+/// Whether the attachment whose content starts at `content` ends where its record does (`end`):
+/// log time, create time, name, media type, data (u64 + bytes), crc, all inside it.
+fn attachment_framed(bytes: &[u8], content: usize, end: Option<usize>) -> bool {
+    let str_end = |from: usize| -> Option<usize> {
+        from.checked_add(4)?
+            .checked_add(u32_at(bytes, from)? as usize)
+    };
+    str_end(content + 16)
+        .and_then(str_end)
+        .and_then(|d| {
+            d.checked_add(8)?
+                .checked_add(usize::try_from(u64_at(bytes, d)?).ok()?)?
+                .checked_add(4)
+        })
+        .is_some_and(|e| Some(e) == end)
+}
+
+/// What a chunk record is, to [`sane_prefix`].
+enum Chunk {
+    Sane,
+    /// Too short to hold its compression's name: the reading stops before it, silently.
+    Unreadable,
+    /// Why the reading must stop before it.
+    Bad(String),
+}
+
+/// Whether the chunk record at `at` (its content from `content`, `len` bytes) is believable: its
+/// declared size within bounds and, uncompressed or zstd, its records framed within it.
+fn chunk_sane(bytes: &[u8], at: usize, content: usize, len: u64) -> Chunk {
+    let bad = |why: String| Chunk::Bad(format!("the chunk at byte {at} is corrupt: {why}"));
+    // start time, end time, uncompressed size, crc, compression (string), records (u64 + bytes)
+    let claimed = u64_at(bytes, content + 16).unwrap_or(0);
+    if claimed > MAX_CHUNK_BYTES.min(len.saturating_mul(1000).saturating_add(1 << 20)) {
+        return bad(format!("it claims {claimed} bytes uncompressed from {len}"));
+    }
+    let Some(clen) = u32_at(bytes, content + 28).map(|c| c as usize) else {
+        return Chunk::Unreadable;
+    };
+    let compression = bytes.get(content + 32..content + 32 + clen).unwrap_or(&[]);
+    let records_at = content + 32 + clen + 8;
+    let records_len = u64_at(bytes, content + 32 + clen)
+        .and_then(|l| usize::try_from(l).ok())
+        .unwrap_or(usize::MAX);
+    let Some(records) = records_at
+        .checked_add(records_len)
+        .and_then(|e| bytes.get(records_at..e))
+    else {
+        return Chunk::Bad(format!(
+            "the chunk at byte {at} is cut by the end of the file"
+        ));
+    };
+    let checked = match compression {
+        b"" => framed(records, records.len()),
+        b"zstd" => zstd::bulk::decompress(records, claimed as usize)
+            .map_err(|e| format!("zstd: {e}"))
+            .and_then(|plain| {
+                if plain.len() as u64 == claimed {
+                    framed(&plain, plain.len())
+                } else {
+                    Err(format!(
+                        "{} bytes decompressed, {claimed} declared",
+                        plain.len()
+                    ))
+                }
+            }),
+        _ => Ok(()),
+    };
+    match checked {
+        Ok(()) => Chunk::Sane,
+        Err(why) => bad(why),
+    }
 }
 
 /// Rewrites what can be read of a damaged bag (no footer, a cut chunk) into a complete one in

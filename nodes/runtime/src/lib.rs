@@ -239,21 +239,8 @@ where
             return ExitCode::from(2);
         }
     };
-    let file = match &args.params_file {
-        Some(path) => params::load_node_file::<P>(path),
-        None => P::default()
-            .validate()
-            .map(|()| params::NodeFile {
-                params: P::default(),
-                use_sim_time: None,
-            })
-            .map_err(|source| ParamsError::Invalid {
-                source_name: "defaults".into(),
-                source,
-            }),
-    };
-    let (params, use_sim_time) = match file {
-        Ok(f) => (f.params, f.use_sim_time.unwrap_or(false)),
+    let (params, use_sim_time) = match load_params::<P>(&args) {
+        Ok(f) => f,
         Err(err) => {
             eprintln!("{}: {err}", P::NODE);
             return ExitCode::FAILURE;
@@ -279,56 +266,8 @@ where
             return ExitCode::FAILURE;
         }
     };
-    let namespace = args
-        .namespace
-        .unwrap_or_else(|| dds::DEFAULT_NAMESPACE.to_owned());
     let result = runtime.block_on(async move {
-        let enclave = args
-            .enclave
-            .clone()
-            .unwrap_or_else(|| format!("{}/{}", namespace.trim_end_matches('/'), P::NODE));
-        let context = dds::context_from_env(&enclave)?;
-        let (live, options) = LiveParams::declare(
-            params,
-            ros2_client::NodeOptions::new()
-                .enable_rosout(false)
-                .declare_parameter(
-                    params::USE_SIM_TIME,
-                    ros2_client::ParameterValue::Boolean(use_sim_time),
-                ),
-            guard,
-        )
-        .map_err(anyhow::Error::msg)?;
-        let mut node = dds::new_node(&context, &namespace, P::NODE, options)?;
-        let rosout = dds::Pub::new(&mut node, &namespace, topics::ROSOUT)?;
-        rosout::connect(rosout::logger_name(&namespace, P::NODE), rosout)
-            .map_err(anyhow::Error::msg)?;
-        let spinner = node
-            .spinner()
-            .map_err(|e| anyhow::anyhow!("cannot start the spinner: {e:?}"))?;
-        tokio::spawn(async move {
-            if let Err(e) = spinner.spin().await {
-                tracing::error!("the spinner stopped: {e:?}");
-            }
-        });
-        tracing::info!(
-            "{}/{} on ROS domain {} ({:?}), {} time",
-            namespace,
-            P::NODE,
-            context.domain_id(),
-            DiscoveryRange::from_env().unwrap_or(DiscoveryRange::Subnet),
-            if use_sim_time {
-                "sim (/clock)"
-            } else {
-                "system"
-            }
-        );
-        let ctx = NodeContext {
-            node,
-            namespace,
-            params: live,
-            use_sim_time,
-        };
+        let ctx = join(args, params, use_sim_time, guard)?;
         tokio::select! {
             r = work(ctx) => r,
             s = shutdown_signal() => {
@@ -350,6 +289,84 @@ where
             ExitCode::FAILURE
         }
     }
+}
+
+/// The node's parameters and `use_sim_time`: from `--params-file`, or the checked defaults.
+fn load_params<P: NodeParams>(args: &NodeArgs) -> Result<(P, bool), ParamsError> {
+    let file = match &args.params_file {
+        Some(path) => params::load_node_file::<P>(path)?,
+        None => {
+            P::default()
+                .validate()
+                .map_err(|source| ParamsError::Invalid {
+                    source_name: "defaults".into(),
+                    source,
+                })?;
+            params::NodeFile {
+                params: P::default(),
+                use_sim_time: None,
+            }
+        }
+    };
+    Ok((file.params, file.use_sim_time.unwrap_or(false)))
+}
+
+/// Joins DDS as the node (on `ROS_DOMAIN_ID`, in its enclave), declares its parameters, sends
+/// its log to `/rosout` and spins it: what the node's work runs on. Needs the async runtime.
+fn join<P: NodeParams + Send + 'static>(
+    args: NodeArgs,
+    params: P,
+    use_sim_time: bool,
+    guard: Option<ChangeGuard<P>>,
+) -> anyhow::Result<NodeContext<P>> {
+    let namespace = args
+        .namespace
+        .unwrap_or_else(|| dds::DEFAULT_NAMESPACE.to_owned());
+    let enclave = args
+        .enclave
+        .unwrap_or_else(|| format!("{}/{}", namespace.trim_end_matches('/'), P::NODE));
+    let context = dds::context_from_env(&enclave)?;
+    let (live, options) = LiveParams::declare(
+        params,
+        ros2_client::NodeOptions::new()
+            .enable_rosout(false)
+            .declare_parameter(
+                params::USE_SIM_TIME,
+                ros2_client::ParameterValue::Boolean(use_sim_time),
+            ),
+        guard,
+    )
+    .map_err(anyhow::Error::msg)?;
+    let mut node = dds::new_node(&context, &namespace, P::NODE, options)?;
+    let rosout = dds::Pub::new(&mut node, &namespace, topics::ROSOUT)?;
+    rosout::connect(rosout::logger_name(&namespace, P::NODE), rosout)
+        .map_err(anyhow::Error::msg)?;
+    let spinner = node
+        .spinner()
+        .map_err(|e| anyhow::anyhow!("cannot start the spinner: {e:?}"))?;
+    tokio::spawn(async move {
+        if let Err(e) = spinner.spin().await {
+            tracing::error!("the spinner stopped: {e:?}");
+        }
+    });
+    tracing::info!(
+        "{}/{} on ROS domain {} ({:?}), {} time",
+        namespace,
+        P::NODE,
+        context.domain_id(),
+        DiscoveryRange::from_env().unwrap_or(DiscoveryRange::Subnet),
+        if use_sim_time {
+            "sim (/clock)"
+        } else {
+            "system"
+        }
+    );
+    Ok(NodeContext {
+        node,
+        namespace,
+        params: live,
+        use_sim_time,
+    })
 }
 
 /// The log filter unless `RUST_LOG` says otherwise: our `info`, the DDS libraries' errors only

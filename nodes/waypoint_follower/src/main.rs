@@ -125,12 +125,15 @@ async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()>
     let p = ctx.params.get();
     let clock = ctx.subscription(topics::CLOCK)?;
     let waypoints = ctx.subscription(topics::WAYPOINT)?;
-    let odom_pub = ctx.publisher(topics::ODOMETRY)?;
     let arrival_pub = ctx.publisher(topics::ARRIVAL)?;
-    let tf_pub = ctx.publisher(topics::TF)?;
-    let tf_static_pub = ctx.publisher(topics::TF_STATIC)?;
-    let fix_pub = ctx.publisher(topics::FIX)?;
+    let pose_pubs = PosePublishers {
+        odometry: ctx.publisher(topics::ODOMETRY)?,
+        tf: ctx.publisher(topics::TF)?,
+        fix: ctx.publisher(topics::FIX)?,
+    };
     // The odometry frame is the map frame here (no drift to correct): an identity transform.
+    // Kept for the node's life: /tf_static is latched for readers that join later.
+    let tf_static_pub = ctx.publisher(topics::TF_STATIC)?;
     tf_static_pub.publish(TFMessage {
         transforms: vec![transform(
             header(Time::default()),
@@ -138,61 +141,15 @@ async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()>
             Transform::default(),
         )],
     })?;
-    let publish_odometry = |vessel: &Vessel,
-                            stamp: Time,
-                            speed: f64,
-                            p: &WaypointFollowerParams|
-     -> anyhow::Result<()> {
-        let (odometry, tf) = odometry(vessel, stamp, speed);
-        // The transform first: whoever reads the odometry can look the pose up in /tf.
-        tf_pub.publish(tf)?;
-        fix_pub.publish(fix(vessel, stamp, p))?;
-        odom_pub.publish(odometry)?;
-        Ok(())
-    };
-    let mut vessel = Vessel {
-        x_m: p.start_x_m,
-        y_m: p.start_y_m,
-        heading_rad: 0.0,
-    };
-    let mut target: Option<(f64, f64)> = None;
-    let checkpoint = (!p.state_file.is_empty()).then(|| std::path::PathBuf::from(&p.state_file));
-    if let Some(path) = checkpoint.as_deref()
-        && let Some(c) = asv_runtime::checkpoint::load::<Checkpoint>(path)?
-    {
-        vessel = c.vessel;
-        target = c.target;
-        tracing::info!(
-            "resumed from {}: at ({:.1}, {:.1}), waypoint {:?}",
-            path.display(),
-            vessel.x_m,
-            vessel.y_m,
-            target
-        );
-    }
-    let mut saved = std::time::Instant::now();
-    let mut keep = |vessel: &Vessel, target: Option<(f64, f64)>, now: bool| {
-        if let Some(path) = &checkpoint
-            && (now || saved.elapsed() >= std::time::Duration::from_millis(200))
-        {
-            save(
-                path,
-                &Checkpoint {
-                    vessel: *vessel,
-                    target,
-                },
-            );
-            saved = std::time::Instant::now();
-        }
-    };
+    let mut helm = Helm::start(&p)?;
     let mut last: Option<f64> = None;
     loop {
         tokio::select! {
             w = waypoints.next() => {
                 let at = w.pose.position;
                 if at.x.is_finite() && at.y.is_finite() {
-                    target = Some((at.x, at.y));
-                    keep(&vessel, target, true);
+                    helm.target = Some((at.x, at.y));
+                    helm.keep(true);
                 } else {
                     tracing::warn!("ignored a non-finite waypoint ({}, {})", at.x, at.y);
                 }
@@ -202,34 +159,122 @@ async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()>
                 let dt = last.map_or(0.0, |l| (now - l).max(0.0));
                 last = Some(now);
                 let p = ctx.params.get();
-                let mut speed = 0.0;
-                if let Some(t) = target {
-                    let (x0, y0) = (vessel.x_m, vessel.y_m);
-                    let arrived = vessel.advance(t, p.speed_mps, dt, p.arrival_tolerance_m);
-                    if dt > 0.0 {
-                        speed = (vessel.x_m - x0).hypot(vessel.y_m - y0) / dt;
-                    }
-                    if arrived {
-                        target = None;
-                        keep(&vessel, target, true);
-                        let reached = PoseStamped {
-                            header: header(tick.clock),
-                            pose: Pose {
-                                position: Point { x: t.0, y: t.1, z: 0.0 },
-                                orientation: Quaternion::from_yaw(vessel.heading_rad),
-                            },
-                        };
-                        // Odometry first, so the sensor has read the last cell before the planner hears.
-                        publish_odometry(&vessel, tick.clock, speed, &p)?;
-                        arrival_pub.publish(reached)?;
-                        continue;
-                    }
-                }
-                publish_odometry(&vessel, tick.clock, speed, &p)?;
-                if target.is_some() {
-                    keep(&vessel, target, false);
+                let (speed, reached) = helm.step(dt, &p);
+                // Odometry first, so the sensor has read the last cell before the planner hears.
+                pose_pubs.publish(&helm.vessel, tick.clock, speed, &p)?;
+                if let Some(t) = reached {
+                    arrival_pub.publish(PoseStamped {
+                        header: header(tick.clock),
+                        pose: Pose {
+                            position: Point { x: t.0, y: t.1, z: 0.0 },
+                            orientation: Quaternion::from_yaw(helm.vessel.heading_rad),
+                        },
+                    })?;
                 }
             }
         }
+    }
+}
+
+/// Where the vessel's pose goes on every tick: odometry, the transform odom -> base_link, the fix.
+struct PosePublishers {
+    odometry: asv_runtime::Pub<Odometry>,
+    tf: asv_runtime::Pub<TFMessage>,
+    fix: asv_runtime::Pub<NavSatFix>,
+}
+
+impl PosePublishers {
+    fn publish(
+        &self,
+        vessel: &Vessel,
+        stamp: Time,
+        speed: f64,
+        p: &WaypointFollowerParams,
+    ) -> anyhow::Result<()> {
+        let (odometry, tf) = odometry(vessel, stamp, speed);
+        // The transform first: whoever reads the odometry can look the pose up in /tf.
+        self.tf.publish(tf)?;
+        self.fix.publish(fix(vessel, stamp, p))?;
+        self.odometry.publish(odometry)?;
+        Ok(())
+    }
+}
+
+/// The vessel, the waypoint it is going to, and its checkpoint in `state_file` (written at once
+/// when the waypoint changes, at most every 200 ms under way).
+struct Helm {
+    vessel: Vessel,
+    target: Option<(f64, f64)>,
+    checkpoint: Option<std::path::PathBuf>,
+    saved: std::time::Instant,
+}
+
+impl Helm {
+    /// At the start position, or where `state_file` says the vessel was and was going.
+    fn start(p: &WaypointFollowerParams) -> anyhow::Result<Helm> {
+        let mut helm = Helm {
+            vessel: Vessel {
+                x_m: p.start_x_m,
+                y_m: p.start_y_m,
+                heading_rad: 0.0,
+            },
+            target: None,
+            checkpoint: (!p.state_file.is_empty()).then(|| std::path::PathBuf::from(&p.state_file)),
+            saved: std::time::Instant::now(),
+        };
+        if let Some(path) = helm.checkpoint.as_deref()
+            && let Some(c) = asv_runtime::checkpoint::load::<Checkpoint>(path)?
+        {
+            helm.vessel = c.vessel;
+            helm.target = c.target;
+            tracing::info!(
+                "resumed from {}: at ({:.1}, {:.1}), waypoint {:?}",
+                path.display(),
+                helm.vessel.x_m,
+                helm.vessel.y_m,
+                helm.target
+            );
+        }
+        Ok(helm)
+    }
+
+    /// Checkpoints the vessel and its waypoint: `now`, or when 200 ms have passed.
+    fn keep(&mut self, now: bool) {
+        if let Some(path) = &self.checkpoint
+            && (now || self.saved.elapsed() >= std::time::Duration::from_millis(200))
+        {
+            save(
+                path,
+                &Checkpoint {
+                    vessel: self.vessel,
+                    target: self.target,
+                },
+            );
+            self.saved = std::time::Instant::now();
+        }
+    }
+
+    /// One clock tick of `dt` sim seconds towards the waypoint: the speed made good, and the
+    /// waypoint when it was reached on this tick.
+    fn step(&mut self, dt: f64, p: &WaypointFollowerParams) -> (f64, Option<(f64, f64)>) {
+        let Some(t) = self.target else {
+            return (0.0, None);
+        };
+        let (x0, y0) = (self.vessel.x_m, self.vessel.y_m);
+        let arrived = self
+            .vessel
+            .advance(t, p.speed_mps, dt, p.arrival_tolerance_m);
+        let speed = if dt > 0.0 {
+            (self.vessel.x_m - x0).hypot(self.vessel.y_m - y0) / dt
+        } else {
+            0.0
+        };
+        if arrived {
+            self.target = None;
+            self.keep(true);
+            return (speed, Some(t));
+        }
+        self.keep(false);
+        (speed, None)
     }
 }

@@ -16,7 +16,9 @@ pub mod unet;
 use crate::{FieldMaps, FieldModel, ModelError, Sample, Stop, usable};
 use asv_core::rng::SimRng;
 use candle_core::{DType, Device, Tensor};
-use candle_nn::{VarBuilder, VarMap};
+use candle_nn::VarBuilder;
+/// A member's trainable variables (what training hands to its per-epoch callback).
+pub use candle_nn::VarMap;
 pub use fast::{FastUNet, ForwardError};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
