@@ -119,12 +119,14 @@ fn policy_mask(
     let episode = asv_mission::episode::run(
         scenario,
         &mut setup.sensor(scenario.seed),
-        sensor.sampling,
         &mut model,
         planner.as_mut(),
-        MissionSetup::start(n),
-        budget_cells,
-        asv_mission::Estimate::EveryStep,
+        asv_mission::episode::Terms {
+            start: MissionSetup::start(n),
+            budget_cells,
+            sampling: sensor.sampling,
+            estimate: asv_mission::Estimate::EveryStep,
+        },
         &mut |_, _| {},
     )
     .with_context(|| format!("the {algorithm} mission of scenario {}", scenario.seed))?;

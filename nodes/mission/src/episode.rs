@@ -122,75 +122,85 @@ pub fn calibration(truth: &[f32], maps: &FieldMaps, observed: &[bool]) -> (f64, 
     }
 }
 
+/// How one mission is flown: from `start` with `budget_cells` of path, the moves read as
+/// `sampling` says, the maps estimated as `estimate` says.
+#[derive(Debug, Clone, Copy)]
+pub struct Terms {
+    pub start: Cell,
+    pub budget_cells: f64,
+    pub sampling: Sampling,
+    pub estimate: Estimate,
+}
+
+/// A decision as the step records see it: its index, the waypoint chosen, the readings so far
+/// and the planner's time.
+#[derive(Debug, Clone, Copy)]
+struct Decision {
+    step: u32,
+    waypoint: Cell,
+    observations: usize,
+    plan_ms: f64,
+}
+
 /// The metrics of the current maps against the truth, at the vessel's state.
-#[allow(clippy::too_many_arguments)]
 fn record(
     truth: &Field,
     maps: &FieldMaps,
     mission: &Mission,
-    step: u32,
-    waypoint: Cell,
-    observations: usize,
+    at: Decision,
     normaliser: f64,
-    plan_ms: f64,
     model_ms: f64,
 ) -> StepRecord {
     let rmse = rmse_unobserved(&truth.data, &maps.mean, mission.observed());
     let (nll, within_2_sigma) = calibration(&truth.data, maps, mission.observed());
     StepRecord {
-        step,
+        step: at.step,
         position: mission.position(),
-        waypoint,
+        waypoint: at.waypoint,
         distance_cells: mission.travelled(),
-        observations,
+        observations: at.observations,
         rmse,
         nrmse: rmse / normaliser,
         iou: iou(&truth.data, &maps.mean),
         nll,
         within_2_sigma,
-        plan_ms,
+        plan_ms: at.plan_ms,
         model_ms,
         estimated: true,
     }
 }
 
 /// A step whose maps were not estimated: where the vessel is, with the metrics of `last`.
-fn carried(
-    last: &StepRecord,
-    mission: &Mission,
-    step: u32,
-    waypoint: Cell,
-    observations: usize,
-    plan_ms: f64,
-) -> StepRecord {
+fn carried(last: &StepRecord, mission: &Mission, at: Decision) -> StepRecord {
     StepRecord {
-        step,
+        step: at.step,
         position: mission.position(),
-        waypoint,
+        waypoint: at.waypoint,
         distance_cells: mission.travelled(),
-        observations,
-        plan_ms,
+        observations: at.observations,
+        plan_ms: at.plan_ms,
         model_ms: 0.0,
         estimated: false,
         ..last.clone()
     }
 }
 
-/// Runs one mission on `scenario` (its field the truth, its land closed to the vessel) from
-/// `start` with `budget_cells` of path, the moves read as `sampling` says, the maps estimated as
-/// `estimate` says.
-#[allow(clippy::too_many_arguments)]
+/// Runs one mission on `scenario` (its field the truth, its land closed to the vessel) as
+/// `terms` say; `on_step` sees every decision's record and the fraction of the budget spent.
 pub fn run(
     scenario: &Scenario,
     sensor: &mut Sensor,
-    sampling: Sampling,
     model: &mut dyn FieldModel,
     planner: &mut dyn Planner,
-    start: Cell,
-    budget_cells: f64,
-    estimate: Estimate,
+    terms: Terms,
     on_step: &mut dyn FnMut(&StepRecord, f64),
 ) -> Result<Episode, EpisodeError> {
+    let Terms {
+        start,
+        budget_cells,
+        sampling,
+        estimate,
+    } = terms;
     let truth = &scenario.field;
     let n = truth.size;
     let mut mission = Mission::new(n, start, budget_cells, sampling)
@@ -221,19 +231,15 @@ pub fn run(
                 budget_left: mission.budget_left(),
             });
         }
+        let at = Decision {
+            step,
+            waypoint,
+            observations: samples.len(),
+            plan_ms,
+        };
         let record = match steps.last() {
-            Some(last) if !fresh => carried(last, &mission, step, waypoint, samples.len(), plan_ms),
-            _ => record(
-                truth,
-                &maps,
-                &mission,
-                step,
-                waypoint,
-                samples.len(),
-                normaliser,
-                plan_ms,
-                model_ms,
-            ),
+            Some(last) if !fresh => carried(last, &mission, at),
+            _ => record(truth, &maps, &mission, at, normaliser, model_ms),
         };
         on_step(&record, mission.travelled() / budget_cells.max(1e-9));
         steps.push(record);
@@ -261,18 +267,13 @@ pub fn run(
         maps = model.estimate(&samples, n).map_err(EpisodeError::Model)?;
         model_ms = t0.elapsed().as_secs_f64() * 1e3;
     }
-    let here = mission.position();
-    let record = record(
-        truth,
-        &maps,
-        &mission,
+    let last = Decision {
         step,
-        here,
-        samples.len(),
-        normaliser,
-        0.0,
-        model_ms,
-    );
+        waypoint: mission.position(),
+        observations: samples.len(),
+        plan_ms: 0.0,
+    };
+    let record = record(truth, &maps, &mission, last, normaliser, model_ms);
     on_step(&record, 1.0);
     steps.push(record);
     Ok(Episode {

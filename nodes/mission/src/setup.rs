@@ -113,12 +113,14 @@ impl MissionSetup {
         episode::run(
             scenario,
             &mut sensor,
-            self.sim.sensor.sampling,
             model,
             planner.as_mut(),
-            Self::start(scenario.field.size),
-            self.planner.budget_cells,
-            estimate,
+            episode::Terms {
+                start: Self::start(scenario.field.size),
+                budget_cells: self.planner.budget_cells,
+                sampling: self.sim.sensor.sampling,
+                estimate,
+            },
             on_step,
         )
     }
