@@ -5,7 +5,7 @@
 //! no readings at all (`prior_epistemic.png`, with its [`roughness`]: a grid printed by the
 //! network shows there first).
 
-use super::write_file;
+use super::{write_file, write_json};
 use crate::plot::{LinePanel, MapPicture, write_lines_png, write_panels_png};
 use anyhow::{Context, Result, bail};
 use asv_core::Split;
@@ -118,10 +118,7 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         "coverage": [args.coverage_min, args.coverage_max],
         "results": results,
     });
-    write_file(
-        &args.out.join("calibration.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
+    write_json(&args.out.join("calibration.json"), &summary)?;
     let md = calibration_md(&args, &p, &results);
     write_file(&args.out.join("calibration.md"), md.as_bytes())?;
     write_figures(&results, &priors, &models, size, &args.out)?;
@@ -217,7 +214,7 @@ fn write_recalibration(
         manifest.variance_scale *= f.ece_scale;
         manifest.intervals = None;
     }
-    write_file(&file, serde_json::to_string_pretty(&manifest)?.as_bytes())?;
+    write_json(&file, &manifest)?;
     eprintln!(
         "wrote variance_scale {:.4} and {} intervals into {}",
         manifest.variance_scale,

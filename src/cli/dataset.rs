@@ -1,6 +1,6 @@
 //! `asv dataset`: many scenarios of one partition plus observation masks, as numpy files.
 
-use super::{load_sensor_sim_params, write_file};
+use super::{load_sensor_sim_params, write_file, write_json};
 use crate::plot::{MapPicture, write_map_png};
 use anyhow::{Context, Result, bail};
 use asv_core::Split;
@@ -293,10 +293,7 @@ fn write_dataset(
         "params": params,
         "generator": format!("asv {}", env!("CARGO_PKG_VERSION")),
     });
-    write_file(
-        &dir.join("meta.json"),
-        serde_json::to_string_pretty(&meta)?.as_bytes(),
-    )?;
+    write_json(&dir.join("meta.json"), &meta)?;
     let observed: Vec<(usize, usize)> = items[0].1[..n * n]
         .iter()
         .enumerate()

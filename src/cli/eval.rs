@@ -357,10 +357,7 @@ fn write_shard(
         wall_s,
         setup,
     };
-    super::write_file(
-        &out.join("shard.json"),
-        serde_json::to_string_pretty(&file)?.as_bytes(),
-    )?;
+    super::write_json(&out.join("shard.json"), &file)?;
     println!(
         "shard {}/{}: {} episodes in {wall_s:.0} s; wrote {} (combine the shards with `asv eval merge`)",
         shard.0,
@@ -483,10 +480,7 @@ fn report(setup: &Setup, runs: &[Run], timing: &str, out: &Path) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let claims = claims(runs, &setup.models, &setup.policies);
     let summary = summary_json(setup, runs, &claims);
-    super::write_file(
-        &out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    )?;
+    super::write_json(&out.join("summary.json"), &summary)?;
     super::write_file(&out.join("episodes.csv"), episodes_csv(runs).as_bytes())?;
     let table_model = table_model(&setup.models);
     let md = table_md(setup, runs, timing, table_model, &claims);

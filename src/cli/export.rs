@@ -96,10 +96,7 @@ pub fn run(args: ExportArgs) -> Result<()> {
     )?;
     let json = export::geojson(&frame, &origin, &mean, &track, &readings);
     super::write_file(&args.out.join("map.tif"), &tif)?;
-    super::write_file(
-        &args.out.join("map.geojson"),
-        serde_json::to_string_pretty(&json)?.as_bytes(),
-    )?;
+    super::write_json(&args.out.join("map.geojson"), &json)?;
     println!(
         "exported the last map of {} ({} x {} cells, origin {:.6} N {:.6} E), its spill extent at {}, the track and {} readings to {}",
         report.file,

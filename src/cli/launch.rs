@@ -2,7 +2,7 @@
 //! budget, watched by a monitor node that measures it against the ground truth (as `asv mission`
 //! does in process) and times every stage.
 
-use super::write_file;
+use super::{write_file, write_json};
 use crate::plot::{MapPicture, write_map_png};
 use anyhow::{Context, Result, bail};
 use asv_core::NodeParams;
@@ -295,10 +295,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         nodes: &nodes,
     };
     let summary = runtime.block_on(mission(&run))?;
-    let written = write_file(
-        &out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?.as_bytes(),
-    );
+    let written = write_json(&out.join("summary.json"), &summary);
     say(&summary, &out);
     let recording = summary.bag.as_ref().and_then(|b| b.error.clone());
     match (recording, written) {

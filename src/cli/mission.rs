@@ -1,6 +1,6 @@
 //! `asv mission`: one mission in process (no DDS), with its metrics and pictures.
 
-use super::write_file;
+use super::{write_file, write_json};
 use crate::plot::{MapPicture, write_map_png};
 use anyhow::{Context, Result};
 use asv_mission::{Estimate, MissionSetup, episode};
@@ -52,9 +52,9 @@ pub fn run(args: MissionArgs) -> Result<()> {
         .steps
         .last()
         .context("a mission has at least one record")?;
-    write_file(
+    write_json(
         &args.out.join("summary.json"),
-        serde_json::to_string_pretty(&summary_json(&setup, seed, &ep, last))?.as_bytes(),
+        &summary_json(&setup, seed, &ep, last),
     )?;
     write_file(&args.out.join("steps.csv"), steps_csv(&ep).as_bytes())?;
     write_pictures(&setup, seed, &scenario, &ep, last, &args.out)?;

@@ -262,6 +262,11 @@ pub fn trimmed<T: std::str::FromStr>(s: &str) -> Result<T, T::Err> {
     s.trim().parse()
 }
 
+/// Writes `value` to `path` as pretty-printed JSON, as [`write_file`] does.
+pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
+    write_file(path, serde_json::to_string_pretty(value)?.as_bytes())
+}
+
 /// Writes `bytes` to `path` atomically, creating its directory.
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {

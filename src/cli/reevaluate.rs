@@ -3,7 +3,7 @@
 //! parameters it reproduces the recorded maps and waypoints (a determinism check of the node
 //! set); with another model or planner it says how the maps and decisions would have differed.
 
-use super::write_file;
+use super::{write_file, write_json};
 use crate::plot::{LinePanel, write_lines_png};
 use anyhow::{Context, Result, bail};
 use asv_core::grid::GridFrame;
@@ -281,10 +281,7 @@ impl Outcome<'_> {
             "reproduces_the_recording": reproduced,
             "steps": rows,
         });
-        write_file(
-            &args.out.join("reevaluation.json"),
-            serde_json::to_string_pretty(&summary)?.as_bytes(),
-        )?;
+        write_json(&args.out.join("reevaluation.json"), &summary)?;
         write_steps(args, &rows, self.recorded_model, self.model)?;
         if args.model.is_none() && args.planner.is_none() {
             println!(

@@ -1,6 +1,6 @@
 //! `asv train`: trains the Deep Ensemble's members on an `asv dataset` directory.
 
-use super::write_file;
+use super::{write_file, write_json};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use field_estimator::ensemble::train::{EpochReport, TrainConfig, TrainData, train_member};
@@ -238,10 +238,7 @@ fn train_all(
         variance_scale: 1.0,
         intervals: None,
     };
-    write_file(
-        &args.out.join("ensemble.json"),
-        serde_json::to_string_pretty(&manifest)?.as_bytes(),
-    )?;
+    write_json(&args.out.join("ensemble.json"), &manifest)?;
     write_report(args, cfg, tc, count, k)
 }
 
@@ -365,7 +362,7 @@ impl Member<'_> {
             "epochs": args.epochs, "curve": curve, "seconds_this_run": secs, "identity": identity,
             "samples_per_second": samples / secs.max(1e-9),
         });
-        write_file(&log_path, serde_json::to_string_pretty(&log)?.as_bytes())?;
+        write_json(&log_path, &log)?;
         if let Some(r) = curve.last() {
             println!(
                 "member {m}: {} epochs in {secs:.0} s ({:.1} samples/s), val RMSE {:.4}, val NLL {:.3}",
@@ -607,10 +604,7 @@ fn write_report(
         "train": tc,
         "members": members,
     });
-    write_file(
-        &args.out.join("report.json"),
-        serde_json::to_string_pretty(&report)?.as_bytes(),
-    )?;
+    write_json(&args.out.join("report.json"), &report)?;
     let panel = crate::plot::LinePanel {
         title: "Ensemble training: validation RMSE per member".into(),
         x_desc: "epoch".into(),
