@@ -981,6 +981,151 @@ fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
     assert_eq!(dropped, 3, "{log}");
 }
 
+/// A stranger on the network floods the observations topic with 10,000 valid readings a second
+/// for 10 s under our sensor's own sequence numbers, then sends unusable, off-grid, repeated and
+/// far-future readings, GridMaps that do not fit their grid, and undecodable bytes on every topic
+/// a node of ours reads: each is counted and logged, no node dies, the mission completes, and no
+/// reading is lost (every one of the sensor's and of the stranger's valid readings is in the
+/// final map, and every sample on the topic is in the bag).
+#[test]
+fn a_flood_and_hostile_input_are_counted_and_the_mission_keeps_every_reading() {
+    let domain = 150;
+    let tmp = tempfile::tempdir().unwrap();
+    let out_dir = tmp.path().join("launch");
+    let peer = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/peers/cyclone_peer.py");
+    // The default path: the ensemble and MCTS.
+    let mut child = launch_model(domain, &out_dir, "ensemble", &[]);
+    wait_for_step(domain, &mut child, &out_dir, 2);
+    let echo = asv(domain)
+        .args(["topic", "echo", "/asv/map_info", "--timeout-s", "240"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let flood = Command::new(common::python())
+        .arg(&peer)
+        .args(["flood", "--namespace", "/asv", "--rate", "10000"])
+        .args(["--seconds", "10", "--wait", "30"])
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .output()
+        .unwrap();
+    ok(&flood, "cyclone flood");
+    let f: Value = serde_json::from_slice(&flood.stdout).unwrap();
+    assert_eq!(f["matched"], true, "{f}");
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the mission ended before the flood did: {f}"
+    );
+    eprintln!(
+        "the stranger wrote {} readings at {:.0} a second",
+        f["valid"], f["rate"]
+    );
+    let out = wait_with_timeout(child, Duration::from_secs(240), "asv launch");
+    ok(&out, "asv launch");
+    let _ = Command::new("kill")
+        .args(["-INT", &echo.id().to_string()])
+        .status();
+    let infos = wait_with_timeout(echo, Duration::from_secs(30), "asv topic echo");
+    let s = launch_summary(&out_dir);
+    assert_eq!(s["respawned"], json!([]), "no node died");
+    let n = |v: &Value| v.as_u64().unwrap_or_else(|| panic!("not a count: {v}"));
+    let sensor: Value =
+        serde_json::from_slice(&std::fs::read(out_dir.join("sensor_state.json")).unwrap()).unwrap();
+    let ours = n(&sensor["sequence"]);
+    assert!(ours >= 200, "the sensor's readings: {ours}");
+    // Every reading in the last map: the sensor's, the stranger's valid ones and its two
+    // far-future ones, and its unusable ones (counted as rejected, with the off-grid one and
+    // the repeat, which are not kept). The map of the mission's end may lack the last leg's
+    // readings: a stranger's valid readings count as readings, so the planner's wait for its
+    // own may end early (said in README.md).
+    let valid = n(&f["valid"]) + n(&f["far_future"]);
+    let unusable = n(&f["unusable"]);
+    let last = String::from_utf8_lossy(&infos.stdout)
+        .lines()
+        .filter_map(|l| serde_json::from_str::<Value>(l).ok())
+        .max_by_key(|i| i["observation_count"].as_u64())
+        .unwrap_or_else(|| panic!("no map_info"));
+    assert_eq!(
+        n(&last["observation_count"]),
+        ours + valid + unusable,
+        "{f} {last}"
+    );
+    assert_eq!(
+        n(&last["rejected_count"]),
+        unusable + n(&f["off_grid"]) + n(&f["repeats"]),
+        "{last}"
+    );
+    let layers = &s["final_map_layer_sums"];
+    assert_eq!(
+        layers["rejected"].as_f64(),
+        Some(unusable as f64),
+        "{layers}"
+    );
+    let status = s["statuses"].as_array().unwrap().last().unwrap();
+    assert_eq!(status["finished"], true, "{status}");
+    // The recorder kept every sample of the topic.
+    let sent = valid + unusable + n(&f["off_grid"]) + n(&f["repeats"]);
+    assert_eq!(
+        n(&s["bag"]["messages"]["/asv/observations"]),
+        ours + sent,
+        "{}",
+        s["bag"]["messages"]
+    );
+    // Each hostile input said by the node that read it.
+    let log = |node: &str| {
+        let text =
+            std::fs::read_to_string(out_dir.join("logs").join(format!("{node}.log"))).unwrap();
+        // Without the terminal colours (ESC [ ... m) that tracing writes.
+        let mut plain = String::with_capacity(text.len());
+        let mut chars = text.chars();
+        while let Some(c) = chars.next() {
+            if c == '\u{1b}' {
+                chars.by_ref().find(|&c| c == 'm');
+            } else {
+                plain.push(c);
+            }
+        }
+        plain
+    };
+    let count = |text: &str, says: &[&str]| {
+        text.lines()
+            .filter(|l| says.iter().all(|s| l.contains(s)))
+            .count()
+    };
+    let fe = log("field_estimator");
+    assert_eq!(count(&fe, &["(not in [0, 1])"]), 5, "unusable values");
+    assert_eq!(count(&fe, &["is off the grid"]), 1);
+    assert_eq!(count(&fe, &["arrived again"]), 1);
+    assert!(
+        count(&fe, &["sequence numbers of its writer"]) >= 1,
+        "far future"
+    );
+    assert!(count(&fe, &["ignored a ground truth"]) >= 1);
+    let planner = log("planner");
+    assert!(count(&planner, &["ignored a map"]) >= 1);
+    assert!(count(&planner, &["ignored a navigation map"]) >= 1);
+    let junk = "dropped an undecodable sample";
+    for (node, topics) in [
+        ("field_estimator", &["observations", "ground_truth"][..]),
+        (
+            "planner",
+            &["map", "map_info", "odom", "arrival", "navigation_map"][..],
+        ),
+        ("sensor_sim", &["odom", "waypoint"][..]),
+        ("waypoint_follower", &["waypoint"][..]),
+    ] {
+        let text = log(node);
+        for topic in topics {
+            let name = format!("topic=/asv/{topic}");
+            let said = text
+                .lines()
+                .filter(|l| l.contains(junk) && l.split_whitespace().any(|w| w == name))
+                .count();
+            assert!(said >= 1, "{node} said nothing of junk on {topic}");
+        }
+    }
+}
+
 /// Two network namespaces joined by a veth pair, both made (and removed) by the test, so nothing
 /// touches this computer's own interfaces: a vessel computer and a shore station.
 struct TwoHosts {

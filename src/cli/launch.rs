@@ -501,20 +501,28 @@ async fn watch(
     // vessel's run has one only where the vessel's own simulator publishes it (then measured
     // too), else its summary has no nRMSE or IoU.
     if nodes.contains(&"sensor_sim") {
-        let truth = first_truth(&truth_sub, &mut procs, args.respawn, &out.join("logs")).await?;
-        w.take_truth(&truth)?;
+        first_truth(
+            &truth_sub,
+            &mut w,
+            &mut procs,
+            args.respawn,
+            &out.join("logs"),
+        )
+        .await?;
     }
     let deadline = started + Duration::from_secs_f64(args.timeout_s);
     let mut poll = tokio::time::interval(Duration::from_millis(200));
     let mut interrupted = std::pin::pin!(asv_runtime::shutdown_signal());
     while !w.done() {
         tokio::select! {
-            t = truth_sub.next() => w.take_truth(&t)?,
+            t = truth_sub.next() => if let Err(e) = w.take_truth(&t) {
+                bar.suspend(|| eprintln!("warning: the monitor ignored a ground truth: {e:#}"));
+            },
             o = obs_sub.next() => w.observation(&o, Instant::now()),
-            m = map_sub.next() => {
-                w.map(&m, Instant::now())?;
-                bar.set_message(w.progress());
-            }
+            m = map_sub.next() => match w.map(&m, Instant::now())? {
+                Ok(()) => bar.set_message(w.progress()),
+                Err(e) => bar.suspend(|| eprintln!("warning: the monitor ignored a map: {e}")),
+            },
             i = info_sub.next() => w.model_ms(i.model_ms),
             p = wp_sub.next() => w.waypoint(&p, Instant::now()),
             s = status_sub.next() => {
@@ -555,18 +563,22 @@ async fn watch(
     ))
 }
 
-/// The ground truth sensor_sim publishes first; an error when none comes within 60 s or a node
-/// fails meanwhile.
+/// Gives `w` the ground truth sensor_sim publishes first (one that does not fit the run's grid
+/// is said and passed over); an error when none comes within 60 s or a node fails meanwhile.
 async fn first_truth(
     truth_sub: &Sub<asv_msgs::grid_map_msgs::GridMap>,
+    w: &mut Watch,
     procs: &mut Processes,
     respawn: bool,
     logs: &Path,
-) -> Result<asv_msgs::grid_map_msgs::GridMap> {
+) -> Result<()> {
     let started = Instant::now();
     loop {
         tokio::select! {
-            m = truth_sub.next() => return Ok(m),
+            m = truth_sub.next() => match w.take_truth(&m) {
+                Ok(()) => return Ok(()),
+                Err(e) => eprintln!("warning: the monitor ignored a ground truth: {e:#}"),
+            },
             () = tokio::time::sleep(Duration::from_millis(200)) => {
                 procs.check(respawn)?;
                 if started.elapsed() > Duration::from_secs(60) {

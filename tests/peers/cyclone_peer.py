@@ -32,6 +32,22 @@ Subcommands:
       2^31 - 1 bytes, and one of 4 kB of 0xff (a receiver must drop each, naming the topic,
       and keep running).
 
+  flood   --namespace /asv --rate R --seconds S [--wait W]
+      Hostile and broken input for a running mission, from two participants of their own.
+      Once a transient-local reader of observations has matched (waits up to W s): R valid
+      observations per second for S seconds from one transient-local, keep-all writer (the
+      sequence numbers 0, 1, ... that the mission's own sensor uses, cells all over the
+      100 x 100 grid, values in [0.3, 0.7), never 0 or 1), then from the same writer readings
+      of NaN, +inf, -inf, 1.5 and -0.25, one off the grid, a repeat of its sequence 0 with
+      another value, and two far-future sequence numbers (2^63 and 2^64 - 2) with valid values;
+      GridMaps that do not fit their grid (a layer of 99 values, more layers than data, zero
+      resolution) on map, navigation_map and ground_truth; and on every topic a node of ours
+      reads but /clock (observations, ground_truth, map, map_info, odom, arrival,
+      navigation_map, waypoint) three samples under that topic's type name whose bytes are not
+      that type (as --hostile). Prints {"valid": n, "unusable": n, "off_grid": 1, "repeats": 1,
+      "far_future": 2, "seconds": s, "rate": r, "junk_topics": [...], "matched": bool}.
+      (/clock is left out: the shortest junk is a valid Clock, which would be a valid time.)
+
   vessel  --namespace /asv --field FIELD.npy --seconds S [--truth] [--speed V --noise-std N --seed K]
       A foreign vessel under our planner (the README's vessel contract, nothing of sensor_sim
       or waypoint_follower): starts at the centre cell, publishes a navigation map of open
@@ -55,6 +71,7 @@ import os
 import signal
 import sys
 import time
+import types
 
 # --- Cyclone configuration: must be in the environment before the library ---
 # --- creates its first domain (set before importing cyclonedds to be safe). ---
@@ -477,6 +494,120 @@ def cmd_publish(args):
 
 
 
+# -------------------------------------------------------------------- flood --
+
+# The topics a node of ours reads, with their type names (junk goes to each).
+INPUT_TOPICS = {
+    "observations": "asv_msgs::msg::dds_::Observation_",
+    "ground_truth": "grid_map_msgs::msg::dds_::GridMap_",
+    "map": "grid_map_msgs::msg::dds_::GridMap_",
+    "map_info": "asv_msgs::msg::dds_::MapInfo_",
+    "odom": "nav_msgs::msg::dds_::Odometry_",
+    "arrival": "geometry_msgs::msg::dds_::PoseStamped_",
+    "navigation_map": "grid_map_msgs::msg::dds_::GridMap_",
+    "waypoint": "geometry_msgs::msg::dds_::PoseStamped_",
+}
+JUNK = ([7], [2, 1, 0x7FFFFFFF], [0xFFFFFFFF] * 1000)
+
+
+def junk_type(typename):
+    """A type named `typename` whose bytes are not that type: a sequence of uint32."""
+    body = {"__annotations__": {"junk": t.sequence[t.uint32]},
+            "junk": field(default_factory=list)}
+    cls = types.new_class("Junk", (IdlStruct,), {"typename": typename},
+                          lambda ns: ns.update(body))
+    return dataclass(cls)
+
+
+def latched_keep_all():
+    return Qos(
+        Policy.Reliability.Reliable(duration(seconds=1)),
+        Policy.Durability.TransientLocal,
+        Policy.History.KeepAll,
+        Policy.DataRepresentation(use_cdrv0_representation=True),
+    )
+
+
+def misfit_maps(layers):
+    """GridMaps on the 100 x 100 grid of 25 m cells that do not fit it."""
+    n = 100 * 100
+    info = GridMapInfo(resolution=CELL, length_x=100 * CELL, length_y=100 * CELL)
+
+    def array(k):
+        return Float32MultiArray(layout=MultiArrayLayout(dim=[
+            MultiArrayDimension(label="column_index", size=100, stride=n),
+            MultiArrayDimension(label="row_index", size=100, stride=100)]),
+            data=[0.5] * k)
+
+    header = Header(stamp=now_stamp(), frame_id="map")
+    return [
+        GridMap(header=header, info=info, layers=layers, data=[array(99) for _ in layers]),
+        GridMap(header=header, info=info, layers=layers + ["extra"], data=[array(n) for _ in layers]),
+        GridMap(header=header, info=GridMapInfo(resolution=0.0, length_x=100 * CELL,
+                                                length_y=100 * CELL),
+                layers=layers, data=[array(n) for _ in layers]),
+    ]
+
+
+def cmd_flood(args):
+    junk_dp = make_participant()
+    junk_types = {name: junk_type(typename) for name, typename in INPUT_TOPICS.items()}
+    junk_writers = {name: DataWriter(junk_dp, Topic(junk_dp, topic_name(args.namespace, name),
+                                                    junk_types[name]),
+                                     qos=qos_map())
+                    for name in INPUT_TOPICS}
+    dp = make_participant()
+    w = DataWriter(dp, Topic(dp, topic_name(args.namespace, "observations"), Observation),
+                   qos=latched_keep_all())
+    map_writers = {name: DataWriter(dp, Topic(dp, topic_name(args.namespace, name), GridMap),
+                                    qos=qos_map())
+                   for name in ("map", "navigation_map", "ground_truth")}
+    matched = wait_matched(w, time.monotonic() + args.wait)
+    log(f"flood: matched {matched}; {args.rate}/s for {args.seconds} s")
+
+    def write(sequence, row, col, value):
+        x, y = cell_centre(row, col)
+        w.write(Observation(header=Header(stamp=now_stamp(), frame_id="map"), sequence=sequence,
+                            position=Point(x=x, y=y, z=0.0), value=value, noise_std=0.1))
+
+    total = int(args.rate * args.seconds)
+    start = time.monotonic()
+    i = 0
+    while i < total:
+        due = min(total, int(args.rate * (time.monotonic() - start)) + 1)
+        while i < due:
+            write(i, i % 100, (i // 100) % 100, 0.3 + 0.4 * ((i * 7919) % 1000) / 1000)
+            i += 1
+        time.sleep(0.001)
+    seconds = time.monotonic() - start
+    unusable = [float("nan"), float("inf"), float("-inf"), 1.5, -0.25]
+    for k, value in enumerate(unusable):
+        write(total + k, 10, 10 + k, value)
+    x, y = cell_centre(0, 0)
+    w.write(Observation(header=Header(stamp=now_stamp(), frame_id="map"),
+                        sequence=total + len(unusable), position=Point(x=-x, y=1e9, z=0.0),
+                        value=0.5, noise_std=0.1))
+    write(0, 0, 0, 0.55)  # its own sequence 0 again, another value
+    for k, sequence in enumerate((2 ** 63, 2 ** 64 - 2)):
+        write(sequence, 20, 20 + k, 0.45)
+    for name, maps in (("map", ["mean", "epistemic", "aleatoric", "observations", "rejected"]),
+                       ("navigation_map", ["water"]), ("ground_truth", ["ground_truth"])):
+        for m in misfit_maps(maps):
+            map_writers[name].write(m)
+    for name, junk_writer in junk_writers.items():
+        for junk in JUNK:
+            junk_writer.write(junk_types[name](junk=junk))
+    for writer in [w, *map_writers.values(), *junk_writers.values()]:
+        if writer.get_matched_subscriptions() and not writer.wait_for_acks(duration(seconds=30)):
+            log(f"warning: not all samples on {writer.topic.name} acknowledged within 30 s")
+    time.sleep(2.0)
+    log(f"flood: {total} valid readings in {seconds:.1f} s, then the hostile ones")
+    print(json.dumps({"valid": total, "unusable": len(unusable), "off_grid": 1, "repeats": 1,
+                      "far_future": 2, "seconds": seconds, "rate": total / seconds,
+                      "junk_topics": list(INPUT_TOPICS), "matched": bool(matched)}), flush=True)
+    return 0
+
+
 # ------------------------------------------------------------------- vessel --
 
 def grid_map(layer, values, n, stamp):
@@ -632,6 +763,12 @@ def main(argv=None):
     pp.add_argument("--maps", type=int, default=0, help=argparse.SUPPRESS)
     pp.add_argument("--waypoints", type=int, default=0, help=argparse.SUPPRESS)
 
+    fp = sub.add_parser("flood")
+    fp.add_argument("--namespace", default="/asv")
+    fp.add_argument("--rate", type=float, default=10000.0)
+    fp.add_argument("--seconds", type=float, default=10.0)
+    fp.add_argument("--wait", type=float, default=60.0)
+
     vp = sub.add_parser("vessel")
     vp.add_argument("--namespace", default="/asv")
     vp.add_argument("--field", required=True)
@@ -646,6 +783,8 @@ def main(argv=None):
         return cmd_listen(args)
     if args.cmd == "vessel":
         return cmd_vessel(args)
+    if args.cmd == "flood":
+        return cmd_flood(args)
     return cmd_publish(args)
 
 

@@ -34,6 +34,8 @@ pub enum GridError {
     },
     #[error("the grid map is not a square grid of positive resolution ({0})")]
     Geometry(String),
+    #[error("the grid map is on another grid ({size} cells of {resolution} m) than this run's")]
+    OtherGrid { size: usize, resolution: f64 },
     #[error("layer `{layer}` holds {value} at cell {cell:?}; a mask holds only 0 and 1")]
     NotAMask {
         layer: String,
@@ -244,7 +246,8 @@ impl GridFrame {
 pub const WATER: &str = "water";
 /// The layer of a field estimator's map that counts the usable readings per cell.
 pub const OBSERVATIONS: &str = "observations";
-/// The layer that counts, per cell, the readings the estimator could not use (not finite).
+/// The layer that counts, per cell, the readings the estimator could not use (not finite, or
+/// outside [0, 1]).
 pub const REJECTED: &str = "rejected";
 
 #[cfg(test)]

@@ -45,6 +45,14 @@ pub struct Sample {
     pub value: f32,
 }
 
+impl Sample {
+    /// A value a model can use: a normalised concentration in [0, 1], as the Observation
+    /// message promises (NaN, infinities and values outside it are a broken or hostile sensor).
+    pub fn usable(&self) -> bool {
+        (0.0..=1.0).contains(&self.value)
+    }
+}
+
 /// A model's estimate on the `size x size` grid, row-major.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FieldMaps {
@@ -156,12 +164,12 @@ pub trait FieldModel: Send {
 }
 
 /// The samples a model can use, one per cell (several readings of a cell enter as their mean),
-/// and how many were rejected (off the grid or not finite).
+/// and how many were rejected (off the grid, or a value outside [0, 1]: [`Sample::usable`]).
 pub fn usable(samples: &[Sample], size: usize) -> (Vec<Sample>, usize) {
     let good: Vec<Sample> = samples
         .iter()
         .copied()
-        .filter(|s| s.cell.0 < size && s.cell.1 < size && s.value.is_finite())
+        .filter(|s| s.cell.0 < size && s.cell.1 < size && s.usable())
         .collect();
     let rejected = samples.len() - good.len();
     (average_per_cell(&good, size), rejected)
@@ -422,9 +430,25 @@ mod tests {
                 cell: (1, 3),
                 value: f32::INFINITY,
             },
+            Sample {
+                cell: (1, 4),
+                value: 1.5,
+            },
+            Sample {
+                cell: (1, 5),
+                value: -0.25,
+            },
+            Sample {
+                cell: (1, 6),
+                value: 1.0,
+            },
         ];
         let (good, rejected) = usable(&s, 100);
-        assert_eq!((good.len(), rejected), (1, 3));
+        assert_eq!(
+            (good.len(), rejected),
+            (2, 5),
+            "0.5 and 1.0 kept; off the grid, NaN, infinity, 1.5 and -0.25 rejected"
+        );
         // Two readings of one cell become one sample, their mean.
         let twice = [s[0], Sample { value: 0.7, ..s[0] }];
         let (good, rejected) = usable(&twice, 100);

@@ -1,9 +1,11 @@
 //! The `field_estimator` node: collects every observation (in sequence order) and, after each
 //! batch of new ones, publishes the model's estimate as a grid_map_msgs/GridMap with layers
 //! `mean`, `epistemic`, `aleatoric`, `observations` (usable readings per cell) and `rejected`
-//! (readings per cell that no model can use: a value that is not finite), plus its MapInfo. A
-//! sequence number that arrives again is a duplicate: the first reading is kept, the repeat is
-//! counted in MapInfo's `rejected_count` and nowhere else.
+//! (readings per cell that no model can use: a value that is not finite or outside [0, 1]), plus
+//! its MapInfo. Sequence numbers are each writer's own: one that arrives again from its writer
+//! (or the same reading from another, a restarted sensor) is a duplicate: the first reading is
+//! kept, the repeat is counted in MapInfo's `rejected_count` and nowhere else; a stranger's
+//! readings under our sensor's numbers are readings of their own and displace none of ours.
 //! Once a ground truth is published (a simulation's), each map is also scored against it on
 //! `map_metrics` (RMSE over the cells without a reading, nRMSE against this node's first map,
 //! IoU at tau = 0.05), for live plots; a vessel at sea has no truth, and the topic stays silent.
@@ -26,7 +28,7 @@ use asv_msgs::msg::{MapInfo, MapMetrics, Observation};
 use asv_msgs::std_msgs::Header;
 use asv_msgs::topics;
 use asv_runtime::{ChangeGuard, Clock, NodeContext, Pub};
-use field_estimator::readings::{Readings, Taken};
+use field_estimator::readings::{Readings, Taken, Writer};
 use field_estimator::{
     FieldEstimatorParams, FieldMaps, FieldModel, ModelError, ObservationsDurability, Sample,
 };
@@ -90,7 +92,7 @@ fn ground_truth(
 /// the flag says one arrived.
 async fn observations(
     ctx: &mut NodeContext<FieldEstimatorParams>,
-) -> anyhow::Result<(UnboundedReceiver<Observation>, Arc<AtomicBool>)> {
+) -> anyhow::Result<(UnboundedReceiver<(Observation, Writer)>, Arc<AtomicBool>)> {
     let durability = ctx.params.get().observations_durability;
     let subscription = match durability {
         ObservationsDurability::Volatile => ctx.subscription(topics::OBSERVATIONS)?,
@@ -119,12 +121,12 @@ async fn observations(
             SENSOR_WAIT.as_secs()
         );
     }
-    let (tx, rx) = tokio::sync::mpsc::unbounded_channel::<Observation>();
+    let (tx, rx) = tokio::sync::mpsc::unbounded_channel::<(Observation, Writer)>();
     let arrived = Arc::new(AtomicBool::new(false));
     let flag = arrived.clone();
     tokio::spawn(async move {
         loop {
-            let o = subscription.next().await;
+            let o = subscription.next_with_writer().await;
             if tx.send(o).is_err() {
                 break;
             }
@@ -225,14 +227,25 @@ impl Out {
     }
 }
 
-/// Takes one observation into `readings`, saying what was refused; true if it is new.
-fn take(readings: &mut Readings, frame: &GridFrame, o: &Observation) -> bool {
+/// Takes `writer`'s observation into `readings`, saying what was refused or odd; true if it
+/// is new.
+fn take(readings: &mut Readings, frame: &GridFrame, writer: Writer, o: &Observation) -> bool {
     let cell = frame.cell(o.position.x, o.position.y);
-    match readings.take(o.sequence, cell, o.value) {
-        Taken::New => true,
-        Taken::NotFinite => {
+    let taken = readings.take(writer, o.sequence, cell, o.value);
+    if let Taken::New { skipped } | Taken::Unusable { skipped } = taken
+        && skipped > 0
+    {
+        tracing::warn!(
+            "observation {} skips {skipped} sequence numbers of its writer {}: readings lost before it, or a faulty sensor",
+            o.sequence,
+            hex(&writer)
+        );
+    }
+    match taken {
+        Taken::New { .. } => true,
+        Taken::Unusable { .. } => {
             tracing::warn!(
-                "observation {} has the value {}: counted as rejected, not used",
+                "observation {} has the value {} (not in [0, 1]): counted as rejected, not used",
                 o.sequence,
                 o.value
             );
@@ -246,6 +259,14 @@ fn take(readings: &mut Readings, frame: &GridFrame, o: &Observation) -> bool {
             );
             false
         }
+        Taken::Resent => {
+            tracing::warn!(
+                "observation {} came again from another writer {} (a restarted sensor?): kept once",
+                o.sequence,
+                hex(&writer)
+            );
+            false
+        }
         Taken::OffGrid => {
             tracing::warn!(
                 "observation {} is off the grid at ({}, {}): not used",
@@ -256,6 +277,11 @@ fn take(readings: &mut Readings, frame: &GridFrame, o: &Observation) -> bool {
             false
         }
     }
+}
+
+/// A writer's GUID as ROS 2 tools print a gid: hex bytes.
+fn hex(writer: &Writer) -> String {
+    writer.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
@@ -342,7 +368,7 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
         }
         // Wait for an observation or a parameter change, then take every observation waiting
         // (after clearing `arrived`, so that any later one stops the next estimate).
-        let mut batch: Vec<Observation> = Vec::new();
+        let mut batch: Vec<(Observation, Writer)> = Vec::new();
         if !dirty {
             tokio::select! {
                 o = observations.recv() => batch.extend(o),
@@ -353,14 +379,14 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
         while let Ok(o) = observations.try_recv() {
             batch.push(o);
         }
-        for o in batch {
-            dirty |= take(&mut readings, &frame, &o);
+        for (o, writer) in batch {
+            dirty |= take(&mut readings, &frame, writer, &o);
         }
     }
 }
 
-/// The `observations` and `rejected` layers: per cell, the readings a model can use (a finite
-/// value) and the ones it cannot.
+/// The `observations` and `rejected` layers: per cell, the readings a model can use (a value
+/// in [0, 1]) and the ones it cannot.
 fn reading_layers(samples: &[Sample], size: usize) -> (Vec<f32>, Vec<f32>) {
     let mut used = vec![0f32; size * size];
     let mut unusable = vec![0f32; size * size];
@@ -368,11 +394,7 @@ fn reading_layers(samples: &[Sample], size: usize) -> (Vec<f32>, Vec<f32>) {
         .iter()
         .filter(|s| s.cell.0 < size && s.cell.1 < size)
     {
-        let layer = if s.value.is_finite() {
-            &mut used
-        } else {
-            &mut unusable
-        };
+        let layer = if s.usable() { &mut used } else { &mut unusable };
         layer[s.cell.0 * size + s.cell.1] += 1.0;
     }
     (used, unusable)

@@ -348,6 +348,18 @@ impl<M: RosMessage> Sub<M> {
         }
     }
 
+    /// The next sample with its writer's GUID, for readers that tell writers apart.
+    pub async fn next_with_writer(&self) -> (M, [u8; 16]) {
+        loop {
+            match self.inner.async_take().await {
+                Ok((message, info)) => return (message, info.publisher_gid().to_bytes16()),
+                Err(e) => {
+                    tracing::warn!(topic = %self.name, "dropped an undecodable sample: {e:?}")
+                }
+            }
+        }
+    }
+
     /// The next sample with its publisher's source timestamp [ns since the epoch] (0 if the
     /// publisher sent none), for recorders.
     pub async fn next_stamped(&self) -> (M, u64) {

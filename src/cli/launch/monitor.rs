@@ -4,7 +4,7 @@
 //! arrival; no DDS here, so it is unit-tested with scripted messages.
 
 use anyhow::{Result, bail};
-use asv_core::grid::GridFrame;
+use asv_core::grid::{GridError, GridFrame};
 use asv_core::metrics;
 use asv_mission::summary::{Latencies, Percentiles, PlannerSpan, StatusRecord};
 use asv_msgs::geometry_msgs::PoseStamped;
@@ -93,11 +93,25 @@ impl Watch {
         self.last_obs = Some(now);
     }
 
-    /// Takes a map; the first must hold no readings (the nRMSE's normaliser). A map that holds
-    /// every reading seen so far completes a segment: observation-to-map latency.
-    pub fn map(&mut self, m: &GridMap, now: Instant) -> Result<()> {
-        let count = self.frame.readings(m)?;
-        self.mean = self.frame.layer(m, "mean")?;
+    /// Takes a map; the first must hold no readings (the nRMSE's normaliser: an error of the
+    /// run). A map that holds every reading seen so far completes a segment:
+    /// observation-to-map latency. A map that does not fit the run's grid (a stranger's, a
+    /// broken one) is refused, the inner error, and changes nothing.
+    pub fn map(&mut self, m: &GridMap, now: Instant) -> Result<Result<(), GridError>> {
+        let fitted = GridFrame::of(m).and_then(|frame| {
+            if frame != self.frame {
+                return Err(GridError::OtherGrid {
+                    size: frame.size,
+                    resolution: frame.resolution,
+                });
+            }
+            Ok((frame.readings(m)?, frame.layer(m, "mean")?))
+        });
+        let (count, mean) = match fitted {
+            Ok(fitted) => fitted,
+            Err(e) => return Ok(Err(e)),
+        };
+        self.mean = mean;
         self.map_count = count;
         self.map_sums = m
             .layers
@@ -120,7 +134,7 @@ impl Watch {
             self.segment_done = self.last_obs;
             self.last_map = Some(now);
         }
-        Ok(())
+        Ok(Ok(()))
     }
 
     pub fn model_ms(&mut self, ms: f64) {
@@ -270,12 +284,12 @@ mod tests {
         let truth = vec![0.5f32; 16];
         w.take_truth(&frame().to_grid_map(Time::default(), &[("ground_truth", &truth)]))
             .unwrap();
-        w.map(&map(0.0, 0.0), later(0)).unwrap();
+        w.map(&map(0.0, 0.0), later(0)).unwrap().unwrap();
         w.waypoint(&at((0, 1)), later(5));
         w.observation(&observation((0, 1)), later(10));
         // A map that does not hold the reading yet completes nothing.
-        w.map(&map(0.1, 0.0), later(20)).unwrap();
-        w.map(&map(0.4, 1.0), later(40)).unwrap();
+        w.map(&map(0.1, 0.0), later(20)).unwrap().unwrap();
+        w.map(&map(0.4, 1.0), later(40)).unwrap().unwrap();
         // The same waypoint sent again: one point of the path, timed from the segment's end.
         w.waypoint(&at((0, 1)), later(45));
         assert_eq!(w.path, vec![(0, 0), (0, 1)], "a resend is one point");
@@ -326,5 +340,33 @@ mod tests {
         let err = w.take_truth(&t).unwrap_err().to_string();
         assert!(err.contains("is not the run's"), "{err}");
         assert!(w.nrmse().is_none() && w.iou().is_nan());
+    }
+
+    #[test]
+    fn a_map_that_does_not_fit_the_run_s_grid_is_refused_and_changes_nothing() {
+        let mut w = Watch::new(frame(), (0, 0));
+        w.map(&map(0.25, 0.0), Instant::now()).unwrap().unwrap();
+        let mut short = map(0.9, 7.0);
+        short.data[0].data.truncate(3);
+        let mut no_mean = map(0.9, 7.0);
+        no_mean.layers[0] = "average".into();
+        let other = GridFrame {
+            size: 5,
+            resolution: 10.0,
+        }
+        .to_grid_map(Time::default(), &[("mean", &[0.9; 25])]);
+        let mut zero = map(0.9, 7.0);
+        zero.info.resolution = 0.0;
+        for (what, m, says) in [
+            ("a short layer", short, "has 3 values, expected 16"),
+            ("no mean", no_mean, "no layer `mean`"),
+            ("another grid", other, "on another grid (5 cells of 10 m)"),
+            ("zero resolution", zero, "positive resolution"),
+        ] {
+            let err = w.map(&m, Instant::now()).unwrap().unwrap_err().to_string();
+            assert!(err.contains(says), "{what}: {err}");
+        }
+        assert_eq!(w.mean, vec![0.25; 16], "the last good map's mean");
+        assert_eq!(w.map_count, 0);
     }
 }
