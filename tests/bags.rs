@@ -263,9 +263,13 @@ fn damaged_and_foreign_files_get_clear_answers() {
     assert!(!out.status.success() && err.contains("notes.mcap"), "{err}");
 }
 
+/// Each node's decode of its DDS inputs, as the fuzz targets run it.
+#[path = "../fuzz/src/node_inputs.rs"]
+mod node_inputs;
+
 /// Every input the fuzzers kept (fuzz/corpus/, grown by fuzz/run.sh) and every input that once
-/// crashed the reader (fuzz/regressions/) goes through the bag reader and the CDR decoders again:
-/// an error or a value, never a panic.
+/// crashed the reader (fuzz/regressions/) goes through the bag reader, the CDR decoders and each
+/// node's decode of its inputs again: an error or a value, never a panic.
 #[test]
 fn the_fuzz_corpora_replay_without_a_panic() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus");
@@ -290,6 +294,20 @@ fn the_fuzz_corpora_replay_without_a_panic() {
     assert!(!cdr.is_empty(), "no CDR corpus: run fuzz/run.sh");
     for d in &cdr {
         asv_msgs::roundtrip_any(d).unwrap();
+    }
+    type Decode = fn(&[u8]);
+    let nodes: [(&str, Decode); 4] = [
+        ("sensor_sim_inputs", node_inputs::sensor_sim),
+        ("field_estimator_inputs", node_inputs::field_estimator),
+        ("planner_inputs", node_inputs::planner),
+        ("waypoint_follower_inputs", node_inputs::waypoint_follower),
+    ];
+    for (target, decode) in nodes {
+        let inputs = files(target);
+        assert!(inputs.len() >= 5, "{target}: no corpus: run fuzz/run.sh");
+        for d in &inputs {
+            decode(d);
+        }
     }
 }
 

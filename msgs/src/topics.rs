@@ -144,8 +144,8 @@ pub const WAYPOINT_GEO: Topic<GeoPoseStamped> = Topic::new("waypoint_geo", Qos::
 pub const FIX: Topic<NavSatFix> = Topic::new("fix", Qos::reliable(10));
 /// The planner's whole candidate trajectory, of which only the first step is executed.
 pub const PLAN: Topic<Path> = Topic::new("plan", Qos::reliable(10));
-/// The path the vessel has travelled, from its odometry: a point every half cell (`planner`,
-/// with each decision; latched, for a view that joins late).
+/// The path the vessel has travelled, from its odometry: a point every half cell, the last 1,000
+/// (`planner`, with each decision; latched, for a view that joins late).
 pub const TRACK: Topic<Path> = Topic::new("track", Qos::latched());
 /// Mission progress after each decision (`planner`).
 pub const STATUS: Topic<MissionStatus> = Topic::new("status", Qos::reliable(100));

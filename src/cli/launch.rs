@@ -375,7 +375,9 @@ async fn mission(run: &Run<'_>) -> Result<LaunchSummary> {
     let context = asv_runtime::client::context()?;
     let mut node = asv_runtime::client::node(&context, ns, "asv_launch")?;
     let truth_sub = Sub::new(&mut node, ns, topics::GROUND_TRUTH)?;
-    let obs_sub = Sub::keeping(&mut node, ns, topics::OBSERVATIONS, Some(100_000))?;
+    // As deep as the recorder's streams (1,000: the participant's cache keeps the deepest
+    // reader's depth of samples, taken or not, so a deeper one grows with the mission).
+    let obs_sub = Sub::keeping(&mut node, ns, topics::OBSERVATIONS, Some(1000))?;
     // Every map, not only the latest: the first one (no observations) is the nRMSE normaliser.
     // A few seconds' worth, as the recorder keeps (this participant's topic cache holds the
     // deepest of its readers' depths of 160 kB maps, taken or not).

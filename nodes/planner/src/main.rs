@@ -29,6 +29,12 @@ use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+/// The points `track` carries: the last 1,000 of the path travelled (500 cells of way, the whole
+/// of the README's 300-cell mission). Bounded, so that the track's messages stop growing and the
+/// caches that keep them (ours, a recorder's: at least 64 samples a topic in rustdds) stay flat
+/// on a long mission; the whole way is in the odometry (and `asv export`'s track).
+const TRACK_POINTS: usize = 1000;
+
 fn main() -> std::process::ExitCode {
     let guard: ChangeGuard<PlannerParams> = Arc::new(|_, _, name: &str| {
         if name == "budget_cells" || name == "sensor_sampling" {
@@ -449,18 +455,17 @@ impl Run {
         }
     }
 
-    /// The path travelled so far, as `track` carries it.
+    /// The last [`TRACK_POINTS`] points of the path travelled so far, as `track` carries it.
     fn track(&self, stamp: Time) -> Path {
+        let points = self.travelled.points();
         Path {
             header: Header {
                 stamp,
                 frame_id: FRAME.into(),
             },
-            poses: self
-                .travelled
-                .points()
-                .into_iter()
-                .map(|(x, y)| point_pose(x, y, stamp))
+            poses: points[points.len().saturating_sub(TRACK_POINTS)..]
+                .iter()
+                .map(|&(x, y)| point_pose(x, y, stamp))
                 .collect(),
         }
     }
