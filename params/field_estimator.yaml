@@ -8,6 +8,8 @@ field_estimator:
     cell_size_m: 25.0            # [m] (asv launch: scenario.cell_size_m)
     observations_durability: volatile  # volatile (any sensor) | transient_local (also readings kept from
                                  # before the node started: a respawn keeps them; asv launch with sensor_sim)
+    state_file: ""               # every reading taken, appended; a restarted node takes them back
+                                 # ("": none; asv launch: DIR/estimator_readings.jsonl)
     gp:                          # scikit-learn's C x RBF + White, as the authors ran it
       constant_init: 1.0
       length_scale_init: 10.0    # in coordinates normalised to [0, 1]

@@ -1434,6 +1434,11 @@ fn killed_and_respawned(domain: u16, node: &str) {
     let last = s["statuses"].as_array().unwrap().last().unwrap().clone();
     let recorded = s["bag"]["messages"]["/asv/observations"].as_u64().unwrap();
     assert_eq!(last["observations"].as_u64(), Some(recorded), "{last}");
+    if node == "field_estimator" {
+        // Its readings came back from its own file, not only from sensor_sim's last 1,000.
+        let log = std::fs::read_to_string(out_dir.join("logs/field_estimator.log")).unwrap();
+        assert!(log.contains("took back"), "{log}");
+    }
     // The vessel moves at most 1.6 m a tick (2 m/s, time scale 40, 50 ticks a second); a
     // respawned follower resumes at most 0.2 s of wall time behind (16 m).
     let bag: Value =

@@ -98,6 +98,7 @@ pub fn field_estimator(data: &[u8]) {
                         taken,
                         field_estimator::readings::Taken::OffGrid
                             | field_estimator::readings::Taken::Repeat { .. }
+                            | field_estimator::readings::Taken::Again
                             | field_estimator::readings::Taken::Resent
                     ) {
                         kept += 1;

@@ -113,10 +113,12 @@ pub struct TopicInfo {
 pub const CLOCK: Topic<Clock> = Topic::new("/clock", Qos::reliable(1));
 /// Every sensor reading, one per cell crossed, in sequence order (`sensor_sim` -> `field_estimator`).
 pub const OBSERVATIONS: Topic<Observation> = Topic::new("observations", Qos::reliable(1000));
-/// What `sensor_sim`'s observations writer offers: [`OBSERVATIONS`]'s reliable stream, every
-/// reading kept for readers that join later (a restarted estimator asking transient local). A
-/// volatile reader matches it as it matches any writer of the topic.
-pub const OBSERVATIONS_KEPT: Qos = Qos::latched_depth(100_000);
+/// What `sensor_sim`'s observations writer offers: [`OBSERVATIONS`]'s reliable stream, the last
+/// 1,000 readings kept for readers that join later (a restarted estimator asking transient
+/// local takes the older ones back from its own `state_file`; bounded, so that the writer's
+/// cache stays flat on a long mission). A volatile reader matches it as it matches any writer of
+/// the topic.
+pub const OBSERVATIONS_KEPT: Qos = Qos::latched_depth(1000);
 /// The scenario's true field, published once (`sensor_sim`; layer `ground_truth`).
 pub const GROUND_TRUTH: Topic<GridMap> = Topic::new("ground_truth", Qos::latched());
 /// Where the vessel may go, published once (`sensor_sim` -> `planner`; layer `water`: 1 for

@@ -253,9 +253,9 @@ pub enum ObservationsDurability {
     /// Live readings only: matches any sensor (a ROS 2 publisher is volatile by default).
     #[default]
     Volatile,
-    /// Also the readings a sensor kept from before this node matched it (`sensor_sim` keeps
-    /// every one): a restarted estimator has all its readings again. Matches only a
-    /// transient-local writer (`asv launch` sets it when it runs `sensor_sim`).
+    /// Also the readings a sensor kept from before this node matched it (`sensor_sim` keeps the
+    /// last 1,000; with its `state_file` a restarted estimator has all its readings again).
+    /// Matches only a transient-local writer (`asv launch` sets it when it runs `sensor_sim`).
     TransientLocal,
 }
 
@@ -275,6 +275,10 @@ pub struct FieldEstimatorParams {
     /// Whether the readings a sensor kept from before this node started are taken too (fixed
     /// once the node runs).
     pub observations_durability: ObservationsDurability,
+    /// Where the node keeps every reading it has taken, one JSON line each, appended as they come
+    /// (`readings::Line`); a restarted node takes them back before any new one ("": none; fixed
+    /// once the node runs; `asv launch`: DIR/estimator_readings.jsonl).
+    pub state_file: String,
     /// The Gaussian Process baseline.
     pub gp: gp::GpParams,
     /// The kNN + IDW baseline.
@@ -289,6 +293,7 @@ impl Default for FieldEstimatorParams {
             grid_cells: 100,
             cell_size_m: 25.0,
             observations_durability: ObservationsDurability::Volatile,
+            state_file: String::new(),
             gp: gp::GpParams::default(),
             myopic: myopic::MyopicParams::default(),
         }
@@ -318,6 +323,12 @@ pub fn check_change(
         return Err(format!(
             "`{name}` is fixed while the node runs: the maps are on a grid of {} cells of {} m",
             now.grid_cells, now.cell_size_m
+        ));
+    }
+    if updated.state_file != now.state_file {
+        return Err(format!(
+            "`{name}` is fixed while the node runs: its readings are kept in {:?}",
+            now.state_file
         ));
     }
     if updated.observations_durability != now.observations_durability {

@@ -28,10 +28,11 @@ use asv_msgs::msg::{MapInfo, MapMetrics, Observation};
 use asv_msgs::std_msgs::Header;
 use asv_msgs::topics;
 use asv_runtime::{ChangeGuard, Clock, NodeContext, Pub};
-use field_estimator::readings::{Readings, Taken, Writer};
+use field_estimator::readings::{Line, Readings, Taken, Writer};
 use field_estimator::{
     FieldEstimatorParams, FieldMaps, FieldModel, ModelError, ObservationsDurability, Sample,
 };
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -227,11 +228,26 @@ impl Out {
     }
 }
 
-/// Takes `writer`'s observation into `readings`, saying what was refused or odd; true if it
-/// is new.
-fn take(readings: &mut Readings, frame: &GridFrame, writer: Writer, o: &Observation) -> bool {
+/// Takes `writer`'s observation into `readings`, saying what was refused or odd; its checkpoint
+/// line if it is new.
+fn take(
+    readings: &mut Readings,
+    frame: &GridFrame,
+    writer: Writer,
+    o: &Observation,
+) -> Option<Line> {
     let cell = frame.cell(o.position.x, o.position.y);
     let taken = readings.take(writer, o.sequence, cell, o.value);
+    let line = cell.map(|cell| {
+        Line::new(
+            writer,
+            o.sequence,
+            Sample {
+                cell,
+                value: o.value,
+            },
+        )
+    });
     if let Taken::New { skipped } | Taken::Unusable { skipped } = taken
         && skipped > 0
     {
@@ -242,14 +258,18 @@ fn take(readings: &mut Readings, frame: &GridFrame, writer: Writer, o: &Observat
         );
     }
     match taken {
-        Taken::New { .. } => true,
+        Taken::New { .. } => line,
         Taken::Unusable { .. } => {
             tracing::warn!(
                 "observation {} has the value {} (not in [0, 1]): counted as rejected, not used",
                 o.sequence,
                 o.value
             );
-            true
+            line
+        }
+        Taken::Again => {
+            tracing::debug!("observation {} again, as it was", o.sequence);
+            None
         }
         Taken::Repeat { first } => {
             tracing::warn!(
@@ -257,7 +277,7 @@ fn take(readings: &mut Readings, frame: &GridFrame, writer: Writer, o: &Observat
                 o.sequence,
                 o.value
             );
-            false
+            None
         }
         Taken::Resent => {
             tracing::warn!(
@@ -265,7 +285,7 @@ fn take(readings: &mut Readings, frame: &GridFrame, writer: Writer, o: &Observat
                 o.sequence,
                 hex(&writer)
             );
-            false
+            None
         }
         Taken::OffGrid => {
             tracing::warn!(
@@ -274,7 +294,89 @@ fn take(readings: &mut Readings, frame: &GridFrame, writer: Writer, o: &Observat
                 o.position.x,
                 o.position.y
             );
-            false
+            None
+        }
+    }
+}
+
+/// The node's checkpoint (`state_file`): every reading it kept, one [`Line`] each, appended as
+/// they come (a SIGKILLed node loses none: the lines are in the kernel's page cache at once).
+struct ReadingsFile {
+    path: PathBuf,
+    file: std::fs::File,
+    /// A write failed (a full disk): said once; the mission goes on without the checkpoint.
+    failed: bool,
+}
+
+impl ReadingsFile {
+    /// Takes the readings of `path` back into `readings` (a last line cut short by a crash is
+    /// said and dropped), then opens it for appending; `None` for no `state_file`. A line that is
+    /// not a reading is an error naming the file and the line.
+    fn open(path: &str, readings: &mut Readings) -> anyhow::Result<Option<Self>> {
+        if path.is_empty() {
+            return Ok(None);
+        }
+        let path = PathBuf::from(path);
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
+            Err(e) => {
+                return Err(anyhow::anyhow!(
+                    "cannot read the readings in {}: {e}",
+                    path.display()
+                ));
+            }
+        };
+        let whole = text.rfind('\n').map_or(0, |i| i + 1);
+        if whole < text.len() {
+            tracing::warn!(
+                "{}: dropped a last reading cut short ({} bytes; the node was stopped while writing it)",
+                path.display(),
+                text.len() - whole
+            );
+        }
+        for (i, line) in text[..whole].lines().enumerate() {
+            let line = Line::parse(line).map_err(|e| {
+                anyhow::anyhow!("{} line {} is not a reading: {e}", path.display(), i + 1)
+            })?;
+            readings.restore(&line);
+        }
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&path)
+            .and_then(|f| f.set_len(whole as u64).map(|()| f))
+            .map_err(|e| anyhow::anyhow!("cannot open {} for the readings: {e}", path.display()))?;
+        if whole > 0 {
+            tracing::info!(
+                "took back {} readings from {}",
+                readings.samples().len(),
+                path.display()
+            );
+        }
+        Ok(Some(ReadingsFile {
+            path,
+            file,
+            failed: false,
+        }))
+    }
+
+    /// Appends `lines`; a failure is said once, and the node maps on without its checkpoint.
+    fn append(&mut self, lines: &[Line]) {
+        if self.failed {
+            return;
+        }
+        let mut text = String::new();
+        for line in lines {
+            text.push_str(&line.to_json());
+            text.push('\n');
+        }
+        if let Err(e) = std::io::Write::write_all(&mut self.file, text.as_bytes()) {
+            self.failed = true;
+            tracing::error!(
+                "cannot keep the readings in {} ({e}): a restart of this node would lose the later ones",
+                self.path.display()
+            );
         }
     }
 }
@@ -305,6 +407,7 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
     let mut params = ctx.params.get();
     let mut model = field_estimator::build(&params)?;
     let mut readings = Readings::default();
+    let mut kept = ReadingsFile::open(&params.state_file, &mut readings)?;
     let mut dirty = true;
     let mut rebuild = false;
     let mut published = Instant::now();
@@ -379,8 +482,15 @@ async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {
         while let Ok(o) = observations.try_recv() {
             batch.push(o);
         }
-        for (o, writer) in batch {
-            dirty |= take(&mut readings, &frame, writer, &o);
+        let lines: Vec<Line> = batch
+            .iter()
+            .filter_map(|(o, writer)| take(&mut readings, &frame, *writer, o))
+            .collect();
+        if !lines.is_empty() {
+            dirty = true;
+            if let Some(file) = &mut kept {
+                file.append(&lines);
+            }
         }
     }
 }
@@ -398,4 +508,66 @@ fn reading_layers(samples: &[Sample], size: usize) -> (Vec<f32>, Vec<f32>) {
         layer[s.cell.0 * size + s.cell.1] += 1.0;
     }
     (used, unusable)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line(sequence: u64, value: f32) -> Line {
+        Line::new(
+            [7; 16],
+            sequence,
+            Sample {
+                cell: (1, 2),
+                value,
+            },
+        )
+    }
+
+    #[test]
+    fn the_readings_file_gives_every_reading_back_and_drops_a_line_cut_short() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("readings.jsonl");
+        let name = path.display().to_string();
+        let mut readings = Readings::default();
+        let mut file = ReadingsFile::open(&name, &mut readings).unwrap().unwrap();
+        assert!(readings.samples().is_empty(), "no file yet: no readings");
+        file.append(&[line(0, 0.25), line(1, f32::NAN)]);
+        file.append(&[line(2, 0.5)]);
+        drop(file);
+        // A node killed while writing: half a line at the end.
+        let mut text = std::fs::read_to_string(&path).unwrap();
+        text.push_str(&line(3, 0.75).to_json()[..20]);
+        std::fs::write(&path, text).unwrap();
+        let mut again = Readings::default();
+        let mut file = ReadingsFile::open(&name, &mut again).unwrap().unwrap();
+        let values: Vec<u32> = again.samples().iter().map(|s| s.value.to_bits()).collect();
+        assert_eq!(
+            values,
+            vec![0.25f32.to_bits(), f32::NAN.to_bits(), 0.5f32.to_bits()]
+        );
+        // Appending goes on after the last whole line.
+        file.append(&[line(3, 0.75)]);
+        drop(file);
+        let mut third = Readings::default();
+        ReadingsFile::open(&name, &mut third).unwrap();
+        assert_eq!(third.samples().len(), 4);
+        assert_eq!(third.refused(), 0);
+        // A line that is not a reading, before the end: the file and the line are named.
+        std::fs::write(&path, "{\"writer\": 1}\n").unwrap();
+        let err = ReadingsFile::open(&name, &mut Readings::default())
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            err.contains("readings.jsonl line 1 is not a reading"),
+            "{err}"
+        );
+        assert!(
+            ReadingsFile::open("", &mut Readings::default())
+                .unwrap()
+                .is_none()
+        );
+    }
 }

@@ -1,11 +1,14 @@
 //! The readings a field estimator has taken, by sequence number and writer. Sequence numbers are
-//! a writer's own (each sensor counts from 0): a writer's repeated sequence number keeps its first
-//! reading (the repeat is counted); the same reading under the same number from another writer
-//! (a restarted sensor sending its last reading again) is a repeat too; another writer's
-//! different reading under a number ours uses is a reading of its own, so no writer can pre-empt
-//! another's readings. A reading off the grid is counted and not kept; a value outside [0, 1]
-//! is kept (no model can use it: the maps count it as rejected). A writer's jump ahead in its
-//! sequence is said, with the numbers it skipped. Pure; the node feeds it what DDS brings.
+//! a writer's own (each sensor counts from 0): a writer's repeated sequence number with another
+//! reading keeps its first reading (the repeat is counted); the very same reading again from its
+//! writer is nothing new (a restarted estimator taking a sensor's kept readings that its own
+//! checkpoint holds); the same reading under the same number from another writer (a restarted
+//! sensor sending its last reading again) is a repeat; another writer's different reading under
+//! a number ours uses is a reading of its own, so no writer can pre-empt another's readings. A
+//! reading off the grid is counted and not kept; a value outside [0, 1] is kept (no model can use
+//! it: the maps count it as rejected). A writer's jump ahead in its sequence is said, with the
+//! numbers it skipped. Each kept reading is one [`Line`] of the node's checkpoint. Pure; the node
+//! feeds it what DDS brings and writes the lines.
 
 use crate::{Cell, Sample};
 use std::collections::BTreeMap;
@@ -23,12 +26,70 @@ pub enum Taken {
     /// A new reading whose value no model can use (not finite, or outside [0, 1]): kept, and
     /// counted as rejected by the maps.
     Unusable { skipped: u64 },
-    /// Its writer sent this sequence number already: the first reading (its value here) is kept.
+    /// Its writer sent this sequence number already with another reading: the first (its value
+    /// here) is kept.
     Repeat { first: f32 },
+    /// Its writer sent this very reading already (a restarted estimator taking a sensor's kept
+    /// readings that its checkpoint holds): nothing new, nothing refused.
+    Again,
     /// Another writer sent this very reading under this sequence number: kept once.
     Resent,
     /// Off the grid: not kept.
     OffGrid,
+}
+
+/// One kept reading as a line of the node's checkpoint (`state_file`: JSON lines, appended as
+/// readings come): its writer (hex), sequence number, cell and value (its f32 bits, so that NaN
+/// and every value come back bit for bit).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Line {
+    #[serde(with = "hex_writer")]
+    pub writer: Writer,
+    pub sequence: u64,
+    pub cell: Cell,
+    pub bits: u32,
+}
+
+impl Line {
+    pub fn new(writer: Writer, sequence: u64, sample: Sample) -> Self {
+        Line {
+            writer,
+            sequence,
+            cell: sample.cell,
+            bits: sample.value.to_bits(),
+        }
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).unwrap_or_default()
+    }
+
+    /// The reading of a checkpoint line, or why it is not one.
+    pub fn parse(line: &str) -> Result<Line, String> {
+        serde_json::from_str(line).map_err(|e| e.to_string())
+    }
+}
+
+mod hex_writer {
+    use super::Writer;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(w: &Writer, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&w.iter().map(|b| format!("{b:02x}")).collect::<String>())
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Writer, D::Error> {
+        let text = String::deserialize(d)?;
+        let bad = || serde::de::Error::custom(format!("not a writer's 16-byte hex id: {text:?}"));
+        if text.len() != 32 || !text.is_ascii() {
+            return Err(bad());
+        }
+        let mut w = [0u8; 16];
+        for (i, b) in w.iter_mut().enumerate() {
+            *b = u8::from_str_radix(&text[2 * i..2 * i + 2], 16).map_err(|_| bad())?;
+        }
+        Ok(w)
+    }
 }
 
 /// Every reading taken, in sequence order, and what was refused.
@@ -64,6 +125,7 @@ impl Readings {
             Entry::Vacant(slot) => {
                 slot.insert(sample);
             }
+            Entry::Occupied(first) if same(first.get()) => return Taken::Again,
             Entry::Occupied(first) => {
                 self.repeats += 1;
                 return Taken::Repeat {
@@ -89,6 +151,16 @@ impl Readings {
         } else {
             Taken::Unusable { skipped }
         }
+    }
+
+    /// Takes a reading of the node's own checkpoint back (nothing is logged or refused for it).
+    pub fn restore(&mut self, line: &Line) -> Taken {
+        self.take(
+            line.writer,
+            line.sequence,
+            Some(line.cell),
+            f32::from_bits(line.bits),
+        )
     }
 
     /// The readings kept, in sequence order.
@@ -145,6 +217,35 @@ mod tests {
         );
         assert_eq!(s[1].value, 0.5, "the first reading of sequence 2");
         assert_eq!(r.refused(), 2);
+        // The very same reading again from its writer: nothing new, nothing refused.
+        assert_eq!(r.take(OURS, 2, Some((1, 1)), 0.5), Taken::Again);
+        assert_eq!(r.refused(), 2);
+    }
+
+    #[test]
+    fn a_checkpoint_line_gives_the_reading_back_bit_for_bit() {
+        for value in [0.25f32, f32::NAN, -0.0, 1.5] {
+            let line = Line::new(
+                [0xab; 16],
+                u64::MAX,
+                Sample {
+                    cell: (99, 3),
+                    value,
+                },
+            );
+            let back = Line::parse(&line.to_json()).unwrap();
+            assert_eq!(back, line);
+            let mut r = Readings::default();
+            r.restore(&back);
+            assert_eq!(r.samples()[0].value.to_bits(), value.to_bits());
+        }
+        for bad in [
+            "",
+            "{\"writer\": \"ab\", \"sequence\": 1, \"cell\": [0, 0], \"bits\": 0}",
+            "{\"writer\": \"abababababababababababababababab\", \"sequence\": 1, \"cell\": [0",
+        ] {
+            assert!(Line::parse(bad).is_err(), "{bad:?}");
+        }
     }
 
     #[test]
