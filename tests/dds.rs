@@ -981,9 +981,9 @@ fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
     assert_eq!(dropped, 3, "{log}");
 }
 
-/// A stranger on the network floods the observations topic with 10,000 valid readings a second
-/// for 10 s under our sensor's own sequence numbers, then sends unusable, off-grid, repeated and
-/// far-future readings, GridMaps that do not fit their grid, and undecodable bytes on every topic
+/// Strangers on the network flood the observations topic with 10,000 valid readings a second
+/// for 10 s under our sensor's own sequence numbers, then one sends unusable, off-grid, repeated
+/// and far-future readings, GridMaps that do not fit their grid, and undecodable bytes on every topic
 /// a node of ours reads: each is counted and logged, no node dies, the mission completes, and no
 /// reading is lost (every one of the sensor's and of the stranger's valid readings is in the
 /// final map, and every sample on the topic is in the bag).
@@ -1002,23 +1002,38 @@ fn a_flood_and_hostile_input_are_counted_and_the_mission_keeps_every_reading() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let flood = Command::new(common::python())
-        .arg(&peer)
-        .args(["flood", "--namespace", "/asv", "--rate", "10000"])
-        .args(["--seconds", "10", "--wait", "30"])
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .output()
-        .unwrap();
-    ok(&flood, "cyclone flood");
-    let f: Value = serde_json::from_slice(&flood.stdout).unwrap();
-    assert_eq!(f["matched"], true, "{f}");
+    // Two strangers at 5,000 readings a second each (one Python process could not write 10,000
+    // a second beside the mission on two cores), the first with the hostile rest.
+    let stranger = |extra: &[&str]| {
+        Command::new(common::python())
+            .arg(&peer)
+            .args(["flood", "--namespace", "/asv", "--rate", "5000"])
+            .args(["--seconds", "10", "--wait", "30"])
+            .args(extra)
+            .env("ROS_DOMAIN_ID", domain.to_string())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let (first, second) = (stranger(&[]), stranger(&["--only-valid"]));
+    let [f, g]: [Value; 2] = [(first, "flood"), (second, "second flood")].map(|(c, what)| {
+        let out = wait_with_timeout(c, Duration::from_secs(120), what);
+        ok(&out, what);
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["matched"], true, "{what}: {v}");
+        v
+    });
     assert!(
         child.try_wait().unwrap().is_none(),
         "the mission ended before the flood did: {f}"
     );
+    let seconds = f["seconds"].as_f64().unwrap().max(g["seconds"].as_f64().unwrap());
     eprintln!(
-        "the stranger wrote {} readings at {:.0} a second",
-        f["valid"], f["rate"]
+        "two strangers wrote {} + {} readings in {seconds:.1} s: {:.0} a second",
+        f["valid"],
+        g["valid"],
+        (f["valid"].as_f64().unwrap() + g["valid"].as_f64().unwrap()) / seconds
     );
     let out = wait_with_timeout(child, Duration::from_secs(240), "asv launch");
     ok(&out, "asv launch");
@@ -1038,7 +1053,7 @@ fn a_flood_and_hostile_input_are_counted_and_the_mission_keeps_every_reading() {
     // the repeat, which are not kept). The map of the mission's end may lack the last leg's
     // readings: a stranger's valid readings count as readings, so the planner's wait for its
     // own may end early (said in README.md).
-    let valid = n(&f["valid"]) + n(&f["far_future"]);
+    let valid = n(&f["valid"]) + n(&g["valid"]) + n(&f["far_future"]);
     let unusable = n(&f["unusable"]);
     let last = String::from_utf8_lossy(&infos.stdout)
         .lines()

@@ -114,11 +114,15 @@ pub const CLOCK: Topic<Clock> = Topic::new("/clock", Qos::reliable(1));
 /// Every sensor reading, one per cell crossed, in sequence order (`sensor_sim` -> `field_estimator`).
 pub const OBSERVATIONS: Topic<Observation> = Topic::new("observations", Qos::reliable(1000));
 /// What `sensor_sim`'s observations writer offers: [`OBSERVATIONS`]'s reliable stream, the last
-/// 1,000 readings kept for readers that join later (a restarted estimator asking transient
-/// local takes the older ones back from its own `state_file`; bounded, so that the writer's
-/// cache stays flat on a long mission). A volatile reader matches it as it matches any writer of
-/// the topic.
-pub const OBSERVATIONS_KEPT: Qos = Qos::latched_depth(1000);
+/// 500 readings kept for readers that join later: a restarted estimator asking transient local
+/// takes the older ones back from its own `state_file`, so these need only cover the seconds it
+/// was down (500 is a minute of readings at the default time scale, ~8 a wall second). Bounded,
+/// so that the writer's cache (~1.8 kB a reading in rustdds) stays flat on a long mission. A
+/// volatile reader matches it as it matches any writer of the topic.
+pub const OBSERVATIONS_KEPT: Qos = Qos::latched_depth(500);
+/// What a restarted estimator asks of [`OBSERVATIONS`]: transient local (the readings kept from
+/// before it matched), with the stream's own depth of unread samples (1,000), not the writer's.
+pub const OBSERVATIONS_ASKED: Qos = Qos::latched_depth(OBSERVATIONS.qos.depth);
 /// The scenario's true field, published once (`sensor_sim`; layer `ground_truth`).
 pub const GROUND_TRUTH: Topic<GridMap> = Topic::new("ground_truth", Qos::latched());
 /// Where the vessel may go, published once (`sensor_sim` -> `planner`; layer `water`: 1 for

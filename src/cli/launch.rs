@@ -260,7 +260,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
     set.sim.state_file = fresh_state_file(&out, "sensor_state.json")?;
     set.follower.state_file = fresh_state_file(&out, "follower_state.json")?;
     // The estimator's readings (a respawned estimator takes them back; sensor_sim keeps only the
-    // last 1,000 for it, the ones the file may lack).
+    // last 500 for it, the ones the file may lack).
     set.field_estimator.state_file = fresh_state_file(&out, "estimator_readings.jsonl")?;
     let nodes = nodes_named(&args.nodes)?;
     // With the simulator here, the run's time is its /clock (as a ROS 2 launch file of a

@@ -32,7 +32,7 @@ Subcommands:
       2^31 - 1 bytes, and one of 4 kB of 0xff (a receiver must drop each, naming the topic,
       and keep running).
 
-  flood   --namespace /asv --rate R --seconds S [--wait W]
+  flood   --namespace /asv --rate R --seconds S [--wait W] [--only-valid]
       Hostile and broken input for a running mission, from two participants of their own.
       Once a transient-local reader of observations has matched (waits up to W s): R valid
       observations per second for S seconds from one transient-local, keep-all writer (the
@@ -47,6 +47,8 @@ Subcommands:
       that type (as --hostile). Prints {"valid": n, "unusable": n, "off_grid": 1, "repeats": 1,
       "far_future": 2, "seconds": s, "rate": r, "junk_topics": [...], "matched": bool}.
       (/clock is left out: the shortest junk is a valid Clock, which would be a valid time.)
+      --only-valid: the valid readings only, each value other than the first flood's at its
+      sequence number (a second flooding process beside a first).
 
   vessel  --namespace /asv --field FIELD.npy --seconds S [--truth] [--speed V --noise-std N --seed K]
       A foreign vessel under our planner (the README's vessel contract, nothing of sensor_sim
@@ -571,15 +573,25 @@ def cmd_flood(args):
                             position=Point(x=x, y=y, z=0.0), value=value, noise_std=0.1))
 
     total = int(args.rate * args.seconds)
+    # A second flood's values differ from the first's at every sequence number (the very same
+    # reading under the same number from another writer would be a resend, kept once).
+    shift = 500 if args.only_valid else 0
     start = time.monotonic()
     i = 0
     while i < total:
         due = min(total, int(args.rate * (time.monotonic() - start)) + 1)
         while i < due:
-            write(i, i % 100, (i // 100) % 100, 0.3 + 0.4 * ((i * 7919) % 1000) / 1000)
+            write(i, i % 100, (i // 100) % 100, 0.3 + 0.4 * (((i + shift) * 7919) % 1000) / 1000)
             i += 1
         time.sleep(0.001)
     seconds = time.monotonic() - start
+    if args.only_valid:
+        if matched and not w.wait_for_acks(duration(seconds=30)):
+            log("warning: not all readings acknowledged within 30 s")
+        time.sleep(2.0)
+        print(json.dumps({"valid": total, "seconds": seconds, "rate": total / seconds,
+                          "matched": bool(matched)}), flush=True)
+        return 0
     unusable = [float("nan"), float("inf"), float("-inf"), 1.5, -0.25]
     for k, value in enumerate(unusable):
         write(total + k, 10, 10 + k, value)
@@ -768,6 +780,7 @@ def main(argv=None):
     fp.add_argument("--rate", type=float, default=10000.0)
     fp.add_argument("--seconds", type=float, default=10.0)
     fp.add_argument("--wait", type=float, default=60.0)
+    fp.add_argument("--only-valid", action="store_true")
 
     vp = sub.add_parser("vessel")
     vp.add_argument("--namespace", default="/asv")

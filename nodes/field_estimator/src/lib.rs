@@ -254,7 +254,7 @@ pub enum ObservationsDurability {
     #[default]
     Volatile,
     /// Also the readings a sensor kept from before this node matched it (`sensor_sim` keeps the
-    /// last 1,000; with its `state_file` a restarted estimator has all its readings again).
+    /// last 500; with its `state_file` a restarted estimator has all its readings again).
     /// Matches only a transient-local writer (`asv launch` sets it when it runs `sensor_sim`).
     TransientLocal,
 }

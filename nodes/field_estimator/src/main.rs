@@ -28,7 +28,7 @@ use asv_msgs::msg::{MapInfo, MapMetrics, Observation};
 use asv_msgs::std_msgs::Header;
 use asv_msgs::topics;
 use asv_runtime::{ChangeGuard, Clock, NodeContext, Pub};
-use field_estimator::readings::{Line, Readings, Taken, Writer};
+use field_estimator::readings::{Line, Readings, Taken, Writer, hex};
 use field_estimator::{
     FieldEstimatorParams, FieldMaps, FieldModel, ModelError, ObservationsDurability, Sample,
 };
@@ -99,7 +99,7 @@ async fn observations(
         ObservationsDurability::Volatile => ctx.subscription(topics::OBSERVATIONS)?,
         // The readings a sensor kept too (a restarted node has them all again).
         ObservationsDurability::TransientLocal => {
-            ctx.subscription_asking(topics::OBSERVATIONS, topics::OBSERVATIONS_KEPT)?
+            ctx.subscription_asking(topics::OBSERVATIONS, topics::OBSERVATIONS_ASKED)?
         }
     };
     // Readings written before this subscription has matched their writer never arrive (a
@@ -379,11 +379,6 @@ impl ReadingsFile {
             );
         }
     }
-}
-
-/// A writer's GUID as ROS 2 tools print a gid: hex bytes.
-fn hex(writer: &Writer) -> String {
-    writer.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 async fn run(mut ctx: NodeContext<FieldEstimatorParams>) -> anyhow::Result<()> {

@@ -70,12 +70,17 @@ impl Line {
     }
 }
 
+/// A writer's GUID as ROS 2 tools print a gid: hex bytes.
+pub fn hex(writer: &Writer) -> String {
+    writer.iter().map(|b| format!("{b:02x}")).collect()
+}
+
 mod hex_writer {
     use super::Writer;
     use serde::{Deserialize, Deserializer, Serializer};
 
     pub fn serialize<S: Serializer>(w: &Writer, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(&w.iter().map(|b| format!("{b:02x}")).collect::<String>())
+        s.serialize_str(&super::hex(w))
     }
 
     pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Writer, D::Error> {

@@ -66,7 +66,7 @@ async fn run(mut ctx: NodeContext<SensorSimParams>) -> anyhow::Result<()> {
         scenario.particles
     );
     let clock_pub = ctx.publisher(topics::CLOCK)?;
-    // The last 1,000 readings kept for a reader that joins later (a restarted estimator, whose
+    // The last 500 readings kept for a reader that joins later (a restarted estimator, whose
     // own state_file holds the older ones).
     let obs_pub = ctx.publisher_offering(topics::OBSERVATIONS, topics::OBSERVATIONS_KEPT)?;
     let odom = ctx.subscription(topics::ODOMETRY)?;
