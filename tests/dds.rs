@@ -1028,7 +1028,10 @@ fn a_flood_and_hostile_input_are_counted_and_the_mission_keeps_every_reading() {
         child.try_wait().unwrap().is_none(),
         "the mission ended before the flood did: {f}"
     );
-    let seconds = f["seconds"].as_f64().unwrap().max(g["seconds"].as_f64().unwrap());
+    let seconds = f["seconds"]
+        .as_f64()
+        .unwrap()
+        .max(g["seconds"].as_f64().unwrap());
     eprintln!(
         "two strangers wrote {} + {} readings in {seconds:.1} s: {:.0} a second",
         f["valid"],
