@@ -68,16 +68,19 @@ fn launch(domain: u16, out: &Path, extra: &[&str]) -> Child {
 }
 
 fn launch_model(domain: u16, out: &Path, model: &str, extra: &[&str]) -> Child {
-    asv(domain)
-        .args(["launch", "--model", model, "--timeout-s", "150", "--out"])
+    launch_command(domain, out, model, extra).spawn().unwrap()
+}
+
+fn launch_command(domain: u16, out: &Path, model: &str, extra: &[&str]) -> Command {
+    let mut c = asv(domain);
+    c.args(["launch", "--model", model, "--timeout-s", "150", "--out"])
         .arg(out)
         .arg("--bin-dir")
         .arg(bin_dir())
         .args(extra)
         .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
+        .stderr(Stdio::piped());
+    c
 }
 
 /// SIGKILLs the node `node` of the launch in `out` (found by its parameter file): no chance to
@@ -880,10 +883,17 @@ fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
     // Cyclone peer's, as a ROS 2 publisher's default) matches no transient-local reader.
     for node in ["sensor_sim", "field_estimator"] {
         let text = std::fs::read_to_string(out_dir.join(format!("params/{node}.yaml"))).unwrap();
-        let text = text.replace(
-            "observations_durability: transient_local",
-            "observations_durability: volatile",
-        );
+        // No checkpoint of the launch's (a new estimator that took the launch's readings back
+        // would map them too).
+        let text = text
+            .replace(
+                "observations_durability: transient_local",
+                "observations_durability: volatile",
+            )
+            .lines()
+            .filter(|l| !l.trim_start().starts_with("state_file:"))
+            .collect::<Vec<_>>()
+            .join("\n");
         if node == "field_estimator" {
             assert!(text.contains("observations_durability: volatile"), "{text}");
         }
@@ -1432,7 +1442,11 @@ fn killed_and_respawned(domain: u16, node: &str) {
     let mut extra = args.to_vec();
     // Slow sim time, so that the kill lands mid-mission even on a loaded machine.
     extra.extend(["--respawn", "--time-scale", "40"]);
-    let mut child = launch(domain, &out_dir, &extra);
+    // The nodes' info lines too (a respawned estimator says what it took back).
+    let mut child = launch_command(domain, &out_dir, "myopic", &extra)
+        .env("RUST_LOG", "info,rustdds=off,ros2_client=error")
+        .spawn()
+        .unwrap();
     wait_for_step(domain, &mut child, &out_dir, 2);
     kill_node(&out_dir, node);
     let out = wait_with_timeout(child, Duration::from_secs(180), "asv launch");
@@ -1453,9 +1467,12 @@ fn killed_and_respawned(domain: u16, node: &str) {
     let recorded = s["bag"]["messages"]["/asv/observations"].as_u64().unwrap();
     assert_eq!(last["observations"].as_u64(), Some(recorded), "{last}");
     if node == "field_estimator" {
-        // Its readings came back from its own file, not only from sensor_sim's last 1,000.
+        // Its readings came back from its own file (sensor_sim keeps only the last 500), which
+        // holds each reading once.
         let log = std::fs::read_to_string(out_dir.join("logs/field_estimator.log")).unwrap();
         assert!(log.contains("took back"), "{log}");
+        let kept = std::fs::read_to_string(out_dir.join("estimator_readings.jsonl")).unwrap();
+        assert_eq!(kept.lines().count() as u64, recorded, "{kept}");
     }
     // The vessel moves at most 1.6 m a tick (2 m/s, time scale 40, 50 ticks a second); a
     // respawned follower resumes at most 0.2 s of wall time behind (16 m).

@@ -3,9 +3,11 @@
 //! `mean`, `epistemic`, `aleatoric`, `observations` (usable readings per cell) and `rejected`
 //! (readings per cell that no model can use: a value that is not finite or outside [0, 1]), plus
 //! its MapInfo. Sequence numbers are each writer's own: one that arrives again from its writer
-//! (or the same reading from another, a restarted sensor) is a duplicate: the first reading is
-//! kept, the repeat is counted in MapInfo's `rejected_count` and nowhere else; a stranger's
-//! readings under our sensor's numbers are readings of their own and displace none of ours.
+//! with another reading (or the same reading from another writer, a restarted sensor) is a
+//! duplicate: the first reading is kept, the repeat is counted in MapInfo's `rejected_count` and
+//! nowhere else; the very same reading again from its writer is nothing new; a stranger's
+//! readings under our sensor's numbers are readings of their own and displace none of ours. With
+//! `state_file` every reading taken is appended there, and a restarted node takes them back.
 //! Once a ground truth is published (a simulation's), each map is also scored against it on
 //! `map_metrics` (RMSE over the cells without a reading, nRMSE against this node's first map,
 //! IoU at tau = 0.05), for live plots; a vessel at sea has no truth, and the topic stays silent.
@@ -97,7 +99,7 @@ async fn observations(
     let durability = ctx.params.get().observations_durability;
     let subscription = match durability {
         ObservationsDurability::Volatile => ctx.subscription(topics::OBSERVATIONS)?,
-        // The readings a sensor kept too (a restarted node has them all again).
+        // The readings a sensor kept too (those a restarted node missed while it was down).
         ObservationsDurability::TransientLocal => {
             ctx.subscription_asking(topics::OBSERVATIONS, topics::OBSERVATIONS_ASKED)?
         }
