@@ -14,6 +14,23 @@ use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 /// `asv` with the environment of a private domain.
+/// The suite's tests run two at a time; the heaviest (a flood beside the mission, 10,000
+/// readings a second from two peer processes) runs alone, so that it does not starve the
+/// others' missions of their timing (a live swap must land mid-mission).
+static SUITE: std::sync::RwLock<()> = std::sync::RwLock::new(());
+
+fn sharing() -> std::sync::RwLockReadGuard<'static, ()> {
+    SUITE
+        .read()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+fn alone() -> std::sync::RwLockWriteGuard<'static, ()> {
+    SUITE
+        .write()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 fn asv(domain: u16) -> Command {
     let mut c = common::asv();
     c.env("ROS_DOMAIN_ID", domain.to_string())
@@ -175,6 +192,7 @@ fn ok(out: &Output, what: &str) {
 
 #[test]
 fn a_mission_through_the_nodes_is_the_in_process_mission() {
+    let _suite = sharing();
     let tmp = tempfile::tempdir().unwrap();
     let seed = (1u64 << 33) + 3;
     let args = [
@@ -250,6 +268,7 @@ fn a_mission_through_the_nodes_is_the_in_process_mission() {
 /// took this scenario onto the coast at its third decision.)
 #[test]
 fn land_from_the_navigation_map_is_closed_to_the_vessel_as_in_process() {
+    let _suite = sharing();
     let tmp = tempfile::tempdir().unwrap();
     let params = tmp.path().join("params");
     std::fs::create_dir(&params).unwrap();
@@ -318,6 +337,7 @@ fn land_from_the_navigation_map_is_closed_to_the_vessel_as_in_process() {
 /// and maps as the in-process mission, and `asv reevaluate` of the bag reproduces every decision.
 #[test]
 fn the_default_path_and_the_gp_through_the_nodes_are_the_in_process_missions() {
+    let _suite = sharing();
     let tmp = tempfile::tempdir().unwrap();
     let seed = ((1u64 << 33) + 11).to_string();
     // Budgets for a few decisions each (MCTS legs up to 15 cells, uncertainty greedy up to 30).
@@ -540,6 +560,7 @@ fn check_bag(dir: &Path, summary: &Value) {
 
 #[test]
 fn a_recorder_killed_with_sigkill_loses_at_most_a_second() {
+    let _suite = sharing();
     let domain = 127;
     let tmp = tempfile::tempdir().unwrap();
     let out_dir = tmp.path().join("run");
@@ -704,6 +725,7 @@ fn wait_for_step(domain: u16, launch: &mut Child, out: &Path, step: u64) {
 
 #[test]
 fn the_planner_is_swapped_live_and_bad_values_are_refused() {
+    let _suite = sharing();
     let domain = 122;
     let tmp = tempfile::tempdir().unwrap();
     let out_dir = tmp.path().join("launch");
@@ -795,6 +817,7 @@ fn the_planner_is_swapped_live_and_bad_values_are_refused() {
 
 #[test]
 fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
+    let _suite = sharing();
     let domain = 123;
     let tmp = tempfile::tempdir().unwrap();
     let peer = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/peers/cyclone_peer.py");
@@ -999,6 +1022,7 @@ fn cyclone_dds_reads_our_topics_and_writes_observations_we_use() {
 /// final map, and every sample on the topic is in the bag).
 #[test]
 fn a_flood_and_hostile_input_are_counted_and_the_mission_keeps_every_reading() {
+    let _suite = alone();
     let domain = 150;
     let tmp = tempfile::tempdir().unwrap();
     let out_dir = tmp.path().join("launch");
@@ -1140,11 +1164,15 @@ fn a_flood_and_hostile_input_are_counted_and_the_mission_keeps_every_reading() {
             &["map", "map_info", "odom", "arrival", "navigation_map"][..],
         ),
         ("sensor_sim", &["odom", "waypoint"][..]),
-        ("waypoint_follower", &["waypoint"][..]),
+        ("waypoint_follower", &["waypoint", "clock"][..]),
     ] {
         let text = log(node);
         for topic in topics {
-            let name = format!("topic=/asv/{topic}");
+            let name = if *topic == "clock" {
+                "topic=/clock".to_owned()
+            } else {
+                format!("topic=/asv/{topic}")
+            };
             let said = text
                 .lines()
                 .filter(|l| l.contains(junk) && l.split_whitespace().any(|w| w == name))
@@ -1394,16 +1422,19 @@ fn planner_on_a_second_host(tag: &str, link: Link, budget: u32) {
 
 #[test]
 fn the_planner_on_a_second_host_reaches_the_same_result() {
+    let _suite = sharing();
     planner_on_a_second_host("p", Link::Sound, 40);
 }
 
 #[test]
 fn a_link_to_the_second_host_cut_for_5_s_delays_the_mission_not_its_result() {
+    let _suite = sharing();
     planner_on_a_second_host("c", Link::CutFor5s, 40);
 }
 
 #[test]
 fn a_lossy_slow_radio_link_to_the_second_host_delays_the_mission_not_its_result() {
+    let _suite = sharing();
     // A short mission: with 20 % of the datagrams lost, each map (160 kB, about 115 datagrams)
     // needs several repair rounds of the reliable protocol, about 10 s (measured here).
     planner_on_a_second_host("l", Link::LossySlowRadio, 10);
@@ -1411,6 +1442,7 @@ fn a_lossy_slow_radio_link_to_the_second_host_delays_the_mission_not_its_result(
 
 #[test]
 fn a_killed_planner_is_respawned_and_the_mission_completes_unchanged() {
+    let _suite = sharing();
     // The resumed planner (same map from the estimator's latched topic, the same mission from its
     // checkpoint) makes the mission of an uninterrupted run: uncertainty greedy is deterministic.
     killed_and_respawned(126, "planner");
@@ -1421,6 +1453,7 @@ fn a_killed_planner_is_respawned_and_the_mission_completes_unchanged() {
 /// vessel waits meanwhile (no /clock), so the mission is the uninterrupted one.
 #[test]
 fn a_killed_sensor_sim_is_respawned_and_the_mission_completes_unchanged() {
+    let _suite = sharing();
     killed_and_respawned(148, "sensor_sim");
 }
 
@@ -1430,6 +1463,7 @@ fn a_killed_sensor_sim_is_respawned_and_the_mission_completes_unchanged() {
 /// show it: the same waypoints, read along the same segments).
 #[test]
 fn a_killed_follower_is_respawned_and_the_mission_completes_unchanged() {
+    let _suite = sharing();
     killed_and_respawned(149, "waypoint_follower");
 }
 
@@ -1484,6 +1518,7 @@ fn killed_and_respawned(domain: u16, node: &str) {
 
 #[test]
 fn a_replayed_bag_reaches_a_live_subscriber_with_its_recorded_values() {
+    let _suite = sharing();
     let domain = 128;
     let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("bags/fixture_short");
     let summary = launch_summary(&fixture);
@@ -1524,6 +1559,7 @@ fn a_replayed_bag_reaches_a_live_subscriber_with_its_recorded_values() {
 
 #[test]
 fn an_interrupted_launch_stops_its_nodes_and_finishes_its_bag() {
+    let _suite = sharing();
     let domain = 129;
     let tmp = tempfile::tempdir().unwrap();
     let out_dir = tmp.path().join("run");
@@ -1567,11 +1603,13 @@ fn an_interrupted_launch_stops_its_nodes_and_finishes_its_bag() {
 /// vessel whose sensor keeps nothing, and the gate's unit tests hold it.)
 #[test]
 fn a_killed_estimator_is_respawned_with_every_reading_and_the_mission_completes_unchanged() {
+    let _suite = sharing();
     killed_and_respawned(130, "field_estimator");
 }
 
 #[test]
 fn a_running_node_set_is_listed_measured_recorded_and_its_model_swapped() {
+    let _suite = sharing();
     let domain = 140;
     let tmp = tempfile::tempdir().unwrap();
     let out_dir = tmp.path().join("launch");
@@ -1695,6 +1733,7 @@ fn a_running_node_set_is_listed_measured_recorded_and_its_model_swapped() {
 /// before the client connected: the live view latches it as DDS does.
 #[test]
 fn foxglove_connects_to_a_running_mission_and_draws_its_grids() {
+    let _suite = sharing();
     let domain = 142;
     let port = 38_142;
     let tmp = tempfile::tempdir().unwrap();
@@ -1774,6 +1813,7 @@ fn foxglove_connects_to_a_running_mission_and_draws_its_grids() {
 /// ground truth, recorded once at the start) reach a client that connects after they were played.
 #[test]
 fn a_replayed_bag_is_served_to_foxglove() {
+    let _suite = sharing();
     let domain = 143;
     let addr = "127.0.0.1:38143";
     let fixture = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("bags/fixture_short");
@@ -1828,6 +1868,7 @@ fn a_replayed_bag_is_served_to_foxglove() {
 /// without any ground truth (a real vessel's case) completes with no metrics.
 #[test]
 fn a_foreign_vessel_on_cyclone_dds_flies_the_in_process_mission() {
+    let _suite = sharing();
     let domain = 144;
     let tmp = tempfile::tempdir().unwrap();
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
@@ -2000,6 +2041,7 @@ fn a_foreign_vessel_on_cyclone_dds_flies_the_in_process_mission() {
 /// loopback carry no frame id, layer name or type name in clear (a plain run's do).
 #[test]
 fn a_secured_mission_is_the_plain_one_and_strangers_get_nothing() {
+    let _suite = sharing();
     let domain = 146;
     let tmp = tempfile::tempdir().unwrap();
     let ks = tmp.path().join("keystore");
@@ -2188,6 +2230,7 @@ fn a_secured_mission_is_the_plain_one_and_strangers_get_nothing() {
 /// the cause (no space left on device) and `asv bag recover` makes a bag of what was written.
 #[test]
 fn a_full_disk_stops_the_recording_not_the_mission() {
+    let _suite = sharing();
     let domain = 147;
     let tmp = tempfile::tempdir().unwrap();
     let small = tmp.path().join("small");

@@ -42,11 +42,12 @@ Subcommands:
       another value, and two far-future sequence numbers (2^63 and 2^64 - 2) with valid values;
       GridMaps that do not fit their grid (a layer of 99 values, more layers than data, zero
       resolution) on map, navigation_map and ground_truth; and on every topic a node of ours
-      reads but /clock (observations, ground_truth, map, map_info, odom, arrival,
-      navigation_map, waypoint) three samples under that topic's type name whose bytes are not
-      that type (as --hostile). Prints {"valid": n, "unusable": n, "off_grid": 1, "repeats": 1,
-      "far_future": 2, "seconds": s, "rate": r, "junk_topics": [...], "matched": bool}.
-      (/clock is left out: the shortest junk is a valid Clock, which would be a valid time.)
+      reads (observations, ground_truth, map, map_info, odom, arrival, navigation_map,
+      waypoint) three samples under that topic's type name whose bytes are not
+      that type (as --hostile), and on /clock one truncated Clock (a byte where it has eight;
+      longer junk would be a valid Clock, a valid time). Prints {"valid": n, "unusable": n,
+      "off_grid": 1, "repeats": 1, "far_future": 2, "seconds": s, "rate": r,
+      "junk_topics": [...], "matched": bool}.
       --only-valid: the valid readings only, each value other than the first flood's at its
       sequence number (a second flooding process beside a first).
 
@@ -521,6 +522,12 @@ def junk_type(typename):
     return dataclass(cls)
 
 
+@dataclass
+class TruncatedClock(IdlStruct, typename="rosgraph_msgs::msg::dds_::Clock_"):
+    """One byte where a Clock has eight: a truncated Clock (any 8 bytes would be a valid one)."""
+    junk: t.uint8 = 0
+
+
 def latched_keep_all():
     return Qos(
         Policy.Reliability.Reliable(duration(seconds=1)),
@@ -558,6 +565,7 @@ def cmd_flood(args):
                                                     junk_types[name]),
                                      qos=qos_map())
                     for name in INPUT_TOPICS}
+    clock_writer = DataWriter(junk_dp, Topic(junk_dp, "rt/clock", TruncatedClock), qos=qos_map())
     dp = make_participant()
     w = DataWriter(dp, Topic(dp, topic_name(args.namespace, "observations"), Observation),
                    qos=latched_keep_all())
@@ -609,7 +617,8 @@ def cmd_flood(args):
     for name, junk_writer in junk_writers.items():
         for junk in JUNK:
             junk_writer.write(junk_types[name](junk=junk))
-    for writer in [w, *map_writers.values(), *junk_writers.values()]:
+    clock_writer.write(TruncatedClock(junk=7))
+    for writer in [w, *map_writers.values(), *junk_writers.values(), clock_writer]:
         if writer.get_matched_subscriptions() and not writer.wait_for_acks(duration(seconds=30)):
             log(f"warning: not all samples on {writer.topic.name} acknowledged within 30 s")
     time.sleep(2.0)
