@@ -19,6 +19,7 @@ planner:
       decide_after_s: 30.0       # arrived, map short of readings this long [wall s]: decide on it
       navigation_map_s: 10.0     # at the start, wait this long for /asv/navigation_map (land) [wall s]
       waypoint_subscribers: 1    # before the first waypoint, wait for this many waypoint subscriptions (asv launch: all it starts)
+      status_subscribers: 0      # ... and this many status subscriptions (asv launch: its monitor's and recorder's, 2)
       start_wait_s: 20.0         # ... at most this long [wall s]
     greedy:
       radius_cells: 30.0         # candidates within this distance (eps/value/uncertainty greedy)

@@ -274,6 +274,8 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         .count()
         .max(1);
     set.planner.watchdog.waypoint_subscribers = 2 + vessel_readers as u32;
+    // ... and its first status for the monitor's two readers.
+    set.planner.watchdog.status_subscribers = 2;
     // Our simulator keeps every reading for late joiners: an estimator respawned mid-mission
     // takes them all again (a vessel's own sensor may not keep them: volatile then).
     if simulated {

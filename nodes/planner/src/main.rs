@@ -511,24 +511,36 @@ impl Run {
     }
 }
 
-/// Whoever must hear the first waypoint (the vessel; a recorder) has matched, or the wait is
-/// over (said): a waypoint sent before a match is never delivered to that reader.
+/// Whoever must hear the first waypoint (the vessel; a recorder) and the first status (a
+/// recorder, a monitor) has matched, or the wait is over (said): a sample sent before a match is
+/// never delivered to that reader.
 async fn wait_for_subscribers(
     io: &Io,
     node: &asv_runtime::ros2_client::Node,
     watchdog: &WatchdogParams,
 ) {
-    let want = watchdog.waypoint_subscribers as usize;
+    let want = (
+        watchdog.waypoint_subscribers as usize,
+        watchdog.status_subscribers as usize,
+    );
+    let have = || {
+        (
+            io.waypoint.subscription_count(node),
+            io.status.subscription_count(node),
+        )
+    };
     let waited = Instant::now();
-    while io.waypoint.subscription_count(node) < want
+    while (have().0 < want.0 || have().1 < want.1)
         && waited.elapsed().as_secs_f64() < watchdog.start_wait_s
     {
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
-    let have = io.waypoint.subscription_count(node);
-    if have < want {
+    let (waypoints, statuses) = have();
+    if waypoints < want.0 || statuses < want.1 {
         tracing::warn!(
-            "{have} of {want} waypoint subscriptions matched after {} s (watchdog.waypoint_subscribers): starting anyway",
+            "{waypoints} of {} waypoint and {statuses} of {} status subscriptions matched after {} s (watchdog.waypoint_subscribers, status_subscribers): starting anyway",
+            want.0,
+            want.1,
             watchdog.start_wait_s
         );
     }

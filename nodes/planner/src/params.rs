@@ -331,7 +331,11 @@ pub struct WatchdogParams {
     /// subscriptions of `waypoint` have matched (the vessel's, and any recorder that must not
     /// miss the first one: over DDS Security each match takes a handshake).
     pub waypoint_subscribers: u32,
-    /// The longest wait for `waypoint_subscribers` [s]; then the mission starts anyway, said.
+    /// ... and this many of `status` (a recorder's, a monitor's: the first decision's status
+    /// is sent once; readers of one participant may match one topic after another).
+    pub status_subscribers: u32,
+    /// The longest wait for `waypoint_subscribers` and `status_subscribers` [s]; then the
+    /// mission starts anyway, said.
     pub start_wait_s: f64,
 }
 
@@ -342,6 +346,7 @@ impl Default for WatchdogParams {
             decide_after_s: 30.0,
             navigation_map_s: 10.0,
             waypoint_subscribers: 1,
+            status_subscribers: 0,
             start_wait_s: 20.0,
         }
     }
