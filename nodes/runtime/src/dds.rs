@@ -336,11 +336,12 @@ impl<M: RosMessage> Sub<M> {
             .is_ok()
     }
 
-    /// The next sample; a sample that cannot be decoded is logged (naming the topic) and skipped.
-    pub async fn next(&self) -> M {
+    /// The next sample with what DDS says of it; a sample that cannot be decoded is logged
+    /// (naming the topic) and skipped.
+    async fn next_with_info(&self) -> (M, ros2_client::MessageInfo) {
         loop {
             match self.inner.async_take().await {
-                Ok((message, _info)) => return message,
+                Ok(taken) => return taken,
                 Err(e) => {
                     tracing::warn!(topic = %self.name, "dropped an undecodable sample: {e:?}")
                 }
@@ -348,34 +349,25 @@ impl<M: RosMessage> Sub<M> {
         }
     }
 
+    /// The next sample (see [`Sub::next_with_info`] for one that cannot be decoded).
+    pub async fn next(&self) -> M {
+        self.next_with_info().await.0
+    }
+
     /// The next sample with its writer's GUID, for readers that tell writers apart.
     pub async fn next_with_writer(&self) -> (M, [u8; 16]) {
-        loop {
-            match self.inner.async_take().await {
-                Ok((message, info)) => return (message, info.publisher_gid().to_bytes16()),
-                Err(e) => {
-                    tracing::warn!(topic = %self.name, "dropped an undecodable sample: {e:?}")
-                }
-            }
-        }
+        let (message, info) = self.next_with_info().await;
+        (message, info.publisher_gid().to_bytes16())
     }
 
     /// The next sample with its publisher's source timestamp [ns since the epoch] (0 if the
     /// publisher sent none), for recorders.
     pub async fn next_stamped(&self) -> (M, u64) {
-        loop {
-            match self.inner.async_take().await {
-                Ok((message, info)) => {
-                    let sent = info
-                        .source_timestamp()
-                        .map_or(0, |t| u64::try_from(t.to_nanos()).unwrap_or(0));
-                    return (message, sent);
-                }
-                Err(e) => {
-                    tracing::warn!(topic = %self.name, "dropped an undecodable sample: {e:?}")
-                }
-            }
-        }
+        let (message, info) = self.next_with_info().await;
+        let sent = info
+            .source_timestamp()
+            .map_or(0, |t| u64::try_from(t.to_nanos()).unwrap_or(0));
+        (message, sent)
     }
 
     /// A sample if one is waiting.
