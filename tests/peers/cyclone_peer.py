@@ -559,19 +559,24 @@ def misfit_maps(layers):
 
 
 def cmd_flood(args):
-    junk_dp = make_participant()
-    junk_types = {name: junk_type(typename) for name, typename in INPUT_TOPICS.items()}
-    junk_writers = {name: DataWriter(junk_dp, Topic(junk_dp, topic_name(args.namespace, name),
-                                                    junk_types[name]),
-                                     qos=qos_map())
-                    for name in INPUT_TOPICS}
-    clock_writer = DataWriter(junk_dp, Topic(junk_dp, "rt/clock", TruncatedClock), qos=qos_map())
+    # The hostile writers (junk CDR on every input topic, a truncated clock, misfit maps) only
+    # when the hostile part follows: a flood of valid readings alone (--only-valid) is one writer.
+    if not args.only_valid:
+        junk_dp = make_participant()
+        junk_types = {name: junk_type(typename) for name, typename in INPUT_TOPICS.items()}
+        junk_writers = {name: DataWriter(junk_dp, Topic(junk_dp, topic_name(args.namespace, name),
+                                                        junk_types[name]),
+                                         qos=qos_map())
+                        for name in INPUT_TOPICS}
+        clock_writer = DataWriter(junk_dp, Topic(junk_dp, "rt/clock", TruncatedClock),
+                                  qos=qos_map())
     dp = make_participant()
     w = DataWriter(dp, Topic(dp, topic_name(args.namespace, "observations"), Observation),
                    qos=latched_keep_all())
-    map_writers = {name: DataWriter(dp, Topic(dp, topic_name(args.namespace, name), GridMap),
-                                    qos=qos_map())
-                   for name in ("map", "navigation_map", "ground_truth")}
+    if not args.only_valid:
+        map_writers = {name: DataWriter(dp, Topic(dp, topic_name(args.namespace, name), GridMap),
+                                        qos=qos_map())
+                       for name in ("map", "navigation_map", "ground_truth")}
     matched = wait_matched(w, time.monotonic() + args.wait)
     log(f"flood: matched {matched}; {args.rate}/s for {args.seconds} s")
 
