@@ -8,7 +8,9 @@ mod common;
 use common::median;
 
 use asv_core::{Split, cells_crossed};
-use field_estimator::gp::{GpParams, fit, training};
+use field_estimator::gp::{
+    GpParams, Workspace, fit, log_marginal_likelihood_in, predict, training,
+};
 use field_estimator::{FieldModel, Sample, gp::GaussianProcess};
 use sensor_sim::{ScenarioParams, Sensor, generate};
 use std::process::Command;
@@ -38,6 +40,59 @@ fn samples(n: usize) -> Vec<Sample> {
     out
 }
 
+/// Where one of our steps at `n` readings goes: the fit, the prediction, and one likelihood
+/// evaluation at the fitted optimum (a factorisation, triangular inverse and `K^-1`: about `n^3`
+/// flops), so the fit's evaluations are about fit / evaluation. Against `budget` (the step time
+/// a goal asks for), what the evaluations alone would need.
+fn profile(s: &[Sample], n: usize, repeats: usize, budget: f64) {
+    let t = training(s, 100);
+    let p = GpParams::default();
+    let time = |f: &mut dyn FnMut()| {
+        median(
+            (0..repeats)
+                .map(|_| {
+                    let t0 = Instant::now();
+                    f();
+                    t0.elapsed().as_secs_f64()
+                })
+                .collect(),
+        )
+    };
+    let Ok((h, _)) = fit(&t, &p) else {
+        println!("profile at n = {n}: the fit failed");
+        return;
+    };
+    let fit_s = time(&mut || {
+        std::hint::black_box(fit(&t, &p).ok());
+    });
+    let predict_s = time(&mut || {
+        std::hint::black_box(predict(&t, &h, 100).ok());
+    });
+    let mut work = Workspace::default();
+    let eval_s = median(
+        (0..4 * repeats)
+            .map(|_| {
+                let t0 = Instant::now();
+                std::hint::black_box(log_marginal_likelihood_in(&t, &h, &mut work).ok());
+                t0.elapsed().as_secs_f64()
+            })
+            .collect(),
+    );
+    let evaluations = fit_s / eval_s;
+    let flops = (t.x.len() as f64).powi(3);
+    println!(
+        "profile at n = {n} ({} distinct cells): fit {:.1} ms + prediction {:.1} ms; one likelihood evaluation {:.2} ms ({:.1} GFLOP/s at n^3 flops), so about {evaluations:.0} evaluations per fit (3 starts); a step of {:.1} ms (the goal's) leaves {:.2} ms per evaluation after the prediction, {:.1} GFLOP/s",
+        t.x.len(),
+        fit_s * 1e3,
+        predict_s * 1e3,
+        eval_s * 1e3,
+        flops / eval_s * 1e-9,
+        budget * 1e3,
+        (budget - predict_s) / evaluations * 1e3,
+        flops * evaluations / (budget - predict_s) * 1e-9,
+    );
+}
+
 fn main() {
     let (root, python) = (common::root(), common::python());
     let repeats = 5;
@@ -46,6 +101,7 @@ fn main() {
         "| n | ours, 1 thread (median of {repeats}) | scikit-learn, BLAS 1 thread | scikit-learn, BLAS 2 threads | speed-up on 1 thread | against scikit-learn's best | LML ours / sklearn |"
     );
     println!("|---|---|---|---|---|---|---|");
+    let mut profiles = Vec::new();
     for n in [50, 150, 300] {
         let s = samples(n);
         let mut times = Vec::new();
@@ -90,5 +146,12 @@ fn main() {
             best / ours,
             theirs["lml"].as_f64().unwrap_or(f64::NAN)
         );
+        if n == 300 {
+            profiles.push((s, one / 20.0));
+        }
+    }
+    // The goal: >= 20x scikit-learn single-threaded at n = 300.
+    for (s, budget) in profiles {
+        profile(&s, s.len(), repeats, budget);
     }
 }
