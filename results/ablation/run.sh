@@ -80,3 +80,18 @@ if [ -n "${FIRST_ENSEMBLE:-}" ]; then
 fi
 candidate mcts_radius_max_8 radius_max_cells=8.0
 candidate mcts_discount_0.9 discount=0.9
+
+# The ensemble's changes of issue 16, each on its own and together, under today's shipped
+# planner settings (legs MCTS): each variable names an ensemble directory, and the variant runs
+# the shipped parameter files with that ensemble. FIRST_ENSEMBLE (above) is the first shipped one
+# (transposed convolution, 2,000 maps x 1 mask, 5 epochs); DATA_ONLY_ENSEMBLE the transposed
+# convolution on the new data (4,000 maps x 2 masks, coverage from 0, 2 epochs); BOTH_2EPOCH_ENSEMBLE
+# nearest-conv on the new data, 2 epochs (shipped 2026-12-18 .. 22); the shipped one adds a third
+# epoch (`shipped`).
+if [ -n "${DATA_ONLY_ENSEMBLE:-}" ]; then
+    candidate ensemble_data_only "weights_dir=${DATA_ONLY_ENSEMBLE//\//\\/}"
+fi
+if [ -n "${BOTH_2EPOCH_ENSEMBLE:-}" ]; then
+    candidate ensemble_both_2_epochs "weights_dir=${BOTH_2EPOCH_ENSEMBLE//\//\\/}"
+fi
+candidate shipped
