@@ -91,6 +91,10 @@ candidate mcts_discount_0.9 discount=0.9
 if [ -n "${DATA_ONLY_ENSEMBLE:-}" ]; then
     candidate ensemble_data_only "weights_dir=${DATA_ONLY_ENSEMBLE//\//\\/}"
 fi
+# UPSAMPLING_ONLY_ENSEMBLE: nearest-conv on the first data's recipe (2,000 maps x 1 mask, 5 epochs).
+if [ -n "${UPSAMPLING_ONLY_ENSEMBLE:-}" ]; then
+    candidate ensemble_upsampling_only "weights_dir=${UPSAMPLING_ONLY_ENSEMBLE//\//\\/}"
+fi
 if [ -n "${BOTH_2EPOCH_ENSEMBLE:-}" ]; then
     candidate ensemble_both_2_epochs "weights_dir=${BOTH_2EPOCH_ENSEMBLE//\//\\/}"
 fi
