@@ -25,6 +25,7 @@ from its GridMap.
 """
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -96,7 +97,10 @@ def extract(topic, msg, out):
 
 def grid_map_layers(m):
     """{layer: [y][x] array} of a GridMap, and the map's outer corner (x, y)."""
-    n = int(round(m.info.length_x / m.info.resolution))
+    resolution, length = float(m.info.resolution), float(m.info.length_x)
+    if not (math.isfinite(resolution) and resolution > 0 and math.isfinite(length)):
+        raise SystemExit(f"GridMap: resolution {resolution}, length_x {length}")
+    n = int(round(length / resolution))
     layers = {}
     for name, array in zip(m.layers, m.data):
         dims = [(d.label, int(d.size), int(d.stride)) for d in array.layout.dim]
