@@ -197,13 +197,20 @@ struct Limits {
     full: bool,
 }
 
+/// Prints each sample until the count, the time limit, or SIGINT / SIGTERM (handled, so that a
+/// stop also ends an echo started with SIGINT ignored, as a shell's background job is).
 async fn echo<M: RosMessage>(sub: Sub<M>, limits: &Limits) -> Result<()> {
     let mut seen = 0u64;
+    let mut stop = std::pin::pin!(asv_runtime::shutdown_signal());
     while limits.count.is_none_or(|c| seen < c) {
         let wait = limits.until.map_or(Duration::from_secs(3600 * 24), |u| {
             u.saturating_duration_since(Instant::now())
         });
-        let Ok(m) = tokio::time::timeout(wait, sub.next()).await else {
+        let m = tokio::select! {
+            m = tokio::time::timeout(wait, sub.next()) => m,
+            _ = &mut stop => break,
+        };
+        let Ok(m) = m else {
             break;
         };
         let v = serde_json::to_value(&m)?;
