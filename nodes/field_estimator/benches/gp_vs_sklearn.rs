@@ -44,12 +44,13 @@ fn samples(n: usize) -> Vec<Sample> {
 /// evaluation at the fitted optimum (a factorisation, triangular inverse and `K^-1`: about `n^3`
 /// flops), so the fit's evaluations are about fit / evaluation. Against `budget` (the step time
 /// a goal asks for), what the evaluations alone would need.
-fn profile(s: &[Sample], n: usize, repeats: usize, budget: f64) {
+fn profile(s: &[Sample], repeats: usize, budget: f64) {
+    let n = s.len();
     let t = training(s, 100);
     let p = GpParams::default();
-    let time = |f: &mut dyn FnMut()| {
+    let time = |times: usize, f: &mut dyn FnMut()| {
         median(
-            (0..repeats)
+            (0..times)
                 .map(|_| {
                     let t0 = Instant::now();
                     f();
@@ -62,22 +63,16 @@ fn profile(s: &[Sample], n: usize, repeats: usize, budget: f64) {
         println!("profile at n = {n}: the fit failed");
         return;
     };
-    let fit_s = time(&mut || {
+    let fit_s = time(repeats, &mut || {
         std::hint::black_box(fit(&t, &p).ok());
     });
-    let predict_s = time(&mut || {
+    let predict_s = time(repeats, &mut || {
         std::hint::black_box(predict(&t, &h, 100).ok());
     });
     let mut work = Workspace::default();
-    let eval_s = median(
-        (0..4 * repeats)
-            .map(|_| {
-                let t0 = Instant::now();
-                std::hint::black_box(log_marginal_likelihood_in(&t, &h, &mut work).ok());
-                t0.elapsed().as_secs_f64()
-            })
-            .collect(),
-    );
+    let eval_s = time(4 * repeats, &mut || {
+        std::hint::black_box(log_marginal_likelihood_in(&t, &h, &mut work).ok());
+    });
     let evaluations = fit_s / eval_s;
     let flops = (t.x.len() as f64).powi(3);
     println!(
@@ -152,6 +147,6 @@ fn main() {
     }
     // The goal: >= 20x scikit-learn single-threaded at n = 300.
     for (s, budget) in profiles {
-        profile(&s, s.len(), repeats, budget);
+        profile(&s, repeats, budget);
     }
 }
