@@ -283,10 +283,21 @@ fn bad_parameters_fail_with_the_key_and_file_named() {
         ("other.yaml", "other.yaml: has no section for sensor_sim"),
         ("empty", "empty: holds none of the parameter files"),
     ] {
-        let args = ["mission", "--budget", "5", "--out", "m", "--params", params];
-        let (ok, err) = stderr_of(&args, d);
-        assert!(!ok && err.contains(expected), "{params:?}: {err}");
-        assert!(!d.join("m").exists(), "{params:?} wrote a mission");
+        // The node set refuses them as the in-process mission does, before any node starts.
+        // (`asv launch` takes the source as its argument, as `ros2 launch` does.)
+        for args in [
+            ["mission", "--budget", "5", "--out", "m", "--params", params],
+            ["launch", "--budget", "5", "--out", "m", "--", params],
+        ] {
+            let command = args[0];
+            let (ok, err) = stderr_of(&args, d);
+            assert!(!ok && err.contains(expected), "{command} {params:?}: {err}");
+            assert_eq!(err.matches(expected).count(), 1, "said twice: {err}");
+            assert!(
+                !d.join("m").exists(),
+                "{command} {params:?} wrote a mission"
+            );
+        }
     }
     // One ROS 2 parameter file with a section per node is taken as a directory is.
     std::fs::write(
@@ -682,6 +693,38 @@ fn a_mission_in_process_writes_metrics_and_pictures() {
     }
     let (ok, err) = stderr_of(&["mission", "--planner", "astar", "--out", "x"], root);
     assert!(!ok && err.contains("astar"), "{err}");
+    // A run is never overwritten: not by the same command again, not by the node set (whose
+    // directory is refused by the in-process mission in turn), whatever the other options.
+    let first = dir.path().join("myopic_uncertainty_greedy");
+    let before = std::fs::read(first.join("summary.json")).unwrap();
+    let launched = dir.path().join("launched");
+    std::fs::create_dir(&launched).unwrap();
+    std::fs::write(
+        launched.join("metadata.yaml"),
+        "rosbag2_bagfile_information: {}\n",
+    )
+    .unwrap();
+    for (command, out, marker) in [
+        ("mission", &first, "summary.json"),
+        ("launch", &first, "summary.json"),
+        ("mission", &launched, "metadata.yaml"),
+    ] {
+        let mut c = asv();
+        c.args([command, "--model", "myopic", "--budget", "3", "--out"])
+            .arg(out);
+        if command == "mission" {
+            c.arg("--params");
+        }
+        let o = c.arg(root.join("params")).output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains(&format!("already holds a run ({marker})")),
+            "{command} into {}: {err}",
+            out.display()
+        );
+    }
+    assert_eq!(std::fs::read(first.join("summary.json")).unwrap(), before);
+    assert_eq!(std::fs::read_dir(&launched).unwrap().count(), 1);
 }
 
 #[test]

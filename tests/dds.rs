@@ -33,10 +33,15 @@ fn alone() -> std::sync::RwLockWriteGuard<'static, ()> {
 
 fn asv(domain: u16) -> Command {
     let mut c = common::asv();
+    on_domain(&mut c, domain);
+    c
+}
+
+/// `c` on `domain`, its discovery kept to this host, rustdds's own logging off.
+fn on_domain(c: &mut Command, domain: u16) -> &mut Command {
     c.env("ROS_DOMAIN_ID", domain.to_string())
         .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-        .env("RUST_LOG", "warn,rustdds=off,ros2_client=error");
-    c
+        .env("RUST_LOG", "warn,rustdds=off,ros2_client=error")
 }
 
 /// The node executables next to `asv` (tests/run.sh builds them with `cargo build --workspace --bins`).
@@ -1066,11 +1071,16 @@ fn a_flood_and_hostile_input_are_counted_and_the_mission_keeps_every_reading() {
         .as_f64()
         .unwrap()
         .max(g["seconds"].as_f64().unwrap());
+    let rate = (f["valid"].as_f64().unwrap() + g["valid"].as_f64().unwrap()) / seconds;
     eprintln!(
-        "two strangers wrote {} + {} readings in {seconds:.1} s: {:.0} a second",
-        f["valid"],
-        g["valid"],
-        (f["valid"].as_f64().unwrap() + g["valid"].as_f64().unwrap()) / seconds
+        "two strangers wrote {} + {} readings in {seconds:.1} s: {rate:.0} a second",
+        f["valid"], g["valid"]
+    );
+    // The flood the issue asks for (10,000 a second for 10 s), with 10 % slack for a loaded
+    // machine: the peers pace their writes, so a slower one floods for longer, at a lower rate.
+    assert!(
+        f["valid"].as_u64().unwrap() + g["valid"].as_u64().unwrap() >= 100_000 && rate >= 9_000.0,
+        "the flood was not 10,000 readings a second for 10 s: {f} {g}"
     );
     let out = wait_with_timeout(child, Duration::from_secs(240), "asv launch");
     ok(&out, "asv launch");
@@ -1640,11 +1650,26 @@ fn a_running_node_set_is_listed_measured_recorded_and_its_model_swapped() {
     ] {
         assert!(list.lines().any(|l| l == line), "no `{line}` in:\n{list}");
     }
-    // `asv topic hz`: the simulator's clock ticks at its clock_rate_hz (50).
-    let hz = asv(domain)
-        .args(["topic", "hz", "/clock", "--window-s", "3"])
-        .output()
+    // `asv topic hz`: the simulator's clock ticks at its clock_rate_hz (50). Started as a
+    // shell's background job is (SIGINT ignored), over a long window that SIGINT ends after 3 s.
+    let mut hz = Command::new("sh");
+    hz.args([
+        "-c",
+        "trap '' INT; exec \"$@\"",
+        "sh",
+        env!("CARGO_BIN_EXE_asv"),
+    ])
+    .args(["topic", "hz", "/clock", "--window-s", "120"]);
+    let hz = on_domain(&mut hz, domain)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
         .unwrap();
+    std::thread::sleep(Duration::from_secs(3));
+    let _ = Command::new("kill")
+        .args(["-INT", &hz.id().to_string()])
+        .status();
+    let hz = wait_with_timeout(hz, Duration::from_secs(15), "asv topic hz after SIGINT");
     ok(&hz, "asv topic hz");
     let hz_text = String::from_utf8_lossy(&hz.stdout);
     let rate: f64 = hz_text
@@ -2087,11 +2112,14 @@ fn a_secured_mission_is_the_plain_one_and_strangers_get_nothing() {
             .unwrap()
     };
     // What crosses the loopback on this domain: the frame id `map` and the layer name `epistemic`
-    // as CDR strings, and the map's DDS type name (in discovery).
+    // as CDR strings, the map's DDS type name (in discovery), and a map's known values: its
+    // GridMapInfo's resolution, length_x and length_y (25 m, 2,500 m, 2,500 m as three
+    // little-endian float64s).
     let needles = [
         "040000006d617000",
         "0a0000006570697374656d696300",
         "677269645f6d61705f6d7367733a3a6d73673a3a6464735f3a3a477269644d61705f",
+        "0000000000003940000000000088a340000000000088a340",
     ];
     let capture = || {
         let child = Command::new(common::python())
@@ -2164,6 +2192,20 @@ fn a_secured_mission_is_the_plain_one_and_strangers_get_nothing() {
         .args(["topic", "list", "--wait-s", "3"])
         .output()
         .unwrap();
+    // Its parameter requests while the mission runs: swapping the planner to MCTS would change
+    // the path.
+    let stranger = |args: &[&str]| {
+        asv(domain)
+            .arg("param")
+            .args(args)
+            .args(["--timeout-s", "8"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let set = stranger(&["set", "/asv/planner", "algorithm", "mcts"]);
+    let listed = stranger(&["list", "/asv/planner"]);
     let out = wait_with_timeout(child, Duration::from_secs(180), "asv launch");
     ok(&out, "secured asv launch");
     let wire = captured(wire);
@@ -2210,6 +2252,14 @@ fn a_secured_mission_is_the_plain_one_and_strangers_get_nothing() {
     }
     let injected = wait_with_timeout(injector, Duration::from_secs(60), "cyclone publisher");
     ok(&injected, "cyclone publisher");
+    for (what, child) in [("set", set), ("list", listed)] {
+        let o = wait_with_timeout(child, Duration::from_secs(30), "a stranger's asv param");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains("offers no parameter services"),
+            "a stranger's `asv param {what}` on the planner: {err}"
+        );
+    }
 
     // The same mission as in process (and so as without security): the injected waypoints
     // moved nothing.
@@ -2227,7 +2277,8 @@ fn a_secured_mission_is_the_plain_one_and_strangers_get_nothing() {
 /// A full disk stops the recording, not the mission: the bag directory on a 400 kB tmpfs (a
 /// mount namespace of the test's own) fills within seconds; the mission still runs to its end
 /// (the planner logs that it goes on without its checkpoint), `asv launch` then fails naming
-/// the cause (no space left on device) and `asv bag recover` makes a bag of what was written.
+/// the cause (no space left on device) and what the bag holds and lost, and `asv bag recover`
+/// makes a bag of what was written.
 #[test]
 fn a_full_disk_stops_the_recording_not_the_mission() {
     let _suite = sharing();
@@ -2290,4 +2341,21 @@ fn a_full_disk_stops_the_recording_not_the_mission() {
             .any(|t| t["name"] == "/asv/ground_truth" && t["count"] == 1),
         "{info}"
     );
+    // The launch said what the bag holds and what it lost: the recovered bag spans the seconds
+    // it said were kept; readings were among the samples lost after them.
+    let said = |before: &str, after: &str| -> f64 {
+        let rest = &err[err
+            .find(before)
+            .unwrap_or_else(|| panic!("no `{before}` in {err}"))
+            + before.len()..];
+        rest[..rest.find(after).unwrap()].parse().unwrap()
+    };
+    let kept_s = said("the bag holds the first ", " s of the recording");
+    let lost = said("lost after that: ", " samples (");
+    let span_s = (info["end_ns"].as_f64().unwrap() - info["start_ns"].as_f64().unwrap()) * 1e-9;
+    assert!(
+        (span_s - kept_s).abs() <= 0.1,
+        "{span_s} s recovered: {err}"
+    );
+    assert!(lost > 0.0 && err.contains("/asv/observations "), "{err}");
 }

@@ -67,7 +67,7 @@ struct Fitted {
 /// far from the scenarios the report is computed on.
 const FIT_START: u64 = 1_000_000;
 pub fn run(args: CalibrateArgs) -> Result<()> {
-    super::fresh_out(&args.out, "calibration.json")?;
+    super::fresh_out(&args.out, &["calibration.json"])?;
     if args.maps == 0 {
         bail!("--maps must be at least 1");
     }

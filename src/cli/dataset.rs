@@ -147,7 +147,7 @@ fn policy_mask(
 const MASK_STREAM: u64 = 0x6d61_736b_0000_0000;
 
 pub fn run(args: DatasetArgs) -> Result<()> {
-    super::fresh_out(&args.out, "meta.json")?;
+    super::fresh_out(&args.out, &["meta.json"])?;
     if args.count == 0 {
         bail!("--count must be at least 1");
     }

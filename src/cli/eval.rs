@@ -203,8 +203,7 @@ fn evaluate(args: RunArgs) -> Result<()> {
     let Some(out) = args.out.clone() else {
         bail!("--out DIR is required: where the evaluation writes its tables and figures");
     };
-    super::fresh_out(&out, "summary.json")?;
-    super::fresh_out(&out, "shard.json")?;
+    super::fresh_out(&out, &["summary.json", "shard.json"])?;
     let mut mission = super::load_mission_params(&args.params)?;
     if let Some(b) = args.budget {
         mission.planner.budget_cells = b;
@@ -371,7 +370,7 @@ fn write_shard(
 /// `asv eval merge`: every shard of one evaluation, each once, with the same setup; their
 /// episodes in the unsharded run's order, then its report.
 fn merge(dirs: &[PathBuf], out: &Path) -> Result<()> {
-    super::fresh_out(out, "summary.json")?;
+    super::fresh_out(out, &["summary.json"])?;
     let mut shards: Vec<(ShardFile, Vec<Run>, &PathBuf)> = Vec::new();
     for dir in dirs {
         let path = dir.join("shard.json");

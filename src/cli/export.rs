@@ -24,8 +24,7 @@ pub struct ExportArgs {
 /// Writes `map.tif` (the last map's mean, epistemic and aleatoric layers, EPSG:4326) and
 /// `map.geojson` (the spill's extent in the last mean map, the track, the readings).
 pub fn run(args: ExportArgs) -> Result<()> {
-    super::fresh_out(&args.out, "map.tif")?;
-    super::fresh_out(&args.out, "map.geojson")?;
+    super::fresh_out(&args.out, &["map.tif", "map.geojson"])?;
     let mut last_map: Option<GridMap> = None;
     let mut track = Vec::new();
     let mut readings = Vec::new();

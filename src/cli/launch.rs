@@ -97,12 +97,24 @@ impl NodeSet {
     /// mission as `asv mission` with the same options (seeds, start, budget).
     pub fn resolve(args: &LaunchArgs) -> Result<NodeSet> {
         let source = super::shipped(&args.params, "params");
-        let mut sim: SensorSimParams = super::load_node_params(&source, "scenario.yaml")?;
-        let mut fe: FieldEstimatorParams =
-            super::load_node_params(&source, "field_estimator.yaml")?;
-        let mut pp: PlannerParams = super::load_node_params(&source, "planner.yaml")?;
-        let mut wf: WaypointFollowerParams =
-            super::load_node_params(&source, "waypoint_follower.yaml")?;
+        super::check_params_source(&source)?;
+        let sim: Option<SensorSimParams> = super::node_params(&source, "scenario.yaml")?;
+        let fe: Option<FieldEstimatorParams> = super::node_params(&source, "field_estimator.yaml")?;
+        let pp: Option<PlannerParams> = super::node_params(&source, "planner.yaml")?;
+        let wf: Option<WaypointFollowerParams> =
+            super::node_params(&source, "waypoint_follower.yaml")?;
+        if sim.is_none() && fe.is_none() && pp.is_none() && wf.is_none() {
+            return Err(super::no_section(
+                &source,
+                "sensor_sim, field_estimator, planner or waypoint_follower",
+            ));
+        }
+        let (mut sim, mut fe, mut pp, mut wf) = (
+            sim.unwrap_or_default(),
+            fe.unwrap_or_default(),
+            pp.unwrap_or_default(),
+            wf.unwrap_or_default(),
+        );
         let seed = args.choice.apply(&mut fe, &mut pp);
         // The node is given the weights where they are (an absolute path when found elsewhere).
         super::locate_weights(&mut fe);
@@ -247,12 +259,7 @@ pub fn run(args: LaunchArgs) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| default_run_dir(set.sim.seed));
-    if out.join("metadata.yaml").exists() {
-        bail!(
-            "{} already holds a recorded run; choose another --out",
-            out.display()
-        );
-    }
+    super::fresh_out(&out, super::MISSION_MARKERS)?;
     // Each node's checkpoint, new for every run: the planner's mission; the simulator's (a
     // respawned sensor_sim goes on with the next reading and its noise); the vessel's (a
     // respawned follower goes on from where the vessel was).

@@ -21,7 +21,7 @@ pub struct MissionArgs {
 }
 
 pub fn run(args: MissionArgs) -> Result<()> {
-    super::fresh_out(&args.out, "summary.json")?;
+    super::fresh_out(&args.out, super::MISSION_MARKERS)?;
     let mut setup = super::load_mission_params(&args.params)?;
     let seed = args
         .choice

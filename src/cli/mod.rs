@@ -44,7 +44,7 @@ pub fn load_or_default<P: asv_core::NodeParams>(path: &Path) -> Result<P> {
 /// One node's parameters from `source`: a directory of parameter files (its `file` there; a
 /// missing file means defaults) or one ROS 2 parameter file with a section per node (a node
 /// without a section keeps its defaults). `Ok(None)` from a file without the node's section.
-fn node_params<P: asv_core::NodeParams>(source: &Path, file: &str) -> Result<Option<P>> {
+pub fn node_params<P: asv_core::NodeParams>(source: &Path, file: &str) -> Result<Option<P>> {
     if source.is_dir() {
         return Ok(Some(load_or_default(&source.join(file))?));
     }
@@ -56,10 +56,9 @@ fn node_params<P: asv_core::NodeParams>(source: &Path, file: &str) -> Result<Opt
     }
 }
 
-/// [`node_params`], a node without parameters getting its defaults.
-pub fn load_node_params<P: asv_core::NodeParams>(source: &Path, file: &str) -> Result<P> {
-    check_params_source(source)?;
-    Ok(node_params(source, file)?.unwrap_or_default())
+/// The error for a parameter file that has a section for none of the nodes (`nodes`) that read it.
+pub fn no_section(source: &Path, nodes: &str) -> anyhow::Error {
+    anyhow::anyhow!("--params {}: has no section for {nodes}", source.display())
 }
 
 /// The set-up of an in-process mission from `--params`: a directory of parameter files
@@ -72,10 +71,7 @@ pub fn load_mission_params(source: &Path) -> Result<MissionSetup> {
     let field_estimator = node_params(source, "field_estimator.yaml")?;
     let planner = node_params(source, "planner.yaml")?;
     if sim.is_none() && field_estimator.is_none() && planner.is_none() {
-        anyhow::bail!(
-            "--params {}: has no section for sensor_sim, field_estimator or planner",
-            source.display()
-        );
+        return Err(no_section(source, "sensor_sim, field_estimator or planner"));
     }
     let mut p = MissionSetup {
         sim: sim.unwrap_or_default(),
@@ -206,10 +202,14 @@ pub fn check_params_source(source: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Refuses an output directory that holds an earlier run (its `marker` file): results are never
-/// overwritten.
-pub fn fresh_out(out: &Path, marker: &str) -> Result<()> {
-    if out.join(marker).exists() {
+/// The files that mark the directory of a mission, in process (`asv mission`) or through the
+/// nodes (`asv launch`): neither command writes into the other's, or its own earlier, run.
+pub const MISSION_MARKERS: &[&str] = &["summary.json", "steps.csv", "metadata.yaml"];
+
+/// Refuses an output directory that holds an earlier run (any of its `markers` files): results
+/// are never overwritten.
+pub fn fresh_out(out: &Path, markers: &[&str]) -> Result<()> {
+    if let Some(marker) = markers.iter().find(|m| out.join(m).exists()) {
         anyhow::bail!(
             "{} already holds a run ({marker}); choose another --out",
             out.display()

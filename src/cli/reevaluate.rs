@@ -147,7 +147,7 @@ impl Recorded {
 }
 
 pub fn run(args: ReevaluateArgs) -> Result<()> {
-    super::fresh_out(&args.out, "reevaluation.json")?;
+    super::fresh_out(&args.out, &["reevaluation.json"])?;
     let (report, mut rec) = read_recording(&args.bag)?;
     let (mut fe, pp, wf, compass_added) = recorded_params(&report)?;
     let recorded_model = fe.model;

@@ -220,17 +220,28 @@ async fn echo<M: RosMessage>(sub: Sub<M>, limits: &Limits) -> Result<()> {
     Ok(())
 }
 
+/// Counts samples over the window, or until SIGINT / SIGTERM (then over the time it listened),
+/// and prints the rate.
 async fn hz<M: RosMessage>(sub: Sub<M>, name: &str, window_s: f64) -> Result<()> {
-    let end = Instant::now() + Duration::from_secs_f64(window_s);
+    let start = Instant::now();
+    let end = start + Duration::from_secs_f64(window_s);
+    let mut stop = std::pin::pin!(asv_runtime::shutdown_signal());
     let mut n = 0u64;
     let mut first_last: Option<(Instant, Instant)> = None;
-    while let Ok(_m) =
-        tokio::time::timeout(end.saturating_duration_since(Instant::now()), sub.next()).await
-    {
+    loop {
+        tokio::select! {
+            m = tokio::time::timeout(end.saturating_duration_since(Instant::now()), sub.next()) => {
+                if m.is_err() {
+                    break;
+                }
+            }
+            _ = &mut stop => break,
+        }
         let now = Instant::now();
         first_last = Some((first_last.map_or(now, |(f, _)| f), now));
         n += 1;
     }
+    let window_s = start.elapsed().as_secs_f64().min(window_s);
     match first_last {
         // n - 1 intervals between the first message and the last.
         Some((first, last)) if n > 1 => {
@@ -241,7 +252,7 @@ async fn hz<M: RosMessage>(sub: Sub<M>, name: &str, window_s: f64) -> Result<()>
                 (n - 1) as f64 / span.max(1e-9)
             );
         }
-        _ => println!("{}: {n} messages in {window_s} s", name),
+        _ => println!("{}: {n} messages in {window_s:.2} s", name),
     }
     Ok(())
 }

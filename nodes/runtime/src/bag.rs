@@ -235,6 +235,14 @@ impl BagWriter {
             .map_err(mcap_err(&file))
     }
 
+    /// The topic of `channel`, if the bag has that channel.
+    pub fn topic_name(&self, channel: u16) -> Option<&str> {
+        self.channels
+            .iter()
+            .find(|(c, _)| *c == channel)
+            .map(|(_, t)| t.name.as_str())
+    }
+
     /// Message counts so far.
     pub fn topics(&self) -> Vec<TopicCount> {
         self.channels.iter().map(|(_, t)| t.clone()).collect()

@@ -51,7 +51,7 @@ pub fn now_ns() -> u64 {
 /// A recording in progress.
 pub struct Recorder {
     stop: Option<oneshot::Sender<()>>,
-    done: tokio::task::JoinHandle<Result<Vec<TopicCount>, BagError>>,
+    done: tokio::task::JoinHandle<Result<Vec<TopicCount>, Stopped>>,
     pub path: std::path::PathBuf,
 }
 
@@ -137,35 +137,157 @@ impl TopicVisitor for Subscribe<'_> {
 
 /// Writes samples until the subscriptions end or `stop` comes, closing a chunk every
 /// [`CHUNK_PERIOD`], then completes the bag.
+/// A recording that stopped before its end (a full disk): why, and what the bag lacks.
+#[derive(Debug, thiserror::Error)]
+#[error("{cause}{}", self.lost_text())]
+pub struct Stopped {
+    pub cause: BagError,
+    /// Seconds of the recording, from its first sample, that the bag holds (in chunks that
+    /// were completed before the failure; `asv bag recover` reads them back).
+    pub kept_s: f64,
+    /// Samples that are not in the bag, per topic: those of the chunk that could not be written
+    /// and every one that arrived after it.
+    pub lost: BTreeMap<String, u64>,
+}
+
+impl Stopped {
+    /// What the bag lacks, said after the cause (nothing when nothing is known to be lost).
+    fn lost_text(&self) -> String {
+        if self.lost.is_empty() {
+            return String::new();
+        }
+        let total: u64 = self.lost.values().sum();
+        let per_topic: Vec<String> = self.lost.iter().map(|(t, n)| format!("{t} {n}")).collect();
+        format!(
+            "; the bag holds the first {:.1} s of the recording; lost after that: {total} samples ({})",
+            self.kept_s,
+            per_topic.join(", ")
+        )
+    }
+}
+
+/// The recorder's count of what its bag holds for sure and what it would lose now.
+#[derive(Default)]
+struct Tally {
+    first_ns: Option<u64>,
+    /// Log time of the last sample in a completed chunk.
+    kept_ns: Option<u64>,
+    /// The samples of the chunk in progress, per channel, and the last one's log time.
+    open: BTreeMap<u16, u64>,
+    open_last_ns: Option<u64>,
+}
+
+impl Tally {
+    fn written(&mut self, s: &Sample) {
+        self.first_ns.get_or_insert(s.log_ns);
+        *self.open.entry(s.channel).or_default() += 1;
+        self.open_last_ns = self.open_last_ns.max(Some(s.log_ns));
+    }
+
+    fn closed(&mut self) {
+        self.open.clear();
+        self.kept_ns = self.kept_ns.max(self.open_last_ns.take());
+    }
+
+    /// The recording stopped by `cause`, and `after` (per channel) arrived after it: the
+    /// chunk in progress is lost with them. `name` gives a channel's topic.
+    fn stopped(
+        self,
+        cause: BagError,
+        after: BTreeMap<u16, u64>,
+        name: impl Fn(u16) -> String,
+    ) -> Stopped {
+        let mut lost = BTreeMap::new();
+        for (c, n) in self.open.into_iter().chain(after) {
+            *lost.entry(name(c)).or_default() += n;
+        }
+        let kept_s = match (self.first_ns, self.kept_ns) {
+            (Some(first), Some(kept)) => kept.saturating_sub(first) as f64 * 1e-9,
+            _ => 0.0,
+        };
+        Stopped {
+            cause,
+            kept_s,
+            lost,
+        }
+    }
+}
+
+/// Takes every sample that arrives until the recorder is stopped, counting them per channel.
+async fn drain(
+    rx: &mut mpsc::UnboundedReceiver<Sample>,
+    stop_rx: &mut oneshot::Receiver<()>,
+) -> BTreeMap<u16, u64> {
+    let mut taken = BTreeMap::new();
+    loop {
+        tokio::select! {
+            s = rx.recv() => match s {
+                Some(s) => *taken.entry(s.channel).or_default() += 1,
+                None => break,
+            },
+            _ = &mut *stop_rx => break,
+        }
+    }
+    while let Ok(s) = rx.try_recv() {
+        *taken.entry(s.channel).or_default() += 1;
+    }
+    taken
+}
+
 async fn record_loop(
     mut bag: BagWriter,
     mut rx: mpsc::UnboundedReceiver<Sample>,
     mut stop_rx: oneshot::Receiver<()>,
-) -> Result<Vec<TopicCount>, BagError> {
+) -> Result<Vec<TopicCount>, Stopped> {
     let mut tick = tokio::time::interval(CHUNK_PERIOD);
-    let mut dirty = false;
-    loop {
-        tokio::select! {
+    let mut tally = Tally::default();
+    let mut stopped = false;
+    let mut failed = None;
+    while !stopped && failed.is_none() {
+        let step = tokio::select! {
             s = rx.recv() => match s {
                 Some(s) => {
-                    bag.write(s.channel, s.log_ns, s.publish_ns, &s.data)?;
-                    dirty = true;
+                    tally.written(&s);
+                    bag.write(s.channel, s.log_ns, s.publish_ns, &s.data)
                 }
                 None => break,
             },
             _ = tick.tick() => {
-                if std::mem::take(&mut dirty) {
-                    bag.close_chunk()?;
+                if tally.open.is_empty() {
+                    Ok(())
+                } else {
+                    bag.close_chunk().map(|()| tally.closed())
                 }
             }
-            _ = &mut stop_rx => break,
-        }
+            _ = &mut stop_rx => {
+                stopped = true;
+                // What has arrived until now goes in too.
+                let mut r = Ok(());
+                while r.is_ok() {
+                    let Ok(s) = rx.try_recv() else { break };
+                    tally.written(&s);
+                    r = bag.write(s.channel, s.log_ns, s.publish_ns, &s.data);
+                }
+                r
+            }
+        };
+        failed = step.err();
     }
-    // What has arrived until now goes in too.
-    while let Ok(s) = rx.try_recv() {
-        bag.write(s.channel, s.log_ns, s.publish_ns, &s.data)?;
+    let name = |bag: &BagWriter, c: u16| bag.topic_name(c).unwrap_or("?").to_owned();
+    if let Some(cause) = failed {
+        let after = if stopped {
+            BTreeMap::new()
+        } else {
+            drain(&mut rx, &mut stop_rx).await
+        };
+        return Err(tally.stopped(cause, after, |c| name(&bag, c)));
     }
-    bag.finish()
+    let names: BTreeMap<u16, String> = tally.open.keys().map(|&c| (c, name(&bag, c))).collect();
+    bag.finish().map_err(|cause| {
+        tally.stopped(cause, BTreeMap::new(), |c| {
+            names.get(&c).cloned().unwrap_or_default()
+        })
+    })
 }
 
 impl Recorder {
@@ -216,16 +338,20 @@ impl Recorder {
 
     /// Stops after `grace` (for samples still in flight) and completes the bag; returns the
     /// message count per topic.
-    pub async fn finish(mut self, grace: Duration) -> Result<Vec<TopicCount>, BagError> {
+    pub async fn finish(mut self, grace: Duration) -> Result<Vec<TopicCount>, Stopped> {
         tokio::time::sleep(grace).await;
         if let Some(stop) = self.stop.take() {
             let _ = stop.send(());
         }
         match self.done.await {
             Ok(r) => r,
-            Err(e) => Err(BagError::Mcap {
-                path: self.path.display().to_string(),
-                reason: format!("the recorder task failed: {e}"),
+            Err(e) => Err(Stopped {
+                cause: BagError::Mcap {
+                    path: self.path.display().to_string(),
+                    reason: format!("the recorder task failed: {e}"),
+                },
+                kept_s: 0.0,
+                lost: BTreeMap::new(),
             }),
         }
     }
