@@ -1,7 +1,9 @@
-//! Each node's decode of its DDS inputs, as the node does it: the CDR decoder of each topic it
-//! reads, then the pure checks its main applies before anything is used (the grid of a map, the
-//! cell of a position, the readings' rules, the planner's decision gate). Any bytes: a refusal
-//! or a value, never a panic. The first byte picks the topic. Shared by the fuzz targets
+//! Each node's decode of its DDS inputs, as the node does it: the sample's bytes decoded as a
+//! subscription decodes them (rustdds's reader: the encapsulation header, then rustdds's CDR
+//! deserializer) and as a bag's are (our own CDR decoder: `asv replay`, `asv reevaluate`), then
+//! the pure checks its main applies before anything is used (the grid of a map, the cell of a
+//! position, the readings' rules, the planner's decision gate). Any bytes: a refusal or a
+//! value, never a panic. The first byte picks the topic. Shared by the fuzz targets
 //! (fuzz/fuzz_targets/*_inputs.rs) and the test suite's replay of their corpora
 //! (tests/bags.rs, which includes this file by path).
 
@@ -14,12 +16,33 @@ use asv_msgs::nav_msgs::Odometry;
 use asv_msgs::rosgraph_msgs::Clock;
 use field_estimator::readings::Readings;
 use planner::gate::DecisionGate;
+use rustdds::no_key::DeserializerAdapter;
+use rustdds::{CDRDeserializerAdapter, SerializedPayload};
 
 /// The grid of the shipped parameters: 100 x 100 cells of 25 m.
 const FRAME: GridFrame = GridFrame {
     size: 100,
     resolution: 25.0,
 };
+
+/// A sample's bytes (encapsulation header first) as rustdds's reader hands them to a
+/// subscription: a payload of a representation it reads, decoded by its CDR deserializer.
+fn on_the_wire<M: serde::de::DeserializeOwned>(bytes: &[u8]) -> Option<M> {
+    let payload =
+        SerializedPayload::from_bytes(&rustdds::bytes::Bytes::copy_from_slice(bytes)).ok()?;
+    let rep = *CDRDeserializerAdapter::<M>::supported_encodings()
+        .iter()
+        .find(|r| **r == payload.representation_identifier)?;
+    CDRDeserializerAdapter::<M>::from_bytes(&payload.value, rep).ok()
+}
+
+/// `bytes` decoded both ways a node meets a message, off the wire and out of a bag: each
+/// value that a decoder accepts.
+fn decoded<M: RosMessage + serde::de::DeserializeOwned>(bytes: &[u8]) -> Vec<M> {
+    let mut out: Vec<M> = on_the_wire(bytes).into_iter().collect();
+    out.extend(M::from_cdr(bytes).ok());
+    out
+}
 
 /// Splits off the byte that picks the topic.
 fn pick(data: &[u8], topics: u8) -> Option<(u8, &[u8])> {
@@ -28,18 +51,19 @@ fn pick(data: &[u8], topics: u8) -> Option<(u8, &[u8])> {
 
 /// A grid map as its readers take it: on the run's grid, with the layers they use.
 fn grid_map(bytes: &[u8], layers: &[&str]) {
-    let Ok(m) = GridMap::from_cdr(bytes) else {
-        return;
-    };
-    let Ok(frame) = GridFrame::of(&m) else { return };
-    for layer in layers {
-        if let Ok(values) = frame.layer(&m, layer) {
-            assert_eq!(values.len(), frame.size * frame.size, "{layer}");
+    for m in decoded::<GridMap>(bytes) {
+        let Ok(frame) = GridFrame::of(&m) else {
+            continue;
+        };
+        for layer in layers {
+            if let Ok(values) = frame.layer(&m, layer) {
+                assert_eq!(values.len(), frame.size * frame.size, "{layer}");
+            }
         }
-    }
-    let _ = frame.readings(&m);
-    if let Ok(water) = frame.water(&m) {
-        assert_eq!(water.len(), frame.size * frame.size);
+        let _ = frame.readings(&m);
+        if let Ok(water) = frame.water(&m) {
+            assert_eq!(water.len(), frame.size * frame.size);
+        }
     }
 }
 
@@ -59,12 +83,12 @@ pub fn sensor_sim(data: &[u8]) {
     };
     match topic {
         0 => {
-            if let Ok(o) = Odometry::from_cdr(bytes) {
+            for o in decoded::<Odometry>(bytes) {
                 cell(o.pose.pose.position.x, o.pose.pose.position.y);
             }
         }
         _ => {
-            if let Ok(w) = PoseStamped::from_cdr(bytes) {
+            for w in decoded::<PoseStamped>(bytes) {
                 cell(w.pose.position.x, w.pose.position.y);
             }
         }
@@ -86,7 +110,7 @@ pub fn field_estimator(data: &[u8]) {
             while let Some((&len, tail)) = rest.split_first() {
                 let (one, next) = tail.split_at((len as usize).min(tail.len()));
                 rest = next;
-                if let Ok(o) = Observation::from_cdr(one) {
+                for o in decoded::<Observation>(one) {
                     let writer = [len & 1; 16];
                     let taken = readings.take(
                         writer,
@@ -113,7 +137,7 @@ pub fn field_estimator(data: &[u8]) {
         }
         1 => grid_map(bytes, &["ground_truth"]),
         _ => {
-            if let Ok(c) = Clock::from_cdr(bytes) {
+            for c in decoded::<Clock>(bytes) {
                 let _ = c.clock.as_secs_f64();
             }
         }
@@ -130,27 +154,28 @@ pub fn planner(data: &[u8]) {
     match topic {
         0 => {
             grid_map(bytes, &["mean", "epistemic", "aleatoric"]);
-            if let Ok(m) = GridMap::from_cdr(bytes)
-                && let Ok(frame) = GridFrame::of(&m)
-                && let Ok(n) = frame.readings(&m)
-            {
-                gate.map(n, 1.0);
+            for m in decoded::<GridMap>(bytes) {
+                if let Ok(frame) = GridFrame::of(&m)
+                    && let Ok(n) = frame.readings(&m)
+                {
+                    gate.map(n, 1.0);
+                }
             }
         }
         1 => {
-            if let Ok(i) = MapInfo::from_cdr(bytes) {
+            for i in decoded::<MapInfo>(bytes) {
                 gate.map(i.observation_count, 1.0);
                 let _ = i.model_ms.is_finite();
             }
         }
         2 => {
-            if let Ok(o) = Odometry::from_cdr(bytes) {
+            for o in decoded::<Odometry>(bytes) {
                 let p = o.pose.pose.position;
                 gate.odometry(p.x, p.y, o.twist.twist.linear.x, 1.0);
             }
         }
         3 => {
-            if let Ok(a) = PoseStamped::from_cdr(bytes) {
+            for a in decoded::<PoseStamped>(bytes) {
                 gate.arrival(a.pose.position.x, a.pose.position.y, 1.0);
             }
         }
@@ -166,7 +191,7 @@ pub fn waypoint_follower(data: &[u8]) {
     };
     match topic {
         0 => {
-            if let Ok(w) = PoseStamped::from_cdr(bytes) {
+            for w in decoded::<PoseStamped>(bytes) {
                 let (x, y) = (w.pose.position.x, w.pose.position.y);
                 if x.is_finite() && y.is_finite() {
                     cell(x, y);
@@ -174,7 +199,7 @@ pub fn waypoint_follower(data: &[u8]) {
             }
         }
         _ => {
-            if let Ok(c) = Clock::from_cdr(bytes) {
+            for c in decoded::<Clock>(bytes) {
                 let _ = c.clock.as_secs_f64();
             }
         }

@@ -135,8 +135,6 @@ impl TopicVisitor for Subscribe<'_> {
     }
 }
 
-/// Writes samples until the subscriptions end or `stop` comes, closing a chunk every
-/// [`CHUNK_PERIOD`], then completes the bag.
 /// A recording that stopped before its end (a full disk): why, and what the bag lacks.
 #[derive(Debug, thiserror::Error)]
 #[error("{cause}{}", self.lost_text())]
@@ -234,6 +232,8 @@ async fn drain(
     taken
 }
 
+/// Writes samples until the subscriptions end or `stop` comes, closing a chunk every
+/// [`CHUNK_PERIOD`], then completes the bag; after a failure, counts what it could not keep.
 async fn record_loop(
     mut bag: BagWriter,
     mut rx: mpsc::UnboundedReceiver<Sample>,
