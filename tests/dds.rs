@@ -1169,10 +1169,20 @@ fn a_flood_and_hostile_input_are_counted_and_the_mission_keeps_every_reading() {
     assert!(count(&planner, &["ignored a navigation map"]) >= 1);
     let junk = "dropped an undecodable sample";
     for (node, topics) in [
-        ("field_estimator", &["observations", "ground_truth"][..]),
+        (
+            "field_estimator",
+            &["observations", "ground_truth", "clock"][..],
+        ),
         (
             "planner",
-            &["map", "map_info", "odom", "arrival", "navigation_map"][..],
+            &[
+                "map",
+                "map_info",
+                "odom",
+                "arrival",
+                "navigation_map",
+                "clock",
+            ][..],
         ),
         ("sensor_sim", &["odom", "waypoint"][..]),
         ("waypoint_follower", &["waypoint", "clock"][..]),
