@@ -235,12 +235,12 @@ impl BagWriter {
             .map_err(mcap_err(&file))
     }
 
-    /// The topic of `channel`, if the bag has that channel.
-    pub fn topic_name(&self, channel: u16) -> Option<&str> {
+    /// Each channel's topic.
+    pub fn channel_topics(&self) -> BTreeMap<u16, String> {
         self.channels
             .iter()
-            .find(|(c, _)| *c == channel)
-            .map(|(_, t)| t.name.as_str())
+            .map(|(c, t)| (*c, t.name.clone()))
+            .collect()
     }
 
     /// Message counts so far.

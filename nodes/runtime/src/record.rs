@@ -188,16 +188,17 @@ impl Tally {
     }
 
     /// The recording stopped by `cause`, and `after` (per channel) arrived after it: the
-    /// chunk in progress is lost with them. `name` gives a channel's topic.
+    /// chunk in progress is lost with them. `topics` names the channels.
     fn stopped(
         self,
         cause: BagError,
         after: BTreeMap<u16, u64>,
-        name: impl Fn(u16) -> String,
+        topics: &BTreeMap<u16, String>,
     ) -> Stopped {
         let mut lost = BTreeMap::new();
         for (c, n) in self.open.into_iter().chain(after) {
-            *lost.entry(name(c)).or_default() += n;
+            let topic = topics.get(&c).map_or("?", String::as_str);
+            *lost.entry(topic.to_owned()).or_default() += n;
         }
         let kept_s = match (self.first_ns, self.kept_ns) {
             (Some(first), Some(kept)) => kept.saturating_sub(first) as f64 * 1e-9,
@@ -239,6 +240,8 @@ async fn record_loop(
     mut rx: mpsc::UnboundedReceiver<Sample>,
     mut stop_rx: oneshot::Receiver<()>,
 ) -> Result<Vec<TopicCount>, Stopped> {
+    // Every channel is there before the first sample (the recorder subscribes them first).
+    let topics = bag.channel_topics();
     let mut tick = tokio::time::interval(CHUNK_PERIOD);
     let mut tally = Tally::default();
     let mut stopped = false;
@@ -273,21 +276,16 @@ async fn record_loop(
         };
         failed = step.err();
     }
-    let name = |bag: &BagWriter, c: u16| bag.topic_name(c).unwrap_or("?").to_owned();
     if let Some(cause) = failed {
         let after = if stopped {
             BTreeMap::new()
         } else {
             drain(&mut rx, &mut stop_rx).await
         };
-        return Err(tally.stopped(cause, after, |c| name(&bag, c)));
+        return Err(tally.stopped(cause, after, &topics));
     }
-    let names: BTreeMap<u16, String> = tally.open.keys().map(|&c| (c, name(&bag, c))).collect();
-    bag.finish().map_err(|cause| {
-        tally.stopped(cause, BTreeMap::new(), |c| {
-            names.get(&c).cloned().unwrap_or_default()
-        })
-    })
+    bag.finish()
+        .map_err(|cause| tally.stopped(cause, BTreeMap::new(), &topics))
 }
 
 impl Recorder {
