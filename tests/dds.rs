@@ -1163,44 +1163,127 @@ fn a_flood_and_hostile_input_are_counted_and_the_mission_keeps_every_reading() {
         count(&fe, &["sequence numbers of its writer"]) >= 1,
         "far future"
     );
-    assert!(count(&fe, &["ignored a ground truth"]) >= 1);
-    let planner = log("planner");
-    assert!(count(&planner, &["ignored a map"]) >= 1);
-    assert!(count(&planner, &["ignored a navigation map"]) >= 1);
-    let junk = "dropped an undecodable sample";
-    for (node, topics) in [
+    // Undecodable samples (three on each topic, one truncated clock) and maps that do not fit
+    // their grid (three on each map topic), counted by every process that read them: each node
+    // says its counts as it stops, the launch's monitor and recorder theirs in the summary.
+    // Exact where the reader takes every sample the stranger sent (a stream's history, read as
+    // it comes); on a latest-state topic (depth 1), or in the planner, which reads its inputs
+    // only between decisions, a sample can be overtaken by a newer one before the node takes
+    // it (the topic's QoS, not a loss): between one and all of them.
+    let junk = 3;
+    let refused = |text: &str, topic: &str| -> (u64, u64) {
+        let name = format!("topic={topic}");
+        let line = text
+            .lines()
+            .filter(|l| l.contains("inputs refused over this run"))
+            .find(|l| l.split_whitespace().any(|w| w == name));
+        let Some(line) = line else {
+            return (0, 0);
+        };
+        let field = |key: &str| {
+            line.split_whitespace()
+                .find_map(|w| w.strip_prefix(key))
+                .and_then(|v| v.parse::<u64>().ok())
+                .unwrap_or_else(|| panic!("no {key} in {line}"))
+        };
+        (field("undecodable="), field("unusable="))
+    };
+    enum Seen {
+        All(u64),
+        Some(u64),
+    }
+    let check = |who: &str, topic: &str, what: &str, got: u64, want: &Seen| match *want {
+        Seen::All(n) => assert_eq!(got, n, "{who}: {what} on {topic}"),
+        Seen::Some(n) => assert!(
+            (1..=n).contains(&got),
+            "{who}: {got} {what} on {topic}, not 1 to {n}"
+        ),
+    };
+    use Seen::{All, Some as Part};
+    let ns = |t: &str| {
+        if t == "clock" {
+            "/clock".to_owned()
+        } else {
+            format!("/asv/{t}")
+        }
+    };
+    // (topic, undecodable, unusable) per node.
+    let nodes: [(&str, Vec<(&str, Seen, Seen)>); 4] = [
         (
             "field_estimator",
-            &["observations", "ground_truth", "clock"][..],
+            vec![
+                ("observations", All(junk), All(0)),
+                ("ground_truth", Part(junk), Part(3)),
+                ("clock", All(1), All(0)),
+            ],
         ),
         (
             "planner",
-            &[
-                "map",
-                "map_info",
-                "odom",
-                "arrival",
-                "navigation_map",
-                "clock",
-            ][..],
+            vec![
+                ("map", Part(junk), Part(3)),
+                ("map_info", Part(junk), All(0)),
+                ("odom", Part(junk), All(0)),
+                ("arrival", Part(junk), All(0)),
+                ("navigation_map", Part(junk), Part(3)),
+                ("clock", All(1), All(0)),
+            ],
         ),
-        ("sensor_sim", &["odom", "waypoint"][..]),
-        ("waypoint_follower", &["waypoint", "clock"][..]),
-    ] {
+        (
+            "sensor_sim",
+            vec![("odom", All(junk), All(0)), ("waypoint", All(junk), All(0))],
+        ),
+        (
+            "waypoint_follower",
+            vec![("waypoint", All(junk), All(0)), ("clock", All(1), All(0))],
+        ),
+    ];
+    for (node, topics) in &nodes {
         let text = log(node);
-        for topic in topics {
-            let name = if *topic == "clock" {
-                "topic=/clock".to_owned()
-            } else {
-                format!("topic=/asv/{topic}")
-            };
+        for (topic, undecodable, unusable) in topics {
+            let (u, m) = refused(&text, &ns(topic));
+            check(node, topic, "undecodable", u, undecodable);
+            check(node, topic, "unusable", m, unusable);
+            // Each one said as it came, with its count.
             let said = text
                 .lines()
-                .filter(|l| l.contains(junk) && l.split_whitespace().any(|w| w == name))
-                .count();
-            assert!(said >= 1, "{node} said nothing of junk on {topic}");
+                .filter(|l| l.contains("dropped an undecodable sample"))
+                .filter(|l| {
+                    l.split_whitespace()
+                        .any(|w| w == format!("topic={}", ns(topic)))
+                })
+                .count() as u64;
+            assert_eq!(said, u, "{node}: undecodable samples said on {topic}");
         }
     }
+    // The launch reads every topic (its recorder, deep enough for all); its monitor checks the
+    // maps and the ground truth against the run's grid.
+    let launch_refused = &s["refused"];
+    for topic in [
+        "observations",
+        "ground_truth",
+        "map",
+        "map_info",
+        "odom",
+        "arrival",
+        "navigation_map",
+        "waypoint",
+        "status",
+    ] {
+        let r = &launch_refused[ns(topic)];
+        assert_eq!(r["undecodable"], junk, "{topic}: {launch_refused}");
+        let unusable = r["unusable"].as_u64().unwrap();
+        // The monitor keeps every map; of the ground truth, the latest.
+        let misfit = match topic {
+            "map" => All(3),
+            "ground_truth" => Part(3),
+            _ => All(0),
+        };
+        check("asv launch", topic, "unusable", unusable, &misfit);
+    }
+    assert_eq!(
+        launch_refused["/clock"]["undecodable"], 1,
+        "{launch_refused}"
+    );
 }
 
 /// Two network namespaces joined by a veth pair, both made (and removed) by the test, so nothing

@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use asv_core::NodeParams;
 use asv_core::grid::GridFrame;
 use asv_mission::MissionSetup;
-use asv_mission::summary::{BagSummary, LaunchSummary, Respawn};
+use asv_mission::summary::{BagSummary, LaunchSummary, RefusedInputs, Respawn};
 use asv_msgs::topics;
 use asv_runtime::Sub;
 use asv_runtime::supervise::{Processes, node_binary};
@@ -434,6 +434,16 @@ async fn mission(run: &Run<'_>) -> Result<LaunchSummary> {
     // A recording that failed (a full disk) did not stop the mission: the summary says so.
     let recorded = recorder.finish(Duration::from_millis(500)).await;
     let mut summary = result?;
+    summary.refused = asv_runtime::refused::so_far()
+        .into_iter()
+        .map(|(topic, r)| {
+            let r = RefusedInputs {
+                undecodable: r.undecodable,
+                unusable: r.unusable,
+            };
+            (topic, r)
+        })
+        .collect();
     summary.bag = Some(match recorded {
         Ok(topics) => BagSummary {
             dir: out.display().to_string(),
@@ -530,12 +540,12 @@ async fn watch(
     while !w.done() {
         tokio::select! {
             t = truth_sub.next() => if let Err(e) = w.take_truth(&t) {
-                bar.suspend(|| eprintln!("warning: the monitor ignored a ground truth: {e:#}"));
+                bar.suspend(|| truth_sub.refuse(format_args!("the monitor ignored a ground truth: {e:#}")));
             },
             o = obs_sub.next() => w.observation(&o, Instant::now()),
             m = map_sub.next() => match w.map(&m, Instant::now())? {
                 Ok(()) => bar.set_message(w.progress()),
-                Err(e) => bar.suspend(|| eprintln!("warning: the monitor ignored a map: {e}")),
+                Err(e) => bar.suspend(|| map_sub.refuse(format_args!("the monitor ignored a map: {e}"))),
             },
             i = info_sub.next() => w.model_ms(i.model_ms),
             p = wp_sub.next() => w.waypoint(&p, Instant::now()),
@@ -591,7 +601,7 @@ async fn first_truth(
         tokio::select! {
             m = truth_sub.next() => match w.take_truth(&m) {
                 Ok(()) => return Ok(()),
-                Err(e) => eprintln!("warning: the monitor ignored a ground truth: {e:#}"),
+                Err(e) => truth_sub.refuse(format_args!("the monitor ignored a ground truth: {e:#}")),
             },
             () = tokio::time::sleep(Duration::from_millis(200)) => {
                 procs.check(respawn)?;
@@ -647,6 +657,7 @@ fn summary(
         path: w.path,
         bag: None,
         memory: memory.summary(),
+        refused: BTreeMap::new(),
     }
 }
 

@@ -43,8 +43,8 @@ Subcommands:
       GridMaps that do not fit their grid (a layer of 99 values, more layers than data, zero
       resolution) on map, navigation_map and ground_truth; and on every topic a node of ours
       reads (observations, ground_truth, map, map_info, odom, arrival, navigation_map,
-      waypoint) three samples under that topic's type name whose bytes are not
-      that type (as --hostile), and on /clock one truncated Clock (a byte where it has eight;
+      waypoint, and status, which the launch's monitor reads) three samples under that topic's
+      type name whose bytes are not that type (as --hostile), and on /clock one truncated Clock (a byte where it has eight;
       longer junk would be a valid Clock, a valid time). Prints {"valid": n, "unusable": n,
       "off_grid": 1, "repeats": 1, "far_future": 2, "seconds": s, "rate": r,
       "junk_topics": [...], "matched": bool}.
@@ -412,6 +412,9 @@ def publish_hostile(namespace, seconds):
     w = DataWriter(dp, Topic(dp, topic_name(namespace, "observations"), HostileObservation),
                    qos=qos_observations())
     matched = wait_matched(w, time.monotonic() + seconds)
+    # The reader may learn of this writer a moment after the writer learnt of it: samples
+    # written before then would not be resent to a volatile reader.
+    time.sleep(1.0)
     for junk in ([7], [2, 1, 0x7FFFFFFF], [0xFFFFFFFF] * 1000):
         w.write(HostileObservation(junk=junk))
     if matched and not w.wait_for_acks(duration(seconds=5)):
@@ -509,8 +512,15 @@ INPUT_TOPICS = {
     "arrival": "geometry_msgs::msg::dds_::PoseStamped_",
     "navigation_map": "grid_map_msgs::msg::dds_::GridMap_",
     "waypoint": "geometry_msgs::msg::dds_::PoseStamped_",
+    "status": "asv_msgs::msg::dds_::MissionStatus_",
 }
 JUNK = ([7], [2, 1, 0x7FFFFFFF], [0xFFFFFFFF] * 1000)
+
+
+def qos_each_kept(count):
+    """A latched writer that keeps its last `count` samples: several written in a row all reach
+    a reader (a writer keeping only its last would replace one not yet acknowledged)."""
+    return _qos(Policy.Durability.TransientLocal, count)
 
 
 def junk_type(typename):
@@ -566,7 +576,7 @@ def cmd_flood(args):
         junk_types = {name: junk_type(typename) for name, typename in INPUT_TOPICS.items()}
         junk_writers = {name: DataWriter(junk_dp, Topic(junk_dp, topic_name(args.namespace, name),
                                                         junk_types[name]),
-                                         qos=qos_map())
+                                         qos=qos_each_kept(len(JUNK)))
                         for name in INPUT_TOPICS}
         clock_writer = DataWriter(junk_dp, Topic(junk_dp, "rt/clock", TruncatedClock),
                                   qos=qos_map())
@@ -575,7 +585,7 @@ def cmd_flood(args):
                    qos=latched_keep_all())
     if not args.only_valid:
         map_writers = {name: DataWriter(dp, Topic(dp, topic_name(args.namespace, name), GridMap),
-                                        qos=qos_map())
+                                        qos=qos_each_kept(3))
                        for name in ("map", "navigation_map", "ground_truth")}
     matched = wait_matched(w, time.monotonic() + args.wait)
     log(f"flood: matched {matched}; {args.rate}/s for {args.seconds} s")

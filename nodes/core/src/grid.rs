@@ -34,6 +34,8 @@ pub enum GridError {
     },
     #[error("the grid map is not a square grid of positive resolution ({0})")]
     Geometry(String),
+    #[error("the grid map names {layers} layers but holds {arrays} data arrays")]
+    LayerCount { layers: usize, arrays: usize },
     #[error("the grid map is on another grid ({size} cells of {resolution} m) than this run's")]
     OtherGrid { size: usize, resolution: f64 },
     #[error("layer `{layer}` holds {value} at cell {cell:?}; a mask holds only 0 and 1")]
@@ -156,8 +158,14 @@ impl GridFrame {
         }
     }
 
-    /// The frame of a received GridMap.
+    /// The frame of a received GridMap, which must hold one data array per layer name.
     pub fn of(map: &GridMap) -> Result<GridFrame, GridError> {
+        if map.layers.len() != map.data.len() {
+            return Err(GridError::LayerCount {
+                layers: map.layers.len(),
+                arrays: map.data.len(),
+            });
+        }
         let res = map.info.resolution;
         let cells = map.info.length_x / res;
         let size = cells.round();
@@ -359,6 +367,21 @@ mod tests {
             f.layer(&m, "epistemic"),
             Err(GridError::MissingLayer(..))
         ));
+        // Two layer names, one array: not a grid map at all, whichever layer is asked for.
+        let err = GridFrame::of(&m).unwrap_err();
+        assert_eq!(
+            err,
+            GridError::LayerCount {
+                layers: 2,
+                arrays: 1
+            }
+        );
+        assert!(
+            err.to_string()
+                .contains("names 2 layers but holds 1 data arrays")
+        );
+        m.layers.pop();
+        assert_eq!(GridFrame::of(&m).unwrap(), f);
         let mut skewed = m.clone();
         skewed.info.length_y *= 2.0;
         assert!(matches!(

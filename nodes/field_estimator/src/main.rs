@@ -83,7 +83,7 @@ fn ground_truth(
                         .lock()
                         .unwrap_or_else(std::sync::PoisonError::into_inner) = Some(t);
                 }
-                Err(e) => tracing::warn!("ignored a ground truth: {e}"),
+                Err(e) => sub.refuse(format_args!("ignored a ground truth: {e}")),
             }
         }
     });

@@ -162,7 +162,7 @@ async fn navigation_map(sub: &Sub<GridMap>, frame: &GridFrame, wait_s: f64) -> V
         loop {
             match water_of(&sub.next().await, frame) {
                 Ok(water) => return water,
-                Err(e) => tracing::warn!("ignored a navigation map: {e:#}"),
+                Err(e) => sub.refuse(format_args!("ignored a navigation map: {e:#}")),
             }
         }
     };
@@ -290,7 +290,7 @@ impl Run {
         let estimate = loop {
             match decode(&io.maps.next().await) {
                 Ok(e) => break e,
-                Err(e) => tracing::warn!("ignored a map: {e}"),
+                Err(e) => io.maps.refuse(format_args!("ignored a map: {e}")),
             }
         };
         let frame = estimate.frame;
@@ -347,10 +347,10 @@ impl Run {
                         self.gate.map(e.observations, self.now_s());
                         self.estimate = e;
                     }
-                    Ok(_) => tracing::warn!("ignored a map on another grid"),
-                    Err(e) => tracing::warn!("ignored a map: {e}"),
+                    Ok(_) => io.maps.refuse("ignored a map on another grid"),
+                    Err(e) => io.maps.refuse(format_args!("ignored a map: {e}")),
                 },
-                m = io.navigation.next() => self.navigation_map(&m),
+                m = io.navigation.next() => self.navigation_map(&io.navigation, &m),
                 a = io.arrivals.next() => {
                     let now = self.now_s();
                     self.gate.arrival(a.pose.position.x, a.pose.position.y, now);
@@ -374,7 +374,7 @@ impl Run {
     }
 
     /// A navigation map that comes late (or changes) counts from the next decision.
-    fn navigation_map(&mut self, m: &GridMap) {
+    fn navigation_map(&mut self, sub: &Sub<GridMap>, m: &GridMap) {
         match water_of(m, &self.frame) {
             Ok(w) if w.as_slice() != self.mission.water() => {
                 match self.mission.clone().with_water(w) {
@@ -382,11 +382,11 @@ impl Run {
                         tracing::info!("step {}: a new navigation map", self.step);
                         self.mission = m;
                     }
-                    Err(e) => tracing::warn!("ignored a navigation map: {e}"),
+                    Err(e) => sub.refuse(format_args!("ignored a navigation map: {e}")),
                 }
             }
             Ok(_) => {}
-            Err(e) => tracing::warn!("ignored a navigation map: {e:#}"),
+            Err(e) => sub.refuse(format_args!("ignored a navigation map: {e:#}")),
         }
     }
 

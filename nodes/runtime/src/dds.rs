@@ -284,6 +284,8 @@ impl<M: RosMessage> Pub<M> {
 pub struct Sub<M: RosMessage> {
     inner: Subscription<M>,
     name: String,
+    /// What this reader refused ([`crate::refused`]).
+    refused: std::sync::Arc<crate::refused::Counts>,
 }
 
 impl<M: RosMessage> Sub<M> {
@@ -321,7 +323,12 @@ impl<M: RosMessage> Sub<M> {
                 topic: name.clone(),
                 reason: e.to_string(),
             })?;
-        Ok(Sub { inner, name })
+        let refused = crate::refused::Counts::register(&name);
+        Ok(Sub {
+            inner,
+            name,
+            refused,
+        })
     }
 
     /// Matched publishers right now.
@@ -336,17 +343,28 @@ impl<M: RosMessage> Sub<M> {
             .is_ok()
     }
 
-    /// The next sample with what DDS says of it; a sample that cannot be decoded is logged
-    /// (naming the topic) and skipped.
+    /// The next sample with what DDS says of it; a sample that cannot be decoded is counted,
+    /// logged (naming the topic, with the count so far) and skipped.
     async fn next_with_info(&self) -> (M, ros2_client::MessageInfo) {
         loop {
             match self.inner.async_take().await {
                 Ok(taken) => return taken,
-                Err(e) => {
-                    tracing::warn!(topic = %self.name, "dropped an undecodable sample: {e:?}")
-                }
+                Err(e) => self.undecodable(&e),
             }
         }
+    }
+
+    fn undecodable(&self, e: &impl std::fmt::Debug) {
+        let count = self.refused.undecodable();
+        tracing::warn!(topic = %self.name, count, "dropped an undecodable sample: {e:?}");
+    }
+
+    /// Counts a message of this topic that decoded but cannot be used (a map that does not fit
+    /// the run's grid) and logs `why` ("ignored a map: ..."), naming the topic and the count so
+    /// far.
+    pub fn refuse(&self, why: impl std::fmt::Display) {
+        let count = self.refused.unusable();
+        tracing::warn!(topic = %self.name, count, "{why}");
     }
 
     /// The next sample (see [`Sub::next_with_info`] for one that cannot be decoded).
@@ -376,9 +394,7 @@ impl<M: RosMessage> Sub<M> {
             match self.inner.take() {
                 Ok(Some((message, _))) => return Some(message),
                 Ok(None) => return None,
-                Err(e) => {
-                    tracing::warn!(topic = %self.name, "dropped an undecodable sample: {e:?}")
-                }
+                Err(e) => self.undecodable(&e),
             }
         }
     }

@@ -12,6 +12,7 @@ pub mod live;
 pub mod param_client;
 pub mod params;
 pub mod record;
+pub mod refused;
 pub mod replay;
 pub mod rosout;
 pub mod security;
@@ -280,6 +281,8 @@ where
             }
         }
     });
+    // What it refused of its input, whichever way it stops.
+    refused::log_so_far();
     runtime.shutdown_timeout(std::time::Duration::from_millis(500));
     match result {
         Ok(()) => ExitCode::SUCCESS,

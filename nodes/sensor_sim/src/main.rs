@@ -101,7 +101,7 @@ async fn run(mut ctx: NodeContext<SensorSimParams>) -> anyhow::Result<()> {
                         read
                     }
                     None => {
-                        tracing::warn!("ignored a waypoint off the map: ({}, {})", at.x, at.y);
+                        waypoints.refuse(format_args!("ignored a waypoint off the map: ({}, {})", at.x, at.y));
                         continue;
                     }
                 }

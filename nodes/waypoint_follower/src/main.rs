@@ -151,7 +151,7 @@ async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()>
                     helm.target = Some((at.x, at.y));
                     helm.keep(true);
                 } else {
-                    tracing::warn!("ignored a non-finite waypoint ({}, {})", at.x, at.y);
+                    waypoints.refuse(format_args!("ignored a non-finite waypoint ({}, {})", at.x, at.y));
                 }
             }
             tick = clock.next() => {
