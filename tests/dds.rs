@@ -177,6 +177,31 @@ fn assert_same_mission(what: &str, l: &Value, m: &Value, keys: &[&str]) {
     }
 }
 
+/// Every line above INFO in the node logs under `logs` (terminal colours removed), for a failure's
+/// message.
+fn warnings(logs: &Path) -> String {
+    let mut out = String::new();
+    for entry in std::fs::read_dir(logs).unwrap().flatten() {
+        let text = std::fs::read_to_string(entry.path()).unwrap_or_default();
+        for line in text.lines().filter(|l| !l.contains(" INFO ")) {
+            let mut plain = String::new();
+            let mut chars = line.chars();
+            while let Some(c) = chars.next() {
+                if c == '\u{1b}' {
+                    chars.by_ref().find(|&c| c == 'm');
+                } else {
+                    plain.push(c);
+                }
+            }
+            out.push_str(&format!(
+                "{}: {plain}\n",
+                entry.file_name().to_string_lossy()
+            ));
+        }
+    }
+    out
+}
+
 /// The summary.json of an `asv launch` run, which must read back whole as the typed summary.
 fn launch_summary(dir: &Path) -> Value {
     let bytes = std::fs::read(dir.join("summary.json")).unwrap();
@@ -2300,6 +2325,17 @@ fn a_secured_mission_is_the_plain_one_and_strangers_get_nothing() {
     };
     let set = stranger(&["set", "/asv/planner", "algorithm", "mcts"]);
     let listed = stranger(&["list", "/asv/planner"]);
+    // And its waypoints: ten to the south-west corner, which the mission never goes to.
+    let pub_waypoints = |domain: u16| {
+        asv(domain)
+            .args(["topic", "pub", "/asv/waypoint", STRANGE_WAYPOINT])
+            .args(["--times", "10", "--rate", "5", "--wait-s", "3"])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let waypoints = pub_waypoints(domain);
     let out = wait_with_timeout(child, Duration::from_secs(180), "asv launch");
     ok(&out, "secured asv launch");
     let wire = captured(wire);
@@ -2335,17 +2371,33 @@ fn a_secured_mission_is_the_plain_one_and_strangers_get_nothing() {
     for what in ["observations", "maps"] {
         assert_eq!(heard[what], json!([]), "Cyclone heard {what}: {heard}");
     }
-    // Waypoints it heard are the other Cyclone participant's only (unsecured, they match).
+    // Waypoints it heard are the other strangers' only (the Cyclone participant's and the
+    // plain rustdds one's: unsecured, they match each other), never one of our planner's.
+    let mut strangers = 0;
     for w in heard["waypoints"].as_array().unwrap() {
         let (x, y) = (w[0].as_f64().unwrap(), w[1].as_f64().unwrap());
         let k = (y / 25.0 - 10.5).round();
+        if x == 12.5 && y == 12.5 {
+            strangers += 1;
+            continue;
+        }
         assert!(
             (0.0..3.0).contains(&k) && x == (20.5 + k) * 25.0 && y == (10.5 + k) * 25.0,
             "Cyclone heard one of our waypoints: {w}"
         );
     }
+    assert!(
+        strangers > 0,
+        "Cyclone heard none of the plain stranger's waypoints: {heard}"
+    );
     let injected = wait_with_timeout(injector, Duration::from_secs(60), "cyclone publisher");
     ok(&injected, "cyclone publisher");
+    let published = wait_with_timeout(waypoints, Duration::from_secs(60), "asv topic pub");
+    ok(&published, "a stranger's asv topic pub");
+    assert_eq!(
+        String::from_utf8_lossy(&published.stdout).trim(),
+        "published 10 on /asv/waypoint"
+    );
     for (what, child) in [("set", set), ("list", listed)] {
         let o = wait_with_timeout(child, Duration::from_secs(30), "a stranger's asv param");
         let err = String::from_utf8_lossy(&o.stderr);
@@ -2359,14 +2411,79 @@ fn a_secured_mission_is_the_plain_one_and_strangers_get_nothing() {
     // moved nothing.
     let m = myopic_mission(&tmp.path().join("mission"), &args);
     let l = launch_summary(&out_dir);
-    assert_eq!(l["path"], m["path"]);
+    assert_eq!(
+        l["path"],
+        m["path"],
+        "the secured mission's path; what its nodes said:\n{}",
+        warnings(&out_dir.join("logs"))
+    );
     assert_same_mission("secured", &l, &m, &["final_nrmse", "final_iou"]);
     let logs = std::fs::read_to_string(out_dir.join("logs/planner.log")).unwrap();
     assert!(
         logs.contains("security: enclave /asv/planner"),
         "the planner ran without its enclave:\n{logs}"
     );
+    assert!(
+        !l["path"].as_array().unwrap().contains(&json!([0, 0])),
+        "the vessel went to the stranger's waypoint"
+    );
+    // The control: the same stranger's waypoints reach a reader without security.
+    let echo = asv(domain + 10)
+        .args([
+            "topic",
+            "echo",
+            "/asv/waypoint",
+            "--count",
+            "3",
+            "--timeout-s",
+            "40",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let control = pub_waypoints(domain + 10);
+    ok(
+        &wait_with_timeout(control, Duration::from_secs(60), "asv topic pub"),
+        "asv topic pub (control)",
+    );
+    let heard = wait_with_timeout(echo, Duration::from_secs(60), "asv topic echo");
+    ok(&heard, "asv topic echo (control)");
+    let heard: Vec<Value> = String::from_utf8_lossy(&heard.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(heard.len(), 3, "{heard:?}");
+    for w in heard {
+        assert_eq!(w["pose"]["position"]["x"], 12.5, "{w}");
+    }
+    // A message that is not the topic's type, and a topic that is not ours: refused, named.
+    for (topic, message, says) in [
+        (
+            "/asv/waypoint",
+            r#"{"pose": {"position": {"x": 1}}}"#,
+            "not a geometry_msgs/msg/PoseStamped in JSON",
+        ),
+        (
+            "/asv/waypoints",
+            STRANGE_WAYPOINT,
+            "`/asv/waypoints` is not a topic",
+        ),
+    ] {
+        let o = asv(domain + 10)
+            .args(["topic", "pub", topic, message, "--wait-s", "0"])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(says), "{topic}: {err}");
+    }
 }
+
+/// A waypoint to the centre of cell (0, 0), in the JSON of `asv topic pub` (its frame id not
+/// `map`, which the secured test looks for on the wire).
+const STRANGE_WAYPOINT: &str = r#"{"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": "shore"},
+    "pose": {"position": {"x": 12.5, "y": 12.5, "z": 0.0},
+             "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}}"#;
 
 /// A full disk stops the recording, not the mission: the bag directory on a 400 kB tmpfs (a
 /// mount namespace of the test's own) fills within seconds; the mission still runs to its end

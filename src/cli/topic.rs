@@ -1,11 +1,11 @@
-//! `asv topic list|echo|hz`: minimal introspection of a running node set (`ros2 topic` is not
-//! installed here). `echo` and `hz` know the stack's topics from the one topic table.
+//! `asv topic list|echo|hz|pub`: minimal introspection of a running node set (`ros2 topic` is
+//! not installed here). `echo`, `hz` and `pub` know the stack's topics from the one topic table.
 
 use anyhow::{Context, Result, anyhow, bail};
 use asv_msgs::RosMessage;
 use asv_msgs::topics::{self, Topic, TopicVisitor};
-use asv_runtime::Sub;
 use asv_runtime::ros2_client::Node;
+use asv_runtime::{Pub, Sub};
 use clap::{Args, Subcommand};
 use std::time::{Duration, Instant};
 
@@ -43,11 +43,29 @@ enum TopicCommand {
         #[arg(long, default_value_t = 5.0)]
         window_s: f64,
     },
+    /// Publish a message given as JSON, in the form `echo --full` prints (every field), as
+    /// `ros2 topic pub` does.
+    Pub {
+        /// Topic name, e.g. /asv/waypoint.
+        name: String,
+        /// The message, e.g. '{"header": {...}, "pose": {...}}'.
+        message: String,
+        /// How many times to publish it.
+        #[arg(long, default_value_t = 1)]
+        times: u64,
+        /// Messages a second.
+        #[arg(long, default_value_t = 1.0)]
+        rate: f64,
+        /// Seconds to wait for discovery before the first (and after the last, for a reliable
+        /// reader to have it).
+        #[arg(long, default_value_t = 2.0)]
+        wait_s: f64,
+    },
 }
 
-/// Subscribes the table's topic whose full name is `full` and makes the future that runs the
-/// command on it.
-struct Subscribe<'a> {
+/// Subscribes (or, to publish, advertises) the table's topic whose full name is `full` and makes
+/// the future that runs the command on it.
+struct OnTopic<'a> {
     node: &'a mut Node,
     full: &'a str,
     mode: &'a Mode,
@@ -59,9 +77,45 @@ type Work = std::pin::Pin<Box<dyn std::future::Future<Output = Result<()>>>>;
 enum Mode {
     Echo(Limits),
     Hz(f64),
+    Pub(Publishing),
 }
 
-impl TopicVisitor for Subscribe<'_> {
+/// What `asv topic pub` sends, and how.
+#[derive(Clone)]
+struct Publishing {
+    message: String,
+    times: u64,
+    rate: f64,
+    wait_s: f64,
+}
+
+impl Publishing {
+    /// The message as the topic's type `M`.
+    fn message<M: RosMessage>(&self) -> Result<M> {
+        serde_json::from_str(&self.message).map_err(|e| {
+            anyhow!(
+                "the message is not a {} in JSON (the form `asv topic echo --full` prints): {e}",
+                M::INFO.ros_name()
+            )
+        })
+    }
+
+    /// Publishes `message` on `publisher` as asked.
+    async fn run<M: RosMessage>(&self, publisher: Pub<M>, message: M) -> Result<()> {
+        let wait = Duration::from_secs_f64(self.wait_s);
+        tokio::time::sleep(wait).await;
+        let mut tick = tokio::time::interval(Duration::from_secs_f64(1.0 / self.rate));
+        for _ in 0..self.times {
+            tick.tick().await;
+            publisher.publish(message.clone())?;
+        }
+        tokio::time::sleep(wait).await;
+        println!("published {} on {}", self.times, publisher.name());
+        Ok(())
+    }
+}
+
+impl TopicVisitor for OnTopic<'_> {
     fn visit<M: RosMessage>(&mut self, topic: Topic<M>) {
         if self.work.is_some() {
             return;
@@ -69,23 +123,32 @@ impl TopicVisitor for Subscribe<'_> {
         let Some(ns) = asv_runtime::dds::namespace_of(self.full, topic.name) else {
             return;
         };
-        self.work = Some(
-            Sub::new(self.node, &ns, topic)
-                .map_err(anyhow::Error::from)
-                .map(|sub| -> Work {
-                    match self.mode {
-                        Mode::Echo(l) => {
-                            let limits = Limits { ..*l };
-                            Box::pin(async move { echo(sub, &limits).await })
-                        }
-                        Mode::Hz(w) => {
-                            let window = *w;
-                            let name = topic.name;
-                            Box::pin(async move { hz(sub, name, window).await })
-                        }
+        let node = &mut *self.node;
+        let work = match self.mode {
+            Mode::Echo(l) => {
+                let limits = Limits { ..*l };
+                Sub::new(node, &ns, topic)
+                    .map(|sub| -> Work { Box::pin(async move { echo(sub, &limits).await }) })
+            }
+            Mode::Hz(w) => {
+                let (window, name) = (*w, topic.name);
+                Sub::new(node, &ns, topic)
+                    .map(|sub| -> Work { Box::pin(async move { hz(sub, name, window).await }) })
+            }
+            Mode::Pub(p) => {
+                let p = p.clone();
+                match p.message::<M>() {
+                    Ok(message) => Pub::new(node, &ns, topic).map(|publisher| -> Work {
+                        Box::pin(async move { p.run(publisher, message).await })
+                    }),
+                    Err(e) => {
+                        self.work = Some(Err(e));
+                        return;
                     }
-                }),
-        );
+                }
+            }
+        };
+        self.work = Some(work.map_err(anyhow::Error::from));
     }
 }
 
@@ -96,7 +159,7 @@ async fn on_topic(
     mode: Mode,
 ) -> Result<()> {
     let mut node = client_node(context)?;
-    let mut v = Subscribe {
+    let mut v = OnTopic {
         node: &mut node,
         full,
         mode: &mode,
@@ -187,6 +250,27 @@ async fn topic(args: TopicArgs) -> Result<()> {
             on_topic(&context, &name, Mode::Echo(limits)).await
         }
         TopicCommand::Hz { name, window_s } => on_topic(&context, &name, Mode::Hz(window_s)).await,
+        TopicCommand::Pub {
+            name,
+            message,
+            times,
+            rate,
+            wait_s,
+        } => {
+            if !(rate.is_finite() && rate > 0.0) {
+                bail!("--rate {rate}: messages a second must be a positive number");
+            }
+            if !(wait_s.is_finite() && wait_s >= 0.0) {
+                bail!("--wait-s {wait_s}: seconds must be a number >= 0");
+            }
+            let p = Publishing {
+                message,
+                times,
+                rate,
+                wait_s,
+            };
+            on_topic(&context, &name, Mode::Pub(p)).await
+        }
     }
 }
 
