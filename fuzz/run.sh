@@ -9,7 +9,7 @@ seconds="${1:-180}"
 shift || true
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
-    targets=(bag_reader cdr_decoders sensor_sim_inputs field_estimator_inputs planner_inputs waypoint_follower_inputs)
+    targets=(bag_reader cdr_decoders sensor_sim_inputs field_estimator_inputs planner_inputs waypoint_follower_inputs launch_monitor_inputs)
 fi
 for target in "${targets[@]}"; do mkdir -p "corpus/$target"; done
 # Seeds: the committed fixture bag, a cut copy of it, and CDR of the shipped samples.
@@ -18,9 +18,11 @@ if [ -z "$(ls -A corpus/bag_reader)" ]; then
     head -c 4096 ../bags/fixture_short/fixture_short.mcap > corpus/bag_reader/cut_4k.mcap
 fi
 # The node-input targets: real samples of that bag, framed as fuzz/src/node_inputs.rs reads them.
-if [ -z "$(ls -A corpus/planner_inputs 2>/dev/null)" ]; then
-    ../.venv/bin/python seed_inputs.py ../bags/fixture_short/fixture_short.mcap corpus
-fi
+for target in "${targets[@]}"; do
+    if [[ "$target" == *_inputs && -z "$(ls -A "corpus/$target")" ]]; then
+        ../.venv/bin/python seed_inputs.py ../bags/fixture_short/fixture_short.mcap corpus "$target"
+    fi
+done
 for target in "${targets[@]}"; do
     cargo +nightly fuzz run --sanitizer none "$target" "corpus/$target" -- \
         -max_total_time="$seconds" -max_len=65536 -rss_limit_mb=4096

@@ -263,7 +263,7 @@ fn damaged_and_foreign_files_get_clear_answers() {
     assert!(!out.status.success() && err.contains("notes.mcap"), "{err}");
 }
 
-/// Each node's decode of its DDS inputs, as the fuzz targets run it.
+/// Each node's (and the launch's monitor's) decode of its DDS inputs, as the fuzz targets run it.
 #[path = "../fuzz/src/node_inputs.rs"]
 mod node_inputs;
 
@@ -296,11 +296,12 @@ fn the_fuzz_corpora_replay_without_a_panic() {
         asv_msgs::roundtrip_any(d).unwrap();
     }
     type Decode = fn(&[u8]);
-    let nodes: [(&str, Decode); 4] = [
+    let nodes: [(&str, Decode); 5] = [
         ("sensor_sim_inputs", node_inputs::sensor_sim),
         ("field_estimator_inputs", node_inputs::field_estimator),
         ("planner_inputs", node_inputs::planner),
         ("waypoint_follower_inputs", node_inputs::waypoint_follower),
+        ("launch_monitor_inputs", node_inputs::launch_monitor),
     ];
     for (target, decode) in nodes {
         let inputs = files(target);

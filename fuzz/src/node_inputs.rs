@@ -11,13 +11,19 @@ use asv_core::grid::GridFrame;
 use asv_msgs::RosMessage;
 use asv_msgs::geometry_msgs::PoseStamped;
 use asv_msgs::grid_map_msgs::GridMap;
-use asv_msgs::msg::{MapInfo, Observation};
+use asv_msgs::msg::{MapInfo, MissionStatus, Observation};
 use asv_msgs::nav_msgs::Odometry;
 use asv_msgs::rosgraph_msgs::Clock;
 use field_estimator::readings::Readings;
 use planner::gate::DecisionGate;
 use rustdds::no_key::DeserializerAdapter;
 use rustdds::{CDRDeserializerAdapter, SerializedPayload};
+use std::time::{Duration, Instant};
+
+/// What `asv launch`'s monitor makes of the mission's messages (the binary's own module).
+#[path = "../../src/cli/launch/monitor.rs"]
+#[allow(dead_code)]
+mod monitor;
 
 /// The grid of the shipped parameters: 100 x 100 cells of 25 m.
 const FRAME: GridFrame = GridFrame {
@@ -204,4 +210,57 @@ pub fn waypoint_follower(data: &[u8]) {
             }
         }
     }
+}
+
+/// `asv launch`'s monitor reads `ground_truth`, `observations`, `map`, `map_info`, `waypoint`
+/// and `status`: a run of samples (each a byte that picks the topic, two bytes of its length,
+/// little-endian, and the sample) fed to one monitor as they come, then everything the launch
+/// asks of it at the end. A map the monitor cannot take is an error of the launch, not a panic.
+pub fn launch_monitor(data: &[u8]) {
+    let mut w = monitor::Watch::new(FRAME, (50, 50));
+    let mut now = Instant::now();
+    let mut rest = data;
+    while let [pick, lo, hi, tail @ ..] = rest {
+        let (one, next) =
+            tail.split_at(usize::from(u16::from_le_bytes([*lo, *hi])).min(tail.len()));
+        rest = next;
+        now += Duration::from_millis(u64::from(*lo));
+        match pick % 6 {
+            0 => {
+                for m in decoded::<GridMap>(one) {
+                    let _ = w.take_truth(&m);
+                }
+            }
+            1 => {
+                for o in decoded::<Observation>(one) {
+                    w.observation(&o, now);
+                }
+            }
+            2 => {
+                for m in decoded::<GridMap>(one) {
+                    let _ = w.map(&m, now);
+                }
+            }
+            3 => {
+                for i in decoded::<MapInfo>(one) {
+                    w.model_ms(i.model_ms);
+                }
+            }
+            4 => {
+                for p in decoded::<PoseStamped>(one) {
+                    w.waypoint(&p, now);
+                }
+            }
+            _ => {
+                for s in decoded::<MissionStatus>(one) {
+                    w.status(s);
+                }
+            }
+        }
+    }
+    let _ = (w.done(), w.nrmse(), w.iou(), w.progress(), w.latencies());
+    let n = FRAME.size;
+    assert!(w.path.iter().all(|&(r, c)| r < n && c < n), "{:?}", w.path);
+    assert!(w.observed_cells().iter().all(|&(r, c)| r < n && c < n));
+    assert_eq!(w.mean.len(), n * n);
 }

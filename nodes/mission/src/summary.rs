@@ -94,7 +94,6 @@ pub struct BagSummary {
     pub error: Option<String>,
 }
 
-/// What `asv launch` writes to summary.json (and what a test or a script reads back).
 /// One process's resident memory over a launch (sampled every second from /proc).
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 pub struct MemoryUse {
@@ -103,7 +102,8 @@ pub struct MemoryUse {
     pub samples: usize,
     /// At the first sample [MiB].
     pub first_mib: f64,
-    /// At the end of the warm-up: the first sample at or after `WARM_UP` of the run [MiB].
+    /// At the end of the warm-up: the median of the samples from `WARM_UP` of the run to
+    /// `WARM_UP + WARM_WINDOW` (one sample could fall in a moment's trough of the allocator) [MiB].
     pub warm_mib: f64,
     /// The largest sample from the end of the warm-up on [MiB].
     pub peak_after_warm_mib: f64,
@@ -113,6 +113,8 @@ pub struct MemoryUse {
 impl MemoryUse {
     /// The share of the run counted as warm-up (models loaded, queues filled).
     pub const WARM_UP: f64 = 0.2;
+    /// The share of the run after the warm-up whose median is the reference.
+    pub const WARM_WINDOW: f64 = 0.05;
 
     /// Each process's figures from `(seconds since the start, process, resident MiB)` samples, in
     /// the order processes first appear; a process with no sample is left out.
@@ -133,16 +135,23 @@ impl MemoryUse {
                     .collect();
                 let (t0, t1) = (own.first()?.0, own.last()?.0);
                 let warm_t = t0 + Self::WARM_UP * (t1 - t0);
+                let window_t = warm_t + Self::WARM_WINDOW * (t1 - t0);
                 let after: Vec<f64> = own
                     .iter()
                     .filter(|(t, _)| *t >= warm_t)
                     .map(|s| s.1)
                     .collect();
+                let mut window: Vec<f64> = own
+                    .iter()
+                    .filter(|(t, _)| *t >= warm_t && *t <= window_t)
+                    .map(|s| s.1)
+                    .collect();
+                window.sort_by(f64::total_cmp);
                 Some(MemoryUse {
                     process: name.to_owned(),
                     samples: own.len(),
                     first_mib: own[0].1,
-                    warm_mib: *after.first()?,
+                    warm_mib: *window.get(window.len() / 2)?,
                     peak_after_warm_mib: after.iter().copied().fold(f64::NEG_INFINITY, f64::max),
                     final_mib: own[own.len() - 1].1,
                 })
@@ -156,6 +165,7 @@ impl MemoryUse {
     }
 }
 
+/// What `asv launch` writes to summary.json (and what a test or a script reads back).
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 pub struct LaunchSummary {
     pub seed: u64,
@@ -238,6 +248,21 @@ mod tests {
         assert_eq!((m[1].warm_mib, m[1].peak_after_warm_mib), (36.0, 60.0));
         assert!(m[1].growth_after_warm() > 0.6);
         assert!(MemoryUse::of(&[]).is_empty());
+        // A trough of the allocator at the end of the warm-up is not the reference: the median
+        // of the samples over the next 5 % of the run is (here 50 a second for 100 s).
+        let trough: Vec<(f64, String, f64)> = (0..=5000)
+            .map(|i| {
+                let t = f64::from(i) / 50.0;
+                let mib = if (20.0..20.5).contains(&t) {
+                    40.0
+                } else {
+                    44.0
+                };
+                (t, "field_estimator".to_owned(), mib)
+            })
+            .collect();
+        let m = MemoryUse::of(&trough);
+        assert_eq!((m[0].warm_mib, m[0].peak_after_warm_mib), (44.0, 44.0));
     }
 
     #[test]
