@@ -1233,7 +1233,8 @@ fn a_flood_and_hostile_input_are_counted_and_the_mission_keeps_every_reading() {
         }
     };
     // (topic, undecodable, unusable) per node.
-    let nodes: [(&str, Vec<(&str, Seen, Seen)>); 4] = [
+    type Expected = Vec<(&'static str, Seen, Seen)>;
+    let nodes: [(&str, Expected); 4] = [
         (
             "field_estimator",
             vec![
