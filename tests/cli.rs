@@ -576,6 +576,9 @@ fn train_writes_a_loadable_ensemble_and_resumes() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // Not on a terminal (no bar drawn): the progress as lines.
+    let said = String::from_utf8_lossy(&out.stdout);
+    assert!(said.contains("training: 2/2 member-epochs after"), "{said}");
     for f in [
         "ensemble.json",
         "member_0.safetensors",

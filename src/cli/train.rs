@@ -330,7 +330,8 @@ impl Member<'_> {
             },
             &mut |report, varmap| {
                 last_val.set(report.val_rmse);
-                if args.plain {
+                // Without a terminal the bar is not drawn: a line per epoch instead.
+                if args.plain || bar.is_hidden() {
                     println!(
                         "member {m} epoch {}: train NLL {:.4}, val RMSE {:.4}, val NLL {:.4}",
                         report.epoch + 1,
@@ -529,6 +530,14 @@ fn run_members(args: &TrainArgs, members: &[usize]) -> Result<()> {
             .iter()
             .map(|m| epochs_done(&args.out.join(format!("member_{m}.json"))))
             .sum();
+        // Without a terminal the bar is not drawn (a log file, CI): a line at each epoch done.
+        if bar.is_hidden() && done as u64 > bar.position() {
+            println!(
+                "training: {done}/{} member-epochs after {:.0} s",
+                members.len() * args.epochs,
+                bar.elapsed().as_secs_f64()
+            );
+        }
         bar.set_position(done as u64);
     }
     bar.finish();
