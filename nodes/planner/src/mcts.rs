@@ -158,6 +158,18 @@ struct Node {
 /// A node's legs (`actions: legs`): (information gained, target, length), best first.
 type Legs = ([(f32, u32, f64); MAX_LEGS], usize);
 
+/// One leg from a cell as the call's maps allow it whatever a simulation has visited: its end,
+/// its length, the most it can score (the information of every cell it crosses, per cell of
+/// length: a simulation's visits only take from it), and where the cells it crosses are listed
+/// in `leg_cells` (in the order it crosses them).
+#[derive(Debug, Clone, Copy)]
+struct LegBound {
+    target: u32,
+    length: f64,
+    bound: f64,
+    cells: (u32, u32),
+}
+
 /// The MCTS planner and its tree, kept between calls for reuse.
 pub struct Mcts {
     p: MctsParams,
@@ -189,6 +201,14 @@ pub struct Mcts {
     path: Vec<u32>,
     /// (row, col) of every cell index (a lookup instead of two divisions in the hot loops).
     row_col: Vec<[u32; 2]>,
+    /// With `actions: legs`: each cell's legs of this call, highest bound first, made when the
+    /// cell's legs are first asked for (`leg_at[cell]`: their range in `leg_bounds`, or none),
+    /// so that a query scores only the legs that can still be among the best ([`Mcts::legs`]).
+    leg_at: Vec<(u32, u32)>,
+    leg_bounds: Vec<LegBound>,
+    leg_cells: Vec<u32>,
+    /// The information map is finite everywhere (else the legs are scanned: no bound holds).
+    info_finite: bool,
     /// Whether the last call reused the previous tree (for tests and logs).
     reused: bool,
     /// Where the vessel was at the last call (the cell it comes from if it executed that plan).
@@ -225,6 +245,10 @@ impl Mcts {
             stamp: 0,
             path: Vec::new(),
             row_col: Vec::new(),
+            leg_at: Vec::new(),
+            leg_bounds: Vec::new(),
+            leg_cells: Vec::new(),
+            info_finite: false,
             reused: false,
             last_position: None,
             current: Vec::new(),
@@ -331,7 +355,12 @@ impl Mcts {
             RebuildOn::InformationMap => info.clone(),
             RebuildOn::Uncertainty => utility,
         };
+        self.info_finite = info.iter().all(|v| v.is_finite());
         self.info = info;
+        self.leg_at.clear();
+        self.leg_at.resize(n * n, (NONE, 0));
+        self.leg_bounds.clear();
+        self.leg_cells.clear();
         let scale = match self.p.radius_scale {
             RadiusScale::Absolute => 1.0,
             RadiusScale::MapMean => {
@@ -441,8 +470,122 @@ impl Mcts {
     /// The legs from `at` (`actions: legs`): to the cells of the `leg_grid_cells` sub-grid within
     /// `leg_reach_cells` and the budget left that still hold information, over water only, not
     /// back to `prev`; the `leg_candidates` with the most information newly crossed per cell of
-    /// length (ties: the first in row-major order), best first.
-    fn legs(&self, at: u32, prev: u32, budget_left: f64) -> Legs {
+    /// length (ties: the first in row-major order), best first. The same legs as
+    /// [`Mcts::legs_scan`], which scores every leg: this one takes them from the cell's table,
+    /// highest bound first, and stops where no bound left can beat the last leg kept. Only the
+    /// first `keep` (at most `leg_candidates`) are made: a greedy rollout needs the best alone.
+    fn legs(&mut self, at: u32, prev: u32, budget_left: f64, keep: usize) -> Legs {
+        let keep = keep.min(self.p.leg_candidates as usize).min(MAX_LEGS);
+        if !self.info_finite {
+            let (mut legs, k) = self.legs_scan(at, prev, budget_left);
+            legs[keep..].fill((0.0, 0, 0.0));
+            return (legs, k.min(keep));
+        }
+        let mut best: Legs = ([(0.0, 0, 0.0); MAX_LEGS], 0);
+        let reach = self.p.leg_reach_cells.min(budget_left + 1e-9);
+        if reach < 1.0 || keep == 0 {
+            return best;
+        }
+        let (lo, hi) = self.leg_table(at);
+        let mut scores = [f64::NEG_INFINITY; MAX_LEGS];
+        for k in lo..hi {
+            let LegBound {
+                target,
+                length,
+                bound,
+                cells: (from, count),
+            } = self.leg_bounds[k];
+            if best.1 == keep && bound < scores[keep - 1] {
+                break;
+            }
+            if length > reach || target == prev {
+                continue;
+            }
+            // [`Mcts::gain`] over the listed cells: the same sum in the same order.
+            let mut gain = 0.0f32;
+            for &i in &self.leg_cells[from as usize..(from + count) as usize] {
+                if self.stamps[i as usize] != self.stamp {
+                    gain += self.info[i as usize];
+                }
+            }
+            let score = f64::from(gain) / length;
+            // Kept in the scan's order: the highest score first, then the first in row-major order.
+            let before = |scores: &[f64], best: &Legs, j: usize| {
+                score > scores[j] || (score == scores[j] && target < best.0[j].1)
+            };
+            if gain <= 0.0 || (best.1 == keep && !before(&scores, &best, keep - 1)) {
+                continue;
+            }
+            let mut j = best.1.min(keep - 1);
+            while j > 0 && before(&scores, &best, j - 1) {
+                scores[j] = scores[j - 1];
+                best.0[j] = best.0[j - 1];
+                j -= 1;
+            }
+            scores[j] = score;
+            best.0[j] = (gain, target, length);
+            best.1 = (best.1 + 1).min(keep);
+        }
+        best
+    }
+
+    /// The range in `leg_bounds` of the legs from `at` of this call (made on first use): every
+    /// sub-grid cell within `leg_reach_cells` that holds information, over water, with a
+    /// positive bound, highest bound first.
+    fn leg_table(&mut self, at: u32) -> (usize, usize) {
+        let (start, count) = self.leg_at[at as usize];
+        if start != NONE {
+            return (start as usize, (start + count) as usize);
+        }
+        let first = self.leg_bounds.len();
+        let (n, step) = (self.n, self.p.leg_grid_cells.max(1) as usize);
+        let reach = self.p.leg_reach_cells;
+        if reach >= 1.0 {
+            let from = self.cell(at);
+            let span = reach as usize;
+            let (r_lo, r_hi) = (from.0.saturating_sub(span), (from.0 + span).min(n - 1));
+            let (c_lo, c_hi) = (from.1.saturating_sub(span), (from.1 + span).min(n - 1));
+            for r in (r_lo.div_ceil(step) * step..=r_hi).step_by(step) {
+                for c in (c_lo.div_ceil(step) * step..=c_hi).step_by(step) {
+                    let t = r * n + c;
+                    if self.info[t] <= 0.0 || t as u32 == at {
+                        continue;
+                    }
+                    let length = crate::distance(from, (r, c));
+                    if length > reach {
+                        continue;
+                    }
+                    // A sum of nonnegative terms in the order the gain adds them: the gain, a
+                    // sum of some of them, can only be smaller (rounding is monotone).
+                    let (mut all, mut afloat) = (0.0f32, true);
+                    let listed = self.leg_cells.len();
+                    for_each_cell_crossed(from, (r, c), |(rr, cc)| {
+                        let i = rr * n + cc;
+                        afloat &= self.water[i];
+                        all += self.info[i].max(0.0);
+                        self.leg_cells.push(i as u32);
+                    });
+                    if afloat && all > 0.0 {
+                        self.leg_bounds.push(LegBound {
+                            target: t as u32,
+                            length,
+                            bound: f64::from(all) / length,
+                            cells: (listed as u32, (self.leg_cells.len() - listed) as u32),
+                        });
+                    } else {
+                        self.leg_cells.truncate(listed);
+                    }
+                }
+            }
+        }
+        self.leg_bounds[first..].sort_by(|a, b| b.bound.total_cmp(&a.bound));
+        let count = self.leg_bounds.len() - first;
+        self.leg_at[at as usize] = (first as u32, count as u32);
+        (first, first + count)
+    }
+
+    /// [`Mcts::legs`] by scoring every leg.
+    fn legs_scan(&self, at: u32, prev: u32, budget_left: f64) -> Legs {
         let mut best: Legs = ([(0.0, 0, 0.0); MAX_LEGS], 0);
         let keep = (self.p.leg_candidates as usize).min(MAX_LEGS);
         let mut scores = [f64::NEG_INFINITY; MAX_LEGS];
@@ -541,7 +684,7 @@ impl Mcts {
                 }
             }
             Actions::Legs => {
-                let (legs, k) = self.legs(node.cell, prev, node.budget_left);
+                let (legs, k) = self.legs(node.cell, prev, node.budget_left, MAX_LEGS);
                 for &(reward, target, length) in &legs[..k] {
                     let discount = self.leg_discount(length);
                     push(&mut self.nodes, reward, target, length, discount);
@@ -612,7 +755,12 @@ impl Mcts {
                     self.greedy_move(at, prev, goal, &Budget::new(budget))
                 }
                 (Actions::Legs, rollout) => {
-                    let (legs, k) = self.legs(at, prev, budget);
+                    // A greedy rollout takes the best leg: only that one is scored to the end.
+                    let keep = match rollout {
+                        Rollout::Greedy => 1,
+                        Rollout::Random => MAX_LEGS,
+                    };
+                    let (legs, k) = self.legs(at, prev, budget, keep);
                     let pick = match rollout {
                         Rollout::Greedy => 0,
                         Rollout::Random => {
@@ -895,6 +1043,92 @@ mod tests {
             }
         }
         goals
+    }
+
+    /// The legs from the table are the legs of the scan, in the same order, whatever the
+    /// simulation has visited, the budget and the cell it came from: on smooth and on quantised
+    /// maps (ties everywhere), with land, over many random states.
+    #[test]
+    fn the_leg_table_gives_the_scans_legs() {
+        use crate::{Maps, PlanRequest, Planner};
+        let n = 60;
+        let mut rng = SimRng::new(11);
+        for (levels, land) in [(0, false), (4, false), (0, true), (2, true)] {
+            let epistemic: Vec<f32> = (0..n * n)
+                .map(|i| {
+                    let (r, c) = ((i / n) as f32, (i % n) as f32);
+                    let smooth = 1e-4 * (1.0 + (r / 7.0).sin() * (c / 5.0).cos()) + 1e-6;
+                    if levels > 0 {
+                        1e-4 * (rng.uniform() * f64::from(levels)).floor() as f32 + 1e-6
+                    } else {
+                        smooth
+                    }
+                })
+                .collect();
+            let zeros = vec![0.0f32; n * n];
+            let observed: Vec<bool> = (0..n * n).map(|i| i % 97 == 0).collect();
+            let water: Vec<bool> = (0..n * n)
+                .map(|i| !(land && (10..20).contains(&(i / n)) && (30..45).contains(&(i % n))))
+                .collect();
+            let req = PlanRequest {
+                maps: Maps {
+                    size: n,
+                    mean: &zeros,
+                    epistemic: &epistemic,
+                    aleatoric: &zeros,
+                },
+                position: (30, 30),
+                observed: &observed,
+                water: &water,
+                budget_left: 120.0,
+                step: 0,
+            };
+            let params = PlannerParams {
+                mcts: MctsParams {
+                    simulations: 50,
+                    ..MctsParams::default()
+                },
+                ..PlannerParams::default()
+            };
+            let mut m = Mcts::new(&params);
+            m.plan(&req).unwrap();
+            assert!(m.info_finite);
+            let mut full = 0;
+            for _ in 0..3000 {
+                m.next_stamp();
+                for _ in 0..(rng.uniform() * 200.0) as usize {
+                    let i = (rng.uniform() * (n * n) as f64) as usize;
+                    m.stamps[i] = m.stamp;
+                }
+                let cell = |u: f64| ((u * (n * n) as f64) as u32).min((n * n - 1) as u32);
+                let at = cell(rng.uniform());
+                let prev = if rng.uniform() < 0.5 {
+                    NONE
+                } else {
+                    cell(rng.uniform())
+                };
+                let budget = rng.uniform() * 25.0;
+                let (table, k) = m.legs(at, prev, budget, MAX_LEGS);
+                let (scan, ks) = m.legs_scan(at, prev, budget);
+                assert_eq!(k, ks, "at {at} prev {prev} budget {budget}");
+                assert_eq!(table[..k], scan[..k], "at {at} prev {prev} budget {budget}");
+                // A greedy rollout's: the scan's first.
+                let (first, k1) = m.legs(at, prev, budget, 1);
+                assert_eq!(k1, ks.min(1));
+                assert_eq!(
+                    first[..k1],
+                    scan[..k1],
+                    "at {at} prev {prev} budget {budget}"
+                );
+                full += usize::from(k == params.mcts.leg_candidates as usize);
+            }
+            // Most queries had a full list to order (budgets below 1 cell and cells in the land
+            // or at observations have fewer).
+            assert!(
+                full > 1500,
+                "{full} of 3000 queries with a full list of legs"
+            );
+        }
     }
 
     #[test]
