@@ -287,6 +287,12 @@ pub fn run(args: LaunchArgs) -> Result<()> {
     // takes them all again (a vessel's own sensor may not keep them: volatile then).
     if simulated {
         set.field_estimator.observations_durability = ObservationsDurability::TransientLocal;
+        // ... and publishes the navigation map: the planner waits for it as long as for its
+        // first waypoint's readers (over DDS Security the handshake with sensor_sim can take
+        // longer than the default's 10 s; a planner that gave up would plan its first
+        // decisions as if there were no land).
+        let w = &mut set.planner.watchdog;
+        w.navigation_map_s = w.navigation_map_s.max(w.start_wait_s);
     }
     let params_dir = out.join("params");
     set.write(&params_dir, simulated)?;
