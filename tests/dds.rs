@@ -184,15 +184,7 @@ fn warnings(logs: &Path) -> String {
     for entry in std::fs::read_dir(logs).unwrap().flatten() {
         let text = std::fs::read_to_string(entry.path()).unwrap_or_default();
         for line in text.lines().filter(|l| !l.contains(" INFO ")) {
-            let mut plain = String::new();
-            let mut chars = line.chars();
-            while let Some(c) = chars.next() {
-                if c == '\u{1b}' {
-                    chars.by_ref().find(|&c| c == 'm');
-                } else {
-                    plain.push(c);
-                }
-            }
+            let plain = without_colours(line);
             out.push_str(&format!(
                 "{}: {plain}\n",
                 entry.file_name().to_string_lossy()
@@ -200,6 +192,20 @@ fn warnings(logs: &Path) -> String {
         }
     }
     out
+}
+
+/// `text` without the terminal colours (ESC [ ... m) that tracing writes.
+fn without_colours(text: &str) -> String {
+    let mut plain = String::with_capacity(text.len());
+    let mut chars = text.chars();
+    while let Some(c) = chars.next() {
+        if c == '\u{1b}' {
+            chars.by_ref().find(|&c| c == 'm');
+        } else {
+            plain.push(c);
+        }
+    }
+    plain
 }
 
 /// The summary.json of an `asv launch` run, which must read back whole as the typed summary.
@@ -1163,17 +1169,7 @@ fn a_flood_and_hostile_input_are_counted_and_the_mission_keeps_every_reading() {
     let log = |node: &str| {
         let text =
             std::fs::read_to_string(out_dir.join("logs").join(format!("{node}.log"))).unwrap();
-        // Without the terminal colours (ESC [ ... m) that tracing writes.
-        let mut plain = String::with_capacity(text.len());
-        let mut chars = text.chars();
-        while let Some(c) = chars.next() {
-            if c == '\u{1b}' {
-                chars.by_ref().find(|&c| c == 'm');
-            } else {
-                plain.push(c);
-            }
-        }
-        plain
+        without_colours(&text)
     };
     let count = |text: &str, says: &[&str]| {
         text.lines()

@@ -538,44 +538,28 @@ impl Mcts {
             return (start as usize, (start + count) as usize);
         }
         let first = self.leg_bounds.len();
-        let (n, step) = (self.n, self.p.leg_grid_cells.max(1) as usize);
-        let reach = self.p.leg_reach_cells;
-        if reach >= 1.0 {
-            let from = self.cell(at);
-            let span = reach as usize;
-            let (r_lo, r_hi) = (from.0.saturating_sub(span), (from.0 + span).min(n - 1));
-            let (c_lo, c_hi) = (from.1.saturating_sub(span), (from.1 + span).min(n - 1));
-            for r in (r_lo.div_ceil(step) * step..=r_hi).step_by(step) {
-                for c in (c_lo.div_ceil(step) * step..=c_hi).step_by(step) {
-                    let t = r * n + c;
-                    if self.info[t] <= 0.0 || t as u32 == at {
-                        continue;
-                    }
-                    let length = crate::distance(from, (r, c));
-                    if length > reach {
-                        continue;
-                    }
-                    // A sum of nonnegative terms in the order the gain adds them: the gain, a
-                    // sum of some of them, can only be smaller (rounding is monotone).
-                    let (mut all, mut afloat) = (0.0f32, true);
-                    let listed = self.leg_cells.len();
-                    for_each_cell_crossed(from, (r, c), |(rr, cc)| {
-                        let i = rr * n + cc;
-                        afloat &= self.water[i];
-                        all += self.info[i].max(0.0);
-                        self.leg_cells.push(i as u32);
-                    });
-                    if afloat && all > 0.0 {
-                        self.leg_bounds.push(LegBound {
-                            target: t as u32,
-                            length,
-                            bound: f64::from(all) / length,
-                            cells: (listed as u32, (self.leg_cells.len() - listed) as u32),
-                        });
-                    } else {
-                        self.leg_cells.truncate(listed);
-                    }
-                }
+        let (n, from) = (self.n, self.cell(at));
+        let ends: Vec<(u32, Cell, f64)> = self.leg_ends(at, self.p.leg_reach_cells).collect();
+        for (target, end, length) in ends {
+            // A sum of nonnegative terms in the order the gain adds them: the gain, a sum of
+            // some of them, can only be smaller (rounding is monotone).
+            let (mut all, mut afloat) = (0.0f32, true);
+            let listed = self.leg_cells.len();
+            for_each_cell_crossed(from, end, |(r, c)| {
+                let i = r * n + c;
+                afloat &= self.water[i];
+                all += self.info[i].max(0.0);
+                self.leg_cells.push(i as u32);
+            });
+            if afloat && all > 0.0 {
+                self.leg_bounds.push(LegBound {
+                    target,
+                    length,
+                    bound: f64::from(all) / length,
+                    cells: (listed as u32, (self.leg_cells.len() - listed) as u32),
+                });
+            } else {
+                self.leg_cells.truncate(listed);
             }
         }
         self.leg_bounds[first..].sort_by(|a, b| b.bound.total_cmp(&a.bound));
@@ -584,53 +568,63 @@ impl Mcts {
         (first, first + count)
     }
 
+    /// The cells of the `leg_grid_cells` sub-grid within `reach` (at least 1) of `at` that hold
+    /// information, `at` left out, in row-major order: (index, cell, distance).
+    fn leg_ends(&self, at: u32, reach: f64) -> impl Iterator<Item = (u32, Cell, f64)> + '_ {
+        let (n, step) = (self.n, self.p.leg_grid_cells.max(1) as usize);
+        let from = self.cell(at);
+        let span = if reach >= 1.0 { reach as usize } else { 0 };
+        let (r_lo, r_hi) = (from.0.saturating_sub(span), (from.0 + span).min(n - 1));
+        let (c_lo, c_hi) = (from.1.saturating_sub(span), (from.1 + span).min(n - 1));
+        let columns = move || (c_lo.div_ceil(step) * step..=c_hi).step_by(step);
+        (r_lo.div_ceil(step) * step..=r_hi)
+            .step_by(step)
+            .filter(move |_| reach >= 1.0)
+            .flat_map(move |r| columns().map(move |c| (r, c)))
+            .filter_map(move |(r, c)| {
+                let t = r * n + c;
+                if self.info[t] <= 0.0 || t as u32 == at {
+                    return None;
+                }
+                let length = crate::distance(from, (r, c));
+                (length <= reach).then_some((t as u32, (r, c), length))
+            })
+    }
+
     /// [`Mcts::legs`] by scoring every leg.
     fn legs_scan(&self, at: u32, prev: u32, budget_left: f64) -> Legs {
         let mut best: Legs = ([(0.0, 0, 0.0); MAX_LEGS], 0);
         let keep = (self.p.leg_candidates as usize).min(MAX_LEGS);
         let mut scores = [f64::NEG_INFINITY; MAX_LEGS];
-        let (n, step) = (self.n, self.p.leg_grid_cells.max(1) as usize);
+        let n = self.n;
         let reach = self.p.leg_reach_cells.min(budget_left + 1e-9);
         if reach < 1.0 {
             return best;
         }
         let from = self.cell(at);
-        let span = reach as usize;
-        let (r_lo, r_hi) = (from.0.saturating_sub(span), (from.0 + span).min(n - 1));
-        let (c_lo, c_hi) = (from.1.saturating_sub(span), (from.1 + span).min(n - 1));
-        for r in (r_lo.div_ceil(step) * step..=r_hi).step_by(step) {
-            for c in (c_lo.div_ceil(step) * step..=c_hi).step_by(step) {
-                let t = r * n + c;
-                if self.info[t] <= 0.0 || t as u32 == at || t as u32 == prev {
-                    continue;
+        for (t, end, length) in self.leg_ends(at, reach).filter(|e| e.0 != prev) {
+            let (mut gain, mut afloat) = (0.0f32, true);
+            for_each_cell_crossed(from, end, |(r, c)| {
+                let i = r * n + c;
+                afloat &= self.water[i];
+                if self.stamps[i] != self.stamp {
+                    gain += self.info[i];
                 }
-                let length = crate::distance(from, (r, c));
-                if length > reach {
-                    continue;
-                }
-                let (mut gain, mut afloat) = (0.0f32, true);
-                for_each_cell_crossed(from, (r, c), |(rr, cc)| {
-                    let i = rr * n + cc;
-                    afloat &= self.water[i];
-                    if self.stamps[i] != self.stamp {
-                        gain += self.info[i];
-                    }
-                });
-                let score = f64::from(gain) / length;
-                if !afloat || gain <= 0.0 || score <= scores[keep - 1] {
-                    continue;
-                }
-                // Insert in order (best first), dropping the last if full.
-                let mut k = best.1.min(keep - 1);
-                while k > 0 && scores[k - 1] < score {
-                    scores[k] = scores[k - 1];
-                    best.0[k] = best.0[k - 1];
-                    k -= 1;
-                }
-                scores[k] = score;
-                best.0[k] = (gain, t as u32, length);
-                best.1 = (best.1 + 1).min(keep);
+            });
+            let score = f64::from(gain) / length;
+            if !afloat || gain <= 0.0 || score <= scores[keep - 1] {
+                continue;
             }
+            // Insert in order (best first), dropping the last if full.
+            let mut k = best.1.min(keep - 1);
+            while k > 0 && scores[k - 1] < score {
+                scores[k] = scores[k - 1];
+                best.0[k] = best.0[k - 1];
+                k -= 1;
+            }
+            scores[k] = score;
+            best.0[k] = (gain, t, length);
+            best.1 = (best.1 + 1).min(keep);
         }
         best
     }
