@@ -1187,10 +1187,10 @@ fn a_flood_and_hostile_input_are_counted_and_the_mission_keeps_every_reading() {
     // Undecodable samples (three on each topic, one truncated clock) and maps that do not fit
     // their grid (three on each map topic), counted by every process that read them: each node
     // says its counts as it stops, the launch's monitor and recorder theirs in the summary.
-    // Exact where the reader takes every sample the stranger sent (a stream's history, read as
-    // it comes); on a latest-state topic (depth 1), or in the planner, which reads its inputs
-    // only between decisions, a sample can be overtaken by a newer one before the node takes
-    // it (the topic's QoS, not a loss): between one and all of them.
+    // Exact where the reader takes every sample the stranger sent as it comes (a stream, and the
+    // clock's task); between one and all of them where the node may not take each (the
+    // planner reads its inputs only between decisions, and a sample that comes after its last
+    // read is never taken; the latest-state topics keep the latest, KEEP_LAST 1).
     let junk = 3;
     let refused = |text: &str, topic: &str| -> (u64, u64) {
         let name = format!("topic={topic}");
@@ -2474,6 +2474,22 @@ fn a_secured_mission_is_the_plain_one_and_strangers_get_nothing() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success() && err.contains(says), "{topic}: {err}");
     }
+    let o = asv(domain + 10)
+        .args([
+            "topic",
+            "pub",
+            "/asv/waypoint",
+            STRANGE_WAYPOINT,
+            "--rate",
+            "2e9",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("--rate 2000000000"),
+        "{err}"
+    );
 }
 
 /// A waypoint to the centre of cell (0, 0), in the JSON of `asv topic pub` (its frame id not

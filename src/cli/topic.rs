@@ -257,11 +257,11 @@ async fn topic(args: TopicArgs) -> Result<()> {
             rate,
             wait_s,
         } => {
-            if !(rate.is_finite() && rate > 0.0) {
-                bail!("--rate {rate}: messages a second must be a positive number");
+            if !(rate.is_finite() && (1e-3..=1e4).contains(&rate)) {
+                bail!("--rate {rate}: messages a second must be a number from 0.001 to 10000");
             }
-            if !(wait_s.is_finite() && wait_s >= 0.0) {
-                bail!("--wait-s {wait_s}: seconds must be a number >= 0");
+            if !(wait_s.is_finite() && (0.0..=3600.0).contains(&wait_s)) {
+                bail!("--wait-s {wait_s}: seconds must be a number from 0 to 3600");
             }
             let p = Publishing {
                 message,

@@ -151,7 +151,8 @@ impl MemoryUse {
                     process: name.to_owned(),
                     samples: own.len(),
                     first_mib: own[0].1,
-                    warm_mib: *window.get(window.len() / 2)?,
+                    // (A run too short for a sample in the window: the first after the warm-up.)
+                    warm_mib: *window.get(window.len() / 2).or(after.first())?,
                     peak_after_warm_mib: after.iter().copied().fold(f64::NEG_INFINITY, f64::max),
                     final_mib: own[own.len() - 1].1,
                 })
@@ -248,6 +249,12 @@ mod tests {
         assert_eq!((m[1].warm_mib, m[1].peak_after_warm_mib), (36.0, 60.0));
         assert!(m[1].growth_after_warm() > 0.6);
         assert!(MemoryUse::of(&[]).is_empty());
+        // Two samples a second apart: no sample in the window, the process is still there.
+        let short = [
+            (0.0, "planner".to_owned(), 10.0),
+            (1.0, "planner".to_owned(), 11.0),
+        ];
+        assert_eq!(MemoryUse::of(&short)[0].warm_mib, 11.0);
         // A trough of the allocator at the end of the warm-up is not the reference: the median
         // of the samples over the next 5 % of the run is (here 50 a second for 100 s).
         let trough: Vec<(f64, String, f64)> = (0..=5000)

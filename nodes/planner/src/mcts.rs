@@ -158,6 +158,10 @@ struct Node {
 /// A node's legs (`actions: legs`): (information gained, target, length), best first.
 type Legs = ([(f32, u32, f64); MAX_LEGS], usize);
 
+/// The most cells the leg tables of one call list (64 MB); past it, a cell's legs are scanned
+/// (a reach of 200 cells on a 1-cell sub-grid would list about a million per cell).
+const LEG_CELLS_MAX: usize = 1 << 24;
+
 /// One leg from a cell as the call's maps allow it whatever a simulation has visited: its end,
 /// its length, the most it can score (the information of every cell it crosses, per cell of
 /// length: a simulation's visits only take from it), and where the cells it crosses are listed
@@ -476,7 +480,8 @@ impl Mcts {
     /// first `keep` (at most `leg_candidates`) are made: a greedy rollout needs the best alone.
     fn legs(&mut self, at: u32, prev: u32, budget_left: f64, keep: usize) -> Legs {
         let keep = keep.min(self.p.leg_candidates as usize).min(MAX_LEGS);
-        if !self.info_finite {
+        let untabled = self.leg_at[at as usize].0 == NONE;
+        if !self.info_finite || (untabled && self.leg_cells.len() >= LEG_CELLS_MAX) {
             let (mut legs, k) = self.legs_scan(at, prev, budget_left);
             legs[keep..].fill((0.0, 0, 0.0));
             return (legs, k.min(keep));

@@ -281,9 +281,9 @@ where
             }
         }
     });
-    // What it refused of its input, whichever way it stops.
-    refused::log_so_far();
     runtime.shutdown_timeout(std::time::Duration::from_millis(500));
+    // What it refused of its input, whichever way it stops (its readers' tasks stopped).
+    refused::log_so_far();
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

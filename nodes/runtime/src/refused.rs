@@ -5,9 +5,10 @@
 //! launch` writes into its summary.
 //!
 //! A topic read by two readers in one process (the launch's monitor and its recorder) counts a
-//! sample both refused once: the larger of the readers' counts. A reader keeps what its QoS
-//! keeps: on a latest-state topic (depth 1) a sample superseded before the node took it was
-//! never handed to the node, and so is neither used nor counted.
+//! sample both refused once: the larger of the readers' counts. A reader counts what it takes:
+//! a sample its history no longer holds when the node next reads (a KEEP_LAST depth; rustdds's
+//! cache keeps at least 64 a topic), or one that comes after the node's last read, is neither
+//! used nor counted.
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicU64, Ordering};
