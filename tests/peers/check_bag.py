@@ -92,7 +92,14 @@ def extract(topic, msg, out):
                                    t.header.frame_id, t.child_frame_id,
                                    float(t.transform.translation.x), float(t.transform.translation.y)))
     elif topic.rsplit("/", 1)[-1] in ("map", "map_grid", "ground_truth", "ground_truth_grid"):
-        out["last"][topic.rsplit("/", 1)[-1]] = msg
+        # The last few of each by stamp: a map and its Grid share one, and a bag cut short (a
+        # killed recorder) may end between the two.
+        name = topic.rsplit("/", 1)[-1]
+        header = msg.timestamp if name.endswith("_grid") else msg.header.stamp
+        kept = out["last"].setdefault(name, {})
+        kept[(int(header.sec), int(header.nanosec))] = msg
+        if len(kept) > LAST_KEPT:
+            del kept[min(kept)]
 
 
 def grid_map_layers(m):
@@ -130,15 +137,23 @@ def grid_fields(g):
     return out
 
 
+# Maps (and Grids) kept by stamp to pair the latest of each kind that the bag has both of.
+LAST_KEPT = 8
+
+
 def compare_grids(last):
-    """For (map, map_grid) and (ground_truth, ground_truth_grid): the fields, the largest cell
-    difference against the GridMap's layer, and whether cell size and corner agree."""
+    """For (map, map_grid) and (ground_truth, ground_truth_grid), the latest stamp the bag holds
+    both of: the fields, the largest cell difference against the GridMap's layer, and whether
+    cell size and corner agree."""
     report = {}
     for map_topic, grid_topic in [("map", "map_grid"), ("ground_truth", "ground_truth_grid")]:
-        if map_topic not in last or grid_topic not in last:
+        both = set(last.get(map_topic, {})) & set(last.get(grid_topic, {}))
+        if not both:
             continue
-        layers, corner, resolution = grid_map_layers(last[map_topic])
-        g = last[grid_topic]
+        stamp = max(both)
+        m = last[map_topic][stamp]
+        layers, corner, resolution = grid_map_layers(m)
+        g = last[grid_topic][stamp]
         fields = grid_fields(g)
         diff = max(float(np.max(np.abs(fields[f] - layers[f]))) for f in fields)
         report[grid_topic] = {
@@ -150,7 +165,7 @@ def compare_grids(last):
                 and abs(g.pose.position.y - corner[1]) < 1e-9
                 and g.cell_size.x == resolution
                 and g.cell_size.y == resolution
-                and g.frame_id == last[map_topic].header.frame_id
+                and g.frame_id == m.header.frame_id
             ),
         }
     return report
