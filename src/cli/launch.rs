@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use asv_core::NodeParams;
 use asv_core::grid::GridFrame;
 use asv_mission::MissionSetup;
-use asv_mission::summary::{BagSummary, LaunchSummary, RefusedInputs, Respawn};
+use asv_mission::summary::{BagSummary, LaunchSummary, Respawn};
 use asv_msgs::topics;
 use asv_runtime::Sub;
 use asv_runtime::supervise::{Processes, node_binary};
@@ -440,16 +440,7 @@ async fn mission(run: &Run<'_>) -> Result<LaunchSummary> {
     // A recording that failed (a full disk) did not stop the mission: the summary says so.
     let recorded = recorder.finish(Duration::from_millis(500)).await;
     let mut summary = result?;
-    summary.refused = asv_runtime::refused::so_far()
-        .into_iter()
-        .map(|(topic, r)| {
-            let r = RefusedInputs {
-                undecodable: r.undecodable,
-                unusable: r.unusable,
-            };
-            (topic, r)
-        })
-        .collect();
+    summary.refused = asv_runtime::refused::so_far();
     summary.bag = Some(match recorded {
         Ok(topics) => BagSummary {
             dir: out.display().to_string(),

@@ -215,6 +215,15 @@ fn client_node(context: &asv_runtime::ros2_client::Context) -> Result<Node> {
 }
 
 async fn topic(args: TopicArgs) -> Result<()> {
+    // A bad option is refused before this process joins DDS.
+    if let TopicCommand::Pub { rate, wait_s, .. } = args.command {
+        if !(rate.is_finite() && (1e-3..=1e4).contains(&rate)) {
+            bail!("--rate {rate}: messages a second must be a number from 0.001 to 10000");
+        }
+        if !(wait_s.is_finite() && (0.0..=3600.0).contains(&wait_s)) {
+            bail!("--wait-s {wait_s}: seconds must be a number from 0 to 3600");
+        }
+    }
     let context = asv_runtime::client::context()?;
     match args.command {
         TopicCommand::List { wait_s } => {
@@ -257,12 +266,6 @@ async fn topic(args: TopicArgs) -> Result<()> {
             rate,
             wait_s,
         } => {
-            if !(rate.is_finite() && (1e-3..=1e4).contains(&rate)) {
-                bail!("--rate {rate}: messages a second must be a number from 0.001 to 10000");
-            }
-            if !(wait_s.is_finite() && (0.0..=3600.0).contains(&wait_s)) {
-                bail!("--wait-s {wait_s}: seconds must be a number from 0 to 3600");
-            }
             let p = Publishing {
                 message,
                 times,

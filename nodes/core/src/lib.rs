@@ -4,7 +4,8 @@
 //! - where a straight move goes: the cells it crosses and the cells a sensor reads ([`track`]);
 //! - the seeded, portable random source ([`rng`]) and the seed partitions ([`split`]);
 //! - the paper's map metrics against a ground truth ([`metrics`]);
-//! - the params trait of every node and its range checks ([`params`]).
+//! - the params trait of every node and its range checks ([`params`]);
+//! - what a reader refused of its input, per topic ([`refused`]).
 //!
 //! Pure: no I/O, no wall clock, no DDS. The node libraries import this crate and `asv_msgs` only;
 //! their executables add `asv_runtime` (DDS, parameter files and services, recording).
@@ -13,6 +14,7 @@ pub mod geo;
 pub mod grid;
 pub mod metrics;
 pub mod params;
+pub mod refused;
 pub mod rng;
 pub mod split;
 pub mod track;

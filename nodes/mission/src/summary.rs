@@ -208,16 +208,7 @@ pub struct LaunchSummary {
     /// What the launch's own readers (its monitor and its recorder) refused, per topic; each
     /// node says its own in its log as it stops.
     #[serde(default)]
-    pub refused: BTreeMap<String, RefusedInputs>,
-}
-
-/// What a process refused on one topic.
-#[derive(Serialize, Deserialize, Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub struct RefusedInputs {
-    /// Samples that did not decode as the topic's type.
-    pub undecodable: u64,
-    /// Messages that decoded but could not be used (a map that does not fit the run's grid).
-    pub unusable: u64,
+    pub refused: BTreeMap<String, asv_core::refused::RefusedInputs>,
 }
 
 #[cfg(test)]

@@ -10,6 +10,7 @@
 //! cache keeps at least 64 a topic), or one that comes after the node's last read, is neither
 //! used nor counted.
 
+use asv_core::refused::RefusedInputs;
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
@@ -46,19 +47,10 @@ impl Counts {
 /// Every reader of the process, with its topic.
 static READERS: Mutex<Vec<(String, Arc<Counts>)>> = Mutex::new(Vec::new());
 
-/// What the process refused on one topic.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
-pub struct Refused {
-    /// Samples that did not decode as the topic's type.
-    pub undecodable: u64,
-    /// Messages that decoded but could not be used.
-    pub unusable: u64,
-}
-
 /// The process's refusals so far, per topic (topics with none left out).
-pub fn so_far() -> BTreeMap<String, Refused> {
+pub fn so_far() -> BTreeMap<String, RefusedInputs> {
     let readers = READERS.lock().unwrap_or_else(PoisonError::into_inner);
-    let mut out: BTreeMap<String, Refused> = BTreeMap::new();
+    let mut out: BTreeMap<String, RefusedInputs> = BTreeMap::new();
     for (topic, c) in readers.iter() {
         let (u, m) = (
             c.undecodable.load(Ordering::Relaxed),
@@ -111,14 +103,14 @@ mod tests {
         let all = so_far();
         assert_eq!(
             all["/refused_test/map"],
-            Refused {
+            RefusedInputs {
                 undecodable: 2,
                 unusable: 1
             }
         );
         assert_eq!(
             all["/refused_test/odom"],
-            Refused {
+            RefusedInputs {
                 undecodable: 0,
                 unusable: 2
             }
