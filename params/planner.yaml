@@ -37,12 +37,16 @@ planner:
       radius_min_cells: 1.0      # adaptive branching radius bounds (paper eq. adaptive_radius)
       radius_max_cells: 4.0
       radius_epsilon: 0.001
-      radius_scale: map_mean     # sigma / mean sigma | absolute (literal: r = r_max whenever sigma < 1)
+      radius_scale: map_mean     # the paper's equation on sigma / mean sigma | absolute (literal: r = r_max
+                                 # whenever sigma < 1) | linear (the authors' code's rule, params/authors_code)
       radius_from: uncertainty   # sigma from the uncertainty map | information_map (authors' code:
                                  # zero at observed cells, so the vessel's own cell steps at r_max)
       rollout: greedy            # greedy (towards the most informative cell) | random (authors' code)
       final_choice: most_visited # most_visited | best_mean (authors' code)
-      visit_marks: track         # cells a simulated move marks visited: track | swath (and their 8 neighbours)
+      visit_marks: track         # cells a simulated move gains and marks: track | swath (marks their 8 neighbours)
+                                 # | disc (the authors' code: each new crossed cell reads itself and its 4
+                                 # neighbours; compass moves only)
+      uct_values: normalised     # Q in UCT: normalised among siblings | raw (the authors' code)
       actions: legs              # legs (straight legs to the sub-grid cells of most information per
                                  # cell of travel; chosen on 90 test scenarios beyond the first 100,
                                  # RESULTS.md) | compass (8 moves of the adaptive radius, the paper)

@@ -37,12 +37,17 @@ planner:
       radius_min_cells: 1.0      # adaptive branching radius bounds (paper eq. adaptive_radius)
       radius_max_cells: 4.0
       radius_epsilon: 0.001
-      radius_scale: map_mean     # sigma / mean sigma | absolute (literal: r = r_max whenever sigma < 1)
+      radius_scale: linear       # map_mean: the paper's equation on sigma / mean sigma | absolute (literal:
+                                 # r = r_max whenever sigma < 1) | linear (the authors' code: r_min where the
+                                 # normalised sigma > 0.8, else r_max - round((r_max - r_min) sigma))
       radius_from: information_map  # sigma from the uncertainty map | information_map (authors' code:
                                  # zero at observed cells, so the vessel's own cell steps at r_max)
       rollout: random            # greedy (towards the most informative cell) | random (authors' code)
       final_choice: best_mean    # most_visited | best_mean (authors' code)
-      visit_marks: track         # cells a simulated move marks visited: track | swath (and their 8 neighbours)
+      visit_marks: disc          # cells a simulated move gains and marks: track | swath (marks their 8 neighbours)
+                                 # | disc (the authors' code: each new crossed cell reads itself and its 4
+                                 # neighbours, anneal_radius 1; compass moves only)
+      uct_values: raw            # Q in UCT: normalised among siblings | raw (the authors' code)
       actions: compass           # compass (8 moves of the adaptive radius: the paper, the authors' code) |
                                  # legs (straight legs to the sub-grid cells of most information per cell)
       leg_grid_cells: 3          # with legs: sub-grid spacing of leg ends [cells]
@@ -51,9 +56,10 @@ planner:
       leg_discount: 0.95         # with legs: gamma per radius_max_cells of travel
       actuation_cells: 0.0       # plan followed before searching again (0: search every move, the paper)
       rollout_cutoff: 0.01       # depth = budget left, cut where gamma^depth < this
-      tree_reuse: true
+      tree_reuse: false          # the authors' code keeps a subtree only if its simulated state equals the real
+                                 # one, which its visited sets (discs) never do: a fresh tree at every call
       rebuild_threshold: 0.0001  # rebuild when mean |change| of the rebuild_on map exceeds this
-      rebuild_on: information_map  # the normalised information map | uncertainty (the raw map: before 2026-12-17)
+      rebuild_on: uncertainty    # information_map (normalised) | uncertainty (the raw map: the authors' code)
     orienteering:
       horizon_cells: 30.0
       actuation_cells: 5.0       # path followed before replanning

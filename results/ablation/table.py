@@ -14,6 +14,8 @@ order = [
     "mcts_random_rollouts", "mcts_best_mean", "mcts_authors_rules", "defaults_together",
     "mcts_radius_absolute", "first_ensemble", "mcts_radius_max_8", "mcts_discount_0.9",
     "ensemble_upsampling_only", "ensemble_data_only", "ensemble_both_2_epochs", "shipped", "visit_swath", "discount_0.95", "actuation_5", "exploration_0.5",
+    # results/ablation/authors_mcts.sh (the authors' preset)
+    "disc", "linear_radius", "raw_uct", "fresh_tree", "together",
 ]
 print("| variant | uncertainty greedy | orienteering | MCTS | orienteering vs greedy | MCTS vs greedy | MCTS IoU | MCTS plan ms |")
 print("|---|---|---|---|---|---|---|---|")

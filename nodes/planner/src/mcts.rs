@@ -11,7 +11,9 @@
 //! The tree lives in one arena reused across calls; after the executed move it is re-rooted on that
 //! child unless the information map changed by more than `rebuild_threshold` on average. The
 //! authors' code's rules are options: the radius read off the information map (so the vessel's
-//! own, observed cell always steps at r_max), random rollouts, the final choice by mean value.
+//! own, observed cell always steps at r_max), random rollouts, the final choice by mean value, their
+//! linear radius rule, UCT on raw mean values, and their simulated sensor that reads a disc of one
+//! cell around each crossed cell.
 //! Visited cells are tracked with per-simulation stamps, so a simulation
 //! allocates nothing. With `actuation_cells` > 0 the vessel follows a plan that far before the
 //! next search (as orienteering does), instead of searching after every move. With `actions:
@@ -22,7 +24,7 @@
 use crate::candidates::dilate3;
 use crate::params::{
     Actions, FinalChoice, MAX_LEGS, MctsParams, RadiusFrom, RadiusScale, RebuildOn, Rollout,
-    VisitMarks,
+    UctValues, VisitMarks,
 };
 use crate::{Cell, Plan, PlanError, PlanRequest, Planner, PlannerParams, UncertaintySource};
 use asv_core::for_each_cell_crossed;
@@ -112,6 +114,38 @@ fn disk_argmax(v: &[f32], n: usize, stride: usize, reach: usize) -> Vec<u32> {
         }
     }
     goals
+}
+
+/// The most cells one compass move's disc gain can take (`radius_max_cells` <= 50 crossed cells,
+/// each with its 4 neighbours).
+const DISC_TAKEN_MAX: usize = 5 * 51;
+
+/// The cells within 1 cell of (r, c) on an `n x n` map (itself, then its 4 neighbours: up, left,
+/// right, down), as indices.
+fn for_each_in_disc(r: usize, c: usize, n: usize, mut visit: impl FnMut(u32)) {
+    visit((r * n + c) as u32);
+    if r > 0 {
+        visit(((r - 1) * n + c) as u32);
+    }
+    if c > 0 {
+        visit((r * n + c - 1) as u32);
+    }
+    if c + 1 < n {
+        visit((r * n + c + 1) as u32);
+    }
+    if r + 1 < n {
+        visit(((r + 1) * n + c) as u32);
+    }
+}
+
+/// The authors' linear radius rule at `ratio` in [0, 1] (the normalised sigma): `rmin` above
+/// 0.8, else `rmax - round((rmax - rmin) * ratio)` with Python's rounding of halves to even.
+fn linear_radius(ratio: f64, rmin: f64, rmax: f64) -> f64 {
+    if ratio > 0.8 {
+        rmin
+    } else {
+        rmax - ((rmax - rmin) * ratio).round_ties_even()
+    }
 }
 
 /// The budget left at a node and the most whole steps it allows straight and diagonally (computed
@@ -365,21 +399,35 @@ impl Mcts {
         self.leg_at.resize(n * n, (NONE, 0));
         self.leg_bounds.clear();
         self.leg_cells.clear();
-        let scale = match self.p.radius_scale {
-            RadiusScale::Absolute => 1.0,
+        let (rmin, rmax) = (self.p.radius_min_cells, self.p.radius_max_cells);
+        let radius_of = |r: f64| r.clamp(rmin, rmax).round().max(1.0) as u8;
+        // The paper's equation, sigma divided by `scale`.
+        let paper = |scale: f64| -> Vec<u8> {
+            let eps = self.p.radius_epsilon;
+            sigma
+                .iter()
+                .map(|&s| radius_of((rmax - rmin) / (s / scale + eps) + rmin))
+                .collect()
+        };
+        self.radius = match self.p.radius_scale {
+            RadiusScale::Absolute => paper(1.0),
             RadiusScale::MapMean => {
                 let mean = sigma.iter().sum::<f64>() / sigma.len().max(1) as f64;
-                if mean > 0.0 { mean } else { 1.0 }
+                paper(if mean > 0.0 { mean } else { 1.0 })
+            }
+            RadiusScale::Linear => {
+                let (lo, hi) = sigma
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+                        (l.min(v), h.max(v))
+                    });
+                let range = if hi > lo { hi - lo } else { 1.0 };
+                sigma
+                    .iter()
+                    .map(|&s| radius_of(linear_radius((s - lo) / range, rmin, rmax)))
+                    .collect()
             }
         };
-        let (rmin, rmax) = (self.p.radius_min_cells, self.p.radius_max_cells);
-        self.radius = sigma
-            .iter()
-            .map(|&s| {
-                let r = (rmax - rmin) / (s / scale + self.p.radius_epsilon) + rmin;
-                r.clamp(rmin, rmax).round().max(1.0) as u8
-            })
-            .collect();
     }
 
     /// Mean absolute change of the compared map since the tree was built (the authors' test, by
@@ -453,8 +501,12 @@ impl Mcts {
         }
     }
 
-    /// Information of the cells between `from` and `to` not yet visited in this simulation.
+    /// Information of the cells between `from` and `to` not yet visited in this simulation (with
+    /// `visit_marks: disc`, of the discs around the crossed cells).
     fn gain(&self, from: u32, to: u32) -> f32 {
+        if self.p.visit_marks == VisitMarks::Disc {
+            return self.disc_gain(from, to);
+        }
         let mut sum = 0.0;
         let n = self.n;
         for_each_cell_crossed(self.cell(from), self.cell(to), |(r, c)| {
@@ -462,6 +514,34 @@ impl Mcts {
             if self.stamps[i] != self.stamp {
                 sum += self.info[i];
             }
+        });
+        sum
+    }
+
+    /// [`Mcts::gain`] of `visit_marks: disc`: each crossed cell not yet visited (in this
+    /// simulation or by an earlier cell of this move) gains the unvisited cells of its disc,
+    /// each once, in the order [`Mcts::visit`] marks them.
+    fn disc_gain(&self, from: u32, to: u32) -> f32 {
+        let n = self.n;
+        // The cells this move has gained so far: a compass move crosses at most 50 cells
+        // (`radius_max_cells`), each adding at most 5.
+        let mut taken = [0u32; DISC_TAKEN_MAX];
+        let mut count = 0;
+        let mut sum = 0.0;
+        for_each_cell_crossed(self.cell(from), self.cell(to), |(r, c)| {
+            let here = (r * n + c) as u32;
+            let seen =
+                |i: u32, taken: &[u32]| self.stamps[i as usize] == self.stamp || taken.contains(&i);
+            if seen(here, &taken[..count]) {
+                return;
+            }
+            for_each_in_disc(r, c, n, |i| {
+                if !seen(i, &taken[..count]) && count < DISC_TAKEN_MAX {
+                    sum += self.info[i as usize];
+                    taken[count] = i;
+                    count += 1;
+                }
+            });
         });
         sum
     }
@@ -649,6 +729,11 @@ impl Mcts {
                     }
                 }
             }),
+            VisitMarks::Disc => for_each_cell_crossed(from, to, |(r, c)| {
+                if stamps[r * n + c] != stamp {
+                    for_each_in_disc(r, c, n, |i| stamps[i as usize] = stamp);
+                }
+            }),
         }
     }
 
@@ -718,7 +803,11 @@ impl Mcts {
                 let q = self.q(&self.nodes[c as usize]);
                 (l.min(q), h.max(q))
             });
-        let spread = if hi > lo { hi - lo } else { 1.0 };
+        // Normalised: Q min-max scaled among the siblings; raw: Q as it is (the authors' code).
+        let (lo, spread) = match self.p.uct_values {
+            UctValues::Normalised => (lo, if hi > lo { hi - lo } else { 1.0 }),
+            UctValues::Raw => (0.0, 1.0),
+        };
         let log_n = libm::log(f64::from(node.visits.max(1)));
         let mut best = (f64::NEG_INFINITY, range.start);
         for c in range {
@@ -1042,6 +1131,176 @@ mod tests {
             }
         }
         goals
+    }
+
+    /// A smooth 40 x 40 request for the authors' rules' tests.
+    fn smooth_request<'a>(
+        n: usize,
+        epistemic: &'a [f32],
+        zeros: &'a [f32],
+        observed: &'a [bool],
+        water: &'a [bool],
+    ) -> PlanRequest<'a> {
+        use crate::Maps;
+        PlanRequest {
+            maps: Maps {
+                size: n,
+                mean: zeros,
+                epistemic,
+                aleatoric: zeros,
+            },
+            position: (20, 20),
+            observed,
+            water,
+            budget_left: 60.0,
+            step: 0,
+        }
+    }
+
+    /// `visit_marks: disc` gains and marks what the authors' simulated sensor reads: for each
+    /// crossed cell not yet visited (before the move or by its earlier cells), every unvisited
+    /// cell within 1 cell of it, each once; checked against a set-based reference over random
+    /// moves and visited states.
+    #[test]
+    fn the_disc_footprint_reads_each_cell_once() {
+        use std::collections::HashSet;
+        let n = 40;
+        let epistemic: Vec<f32> = (0..n * n)
+            .map(|i| 1e-4 * (1.0 + ((i / n) as f32 / 5.0).sin() * ((i % n) as f32 / 3.0).cos()))
+            .collect();
+        let zeros = vec![0.0f32; n * n];
+        let observed = vec![false; n * n];
+        let water = vec![true; n * n];
+        let req = smooth_request(n, &epistemic, &zeros, &observed, &water);
+        let mut params = PlannerParams::default();
+        params.mcts.actions = Actions::Compass;
+        params.mcts.visit_marks = VisitMarks::Disc;
+        params.mcts.simulations = 20;
+        let mut m = Mcts::new(&params);
+        m.plan(&req).unwrap();
+        let mut rng = SimRng::new(5);
+        let mut disc_sizes = HashSet::new();
+        for _ in 0..2000 {
+            m.next_stamp();
+            let mut visited = HashSet::new();
+            for _ in 0..(rng.uniform() * 60.0) as usize {
+                let i = ((rng.uniform() * (n * n) as f64) as usize).min(n * n - 1);
+                m.stamps[i] = m.stamp;
+                visited.insert(i);
+            }
+            let from = ((rng.uniform() * (n * n) as f64) as u32).min((n * n - 1) as u32);
+            let (r, c) = m.cell(from);
+            let d = DIRECTIONS[(rng.uniform() * 8.0) as usize % 8];
+            let s = 1 + (rng.uniform() * 4.0) as i32;
+            let (tr, tc) = (r as i32 + d.0 * s, c as i32 + d.1 * s);
+            if tr < 0 || tc < 0 || tr >= n as i32 || tc >= n as i32 {
+                continue;
+            }
+            let to = (tr as usize * n + tc as usize) as u32;
+            // The reference: the authors' rule on sets.
+            let mut expected = 0.0f32;
+            let mut read = 0;
+            for k in 1..=s {
+                let (pr, pc) = ((r as i32 + d.0 * k) as usize, (c as i32 + d.1 * k) as usize);
+                if visited.contains(&(pr * n + pc)) {
+                    continue;
+                }
+                for (dr, dc) in [(0, 0), (-1, 0), (0, -1), (0, 1), (1, 0)] {
+                    let (qr, qc) = (pr as i32 + dr, pc as i32 + dc);
+                    if qr < 0 || qc < 0 || qr >= n as i32 || qc >= n as i32 {
+                        continue;
+                    }
+                    let q = qr as usize * n + qc as usize;
+                    if visited.insert(q) {
+                        expected += m.info[q];
+                        read += 1;
+                    }
+                }
+            }
+            disc_sizes.insert(read);
+            assert_eq!(m.gain(from, to), expected, "move {from} -> {to}");
+            m.visit(from, to);
+            let marked: HashSet<usize> = (0..n * n).filter(|&i| m.stamps[i] == m.stamp).collect();
+            assert_eq!(marked, visited, "move {from} -> {to}");
+        }
+        // The moves read footprints of many sizes (overlaps, visited cells, the map edge).
+        assert!(disc_sizes.len() > 10, "{disc_sizes:?}");
+    }
+
+    /// The authors' linear radius rule, with Python's rounding of halves to even, and on a map.
+    #[test]
+    fn the_linear_radius_is_the_authors_rule() {
+        assert_eq!(linear_radius(0.0, 1.0, 4.0), 4.0);
+        assert_eq!(linear_radius(0.81, 1.0, 4.0), 1.0);
+        assert_eq!(linear_radius(0.8, 1.0, 4.0), 2.0); // 4 - round(2.4)
+        assert_eq!(linear_radius(0.5, 1.0, 4.0), 2.0); // round(1.5) = 2 (even)
+        assert_eq!(linear_radius(1.0 / 6.0, 1.0, 4.0), 4.0); // round(0.5) = 0 (even)
+        assert_eq!(linear_radius(0.3, 1.0, 4.0), 3.0); // round(0.9) = 1
+        let n = 40;
+        // sigma 0 .. 1 along the columns: the radius falls from 4 to 1 across the map.
+        let epistemic: Vec<f32> = (0..n * n)
+            .map(|i| ((i % n) as f32 / (n - 1) as f32).powi(2))
+            .collect();
+        let zeros = vec![0.0f32; n * n];
+        let observed = vec![false; n * n];
+        let water = vec![true; n * n];
+        let req = smooth_request(n, &epistemic, &zeros, &observed, &water);
+        let mut params = PlannerParams {
+            uncertainty_source: UncertaintySource::EpistemicVariance,
+            ..PlannerParams::default()
+        };
+        params.mcts.actions = Actions::Compass;
+        params.mcts.radius_scale = RadiusScale::Linear;
+        params.mcts.simulations = 10;
+        let mut m = Mcts::new(&params);
+        m.plan(&req).unwrap();
+        for c in 0..n {
+            let ratio = c as f64 / (n - 1) as f64;
+            assert_eq!(
+                f64::from(m.radius[5 * n + c]),
+                linear_radius(ratio, 1.0, 4.0),
+                "col {c}"
+            );
+        }
+    }
+
+    /// With `uct_values: raw` the exploration term weighs against the values as they are; with
+    /// the default, against the values normalised among the siblings.
+    #[test]
+    fn raw_uct_values_are_not_normalised() {
+        let mut params = PlannerParams::default();
+        let child = |reward: f32, visits: u32| Node {
+            cell: 0,
+            parent: 0,
+            first_child: NONE,
+            children: 0,
+            expanded: false,
+            visits,
+            value_sum: 0.0,
+            reward,
+            budget_left: 10.0,
+            step_discount: 0.9,
+        };
+        let tree = vec![
+            Node {
+                first_child: 1,
+                children: 2,
+                expanded: true,
+                visits: 11,
+                ..child(0.0, 11)
+            },
+            child(10.0, 10),
+            child(5.0, 1),
+        ];
+        let mut picks = Vec::new();
+        for uct in [UctValues::Normalised, UctValues::Raw] {
+            params.mcts.uct_values = uct;
+            let mut m = Mcts::new(&params);
+            m.nodes = tree.clone();
+            picks.push(m.select(0));
+        }
+        // Normalised: 1 + 0.69 against 0 + 2.19, the rarely visited child; raw: 10.69 against 7.19.
+        assert_eq!(picks, vec![2, 1]);
     }
 
     /// The legs from the table are the legs of the scan, in the same order, whatever the

@@ -125,6 +125,11 @@ pub enum RadiusScale {
     MapMean,
     /// sigma as it is (the equation read literally: with sigma < 1 the radius is always r_max).
     Absolute,
+    /// The authors' code's rule (their `candidates_adaptive`), not the paper's equation: with
+    /// `ratio` = sigma min-max normalised over the map, `radius_min_cells` where ratio > 0.8,
+    /// else `radius_max_cells - round((radius_max_cells - radius_min_cells) * ratio)`, halves
+    /// rounded to even as Python's `round`.
+    Linear,
 }
 
 /// What the adaptive branching radius reads.
@@ -162,6 +167,22 @@ pub enum VisitMarks {
     /// The cells it crosses and their 8 neighbours: the information map's own rule for cells
     /// already observed (zeroed with a 3x3 dilation), applied to the simulated path.
     Swath,
+    /// The authors' code's simulated sensor (`anneal_radius` 1): each crossed cell not yet
+    /// visited reads the cells within 1 cell of it (itself and its 4 neighbours), each gained
+    /// and marked once. Compass moves only (a leg's score bound counts the crossed cells alone).
+    Disc,
+}
+
+/// How a child's value enters the UCT score.
+#[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum UctValues {
+    /// Its mean value min-max normalised among its siblings, so that the exploration constant
+    /// means the same whatever the map's scale.
+    #[default]
+    Normalised,
+    /// Its mean value as it is (the authors' code).
+    Raw,
 }
 
 /// Most legs per node with `actions: legs`.
@@ -231,6 +252,8 @@ pub struct MctsParams {
     pub final_choice: FinalChoice,
     /// Which cells a simulated move marks as visited.
     pub visit_marks: VisitMarks,
+    /// How a child's value enters the UCT score.
+    pub uct_values: UctValues,
     /// What a node's actions are: compass moves or legs.
     pub actions: Actions,
     /// With `actions: legs`: spacing of the sub-grid of leg ends [cells] ...
@@ -271,6 +294,7 @@ impl Default for MctsParams {
             rollout: Rollout::Greedy,
             final_choice: FinalChoice::MostVisited,
             visit_marks: VisitMarks::Track,
+            uct_values: UctValues::Normalised,
             actions: Actions::Legs,
             leg_grid_cells: 3,
             leg_reach_cells: 15.0,
@@ -449,6 +473,12 @@ impl NodeParams for PlannerParams {
             ));
         }
         non_negative("mcts.rebuild_threshold", m.rebuild_threshold)?;
+        if m.visit_marks == VisitMarks::Disc && m.actions == Actions::Legs {
+            return Err(InvalidParam::new(
+                "mcts.visit_marks",
+                "disc needs mcts.actions: compass (a leg's score bound counts its crossed cells only)",
+            ));
+        }
         let o = &self.orienteering;
         positive("orienteering.horizon_cells", o.horizon_cells)?;
         positive("orienteering.actuation_cells", o.actuation_cells)?;
@@ -503,6 +533,15 @@ mod tests {
                 .to_string()
                 .contains("mcts.discount")
         );
+        let mut p = PlannerParams::default();
+        p.mcts.visit_marks = VisitMarks::Disc;
+        let err = p.validate().unwrap_err().to_string();
+        assert!(
+            err.contains("mcts.visit_marks") && err.contains("compass"),
+            "{err}"
+        );
+        p.mcts.actions = Actions::Compass;
+        assert!(p.validate().is_ok());
         assert!(PlannerParams::default().validate().is_ok());
     }
 
