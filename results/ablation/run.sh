@@ -98,4 +98,8 @@ fi
 if [ -n "${BOTH_2EPOCH_ENSEMBLE:-}" ]; then
     candidate ensemble_both_2_epochs "weights_dir=${BOTH_2EPOCH_ENSEMBLE//\//\\/}"
 fi
+# MORE_DATA_ENSEMBLE: nearest-conv on 8,000 maps x 2 masks, 2 epochs (the candidate of 2026-12-25).
+if [ -n "${MORE_DATA_ENSEMBLE:-}" ]; then
+    candidate ensemble_8000_maps "weights_dir=${MORE_DATA_ENSEMBLE//\//\\/}"
+fi
 candidate shipped
