@@ -98,8 +98,9 @@ fi
 if [ -n "${BOTH_2EPOCH_ENSEMBLE:-}" ]; then
     candidate ensemble_both_2_epochs "weights_dir=${BOTH_2EPOCH_ENSEMBLE//\//\\/}"
 fi
-# MORE_DATA_ENSEMBLE: nearest-conv on 8,000 maps x 2 masks, 2 epochs (the candidate of 2026-12-25).
+# MORE_DATA_ENSEMBLE: nearest-conv on 6,000 maps x 2 masks (`--max-fields 6000`), 2 epochs: the
+# candidate of 2026-12-25, as many training samples as the shipped one from 1.5x the maps.
 if [ -n "${MORE_DATA_ENSEMBLE:-}" ]; then
-    candidate ensemble_8000_maps "weights_dir=${MORE_DATA_ENSEMBLE//\//\\/}"
+    candidate ensemble_6000_maps "weights_dir=${MORE_DATA_ENSEMBLE//\//\\/}"
 fi
 candidate shipped
