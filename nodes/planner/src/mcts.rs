@@ -1133,7 +1133,8 @@ mod tests {
         goals
     }
 
-    /// A smooth 40 x 40 request for the authors' rules' tests.
+    /// A request on the `n x n` maps given, from cell (20, 20) with 60 cells of budget, for the
+    /// authors' rules' tests.
     fn smooth_request<'a>(
         n: usize,
         epistemic: &'a [f32],
