@@ -9,6 +9,7 @@
 #[path = "../../benches/common.rs"]
 mod common;
 mod ensemble_input;
+mod roofline;
 use common::median;
 
 use field_estimator::ensemble::{Ensemble, combine, crop, encode};
@@ -70,15 +71,24 @@ fn main() {
         field_estimator::ensemble::direct::simd_level()
     );
     let version = theirs["onnxruntime"].as_str().unwrap_or("?");
-    println!("| path | time | / ONNX Runtime at its best |");
-    println!("|---|---|---|");
+    // Every configuration keeps both cores busy: the rate is set against two cores' peak.
+    let (peak, lanes) = roofline::f32_peak_gflops();
+    let cfg = ens.networks()[0].config().clone();
+    let members = ens.networks().len();
+    let rate = |t: f64| {
+        let g = roofline::forward_gflops(&cfg, members, t);
+        format!("{g:.0} GFLOP/s | {:.0} %", 100.0 * g / (2.0 * peak))
+    };
+    println!("| path | time | / ONNX Runtime at its best | rate | of 2 cores' peak |");
+    println!("|---|---|---|---|---|");
     for c in theirs["configs"].as_array().into_iter().flatten() {
         let t = c["median_s"].as_f64().unwrap_or(f64::NAN);
         let name = c["config"].as_str().unwrap_or("?");
         println!(
-            "| ONNX Runtime {version}: {name} | {:.1} ms | {:.2}x |",
+            "| ONNX Runtime {version}: {name} | {:.1} ms | {:.2}x | {} |",
             t * 1e3,
-            t / ort
+            t / ort,
+            rate(t)
         );
     }
     for (name, t) in [
@@ -86,8 +96,20 @@ fn main() {
         ("ours, each after 125 ms idle (2 threads)", rested),
         ("candle 0.11.1 graph (2 threads)", candle),
     ] {
-        println!("| {name} | {:.1} ms | {:.2}x |", t * 1e3, t / ort);
+        println!(
+            "| {name} | {:.1} ms | {:.2}x | {} |",
+            t * 1e3,
+            t / ort,
+            rate(t)
+        );
     }
+    println!(
+        "roofline: one core's measured f32 FMA peak {peak:.0} GFLOP/s ({lanes} lanes); {members} x {:.3} G multiply-adds per estimate at {p} x {p} (the rate: those flops over the time; ours computes the last level on the grid's window only, a little less); issue 20's goal, 0.5x ONNX Runtime's best = {:.1} ms, stands for {}",
+        cfg.multiply_adds() as f64 / 1e9,
+        ort * 0.5e3,
+        rate(ort * 0.5),
+        p = cfg.padded_size,
+    );
     println!(
         "ONNX Runtime at its best: {}; its configurations agree to {:.1e}; largest |ONNX Runtime - ours| in the maps: {}",
         theirs["best"]["config"],

@@ -10,6 +10,7 @@
 #[path = "../../benches/common.rs"]
 mod common;
 mod ensemble_input;
+mod roofline;
 
 use asv_core::{Split, cells_crossed, rng::SimRng};
 use field_estimator::ensemble::train::{TrainConfig, TrainData, train_member};
@@ -165,12 +166,30 @@ fn main() {
         "\n5-member forward, one 100x100 input ({} readings), median of {repeats}",
         samples.len()
     );
-    println!("| path | time | / PyTorch at its best |");
-    println!("|---|---|---|");
+    // The roofline: every inference configuration keeps both cores busy; a training rate is
+    // per core, three passes (forward, input and weight gradients) per sample.
+    let (peak, lanes) = roofline::f32_peak_gflops();
+    let cfg = manifest.unet.clone();
+    let members = manifest.members.len();
+    let rate = |t: f64| {
+        let g = roofline::forward_gflops(&cfg, members, t);
+        format!("{g:.0} GFLOP/s | {:.0} %", 100.0 * g / (2.0 * peak))
+    };
+    let train_rate = |per_core: f64| {
+        let g = 3.0 * roofline::forward_gflops(&cfg, 1, 1.0) * per_core;
+        format!("{g:.0} GFLOP/s | {:.0} %", 100.0 * g / peak)
+    };
+    println!("| path | time | / PyTorch at its best | rate | of 2 cores' peak |");
+    println!("|---|---|---|---|---|");
     for c in inf["configs"].as_array().into_iter().flatten() {
         let t = c["median_s"].as_f64().unwrap_or(f64::NAN);
         let name = c["config"].as_str().unwrap_or("?");
-        println!("| PyTorch: {name} | {:.1} ms | {:.2}x |", t * 1e3, t / best);
+        println!(
+            "| PyTorch: {name} | {:.1} ms | {:.2}x | {} |",
+            t * 1e3,
+            t / best,
+            rate(t)
+        );
     }
     // Ours again after PyTorch's run: the two sides run one after the other, not in turn, so the
     // spread of ours shows how much the machine drifted meanwhile.
@@ -193,8 +212,20 @@ fn main() {
             again.rested,
         ),
     ] {
-        println!("| {name} | {:.1} ms | **{:.2}x** |", t * 1e3, t / best);
+        println!(
+            "| {name} | {:.1} ms | **{:.2}x** | {} |",
+            t * 1e3,
+            t / best,
+            rate(t)
+        );
     }
+    println!(
+        "roofline: one core's measured f32 FMA peak {peak:.0} GFLOP/s ({lanes} lanes); {members} x {:.3} G multiply-adds per estimate at {p} x {p}; issue 20's goal, 0.3x PyTorch's best = {:.1} ms, stands for {}",
+        cfg.multiply_adds() as f64 / 1e9,
+        best * 0.3e3,
+        rate(best * 0.3),
+        p = cfg.padded_size,
+    );
     println!(
         "PyTorch at its best: {}; its configurations agree to {:.1e}; largest |PyTorch - ours| in the maps: {}",
         inf["best"]["config"],
@@ -208,23 +239,33 @@ fn main() {
         "\nTraining one member: batch {BATCH}, Gaussian NLL, AdamW; samples/s over steps 2-{} of the same fields and masks",
         (FIELDS - 9) / BATCH
     );
-    println!("| path | samples/s | per core | per core / PyTorch's best |");
-    println!("|---|---|---|---|");
+    println!(
+        "| path | samples/s | per core | per core / PyTorch's best | rate per core | of one core's peak |"
+    );
+    println!("|---|---|---|---|---|---|");
     for c in tr["configs"].as_array().into_iter().flatten() {
         let sps = c["samples_per_s"].as_f64().unwrap_or(f64::NAN);
         let per = c["per_core"].as_f64().unwrap_or(f64::NAN);
         let name = c["config"].as_str().unwrap_or("?");
         println!(
-            "| PyTorch: {name} | {sps:.1} | {per:.1} | {:.2}x |",
-            per / best
+            "| PyTorch: {name} | {sps:.1} | {per:.1} | {:.2}x | {} |",
+            per / best,
+            train_rate(per)
         );
     }
     for (threads, sps) in ours_train {
         let per = sps / threads as f64;
         println!(
-            "| ours: {threads} thread{} | {sps:.1} | {per:.1} | **{:.2}x** |",
+            "| ours: {threads} thread{} | {sps:.1} | {per:.1} | **{:.2}x** | {} |",
             if threads > 1 { "s" } else { "" },
-            per / best
+            per / best,
+            train_rate(per)
         );
     }
+    println!(
+        "roofline: 3 x {:.3} G multiply-adds per sample; issue 20's goal, 1.5x PyTorch's best per core = {:.1} samples/s per core, stands for {}",
+        cfg.multiply_adds() as f64 / 1e9,
+        1.5 * best,
+        train_rate(1.5 * best)
+    );
 }

@@ -224,6 +224,53 @@ fn the_paper_and_default_networks_have_their_sizes() {
     assert!((30_000_000..32_000_000).contains(&paper), "{paper}");
 }
 
+/// The multiply-adds of one forward pass counted from the member's own weights: each weight of a
+/// convolution once per pixel of its output level (the level read off the weight's name).
+fn multiply_adds_of_the_weights(cfg: &UNetConfig) -> u64 {
+    let (varmap, _) = init_member(cfg, 0, 0.0, 0.0, DType::F32).unwrap();
+    let data = varmap.data().lock().unwrap();
+    let mut total = 0;
+    for (name, var) in data.iter() {
+        let dims = var.dims();
+        if dims.len() != 4 || !name.ends_with(".weight") {
+            continue;
+        }
+        let level = match name.split('.').collect::<Vec<_>>().as_slice() {
+            ["bottleneck", ..] => cfg.depth,
+            ["down" | "up", level, ..] => level.parse().unwrap(),
+            [head, ..] if head.starts_with("head_") => 0,
+            _ => panic!("a weight of no level: {name}"),
+        };
+        let side = (cfg.padded_size >> level) as u64;
+        // A transposed convolution's weights (in, out, 2, 2) each make one pixel in four.
+        let per_pixel = if name.contains("tconv") { 4 } else { 1 };
+        total += var.elem_count() as u64 * side * side / per_pixel;
+    }
+    total
+}
+
+#[test]
+fn the_multiply_adds_are_the_weights_times_their_pixels() {
+    for cfg in [
+        UNetConfig::default(),
+        UNetConfig::paper(),
+        small(),
+        UNetConfig {
+            upsample: Upsample::Transposed,
+            ..small()
+        },
+    ] {
+        assert_eq!(
+            cfg.multiply_adds(),
+            multiply_adds_of_the_weights(&cfg),
+            "{cfg:?}"
+        );
+    }
+    // The shipped shape: 0.32 G multiply-adds per forward pass at 128 x 128.
+    let shipped = UNetConfig::default().multiply_adds();
+    assert!((310_000_000..330_000_000).contains(&shipped), "{shipped}");
+}
+
 #[test]
 fn ensemble_statistics_are_the_papers() {
     let t = |v: [f32; 2]| Tensor::from_vec(v.to_vec(), (1, 1, 1, 2), &Device::Cpu).unwrap();

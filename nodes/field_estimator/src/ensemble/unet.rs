@@ -77,6 +77,35 @@ impl UNetConfig {
             upsample: Upsample::Transposed,
         }
     }
+
+    /// Multiply-adds of the convolutions (3x3, the upsampling step's, the 1x1 heads) in one
+    /// forward pass of one input at the padded size: each layer's weights times its output
+    /// pixels. BatchNorm, ReLU, pooling and copies are not counted. A training step costs about
+    /// three times this per sample (forward, input gradient, weight gradient), for the
+    /// benchmarks' rates against the CPU's peak.
+    pub fn multiply_adds(&self) -> u64 {
+        let (b, p) = (self.base_channels as u64, self.padded_size as u64);
+        let pixels = |level: usize| (p >> level) * (p >> level);
+        let conv3 = |cin: u64, cout: u64| 9 * cin * cout;
+        let block = |cin: u64, cout: u64| conv3(cin, cout) + conv3(cout, cout);
+        let mut total = 0;
+        let mut cin = 2;
+        for level in 0..self.depth {
+            total += block(cin, b << level) * pixels(level);
+            cin = b << level;
+        }
+        total += block(cin, b << self.depth) * pixels(self.depth);
+        for level in 0..self.depth {
+            let cout = b << level;
+            let step = match self.upsample {
+                // 4 weights per (in, out) pair, one per output phase: in x out per output pixel.
+                Upsample::Transposed => 2 * cout * cout,
+                Upsample::NearestConv => conv3(2 * cout, cout),
+            };
+            total += (step + block(2 * cout, cout)) * pixels(level);
+        }
+        total + 2 * b * pixels(0)
+    }
 }
 
 /// Log-variance clamp of the heteroscedastic head.
