@@ -6,11 +6,13 @@
 use asv_core::rng::SimRng;
 use candle_core::{DType, Device, Tensor, Var};
 use candle_core::{Module, ModuleT};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarMap};
+use field_estimator::ensemble::step::Trainer;
 use field_estimator::ensemble::train::{TrainConfig, TrainData, nll, train_member};
 use field_estimator::ensemble::unet::{conv3x3, max_pool_2x2, tconv2x2};
 use field_estimator::ensemble::{
     Ensemble, EnsembleError, EnsembleManifest, MANIFEST_FORMAT, UNetConfig, Upsample, combine,
-    init_member, save_weights,
+    crop, init_member, save_weights,
 };
 use field_estimator::{FieldModel, ModelError, Sample};
 
@@ -529,7 +531,16 @@ fn a_short_training_run_beats_predicting_the_mean() {
 /// A member with every tensor random (heads and BatchNorm statistics included), so that the
 /// inference path's BatchNorm folding, padding, pooling, upsampling and heads are all exercised.
 fn random_member(cfg: &UNetConfig, seed: u64) -> field_estimator::ensemble::UNet {
-    let (varmap, net) = init_member(cfg, seed, 0.0, 0.0, DType::F32).unwrap();
+    random_vars(cfg, seed, DType::F32).1
+}
+
+/// [`random_member`] with its variables, in `dtype` (the same values in f32 and f64).
+fn random_vars(
+    cfg: &UNetConfig,
+    seed: u64,
+    dtype: DType,
+) -> (VarMap, field_estimator::ensemble::UNet) {
+    let (varmap, net) = init_member(cfg, seed, 0.0, 0.0, dtype).unwrap();
     let mut rng = SimRng::new(seed + 100);
     let data = varmap.data().lock().unwrap();
     let mut names: Vec<_> = data.keys().cloned().collect();
@@ -547,11 +558,186 @@ fn random_member(cfg: &UNetConfig, seed: u64) -> field_estimator::ensemble::UNet
                 }
             })
             .collect();
-        var.set(&Tensor::from_vec(values, var.dims(), &Device::Cpu).unwrap())
-            .unwrap();
+        let t = Tensor::from_vec(values, var.dims(), &Device::Cpu).unwrap();
+        var.set(&t.to_dtype(dtype).unwrap()).unwrap();
     }
     drop(data);
-    net
+    (varmap, net)
+}
+
+/// A training batch: `batch` inputs (mask, noisy values) at the padded side and targets on the
+/// grid cropped from their middle.
+fn random_batch(
+    cfg: &UNetConfig,
+    batch: usize,
+    n: usize,
+    rng: &mut SimRng,
+) -> (Vec<f32>, Vec<f32>) {
+    let p = cfg.padded_size;
+    let o = (p - n) / 2;
+    let mut x = vec![0f32; batch * 2 * p * p];
+    let mut y = vec![0f32; batch * n * n];
+    for b in 0..batch {
+        for r in 0..n {
+            for c in 0..n {
+                let v = rng.uniform() as f32;
+                y[(b * n + r) * n + c] = v;
+                if rng.uniform() < 0.2 {
+                    let q = (r + o) * p + c + o;
+                    x[b * 2 * p * p + q] = 1.0;
+                    x[b * 2 * p * p + p * p + q] = v + 0.05 * (rng.uniform() as f32 - 0.5);
+                }
+            }
+        }
+    }
+    (x, y)
+}
+
+/// Whether `name` is the bias of a convolution that BatchNorm follows: its gradient is zero up
+/// to rounding, so AdamW moves it by the sign of that rounding, on either path.
+fn before_batch_norm(name: &str) -> bool {
+    name.ends_with(".bias") && name.contains("conv")
+}
+
+/// The values of a tensor as f64.
+fn f64s(t: &Tensor) -> Vec<f64> {
+    t.to_dtype(DType::F64)
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .to_vec1()
+        .unwrap()
+}
+
+/// The largest difference between two lists of values.
+fn largest_difference(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).fold(0.0, |m, (p, q)| m.max((p - q).abs()))
+}
+
+#[test]
+fn the_hand_written_training_step_is_candle_s() {
+    let direct = UNetConfig {
+        base_channels: 8,
+        depth: 2,
+        padded_size: 16,
+        upsample: Upsample::NearestConv,
+    };
+    // base 8: the direct kernels' path (rows of 64, 32 and 16 pixels, and narrower ones spread
+    // out); base 2: the im2col products'.
+    let deeper = UNetConfig {
+        depth: 3,
+        padded_size: 64,
+        ..direct.clone()
+    };
+    for cfg in [direct, deeper, small()] {
+        // The reference: candle's graph and AdamW in f64 (in f32 it is itself off by up to 1e-3
+        // of the largest gradient at depth 3; the hand-written f32 step by about 5e-6).
+        let (graph_vars, graph_net) = random_vars(&cfg, 5, DType::F64);
+        let (step_vars, step_net) = random_vars(&cfg, 5, DType::F32);
+        let mut trainer = Trainer::new(&cfg, &step_vars, 1e-4).unwrap();
+        let mut opt = AdamW::new(
+            graph_vars.all_vars(),
+            ParamsAdamW {
+                lr: 1e-3,
+                weight_decay: 1e-4,
+                ..ParamsAdamW::default()
+            },
+        )
+        .unwrap();
+        let mut rng = SimRng::new(9);
+        let (p, n) = (cfg.padded_size, cfg.padded_size - 4);
+        for step in 0..3 {
+            let (x, y) = random_batch(&cfg, 3, n, &mut rng);
+            let xt = Tensor::from_vec(x.clone(), (3, 2, p, p), &Device::Cpu).unwrap();
+            let yt = Tensor::from_vec(y.clone(), (3, 1, n, n), &Device::Cpu).unwrap();
+            let (xt, yt) = (
+                xt.to_dtype(DType::F64).unwrap(),
+                yt.to_dtype(DType::F64).unwrap(),
+            );
+            let (mu, lv) = graph_net.forward_t(&xt, true).unwrap();
+            let loss = nll(&crop(&mu, n).unwrap(), &crop(&lv, n).unwrap(), &yt).unwrap();
+            let grads = loss.backward().unwrap();
+            let want = loss.to_scalar::<f64>().unwrap();
+            let got = trainer.loss_and_grads(&x, &y, n).unwrap();
+            assert!(
+                (got - want).abs() < 1e-5 * want.abs().max(1.0),
+                "step {step}: {got} vs {want}"
+            );
+            let data = graph_vars.data().lock().unwrap();
+            let mut checked = 0;
+            for (name, var) in data.iter() {
+                let Some(g) = grads.get(var) else { continue };
+                let want = f64s(g);
+                let got: Vec<f64> = trainer
+                    .grad(name)
+                    .unwrap_or_else(|| panic!("no gradient of {name}"))
+                    .iter()
+                    .map(|&v| f64::from(v))
+                    .collect();
+                let scale = want.iter().fold(0f64, |m, v| m.max(v.abs()));
+                if before_batch_norm(name) {
+                    let big = got.iter().fold(0f64, |m, v| m.max(v.abs()));
+                    assert!(big < 1e-5 && scale < 1e-9, "{name}: {big} / {scale}");
+                } else {
+                    let err = largest_difference(&want, &got);
+                    assert!(
+                        err <= 1e-4 * scale + 1e-7,
+                        "step {step}, {cfg:?}: {name} off by {err} (largest {scale})"
+                    );
+                    checked += 1;
+                }
+            }
+            assert!(checked > 10, "{checked} gradients compared");
+            // AdamW's step: the same move of every weight whose gradient is not nearly zero
+            // (where it is, the move is lr times the sign that rounding gives the gradient).
+            let before: Vec<(String, Vec<f64>, Vec<f64>)> = data
+                .iter()
+                .filter_map(|(name, var)| {
+                    let g = f64s(grads.get(var)?);
+                    Some((name.clone(), f64s(var.as_tensor()), g))
+                })
+                .collect();
+            drop(data);
+            opt.step(&grads).unwrap();
+            trainer.update(1e-3);
+            trainer.store(&step_vars).unwrap();
+            let (a, b) = (
+                graph_vars.data().lock().unwrap(),
+                step_vars.data().lock().unwrap(),
+            );
+            for (name, old, g) in before.iter().filter(|b| !before_batch_norm(&b.0)) {
+                let scale = g.iter().fold(0f64, |m, v| m.max(v.abs()));
+                let (new_a, new_b) = (f64s(a[name].as_tensor()), f64s(b[name].as_tensor()));
+                for i in (0..old.len()).filter(|&i| g[i].abs() > 1e-3 * scale) {
+                    let (da, db) = (new_a[i] - old[i], new_b[i] - old[i]);
+                    // Within 1 % (or 0.1 % of a full move of lr): the moments sum gradients of
+                    // both signs, which can cancel.
+                    assert!(
+                        (da - db).abs() < 1e-2 * da.abs() + 1e-6,
+                        "step {step}: {name}[{i}] moved {db}, not {da}"
+                    );
+                }
+            }
+            for name in a.keys().filter(|n| n.contains("running_")) {
+                let err =
+                    largest_difference(&f64s(a[name].as_tensor()), &f64s(b[name].as_tensor()));
+                assert!(err < 1e-4, "step {step}: {name} off by {err}");
+            }
+            drop((a, b));
+            // The next step from the same weights again.
+            trainer.load(&graph_vars).unwrap();
+        }
+        let (x, _) = random_batch(&cfg, 2, n, &mut rng);
+        let xt = Tensor::from_vec(x, (2, 2, p, p), &Device::Cpu).unwrap();
+        let (mu_a, lv_a) = graph_net
+            .forward_t(&xt.to_dtype(DType::F64).unwrap(), false)
+            .unwrap();
+        let (mu_b, lv_b) = step_net.forward_t(&xt, false).unwrap();
+        for (a, b) in [(mu_a, mu_b), (lv_a, lv_b)] {
+            let err = largest_difference(&f64s(&a), &f64s(&b));
+            assert!(err < 1e-3, "{cfg:?}: maps off by {err}");
+        }
+    }
 }
 
 #[test]

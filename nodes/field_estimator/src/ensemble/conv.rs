@@ -160,7 +160,7 @@ pub fn conv_window<T: Element>(
 }
 
 /// Σ over the chunks of one image of im2colᵀ x the output gradient: (9 cin x cout).
-fn weight_grad_planes<T: Element>(
+pub(super) fn weight_grad_planes<T: Element>(
     planes: &[T],
     cin: usize,
     hw: (usize, usize),

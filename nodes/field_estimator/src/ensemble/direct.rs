@@ -60,6 +60,8 @@ pub struct DirectWeights {
     /// weights of one input channel and shift side by side.
     w: Vec<[[f32; GROUP]; 9]>,
     bias: Vec<f32>,
+    /// `max(0, y + bias)` ([`DirectWeights::new`]) or `y + bias` ([`DirectWeights::linear`]).
+    relu: bool,
 }
 
 impl DirectWeights {
@@ -87,7 +89,14 @@ impl DirectWeights {
             cout,
             w,
             bias: bias.to_vec(),
+            relu: true,
         })
+    }
+
+    /// As [`DirectWeights::new`], for a convolution without the ReLU: `y + bias` (training,
+    /// where BatchNorm comes between the two).
+    pub fn linear(weights: &DMatrix<f32>, bias: &[f32]) -> Option<Self> {
+        Self::new(weights, bias).map(|w| DirectWeights { relu: false, ..w })
     }
 
     pub fn cin(&self) -> usize {
@@ -203,6 +212,7 @@ impl WithSimd for Rows<'_, '_> {
                 input,
                 weights: &weights.w[g * cin..(g + 1) * cin],
                 bias: &weights.bias[g * GROUP..(g + 1) * GROUP],
+                relu: weights.relu,
                 width,
             };
             let planes = &mut out[g * GROUP..(g + 1) * GROUP];
@@ -225,6 +235,7 @@ struct Group<'a> {
     /// `[channel][shift][output in the group]`.
     weights: &'a [[[f32; GROUP]; 9]],
     bias: &'a [f32],
+    relu: bool,
     width: usize,
 }
 
@@ -292,7 +303,8 @@ impl Group<'_> {
             let c = c + k * lanes;
             let n = lanes.min(self.width - c);
             for ((acc, &bo), plane) in acc.iter().zip(bias).zip(planes.iter_mut()) {
-                let v = simd.max_f32s(simd.add_f32s(*acc, simd.splat_f32s(bo)), zero);
+                let v = simd.add_f32s(*acc, simd.splat_f32s(bo));
+                let v = if self.relu { simd.max_f32s(v, zero) } else { v };
                 let dst = &mut plane[at + c..at + c + n];
                 if n == lanes {
                     S::as_mut_simd_f32s(dst).0[0] = v;
@@ -393,6 +405,134 @@ fn conv_with(
     Some(y)
 }
 
+/// Output channels one pass of [`weight_grad_direct`] accumulates: with 32 vector registers,
+/// 8 outputs x 3 column shifts = 24 accumulators beside the three shifted input vectors and the
+/// output gradient's; with AVX2's 16, half of them.
+const fn grad_outputs(lanes: usize) -> usize {
+    if fits_full_group(lanes) { GROUP } else { HALF }
+}
+
+/// The weight gradient of one image's 3x3 convolution (padding 1): for output channel `o`, input
+/// channel `ch` and shift `(dr, dc)`, `Σ_p g[o][p] x[ch][p + (dr - 1, dc - 1)]` over the image's
+/// pixels, added to `grad[((o * cin + ch) * 3 + dr) * 3 + dc]` (candle's (cout, cin, 3, 3)
+/// layout). `planes` is the input (`cin` planes of `h x w`), `g` the output gradient (`cout`
+/// planes). Each pass takes one input channel, one row shift and a group of output channels, and
+/// runs over the whole image a vector of pixels at a time. The same sums as the im2col product
+/// ([`super::conv`]) up to their order. `None` (nothing added) unless `cout` is a multiple of 8,
+/// the rows are whole vectors and the shapes fit.
+pub fn weight_grad_direct(
+    planes: &[f32],
+    cin: usize,
+    (h, w): (usize, usize),
+    g: &[f32],
+    cout: usize,
+    grad: &mut [f32],
+) -> Option<()> {
+    let arch = pulp::Arch::new();
+    let lanes = simd_lanes();
+    if cout == 0
+        || !cout.is_multiple_of(GROUP)
+        || w < lanes
+        || !w.is_multiple_of(lanes)
+        || planes.len() != cin * h * w
+        || g.len() != cout * h * w
+        || grad.len() != 9 * cin * cout
+    {
+        return None;
+    }
+    let input = pad(planes, cin, (h, w), (0, h), (0, w));
+    arch.dispatch(WeightGrad {
+        input: &input,
+        g,
+        hw: (h, w),
+        cin,
+        cout,
+        grad,
+    });
+    Some(())
+}
+
+/// f32 lanes of the vectors `pulp` dispatches to on this CPU.
+fn simd_lanes() -> usize {
+    struct Lanes;
+    impl WithSimd for Lanes {
+        type Output = usize;
+        #[inline(always)]
+        fn with_simd<S: Simd>(self, _: S) -> usize {
+            S::F32_LANES
+        }
+    }
+    pulp::Arch::new().dispatch(Lanes)
+}
+
+struct WeightGrad<'a> {
+    input: &'a Padded,
+    g: &'a [f32],
+    hw: (usize, usize),
+    cin: usize,
+    cout: usize,
+    grad: &'a mut [f32],
+}
+
+impl WithSimd for WeightGrad<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, simd: S) {
+        if grad_outputs(S::F32_LANES) == GROUP {
+            self.run::<S, GROUP>(simd);
+        } else {
+            self.run::<S, HALF>(simd);
+        }
+    }
+}
+
+impl WeightGrad<'_> {
+    #[inline(always)]
+    fn run<S: Simd, const O: usize>(self, simd: S) {
+        let WeightGrad {
+            input,
+            g,
+            hw: (h, w),
+            cin,
+            cout,
+            grad,
+        } = self;
+        let lanes = S::F32_LANES;
+        let zero = simd.splat_f32s(0.0);
+        let plane = h * w;
+        for o0 in (0..cout).step_by(O) {
+            for ch in 0..cin {
+                for dr in 0..3 {
+                    let mut acc = [[zero; 3]; O];
+                    for r in 0..h {
+                        let xrow = ch * input.plane + (r + dr) * input.row;
+                        for c in (0..w).step_by(lanes) {
+                            let x: [S::f32s; 3] = std::array::from_fn(|dc| {
+                                let at = xrow + c + dc;
+                                S::as_simd_f32s(&input.data[at..at + lanes]).0[0]
+                            });
+                            for (o, acc) in acc.iter_mut().enumerate() {
+                                let at = (o0 + o) * plane + r * w + c;
+                                let gv = S::as_simd_f32s(&g[at..at + lanes]).0[0];
+                                for dc in 0..3 {
+                                    acc[dc] = simd.mul_add_f32s(gv, x[dc], acc[dc]);
+                                }
+                            }
+                        }
+                    }
+                    for (o, acc) in acc.iter().enumerate() {
+                        for (dc, &v) in acc.iter().enumerate() {
+                            grad[(((o0 + o) * cin + ch) * 3 + dr) * 3 + dc] +=
+                                simd.reduce_sum_f32s(v);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::conv::conv_window;
@@ -465,6 +605,44 @@ mod tests {
                 assert!((&y - &want).abs().max() < 1e-5, "window {window:?}");
             }
         }
+    }
+
+    #[test]
+    fn the_weight_gradient_is_the_im2col_product() {
+        let mut rng = asv_core::rng::SimRng::new(13);
+        // (side, cin, cout): rows of one, two and eight 16-lane vectors.
+        for (side, cin, cout) in [(16, 3, 8), (32, 8, 16), (128, 2, 8)] {
+            let planes: Vec<f32> = (0..side * side * cin)
+                .map(|_| rng.uniform() as f32 - 0.5)
+                .collect();
+            let g: Vec<f32> = (0..side * side * cout)
+                .map(|_| rng.uniform() as f32 - 0.5)
+                .collect();
+            let want = super::super::conv::weight_grad_planes(&planes, cin, (side, side), &g, cout);
+            let mut got = vec![1.0; 9 * cin * cout];
+            weight_grad_direct(&planes, cin, (side, side), &g, cout, &mut got).unwrap();
+            let scale = want.abs().max();
+            for o in 0..cout {
+                for ch in 0..cin {
+                    for shift in 0..9 {
+                        let a = got[(o * cin + ch) * 9 + shift] - 1.0;
+                        let b = want[(shift * cin + ch, o)];
+                        assert!((a - b).abs() < 1e-5 * scale, "side {side}: {a} vs {b}");
+                    }
+                }
+            }
+        }
+        // Rows that are not whole vectors, and output channels not a multiple of 8: refused.
+        let mut grad = vec![0.0; 9 * 2 * 8];
+        assert!(
+            weight_grad_direct(&[0.0; 2 * 100], 2, (10, 10), &[0.0; 8 * 100], 8, &mut grad)
+                .is_none()
+        );
+        let mut grad = vec![0.0; 9 * 2 * 6];
+        assert!(
+            weight_grad_direct(&[0.0; 2 * 256], 2, (16, 16), &[0.0; 6 * 256], 6, &mut grad)
+                .is_none()
+        );
     }
 
     #[test]

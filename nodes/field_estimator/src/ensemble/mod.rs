@@ -10,6 +10,7 @@ pub mod channel;
 pub mod conv;
 pub mod direct;
 pub mod fast;
+pub mod step;
 pub mod train;
 pub mod unet;
 
@@ -76,6 +77,8 @@ pub enum EnsembleError {
     NoMembers,
     #[error("network error: {0}")]
     Candle(#[from] candle_core::Error),
+    #[error("training step: {0}")]
+    Training(String),
 }
 
 type Vars = std::collections::HashMap<String, candle_core::Var>;

@@ -3,6 +3,7 @@
 //! validation on held-back fields. Pure: data in, weights and curves out; files and progress bars
 //! belong to the caller.
 
+use super::step::Trainer;
 use super::unet::{UNet, UNetConfig};
 use super::{EnsembleError, crop, init_member};
 use asv_core::rng::SimRng;
@@ -100,6 +101,22 @@ fn batch(
     noise_std: f64,
     rng: &mut SimRng,
 ) -> candle_core::Result<(Tensor, Tensor)> {
+    let (n, b) = (data.size, examples.len());
+    let (x, y) = batch_values(data, examples, padded, noise_std, rng);
+    Ok((
+        Tensor::from_vec(x, (b, 2, padded, padded), &Device::Cpu)?,
+        Tensor::from_vec(y, (b, 1, n, n), &Device::Cpu)?,
+    ))
+}
+
+/// The values of [`batch`]'s two tensors.
+fn batch_values(
+    data: &TrainData,
+    examples: &[(usize, usize)],
+    padded: usize,
+    noise_std: f64,
+    rng: &mut SimRng,
+) -> (Vec<f32>, Vec<f32>) {
     let n = data.size;
     let offset = (padded - n) / 2;
     let b = examples.len();
@@ -119,10 +136,7 @@ fn batch(
             }
         }
     }
-    Ok((
-        Tensor::from_vec(x, (b, 2, padded, padded), &Device::Cpu)?,
-        Tensor::from_vec(y, (b, 1, n, n), &Device::Cpu)?,
-    ))
+    (x, y)
 }
 
 /// Draws the random numbers `batch` would draw for `examples`, without building tensors: a resumed
@@ -179,6 +193,14 @@ pub fn split(count: usize, val_fraction: f64) -> (Vec<usize>, Vec<usize>) {
     ((0..count - val).collect(), (count - val..count).collect())
 }
 
+/// How a member's steps are computed.
+enum Path {
+    /// [`Trainer`]: forward, gradients and AdamW written out over plain buffers.
+    Written(Box<Trainer>),
+    /// candle's graph and candle_nn's AdamW.
+    Graph(AdamW),
+}
+
 /// Trains one member from `seed` (its weights, shuffle and noise); `on_step` sees every step and
 /// `on_epoch` every epoch's report (return false to stop early, e.g. on a signal). With `resume`,
 /// the finished epochs are replayed without training and their reports are not repeated.
@@ -208,14 +230,20 @@ pub fn train_member(
         }
         None => 0,
     };
-    let mut opt = AdamW::new(
-        varmap.all_vars(),
-        ParamsAdamW {
-            lr: tc.learning_rate,
-            weight_decay: tc.weight_decay,
-            ..ParamsAdamW::default()
-        },
-    )?;
+    // The hand-written step where it covers the network, candle's graph otherwise (the first
+    // format's transposed-convolution upsampling); the same computation (tests).
+    let mut path = if Trainer::supports(cfg) {
+        Path::Written(Box::new(Trainer::new(cfg, &varmap, tc.weight_decay)?))
+    } else {
+        Path::Graph(AdamW::new(
+            varmap.all_vars(),
+            ParamsAdamW {
+                lr: tc.learning_rate,
+                weight_decay: tc.weight_decay,
+                ..ParamsAdamW::default()
+            },
+        )?)
+    };
     let mut examples: Vec<(usize, usize)> = train_fields
         .iter()
         .flat_map(|&f| (0..data.masks_per_field).map(move |m| (f, m)))
@@ -242,12 +270,20 @@ pub fn train_member(
         let mut loss_sum = 0.0;
         for (step, chunk) in examples.chunks(batch_size).enumerate() {
             let lr = learning_rate(tc, step_index, total);
-            opt.set_learning_rate(lr);
-            let (x, y) = batch(data, chunk, cfg.padded_size, tc.noise_std, &mut rng)?;
-            let (mu, lv) = net.forward_t(&x, true)?;
-            let loss = nll(&crop(&mu, data.size)?, &crop(&lv, data.size)?, &y)?;
-            opt.backward_step(&loss)?;
-            let loss = f64::from(loss.to_scalar::<f32>()?);
+            let loss = match &mut path {
+                Path::Written(trainer) => {
+                    let (x, y) = batch_values(data, chunk, cfg.padded_size, tc.noise_std, &mut rng);
+                    trainer.step(&x, &y, data.size, lr)?
+                }
+                Path::Graph(opt) => {
+                    opt.set_learning_rate(lr);
+                    let (x, y) = batch(data, chunk, cfg.padded_size, tc.noise_std, &mut rng)?;
+                    let (mu, lv) = net.forward_t(&x, true)?;
+                    let loss = nll(&crop(&mu, data.size)?, &crop(&lv, data.size)?, &y)?;
+                    opt.backward_step(&loss)?;
+                    f64::from(loss.to_scalar::<f32>()?)
+                }
+            };
             loss_sum += loss;
             step_index += 1;
             on_step(Step {
@@ -257,6 +293,9 @@ pub fn train_member(
                 loss,
                 learning_rate: lr,
             });
+        }
+        if let Path::Written(trainer) = &path {
+            trainer.store(&varmap)?;
         }
         let (val_rmse, val_nll) = validate(&net, data, &val_fields, tc.noise_std, seed)?;
         let report = EpochReport {
