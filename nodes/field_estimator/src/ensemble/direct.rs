@@ -162,15 +162,18 @@ fn spread(
     for ch in 0..cin {
         let src = &planes[ch * h * w..(ch + 1) * h * w];
         for shift in 0..9 {
+            let (dr, dc) = (shift / 3, shift % 3);
+            // Column c reads column c + dc - 1: inside the image for c in [lo, hi).
+            let (lo, hi) = (c0.max(1 - dc.min(1)), c1.min(w + 1 - dc));
             let dst = &mut data[(ch * 9 + shift) * len..][..len];
             for r in r0..r1 {
-                let Some(sr) = (r + shift / 3).checked_sub(1).filter(|&sr| sr < h) else {
+                let Some(sr) = (r + dr).checked_sub(1).filter(|&sr| sr < h) else {
                     continue;
                 };
-                for c in c0..c1 {
-                    if let Some(sc) = (c + shift % 3).checked_sub(1).filter(|&sc| sc < w) {
-                        dst[(r - r0) * width + c - c0] = src[sr * w + sc];
-                    }
+                if hi > lo {
+                    let at = (r - r0) * width;
+                    dst[at + lo - c0..at + hi - c0]
+                        .copy_from_slice(&src[sr * w + lo + dc - 1..sr * w + hi + dc - 1]);
                 }
             }
         }
@@ -377,23 +380,45 @@ fn conv_with(
     };
     let cout = weights.cout;
     let mut y = DMatrix::zeros(rows * width, cout);
+    run_rows(
+        &input,
+        (rows, BLOCK_ROWS),
+        width,
+        weights,
+        y.as_mut_slice(),
+        dispatch,
+    );
+    Some(y)
+}
+
+/// The kernel over `rows` output rows of `width` pixels of `input` into `out` (`cout` planes of
+/// `rows width` values), in tasks of `block` rows (in parallel when there are several).
+fn run_rows(
+    input: &Padded,
+    (rows, block): (usize, usize),
+    width: usize,
+    weights: &DirectWeights,
+    out: &mut [f32],
+    dispatch: &(dyn Fn(Rows<'_, '_>) + Sync),
+) {
+    let cout = weights.cout;
     // Each task writes its rows of every channel's plane, in place: the planes cut at the same
     // row boundaries, then regrouped per task.
     let mut tasks: Vec<(usize, Vec<&mut [f32]>)> = (0..rows)
-        .step_by(BLOCK_ROWS)
+        .step_by(block)
         .map(|a| (a, Vec::with_capacity(cout)))
         .collect();
-    for plane in y.as_mut_slice().chunks_exact_mut(rows * width) {
-        for (task, part) in tasks.iter_mut().zip(plane.chunks_mut(BLOCK_ROWS * width)) {
+    for plane in out.chunks_exact_mut(rows * width) {
+        for (task, part) in tasks.iter_mut().zip(plane.chunks_mut(block * width)) {
             task.1.push(part);
         }
     }
     let run = |(a, out): &mut (usize, Vec<&mut [f32]>)| {
         dispatch(Rows {
-            input: &input,
+            input,
             weights,
             width,
-            rows: (*a, (*a + BLOCK_ROWS).min(rows)),
+            rows: (*a, (*a + block).min(rows)),
             out,
         })
     };
@@ -402,7 +427,6 @@ fn conv_with(
     } else {
         tasks.par_iter_mut().for_each(run);
     }
-    Some(y)
 }
 
 /// Output channels one pass of [`weight_grad_direct`] accumulates: with 32 vector registers,
@@ -412,43 +436,204 @@ const fn grad_outputs(lanes: usize) -> usize {
     if fits_full_group(lanes) { GROUP } else { HALF }
 }
 
-/// The weight gradient of one image's 3x3 convolution (padding 1): for output channel `o`, input
-/// channel `ch` and shift `(dr, dc)`, `Σ_p g[o][p] x[ch][p + (dr - 1, dc - 1)]` over the image's
-/// pixels, added to `grad[((o * cin + ch) * 3 + dr) * 3 + dc]` (candle's (cout, cin, 3, 3)
-/// layout). `planes` is the input (`cin` planes of `h x w`), `g` the output gradient (`cout`
-/// planes). Each pass takes one input channel, one row shift and a group of output channels, and
-/// runs over the whole image a vector of pixels at a time. The same sums as the im2col product
-/// ([`super::conv`]) up to their order. `None` (nothing added) unless `cout` is a multiple of 8,
-/// the rows are whole vectors and the shapes fit.
+/// Pixels per row of a spread-out batch in [`conv_direct_batch`]: three vectors of AVX-512, six
+/// of AVX2 (a channel's nine shifts of a row of 128 channels: 221 KB, within L2).
+const SPREAD_ROW: usize = 48;
+
+/// Images narrower than this are spread out together for the weight gradient (rows of one to
+/// two vectors cost more per row than they compute).
+const GRAD_SPREAD_BELOW: usize = 32;
+
+/// Pixels of the images one pass of [`weight_grad_direct`] takes together (about 4 KiB per
+/// plane: a channel and 8 gradient planes of that many pixels are 150 KiB).
+const GRAD_PASS_PIXELS: usize = 4096;
+
+/// The spread layout of [`spread`] for a whole batch: for each channel and shift, the shifted
+/// pixels of every image in one row, image after image (`batch h w` pixels, zero-padded to whole
+/// vectors), so that small images still fill the vectors and a pass runs over the whole batch.
+fn spread_batch(images: &[f32], batch: usize, cin: usize, (h, w): (usize, usize)) -> Padded {
+    let hw = h * w;
+    let len = (batch * hw).div_ceil(MAX_LANES) * MAX_LANES;
+    let mut data = vec![0.0; cin * 9 * len];
+    for b in 0..batch {
+        for ch in 0..cin {
+            let src = &images[(b * cin + ch) * hw..][..hw];
+            for shift in 0..9 {
+                let (dr, dc) = (shift / 3, shift % 3);
+                // Output column c reads column c + dc - 1: inside the image for c in [lo, hi).
+                let (lo, hi) = (usize::from(dc == 0), w.min(w + 1 - dc));
+                let dst = &mut data[(ch * 9 + shift) * len + b * hw..][..hw];
+                for r in 0..h {
+                    let Some(sr) = (r + dr).checked_sub(1).filter(|&sr| sr < h) else {
+                        continue;
+                    };
+                    if hi > lo {
+                        dst[r * w + lo..r * w + hi]
+                            .copy_from_slice(&src[sr * w + lo + dc - 1..sr * w + hi + dc - 1]);
+                    }
+                }
+            }
+        }
+    }
+    Padded {
+        data,
+        plane: 9 * len,
+        row: 0,
+        shifts: std::array::from_fn(|s| s * len),
+    }
+}
+
+/// The convolution of every image of a batch (`batch` images of `weights.cin()` planes of
+/// `h x w`, image after image) with `weights`: `batch` images of `cout` planes, as
+/// [`conv_direct`] gives them one at a time (bias, and ReLU unless the weights are
+/// [`DirectWeights::linear`]). Images narrower than 16 pixels are spread out together
+/// ([`spread_batch`]) and computed in one row of all their pixels. `None` if the shapes do not
+/// fit.
+pub fn conv_direct_batch(
+    images: &[f32],
+    batch: usize,
+    (h, w): (usize, usize),
+    weights: &DirectWeights,
+) -> Option<Vec<f32>> {
+    let (cin, cout, hw) = (weights.cin, weights.cout, h * w);
+    if batch == 0 || hw == 0 || images.len() != batch * cin * hw {
+        return None;
+    }
+    if w >= SPREAD_BELOW {
+        // Each image's planes straight into the batch's output.
+        let arch = pulp::Arch::new();
+        let dispatch = |rows: Rows<'_, '_>| arch.dispatch(rows);
+        let mut out = vec![0.0; batch * cout * hw];
+        images
+            .par_chunks_exact(cin * hw)
+            .zip(out.par_chunks_exact_mut(cout * hw))
+            .for_each(|(image, y)| {
+                let input = pad(image, cin, (h, w), (0, h), (0, w));
+                run_rows(&input, (h, BLOCK_ROWS), w, weights, y, &dispatch);
+            });
+        return Some(out);
+    }
+    // The batch's pixels in rows of SPREAD_ROW, one task per row: every output group reuses a
+    // row's inputs while they are in cache.
+    let mut input = spread_batch(images, batch, cin, (h, w));
+    let len = input.plane / 9;
+    let rows = len.div_ceil(SPREAD_ROW);
+    let padded = rows * SPREAD_ROW;
+    if padded != len {
+        let mut data = vec![0.0; cin * 9 * padded];
+        for (dst, src) in data
+            .chunks_exact_mut(padded)
+            .zip(input.data.chunks_exact(len))
+        {
+            dst[..len].copy_from_slice(src);
+        }
+        input = Padded {
+            data,
+            plane: 9 * padded,
+            row: SPREAD_ROW,
+            shifts: std::array::from_fn(|s| s * padded),
+        };
+    } else {
+        input.row = SPREAD_ROW;
+    }
+    let arch = pulp::Arch::new();
+    let mut planes = vec![0.0; cout * padded];
+    run_rows(&input, (rows, 1), SPREAD_ROW, weights, &mut planes, &|r| {
+        arch.dispatch(r)
+    });
+    // (cout, batch pixels) -> (batch, cout, pixels)
+    let mut y = Vec::with_capacity(batch * cout * hw);
+    for b in 0..batch {
+        for o in 0..cout {
+            y.extend_from_slice(&planes[o * padded + b * hw..][..hw]);
+        }
+    }
+    Some(y)
+}
+
+/// The weight gradient of a 3x3 convolution (padding 1) over a batch: for output channel `o`,
+/// input channel `ch` and shift `(dr, dc)`, `Σ_b Σ_p g[b][o][p] x[b][ch][p + (dr - 1, dc - 1)]`
+/// over every image's pixels, added to `grad[((o * cin + ch) * 3 + dr) * 3 + dc]` (candle's
+/// (cout, cin, 3, 3) layout). `images` holds `batch` inputs of `cin` planes of `h x w`, `g` the
+/// output gradients (`cout` planes each). Each pass takes one input channel, one row shift and a
+/// group of output channels and runs over every pixel of the batch a vector at a time: images
+/// of 32 pixels or more padded one by one, smaller ones spread out together ([`spread_batch`]). The same sums as the im2col product ([`super::conv`]) up to their order.
+/// `None` (nothing added) unless `cout` is a multiple of 8 and the shapes fit.
 pub fn weight_grad_direct(
-    planes: &[f32],
+    images: &[f32],
+    batch: usize,
     cin: usize,
     (h, w): (usize, usize),
     g: &[f32],
     cout: usize,
     grad: &mut [f32],
 ) -> Option<()> {
-    let arch = pulp::Arch::new();
-    let lanes = simd_lanes();
+    let hw = h * w;
     if cout == 0
         || !cout.is_multiple_of(GROUP)
-        || w < lanes
-        || !w.is_multiple_of(lanes)
-        || planes.len() != cin * h * w
-        || g.len() != cout * h * w
+        || batch == 0
+        || hw == 0
+        || images.len() != batch * cin * hw
+        || g.len() != batch * cout * hw
         || grad.len() != 9 * cin * cout
     {
         return None;
     }
-    let input = pad(planes, cin, (h, w), (0, h), (0, w));
-    arch.dispatch(WeightGrad {
-        input: &input,
-        g,
-        hw: (h, w),
-        cin,
-        cout,
-        grad,
-    });
+    let arch = pulp::Arch::new();
+    if w >= GRAD_SPREAD_BELOW && w.is_multiple_of(simd_lanes()) {
+        // Images a pass takes together: enough pixels to outweigh the pass's reductions, few
+        // enough that the pass's reads (a channel and a group's gradients) stay in L2.
+        let together = (GRAD_PASS_PIXELS / hw).clamp(1, batch);
+        let images: Vec<&[f32]> = images.chunks_exact(cin * hw).collect();
+        let grads: Vec<&[f32]> = g.chunks_exact(cout * hw).collect();
+        // Groups in parallel, each into its own sums, added in the groups' order.
+        let parts: Vec<Vec<f32>> = images
+            .par_chunks(together)
+            .zip(grads.par_chunks(together))
+            .map(|(images, grads)| {
+                let inputs: Vec<Padded> = images
+                    .iter()
+                    .map(|image| pad(image, cin, (h, w), (0, h), (0, w)))
+                    .collect();
+                let mut part = vec![0.0; grad.len()];
+                arch.dispatch(WeightGrad {
+                    inputs: &inputs,
+                    grads,
+                    g_plane: hw,
+                    rows: h,
+                    width: w,
+                    cin,
+                    cout,
+                    grad: &mut part,
+                });
+                part
+            })
+            .collect();
+        for part in parts {
+            grad.iter_mut().zip(part).for_each(|(g, p)| *g += p);
+        }
+    } else {
+        // One row of all the batch's pixels per channel: the gradient regrouped the same way,
+        // (cout, batch pixels), zero past them.
+        let input = spread_batch(images, batch, cin, (h, w));
+        let len = input.plane / 9;
+        let mut gathered = vec![0.0; cout * len];
+        for b in 0..batch {
+            for o in 0..cout {
+                gathered[o * len + b * hw..][..hw].copy_from_slice(&g[(b * cout + o) * hw..][..hw]);
+            }
+        }
+        arch.dispatch(WeightGrad {
+            inputs: std::slice::from_ref(&input),
+            grads: &[&gathered],
+            g_plane: len,
+            rows: 1,
+            width: len,
+            cin,
+            cout,
+            grad,
+        });
+    }
     Some(())
 }
 
@@ -465,10 +650,16 @@ fn simd_lanes() -> usize {
     pulp::Arch::new().dispatch(Lanes)
 }
 
+/// The weight gradient's passes over images laid out as the forward kernel reads them
+/// ([`Padded`]: pixel `c` of row `r` with shift `s` at `ch * plane + r * row + shifts[s] + c`),
+/// each with its output gradient (`cout` planes of `g_plane` values, row `r` at `r * width`).
+/// `width` is a whole number of vectors.
 struct WeightGrad<'a> {
-    input: &'a Padded,
-    g: &'a [f32],
-    hw: (usize, usize),
+    inputs: &'a [Padded],
+    grads: &'a [&'a [f32]],
+    g_plane: usize,
+    rows: usize,
+    width: usize,
     cin: usize,
     cout: usize,
     grad: &'a mut [f32],
@@ -491,32 +682,42 @@ impl WeightGrad<'_> {
     #[inline(always)]
     fn run<S: Simd, const O: usize>(self, simd: S) {
         let WeightGrad {
-            input,
-            g,
-            hw: (h, w),
+            inputs,
+            grads,
+            g_plane,
+            rows,
+            width,
             cin,
             cout,
             grad,
         } = self;
         let lanes = S::F32_LANES;
         let zero = simd.splat_f32s(0.0);
-        let plane = h * w;
         for o0 in (0..cout).step_by(O) {
             for ch in 0..cin {
                 for dr in 0..3 {
                     let mut acc = [[zero; 3]; O];
-                    for r in 0..h {
-                        let xrow = ch * input.plane + (r + dr) * input.row;
-                        for c in (0..w).step_by(lanes) {
-                            let x: [S::f32s; 3] = std::array::from_fn(|dc| {
-                                let at = xrow + c + dc;
-                                S::as_simd_f32s(&input.data[at..at + lanes]).0[0]
+                    for (input, g) in inputs.iter().zip(grads) {
+                        let shifts = &input.shifts[3 * dr..3 * dr + 3];
+                        for r in 0..rows {
+                            // The row's vectors, each stream as a slice of whole vectors, read
+                            // by index.
+                            let xrow = ch * input.plane + r * input.row;
+                            let x: [&[S::f32s]; 3] = std::array::from_fn(|dc| {
+                                let at = xrow + shifts[dc];
+                                S::as_simd_f32s(&input.data[at..at + width]).0
                             });
-                            for (o, acc) in acc.iter_mut().enumerate() {
-                                let at = (o0 + o) * plane + r * w + c;
-                                let gv = S::as_simd_f32s(&g[at..at + lanes]).0[0];
-                                for dc in 0..3 {
-                                    acc[dc] = simd.mul_add_f32s(gv, x[dc], acc[dc]);
+                            let gs: [&[S::f32s]; O] = std::array::from_fn(|o| {
+                                let at = (o0 + o) * g_plane + r * width;
+                                S::as_simd_f32s(&g[at..at + width]).0
+                            });
+                            for k in 0..width / lanes {
+                                let xk = [x[0][k], x[1][k], x[2][k]];
+                                for (acc, go) in acc.iter_mut().zip(&gs) {
+                                    let gv = go[k];
+                                    for dc in 0..3 {
+                                        acc[dc] = simd.mul_add_f32s(gv, xk[dc], acc[dc]);
+                                    }
                                 }
                             }
                         }
@@ -610,17 +811,35 @@ mod tests {
     #[test]
     fn the_weight_gradient_is_the_im2col_product() {
         let mut rng = asv_core::rng::SimRng::new(13);
-        // (side, cin, cout): rows of one, two and eight 16-lane vectors.
-        for (side, cin, cout) in [(16, 3, 8), (32, 8, 16), (128, 2, 8)] {
-            let planes: Vec<f32> = (0..side * side * cin)
+        // (batch, side, cin, cout): rows of one, two and eight 16-lane vectors, and small images
+        // spread out together (a batch whose pixels do not fill the last vector too).
+        for (batch, side, cin, cout) in [
+            (2, 16, 3, 8),
+            (1, 32, 8, 16),
+            (1, 128, 2, 8),
+            (3, 8, 5, 16),
+            (3, 3, 2, 8),
+        ] {
+            let planes: Vec<f32> = (0..batch * side * side * cin)
                 .map(|_| rng.uniform() as f32 - 0.5)
                 .collect();
-            let g: Vec<f32> = (0..side * side * cout)
+            let g: Vec<f32> = (0..batch * side * side * cout)
                 .map(|_| rng.uniform() as f32 - 0.5)
                 .collect();
-            let want = super::super::conv::weight_grad_planes(&planes, cin, (side, side), &g, cout);
+            let (image, out) = (cin * side * side, cout * side * side);
+            let want = (0..batch)
+                .map(|b| {
+                    super::super::conv::weight_grad_planes(
+                        &planes[b * image..(b + 1) * image],
+                        cin,
+                        (side, side),
+                        &g[b * out..(b + 1) * out],
+                        cout,
+                    )
+                })
+                .fold(DMatrix::zeros(9 * cin, cout), |a, m| a + m);
             let mut got = vec![1.0; 9 * cin * cout];
-            weight_grad_direct(&planes, cin, (side, side), &g, cout, &mut got).unwrap();
+            weight_grad_direct(&planes, batch, cin, (side, side), &g, cout, &mut got).unwrap();
             let scale = want.abs().max();
             for o in 0..cout {
                 for ch in 0..cin {
@@ -632,17 +851,76 @@ mod tests {
                 }
             }
         }
-        // Rows that are not whole vectors, and output channels not a multiple of 8: refused.
-        let mut grad = vec![0.0; 9 * 2 * 8];
-        assert!(
-            weight_grad_direct(&[0.0; 2 * 100], 2, (10, 10), &[0.0; 8 * 100], 8, &mut grad)
-                .is_none()
-        );
+        // Output channels not a multiple of 8, or shapes that do not fit: refused.
         let mut grad = vec![0.0; 9 * 2 * 6];
         assert!(
-            weight_grad_direct(&[0.0; 2 * 256], 2, (16, 16), &[0.0; 6 * 256], 6, &mut grad)
-                .is_none()
+            weight_grad_direct(
+                &[0.0; 2 * 256],
+                1,
+                2,
+                (16, 16),
+                &[0.0; 6 * 256],
+                6,
+                &mut grad
+            )
+            .is_none()
         );
+        let mut grad = vec![0.0; 9 * 2 * 8];
+        assert!(
+            weight_grad_direct(
+                &[0.0; 2 * 256],
+                2,
+                2,
+                (16, 16),
+                &[0.0; 8 * 256],
+                8,
+                &mut grad
+            )
+            .is_none()
+        );
+    }
+
+    #[test]
+    fn a_batch_is_convolved_as_its_images_are() {
+        let mut rng = asv_core::rng::SimRng::new(17);
+        for (batch, side, cin, cout) in [(3, 16, 4, 8), (3, 8, 5, 16), (2, 4, 16, 8), (1, 3, 2, 8)]
+        {
+            let images: Vec<f32> = (0..batch * side * side * cin)
+                .map(|_| rng.uniform() as f32 - 0.5)
+                .collect();
+            let weights = DMatrix::from_fn(9 * cin, cout, |_, _| rng.uniform() as f32 - 0.5);
+            let bias: Vec<f32> = (0..cout).map(|_| rng.uniform() as f32 - 0.5).collect();
+            for dw in [
+                DirectWeights::new(&weights, &bias).unwrap(),
+                DirectWeights::linear(&weights, &bias).unwrap(),
+            ] {
+                let got = conv_direct_batch(&images, batch, (side, side), &dw).unwrap();
+                let image = cin * side * side;
+                for b in 0..batch {
+                    let mut want = conv_window(
+                        &images[b * image..(b + 1) * image],
+                        cin,
+                        (side, side),
+                        ((0, side), (0, side)),
+                        &weights,
+                        None,
+                    );
+                    for (mut column, &bo) in want.column_iter_mut().zip(&bias) {
+                        column.apply(|v| *v = if dw.relu { (*v + bo).max(0.0) } else { *v + bo });
+                    }
+                    let out = &got[b * cout * side * side..(b + 1) * cout * side * side];
+                    let err = want
+                        .iter()
+                        .zip(out)
+                        .fold(0f32, |m, (p, q)| m.max((p - q).abs()));
+                    assert!(
+                        err < 1e-5,
+                        "batch {batch} side {side} relu {}: {err}",
+                        dw.relu
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -17,7 +17,7 @@
 
 use super::EnsembleError;
 use super::conv::{conv_window, weight_grad_planes, weight_matrix};
-use super::direct::{DirectWeights, conv_direct, weight_grad_direct};
+use super::direct::{DirectWeights, conv_direct_batch, weight_grad_direct};
 use super::unet::{LOG_VAR_MAX, LOG_VAR_MIN, UNetConfig, Upsample};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::VarMap;
@@ -512,27 +512,19 @@ impl Trainer {
             }
             self.params[u.bias].grad[ch] += d_bias;
         }
-        // The weight gradient, image by image: the direct kernel where the rows are whole
-        // vectors, else Σ over the images of im2colᵀ x the output gradient.
-        let (image_in, image_out) = (u.cin * plane, u.cout * plane);
-        let mut gw: Option<DMatrix<f32>> = None;
-        for b in 0..d.batch {
-            let (xb, gb) = (
-                &x[b * image_in..(b + 1) * image_in],
-                &dy[b * image_out..(b + 1) * image_out],
-            );
-            let grad = &mut self.params[u.weight].grad;
-            let hw = (d.side, d.side);
-            if weight_grad_direct(xb, u.cin, hw, gb, u.cout, grad).is_none() {
-                let part = weight_grad_planes(xb, u.cin, hw, gb, u.cout);
-                gw = Some(match gw {
-                    Some(acc) => acc + part,
-                    None => part,
-                });
-            }
-        }
-        if let Some(gw) = gw {
-            let grad = &mut self.params[u.weight].grad;
+        // The weight gradient: the direct kernel over the whole batch, or (output channels not
+        // a multiple of 8) Σ over the images of im2colᵀ x the output gradient.
+        let hw = (d.side, d.side);
+        let grad = &mut self.params[u.weight].grad;
+        if weight_grad_direct(x, d.batch, u.cin, hw, &dy, u.cout, grad).is_none() {
+            let (image_in, image_out) = (u.cin * plane, u.cout * plane);
+            let gw = (0..d.batch)
+                .map(|b| {
+                    let xb = &x[b * image_in..(b + 1) * image_in];
+                    let gb = &dy[b * image_out..(b + 1) * image_out];
+                    weight_grad_planes(xb, u.cin, hw, gb, u.cout)
+                })
+                .fold(DMatrix::<f32>::zeros(9 * u.cin, u.cout), |a, m| a + m);
             for o in 0..u.cout {
                 for ch in 0..u.cin {
                     for shift in 0..9 {
@@ -756,23 +748,19 @@ fn loss_grads(tape: &Tape, y: &[f32], n: usize, d: Dims) -> (f64, Vec<f32>, Vec<
 /// Every image's convolution: through the direct kernel when the output channels allow it, else
 /// im2col products; `y + bias` (no ReLU).
 fn conv_batch(x: &[f32], cin: usize, d: Dims, wm: &DMatrix<f32>, bias: &[f32]) -> Vec<f32> {
-    let (plane, cout) = (d.plane(), wm.ncols());
     let hw = (d.side, d.side);
-    let window = ((0, d.side), (0, d.side));
-    let direct = DirectWeights::linear(wm, bias);
+    if let Some(y) =
+        DirectWeights::linear(wm, bias).and_then(|dw| conv_direct_batch(x, d.batch, hw, &dw))
+    {
+        return y;
+    }
+    let (plane, cout) = (d.plane(), wm.ncols());
     let mut out = Vec::with_capacity(d.batch * cout * plane);
-    for b in 0..d.batch {
-        let planes = &x[b * cin * plane..(b + 1) * cin * plane];
-        let y = direct
-            .as_ref()
-            .and_then(|dw| conv_direct(planes, hw, window, dw))
-            .unwrap_or_else(|| {
-                let mut y = conv_window(planes, cin, hw, window, wm, None);
-                for (mut column, &bo) in y.column_iter_mut().zip(bias) {
-                    column.add_scalar_mut(bo);
-                }
-                y
-            });
+    for planes in x.chunks_exact(cin * plane) {
+        let mut y = conv_window(planes, cin, hw, ((0, d.side), (0, d.side)), wm, None);
+        for (mut column, &bo) in y.column_iter_mut().zip(bias) {
+            column.add_scalar_mut(bo);
+        }
         out.extend_from_slice(y.as_slice());
     }
     out
