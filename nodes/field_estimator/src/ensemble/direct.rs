@@ -215,17 +215,23 @@ impl WithSimd for Rows<'_, '_> {
                 input,
                 weights: &weights.w[g * cin..(g + 1) * cin],
                 bias: &weights.bias[g * GROUP..(g + 1) * GROUP],
-                relu: weights.relu,
                 width,
             };
             let planes = &mut out[g * GROUP..(g + 1) * GROUP];
             for r in a..b {
                 let at = (r - a) * width;
-                if fits_full_group(lanes) {
-                    group.row::<S, GROUP>(simd, r, 0, planes, at);
-                } else {
-                    group.row::<S, HALF>(simd, r, 0, planes, at);
-                    group.row::<S, HALF>(simd, r, HALF, planes, at);
+                match (fits_full_group(lanes), weights.relu) {
+                    (true, true) => group.row::<S, GROUP, true>(simd, r, 0, planes, at),
+                    (true, false) => group.row::<S, GROUP, false>(simd, r, 0, planes, at),
+                    (false, relu) => {
+                        for o0 in [0, HALF] {
+                            if relu {
+                                group.row::<S, HALF, true>(simd, r, o0, planes, at);
+                            } else {
+                                group.row::<S, HALF, false>(simd, r, o0, planes, at);
+                            }
+                        }
+                    }
                 }
             }
         }
@@ -238,7 +244,6 @@ struct Group<'a> {
     /// `[channel][shift][output in the group]`.
     weights: &'a [[[f32; GROUP]; 9]],
     bias: &'a [f32],
-    relu: bool,
     width: usize,
 }
 
@@ -246,7 +251,7 @@ impl Group<'_> {
     /// Output row `r` of the group's channels `[o0, o0 + O)`: three vectors of pixels a pass
     /// while more than two are left, then two or one.
     #[inline(always)]
-    fn row<S: Simd, const O: usize>(
+    fn row<S: Simd, const O: usize, const RELU: bool>(
         &self,
         simd: S,
         r: usize,
@@ -257,20 +262,22 @@ impl Group<'_> {
         let (lanes, width) = (S::F32_LANES, self.width);
         let mut c = 0;
         while c + 2 * lanes < width {
-            self.pass::<S, 3, O>(simd, r, c, o0, planes, at);
+            self.pass::<S, 3, O, RELU>(simd, r, c, o0, planes, at);
             c += 3 * lanes;
         }
         if c + lanes < width {
-            self.pass::<S, 2, O>(simd, r, c, o0, planes, at);
+            self.pass::<S, 2, O, RELU>(simd, r, c, o0, planes, at);
         } else if c < width {
-            self.pass::<S, 1, O>(simd, r, c, o0, planes, at);
+            self.pass::<S, 1, O, RELU>(simd, r, c, o0, planes, at);
         }
     }
 
     /// Output row `r`, pixels `[c, c + K lanes)` (those inside the window), of the group's
     /// channels `[o0, o0 + O)` into `planes[o][at + c..]`: K x O accumulators.
     #[inline(always)]
-    fn pass<S: Simd, const K: usize, const O: usize>(
+    /// `RELU` is a parameter of the kernel, not a test in it: a run-time test in the store cost
+    /// the inference path about 40 % (the compiler laid out the whole pass differently).
+    fn pass<S: Simd, const K: usize, const O: usize, const RELU: bool>(
         &self,
         simd: S,
         r: usize,
@@ -307,7 +314,7 @@ impl Group<'_> {
             let n = lanes.min(self.width - c);
             for ((acc, &bo), plane) in acc.iter().zip(bias).zip(planes.iter_mut()) {
                 let v = simd.add_f32s(*acc, simd.splat_f32s(bo));
-                let v = if self.relu { simd.max_f32s(v, zero) } else { v };
+                let v = if RELU { simd.max_f32s(v, zero) } else { v };
                 let dst = &mut plane[at + c..at + c + n];
                 if n == lanes {
                     S::as_mut_simd_f32s(dst).0[0] = v;
