@@ -103,4 +103,10 @@ fi
 if [ -n "${MORE_DATA_ENSEMBLE:-}" ]; then
     candidate ensemble_6000_maps "weights_dir=${MORE_DATA_ENSEMBLE//\//\\/}"
 fi
+# MORE_DATA_3_EPOCH_ENSEMBLE: the same members trained on to epoch 3 of a 4-epoch schedule, as the
+# shipped ones were (2026-12-25, session 26): the same length as the shipped ones, from 1.5x the
+# maps.
+if [ -n "${MORE_DATA_3_EPOCH_ENSEMBLE:-}" ]; then
+    candidate ensemble_6000_maps_3_epochs "weights_dir=${MORE_DATA_3_EPOCH_ENSEMBLE//\//\\/}"
+fi
 candidate shipped

@@ -13,7 +13,7 @@ order = [
     "sampling_track_length", "sampling_longer_axis", "mcts_radius_from_information",
     "mcts_random_rollouts", "mcts_best_mean", "mcts_authors_rules", "defaults_together",
     "mcts_radius_absolute", "first_ensemble", "mcts_radius_max_8", "mcts_discount_0.9",
-    "ensemble_upsampling_only", "ensemble_data_only", "ensemble_both_2_epochs", "ensemble_6000_maps", "shipped", "visit_swath", "discount_0.95", "actuation_5", "exploration_0.5",
+    "ensemble_upsampling_only", "ensemble_data_only", "ensemble_both_2_epochs", "ensemble_6000_maps", "ensemble_6000_maps_3_epochs", "shipped", "visit_swath", "discount_0.95", "actuation_5", "exploration_0.5",
     # results/ablation/authors_mcts.sh (the authors' preset)
     "disc", "linear_radius", "raw_uct", "fresh_tree", "together",
 ]

@@ -6,10 +6,10 @@
 //! rest its copies, elementwise kernels and allocations (BENCHMARKS.md).
 //!
 //! Activations are (batch, channels, rows, columns), one contiguous plane per channel. A 3x3
-//! convolution's forward pass and its input gradient (the convolution of the output gradient
-//! with the weights turned by 180 degrees, channels swapped) run on the inference path's direct
-//! kernel ([`super::direct`]) wherever the output channels are a multiple of 8, else on im2col
-//! products ([`super::conv`]); the weight gradient is an im2col product. BatchNorm uses the
+//! convolution's forward pass, its input gradient (the convolution of the output gradient with
+//! the weights turned by 180 degrees, channels swapped) and its weight gradient run on direct
+//! kernels ([`super::direct`]) wherever the output channels are a multiple of 8, else on im2col
+//! products ([`super::conv`]). BatchNorm uses the
 //! batch's statistics and moves the running ones as candle_nn does; the conv bias before it is
 //! trained as candle trains it (its gradient is zero up to rounding). Nets with the first
 //! format's transposed-convolution upsampling train on candle's graph instead
@@ -18,14 +18,10 @@
 use super::EnsembleError;
 use super::conv::{conv_window, weight_grad_planes, weight_matrix};
 use super::direct::{DirectWeights, conv_direct_batch, weight_grad_direct};
-use super::unet::{LOG_VAR_MAX, LOG_VAR_MIN, UNetConfig, Upsample};
+use super::unet::{BN_EPS, BN_MOMENTUM, LOG_VAR_MAX, LOG_VAR_MIN, UNetConfig, Upsample};
 use candle_core::{DType, Device, Tensor};
 use candle_nn::VarMap;
 use nalgebra::DMatrix;
-
-/// BatchNorm's constants (candle_nn's `BatchNormConfig::default()`, which the net is built with).
-const BN_EPS: f64 = 1e-5;
-const BN_MOMENTUM: f64 = 0.1;
 
 /// AdamW's constants (candle_nn's `ParamsAdamW::default()`; the weight decay is the caller's).
 const BETA1: f64 = 0.9;

@@ -108,6 +108,19 @@ impl UNetConfig {
     }
 }
 
+/// BatchNorm's epsilon and running-statistics momentum (candle_nn's defaults), which the
+/// hand-written training step ([`super::step`]) uses as well.
+pub const BN_EPS: f64 = 1e-5;
+pub const BN_MOMENTUM: f64 = 0.1;
+
+fn bn_config() -> BatchNormConfig {
+    BatchNormConfig {
+        eps: BN_EPS,
+        momentum: BN_MOMENTUM,
+        ..BatchNormConfig::default()
+    }
+}
+
 /// Log-variance clamp of the heteroscedastic head.
 pub const LOG_VAR_MIN: f64 = -9.0;
 pub const LOG_VAR_MAX: f64 = 3.0;
@@ -162,7 +175,7 @@ impl Up {
                 };
                 Up::NearestConv(
                     candle_nn::conv2d(cin, cout, 3, cfg, vb.pp("conv"))?,
-                    candle_nn::batch_norm(cout, BatchNormConfig::default(), vb.pp("bn"))?,
+                    candle_nn::batch_norm(cout, bn_config(), vb.pp("bn"))?,
                 )
             }
         })
@@ -200,7 +213,7 @@ impl Block {
             padding: 1,
             ..Default::default()
         };
-        let bn = BatchNormConfig::default();
+        let bn = bn_config();
         Ok(Block {
             conv1: candle_nn::conv2d(cin, cout, 3, cfg, vb.pp("conv1"))?,
             bn1: candle_nn::batch_norm(cout, bn, vb.pp("bn1"))?,
