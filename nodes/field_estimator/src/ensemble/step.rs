@@ -766,13 +766,15 @@ fn conv_batch(x: &[f32], cin: usize, d: Dims, wm: &DMatrix<f32>, bias: &[f32]) -
 fn max_pool(x: &[f32], c: usize, d: Dims) -> Vec<f32> {
     let (s, h) = (d.side, d.side / 2);
     let mut out = vec![0.0; d.batch * c * h * h];
-    for (k, dst) in out.chunks_mut(h * h).enumerate() {
-        let src = &x[k * s * s..(k + 1) * s * s];
-        for r in 0..h {
-            for col in 0..h {
-                let a = 2 * r * s + 2 * col;
-                dst[r * h + col] = src[a].max(src[a + 1]).max(src[a + s]).max(src[a + s + 1]);
-            }
+    // Row pairs of the input against rows of the output, column pairs against columns.
+    for (src, dst) in x.chunks_exact(2 * s).zip(out.chunks_exact_mut(h)) {
+        let (top, bottom) = src.split_at(s);
+        for ((o, t), b) in dst
+            .iter_mut()
+            .zip(top.chunks_exact(2))
+            .zip(bottom.chunks_exact(2))
+        {
+            *o = t[0].max(t[1]).max(b[0]).max(b[1]);
         }
     }
     out
@@ -783,19 +785,12 @@ fn max_pool(x: &[f32], c: usize, d: Dims) -> Vec<f32> {
 fn max_pool_backward(x: &[f32], pooled: &[f32], d_pooled: &[f32], c: usize, d: Dims) -> Vec<f32> {
     let (s, h) = (d.side, d.side / 2);
     let mut out = vec![0.0; d.batch * c * s * s];
-    for k in 0..d.batch * c {
-        let (src, dst) = (&x[k * s * s..][..s * s], &mut out[k * s * s..][..s * s]);
-        for r in 0..h {
-            for col in 0..h {
-                let (m, g) = (
-                    pooled[k * h * h + r * h + col],
-                    d_pooled[k * h * h + r * h + col],
-                );
-                let a = 2 * r * s + 2 * col;
-                for q in [a, a + 1, a + s, a + s + 1] {
-                    if src[q] == m {
-                        dst[q] = g;
-                    }
+    let rows = x.chunks_exact(2 * s).zip(out.chunks_exact_mut(2 * s));
+    for ((src, dst), (m, g)) in rows.zip(pooled.chunks_exact(h).zip(d_pooled.chunks_exact(h))) {
+        for (k, (&m, &g)) in m.iter().zip(g).enumerate() {
+            for q in [2 * k, 2 * k + 1, s + 2 * k, s + 2 * k + 1] {
+                if src[q] == m {
+                    dst[q] = g;
                 }
             }
         }
@@ -807,13 +802,14 @@ fn max_pool_backward(x: &[f32], pooled: &[f32], d_pooled: &[f32], c: usize, d: D
 fn nearest_2x(x: &[f32], c: usize, d: Dims) -> Vec<f32> {
     let (s, t) = (d.side, 2 * d.side);
     let mut out = vec![0.0; d.batch * c * t * t];
-    for (k, dst) in out.chunks_mut(t * t).enumerate() {
-        let src = &x[k * s * s..(k + 1) * s * s];
-        for r in 0..t {
-            for col in 0..t {
-                dst[r * t + col] = src[(r / 2) * s + col / 2];
-            }
+    // Each input row makes two output rows, each value two neighbours in them.
+    for (src, dst) in x.chunks_exact(s).zip(out.chunks_exact_mut(2 * t)) {
+        let (first, second) = dst.split_at_mut(t);
+        for (pair, &v) in first.chunks_exact_mut(2).zip(src) {
+            pair[0] = v;
+            pair[1] = v;
         }
+        second.copy_from_slice(first);
     }
     out
 }
@@ -822,12 +818,14 @@ fn nearest_2x(x: &[f32], c: usize, d: Dims) -> Vec<f32> {
 fn nearest_2x_backward(g: &[f32], c: usize, d: Dims) -> Vec<f32> {
     let (s, t) = (d.side, 2 * d.side);
     let mut out = vec![0.0; d.batch * c * s * s];
-    for (k, dst) in out.chunks_mut(s * s).enumerate() {
-        let src = &g[k * t * t..(k + 1) * t * t];
-        for r in 0..t {
-            for col in 0..t {
-                dst[(r / 2) * s + col / 2] += src[r * t + col];
-            }
+    for (src, dst) in g.chunks_exact(2 * t).zip(out.chunks_exact_mut(s)) {
+        let (first, second) = src.split_at(t);
+        for ((o, a), b) in dst
+            .iter_mut()
+            .zip(first.chunks_exact(2))
+            .zip(second.chunks_exact(2))
+        {
+            *o = (a[0] + a[1]) + (b[0] + b[1]);
         }
     }
     out
