@@ -72,13 +72,10 @@ fn main() {
     );
     let version = theirs["onnxruntime"].as_str().unwrap_or("?");
     // Every configuration keeps both cores busy: the rate is set against two cores' peak.
-    let (peak, lanes) = roofline::f32_peak_gflops();
     let cfg = ens.networks()[0].config().clone();
     let members = ens.networks().len();
-    let rate = |t: f64| {
-        let g = roofline::forward_gflops(&cfg, members, t);
-        format!("{g:.0} GFLOP/s | {:.0} %", 100.0 * g / (2.0 * peak))
-    };
+    let roof = roofline::Roofline::measure(&cfg);
+    let rate = |t: f64| roof.cells(members as f64, t, 2);
     println!("| path | time | / ONNX Runtime at its best | rate | of 2 cores' peak |");
     println!("|---|---|---|---|---|");
     for c in theirs["configs"].as_array().into_iter().flatten() {
@@ -103,13 +100,13 @@ fn main() {
             rate(t)
         );
     }
-    println!(
-        "roofline: one core's measured f32 FMA peak {peak:.0} GFLOP/s ({lanes} lanes); {members} x {:.3} G multiply-adds per estimate at {p} x {p} (the rate: those flops over the time; ours computes the last level on the grid's window only, a little less); issue 20's goal, 0.5x ONNX Runtime's best = {:.1} ms, stands for {}",
+    let work = format!(
+        "{members} x {:.3} G multiply-adds per estimate at {p} x {p} (the rate: those flops over the time; ours computes the last level on the grid's window only, a little less)",
         cfg.multiply_adds() as f64 / 1e9,
-        ort * 0.5e3,
-        rate(ort * 0.5),
-        p = cfg.padded_size,
+        p = cfg.padded_size
     );
+    let goal = format!("0.5x ONNX Runtime's best = {:.1} ms", ort * 0.5e3);
+    println!("{}", roof.line(&work, &goal, &rate(ort * 0.5)));
     println!(
         "ONNX Runtime at its best: {}; its configurations agree to {:.1e}; largest |ONNX Runtime - ours| in the maps: {}",
         theirs["best"]["config"],

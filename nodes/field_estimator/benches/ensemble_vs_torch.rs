@@ -168,17 +168,11 @@ fn main() {
     );
     // The roofline: every inference configuration keeps both cores busy; a training rate is
     // per core, three passes (forward, input and weight gradients) per sample.
-    let (peak, lanes) = roofline::f32_peak_gflops();
     let cfg = manifest.unet.clone();
     let members = manifest.members.len();
-    let rate = |t: f64| {
-        let g = roofline::forward_gflops(&cfg, members, t);
-        format!("{g:.0} GFLOP/s | {:.0} %", 100.0 * g / (2.0 * peak))
-    };
-    let train_rate = |per_core: f64| {
-        let g = 3.0 * roofline::forward_gflops(&cfg, 1, 1.0) * per_core;
-        format!("{g:.0} GFLOP/s | {:.0} %", 100.0 * g / peak)
-    };
+    let roof = roofline::Roofline::measure(&cfg);
+    let rate = |t: f64| roof.cells(members as f64, t, 2);
+    let train_rate = |per_core: f64| roof.cells(3.0 * per_core, 1.0, 1);
     println!("| path | time | / PyTorch at its best | rate | of 2 cores' peak |");
     println!("|---|---|---|---|---|");
     for c in inf["configs"].as_array().into_iter().flatten() {
@@ -219,13 +213,13 @@ fn main() {
             rate(t)
         );
     }
-    println!(
-        "roofline: one core's measured f32 FMA peak {peak:.0} GFLOP/s ({lanes} lanes); {members} x {:.3} G multiply-adds per estimate at {p} x {p}; issue 20's goal, 0.3x PyTorch's best = {:.1} ms, stands for {}",
+    let work = format!(
+        "{members} x {:.3} G multiply-adds per estimate at {p} x {p}",
         cfg.multiply_adds() as f64 / 1e9,
-        best * 0.3e3,
-        rate(best * 0.3),
-        p = cfg.padded_size,
+        p = cfg.padded_size
     );
+    let goal = format!("0.3x PyTorch's best = {:.1} ms", best * 0.3e3);
+    println!("{}", roof.line(&work, &goal, &rate(best * 0.3)));
     println!(
         "PyTorch at its best: {}; its configurations agree to {:.1e}; largest |PyTorch - ours| in the maps: {}",
         inf["best"]["config"],
@@ -262,10 +256,13 @@ fn main() {
             train_rate(per)
         );
     }
-    println!(
-        "roofline: 3 x {:.3} G multiply-adds per sample; issue 20's goal, 1.5x PyTorch's best per core = {:.1} samples/s per core, stands for {}",
-        cfg.multiply_adds() as f64 / 1e9,
-        1.5 * best,
-        train_rate(1.5 * best)
+    let work = format!(
+        "3 x {:.3} G multiply-adds per sample",
+        cfg.multiply_adds() as f64 / 1e9
     );
+    let goal = format!(
+        "1.5x PyTorch's best per core = {:.1} samples/s per core",
+        1.5 * best
+    );
+    println!("{}", roof.line(&work, &goal, &train_rate(1.5 * best)));
 }

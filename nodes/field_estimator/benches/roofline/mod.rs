@@ -50,8 +50,42 @@ pub fn f32_peak_gflops() -> (f64, usize) {
     (best, lanes)
 }
 
-/// GFLOP/s that `seconds` for `inputs` forward passes of `cfg` stand for (two flops per
-/// multiply-add of its convolutions at the padded size).
-pub fn forward_gflops(cfg: &UNetConfig, inputs: usize, seconds: f64) -> f64 {
-    2.0 * cfg.multiply_adds() as f64 * inputs as f64 / seconds / 1e9
+/// A network's work against this CPU's peak, for the benches' table cells.
+pub struct Roofline {
+    /// One core's f32 FMA peak, GFLOP/s.
+    pub peak: f64,
+    /// The f32 lanes it was measured on.
+    pub lanes: usize,
+    /// Multiply-adds of one forward pass.
+    pub multiply_adds: u64,
+}
+
+impl Roofline {
+    /// Measures the peak ([`f32_peak_gflops`]) for `cfg`'s network.
+    pub fn measure(cfg: &UNetConfig) -> Self {
+        let (peak, lanes) = f32_peak_gflops();
+        Roofline {
+            peak,
+            lanes,
+            multiply_adds: cfg.multiply_adds(),
+        }
+    }
+
+    /// "rate | share" cells for `passes` passes of the network (two flops per multiply-add) in
+    /// `seconds` on `cores` cores.
+    pub fn cells(&self, passes: f64, seconds: f64, cores: usize) -> String {
+        let g = 2.0 * self.multiply_adds as f64 * passes / seconds / 1e9;
+        format!(
+            "{g:.0} GFLOP/s | {:.0} %",
+            100.0 * g / (cores as f64 * self.peak)
+        )
+    }
+
+    /// The line under a table: the peak, the work per pass and what `goal` stands for.
+    pub fn line(&self, work: &str, goal: &str, goal_cells: &str) -> String {
+        format!(
+            "roofline: one core's measured f32 FMA peak {:.0} GFLOP/s ({} lanes); {work}; issue 20's goal, {goal}, stands for {goal_cells}",
+            self.peak, self.lanes
+        )
+    }
 }

@@ -858,33 +858,13 @@ mod tests {
                 }
             }
         }
-        // Output channels not a multiple of 8, or shapes that do not fit: refused.
-        let mut grad = vec![0.0; 9 * 2 * 6];
-        assert!(
-            weight_grad_direct(
-                &[0.0; 2 * 256],
-                1,
-                2,
-                (16, 16),
-                &[0.0; 6 * 256],
-                6,
-                &mut grad
-            )
-            .is_none()
-        );
-        let mut grad = vec![0.0; 9 * 2 * 8];
-        assert!(
-            weight_grad_direct(
-                &[0.0; 2 * 256],
-                2,
-                2,
-                (16, 16),
-                &[0.0; 8 * 256],
-                8,
-                &mut grad
-            )
-            .is_none()
-        );
+        // Output channels not a multiple of 8, or a batch the buffers do not hold: refused.
+        for (batch, cout) in [(1, 6), (2, 8)] {
+            let mut grad = vec![0.0; 9 * 2 * cout];
+            let (x, g) = (vec![0.0; 2 * 256], vec![0.0; cout * 256]);
+            let refused = weight_grad_direct(&x, batch, 2, (16, 16), &g, cout, &mut grad);
+            assert!(refused.is_none(), "batch {batch}, {cout} outputs");
+        }
     }
 
     #[test]
