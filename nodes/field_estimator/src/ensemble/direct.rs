@@ -156,26 +156,14 @@ fn spread(
     (r0, r1): (usize, usize),
     (c0, c1): (usize, usize),
 ) -> Padded {
-    let width = c1 - c0;
-    let len = ((r1 - r0) * width).div_ceil(MAX_LANES) * MAX_LANES;
+    let pixels = (r1 - r0) * (c1 - c0);
+    let len = pixels.div_ceil(MAX_LANES) * MAX_LANES;
     let mut data = vec![0.0; cin * 9 * len];
     for ch in 0..cin {
         let src = &planes[ch * h * w..(ch + 1) * h * w];
         for shift in 0..9 {
-            let (dr, dc) = (shift / 3, shift % 3);
-            // Column c reads column c + dc - 1: inside the image for c in [lo, hi).
-            let (lo, hi) = (c0.max(1 - dc.min(1)), c1.min(w + 1 - dc));
-            let dst = &mut data[(ch * 9 + shift) * len..][..len];
-            for r in r0..r1 {
-                let Some(sr) = (r + dr).checked_sub(1).filter(|&sr| sr < h) else {
-                    continue;
-                };
-                if hi > lo {
-                    let at = (r - r0) * width;
-                    dst[at + lo - c0..at + hi - c0]
-                        .copy_from_slice(&src[sr * w + lo + dc - 1..sr * w + hi + dc - 1]);
-                }
-            }
+            let dst = &mut data[(ch * 9 + shift) * len..][..pixels];
+            spread_shift(src, (h, w), ((r0, r1), (c0, c1)), shift, dst);
         }
     }
     Padded {
@@ -183,6 +171,32 @@ fn spread(
         plane: 9 * len,
         row: 0,
         shifts: std::array::from_fn(|s| s * len),
+    }
+}
+
+/// One plane's window (rows `[r0, r1)`, columns `[c0, c1)` of an `h x w` image) under shift
+/// `shift` (3 dr + dc: pixel (r, c) reads (r + dr - 1, c + dc - 1), zero outside the image), into
+/// `dst` row-major in the window.
+fn spread_shift(
+    src: &[f32],
+    (h, w): (usize, usize),
+    ((r0, r1), (c0, c1)): ((usize, usize), (usize, usize)),
+    shift: usize,
+    dst: &mut [f32],
+) {
+    let (dr, dc, width) = (shift / 3, shift % 3, c1 - c0);
+    // Column c reads column c + dc - 1: inside the image for c in [lo, hi).
+    let (lo, hi) = (c0.max(1 - dc.min(1)), c1.min(w + 1 - dc));
+    if hi <= lo {
+        return;
+    }
+    for r in r0..r1 {
+        let Some(sr) = (r + dr).checked_sub(1).filter(|&sr| sr < h) else {
+            continue;
+        };
+        let at = (r - r0) * width;
+        dst[at + lo - c0..at + hi - c0]
+            .copy_from_slice(&src[sr * w + lo + dc - 1..sr * w + hi + dc - 1]);
     }
 }
 
@@ -466,19 +480,8 @@ fn spread_batch(images: &[f32], batch: usize, cin: usize, (h, w): (usize, usize)
         for ch in 0..cin {
             let src = &images[(b * cin + ch) * hw..][..hw];
             for shift in 0..9 {
-                let (dr, dc) = (shift / 3, shift % 3);
-                // Output column c reads column c + dc - 1: inside the image for c in [lo, hi).
-                let (lo, hi) = (usize::from(dc == 0), w.min(w + 1 - dc));
                 let dst = &mut data[(ch * 9 + shift) * len + b * hw..][..hw];
-                for r in 0..h {
-                    let Some(sr) = (r + dr).checked_sub(1).filter(|&sr| sr < h) else {
-                        continue;
-                    };
-                    if hi > lo {
-                        dst[r * w + lo..r * w + hi]
-                            .copy_from_slice(&src[sr * w + lo + dc - 1..sr * w + hi + dc - 1]);
-                    }
-                }
+                spread_shift(src, (h, w), ((0, h), (0, w)), shift, dst);
             }
         }
     }
