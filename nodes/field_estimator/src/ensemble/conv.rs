@@ -264,17 +264,29 @@ fn conv_images<T: Element>(
         values::<T>(xs, xl, "input")?,
         values::<T>(ws, wl, "weights")?,
     );
-    let weights = weight_matrix(wv, o, c);
-    let image = c * h * w;
-    let outputs: Vec<DMatrix<T>> = (0..b)
+    let y = conv_batch(x, b, c, (h, w), &weight_matrix(wv, o, c));
+    Ok((T::storage(y), Shape::from((b, o, h, w))))
+}
+
+/// The convolution of each of `batch` images (`cin` planes of `h x w`, image after image) with
+/// `weights` (9 cin x cout): `batch` images of `cout` planes, images in parallel.
+pub fn conv_batch<T: Element>(
+    x: &[T],
+    batch: usize,
+    cin: usize,
+    hw: (usize, usize),
+    weights: &DMatrix<T>,
+) -> Vec<T> {
+    let image = cin * hw.0 * hw.1;
+    let outputs: Vec<DMatrix<T>> = (0..batch)
         .into_par_iter()
-        .map(|i| conv_planes(&x[i * image..(i + 1) * image], c, (h, w), &weights))
+        .map(|i| conv_planes(&x[i * image..(i + 1) * image], cin, hw, weights))
         .collect();
-    let mut y = Vec::with_capacity(b * o * h * w);
+    let mut y = Vec::with_capacity(batch * weights.ncols() * hw.0 * hw.1);
     for out in &outputs {
         y.extend_from_slice(out.as_slice());
     }
-    Ok((T::storage(y), Shape::from((b, o, h, w))))
+    y
 }
 
 /// The forward op: input (B, C, H, W), weights (O, C, 3, 3) -> (B, O, H, W).
@@ -356,28 +368,43 @@ fn weight_grad_images<T: Element>(
     }
     let x = values::<T>(xs, xl, "input")?;
     let g = values::<T>(gs, gl, "output gradient")?;
-    let (image, out) = (c * h * w, o * h * w);
-    let gw = (0..b)
+    let grad = weight_grad_batch(x, b, c, (h, w), g, o);
+    Ok((T::storage(grad), Shape::from((o, c, 3, 3))))
+}
+
+/// The weight gradient over `batch` images (inputs of `cin` planes of `h x w`, output gradients
+/// of `cout` planes, image after image), in candle's (cout, cin, 3, 3) layout: Σ over the images
+/// of im2colᵀ x the output gradient, images in parallel.
+pub fn weight_grad_batch<T: Element>(
+    x: &[T],
+    batch: usize,
+    cin: usize,
+    (h, w): (usize, usize),
+    g: &[T],
+    cout: usize,
+) -> Vec<T> {
+    let (image, out) = (cin * h * w, cout * h * w);
+    let gw = (0..batch)
         .into_par_iter()
         .map(|i| {
             weight_grad_planes(
                 &x[i * image..(i + 1) * image],
-                c,
+                cin,
                 (h, w),
                 &g[i * out..(i + 1) * out],
-                o,
+                cout,
             )
         })
-        .reduce(|| DMatrix::zeros(9 * c, o), |a, b| a + b);
-    let mut grad = vec![T::zero(); o * c * 9];
-    for oi in 0..o {
-        for ch in 0..c {
+        .reduce(|| DMatrix::zeros(9 * cin, cout), |a, b| a + b);
+    let mut grad = vec![T::zero(); cout * cin * 9];
+    for o in 0..cout {
+        for ch in 0..cin {
             for shift in 0..9 {
-                grad[(oi * c + ch) * 9 + shift] = gw[(shift * c + ch, oi)];
+                grad[(o * cin + ch) * 9 + shift] = gw[(shift * cin + ch, o)];
             }
         }
     }
-    Ok((T::storage(grad), Shape::from((o, c, 3, 3))))
+    grad
 }
 
 /// The 3x3 convolution (padding 1, stride 1, no bias) of `x` (B, C, H, W) with `weight`

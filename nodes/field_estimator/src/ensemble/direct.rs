@@ -343,15 +343,7 @@ impl Group<'_> {
 /// The instruction set the direct convolution dispatches to on this CPU and how it groups its
 /// outputs (for benchmarks, which print it beside every figure).
 pub fn simd_level() -> String {
-    struct Lanes;
-    impl WithSimd for Lanes {
-        type Output = usize;
-        #[inline(always)]
-        fn with_simd<S: Simd>(self, _: S) -> usize {
-            S::F32_LANES
-        }
-    }
-    let lanes = pulp::Arch::new().dispatch(Lanes);
+    let lanes = simd_lanes();
     let name = match lanes {
         16 => "x86-v4 (AVX-512)",
         8 => "x86-v3 (AVX2)",

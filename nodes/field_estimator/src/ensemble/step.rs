@@ -16,7 +16,7 @@
 //! ([`Trainer::supports`]).
 
 use super::EnsembleError;
-use super::conv::{conv_window, weight_grad_planes, weight_matrix};
+use super::conv::{conv_batch as im2col_batch, weight_grad_batch, weight_matrix};
 use super::direct::{DirectWeights, conv_direct_batch, weight_grad_direct};
 use super::unet::{BN_EPS, BN_MOMENTUM, LOG_VAR_MAX, LOG_VAR_MIN, UNetConfig, Upsample};
 use candle_core::{DType, Device, Tensor};
@@ -513,21 +513,8 @@ impl Trainer {
         let hw = (d.side, d.side);
         let grad = &mut self.params[u.weight].grad;
         if weight_grad_direct(x, d.batch, u.cin, hw, &dy, u.cout, grad).is_none() {
-            let (image_in, image_out) = (u.cin * plane, u.cout * plane);
-            let gw = (0..d.batch)
-                .map(|b| {
-                    let xb = &x[b * image_in..(b + 1) * image_in];
-                    let gb = &dy[b * image_out..(b + 1) * image_out];
-                    weight_grad_planes(xb, u.cin, hw, gb, u.cout)
-                })
-                .fold(DMatrix::<f32>::zeros(9 * u.cin, u.cout), |a, m| a + m);
-            for o in 0..u.cout {
-                for ch in 0..u.cin {
-                    for shift in 0..9 {
-                        grad[(o * u.cin + ch) * 9 + shift] += gw[(shift * u.cin + ch, o)];
-                    }
-                }
-            }
+            let im2col = weight_grad_batch(x, d.batch, u.cin, hw, &dy, u.cout);
+            grad.iter_mut().zip(im2col).for_each(|(g, v)| *g += v);
         }
         if !input_grad {
             return None;
@@ -750,16 +737,11 @@ fn conv_batch(x: &[f32], cin: usize, d: Dims, wm: &DMatrix<f32>, bias: &[f32]) -
     {
         return y;
     }
-    let (plane, cout) = (d.plane(), wm.ncols());
-    let mut out = Vec::with_capacity(d.batch * cout * plane);
-    for planes in x.chunks_exact(cin * plane) {
-        let mut y = conv_window(planes, cin, hw, ((0, d.side), (0, d.side)), wm, None);
-        for (mut column, &bo) in y.column_iter_mut().zip(bias) {
-            column.add_scalar_mut(bo);
-        }
-        out.extend_from_slice(y.as_slice());
+    let mut y = im2col_batch(x, d.batch, cin, hw, wm);
+    for (plane, &bo) in y.chunks_exact_mut(d.plane()).zip(bias.iter().cycle()) {
+        plane.iter_mut().for_each(|v| *v += bo);
     }
-    out
+    y
 }
 
 /// 2x2 max-pool, stride 2: (batch, c, side, side) -> (batch, c, side / 2, side / 2).
