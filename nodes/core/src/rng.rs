@@ -32,11 +32,22 @@ impl SimRng {
 
     /// Two independent uniforms in [-1, 1) from one 64-bit draw (32 bits each).
     pub fn symmetric_pair(&mut self) -> (f64, f64) {
-        let bits = self.inner.next_u64();
+        Self::symmetric_pair_of(self.inner.next_u64())
+    }
+
+    /// Fills `draws` with the 64-bit draws that as many calls of [`SimRng::symmetric_pair`] would
+    /// make, in the same order; [`SimRng::symmetric_pair_of`] turns each into its pair.
+    pub fn fill_draws(&mut self, draws: &mut [u64]) {
+        draws.iter_mut().for_each(|d| *d = self.inner.next_u64());
+    }
+
+    /// The pair of [`SimRng::symmetric_pair`] from its 64-bit draw.
+    #[inline(always)]
+    pub fn symmetric_pair_of(bits: u64) -> (f64, f64) {
         let scale = 1.0 / (1u64 << 31) as f64;
         (
-            (bits >> 32) as f64 * scale - 1.0,
-            (bits & 0xffff_ffff) as f64 * scale - 1.0,
+            f64::from((bits >> 32) as u32) * scale - 1.0,
+            f64::from(bits as u32) * scale - 1.0,
         )
     }
 
@@ -93,6 +104,19 @@ mod tests {
         assert!((sx / n).abs() < 0.01 && (sy / n).abs() < 0.01);
         assert!((sxx / n - 1.0 / 3.0).abs() < 0.005 && (syy / n - 1.0 / 3.0).abs() < 0.005);
         assert!((sxy / n).abs() < 0.005, "the two halves are correlated");
+    }
+
+    #[test]
+    fn filled_draws_are_the_pairs_one_by_one() {
+        let (mut a, mut b) = (SimRng::new(5), SimRng::new(5));
+        let mut draws = [0u64; 37];
+        a.fill_draws(&mut draws);
+        for &d in &draws {
+            let (x, y) = SimRng::symmetric_pair_of(d);
+            let (bx, by) = b.symmetric_pair();
+            assert_eq!((x.to_bits(), y.to_bits()), (bx.to_bits(), by.to_bits()));
+        }
+        assert_eq!(a.uniform().to_bits(), b.uniform().to_bits());
     }
 
     #[test]

@@ -88,7 +88,11 @@ fn main() {
         seeds.len(),
         seeds[0]
     );
-    println!("CPU: {}", common::cpu_model());
+    println!(
+        "CPU: {}; ours dispatched to {}",
+        common::cpu_model(),
+        sensor_sim::simd_level()
+    );
     let version = theirs["numpy"].as_str().unwrap_or("?");
     println!("| simulator | per scenario | numpy's best / this |");
     println!("|---|---|---|");

@@ -5,6 +5,7 @@
 pub mod dataset;
 pub mod field;
 pub mod land;
+mod lanes;
 pub mod params;
 pub mod raster;
 pub mod sensor;
@@ -13,6 +14,7 @@ pub mod survey;
 pub mod tide;
 
 pub use field::{Field, LandMask};
+pub use lanes::simd_level;
 pub use params::{
     LandMaskKind, OriginKind, ScenarioParams, SensorParams, SensorSimParams, TideDraw,
     WindDirection,

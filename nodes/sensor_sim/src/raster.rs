@@ -40,27 +40,32 @@ pub fn gaussian_filter(image: &[f32], n: usize, sigma: f64) -> Vec<f32> {
         let m = i.rem_euclid(period);
         (if m < n as isize { m } else { period - 1 - m }) as usize
     };
+    // Each line (a row, then a column of the rows' result) copied once with its reflected
+    // margins, so every tap reads straight along it; the sums' order is the taps' order.
+    let source: Vec<usize> = (0..n + 2 * radius)
+        .map(|i| reflect(i as isize - radius as isize))
+        .collect();
+    let mut padded = vec![0.0f64; n + 2 * radius];
+    let mut filter_line = |line: &mut dyn FnMut(usize) -> f32, out: &mut dyn FnMut(usize, f32)| {
+        for (p, &i) in padded.iter_mut().zip(&source) {
+            *p = f64::from(line(i));
+        }
+        for (c, window) in padded.windows(kernel.len()).enumerate() {
+            let mut acc = 0.0f64;
+            for (w, v) in kernel.iter().zip(window) {
+                acc += w * v;
+            }
+            out(c, acc as f32);
+        }
+    };
     let mut rows = vec![0.0f32; n * n];
     for r in 0..n {
-        let line = &image[r * n..(r + 1) * n];
-        for c in 0..n {
-            let mut acc = 0.0f64;
-            for (k, w) in kernel.iter().enumerate() {
-                acc += w * f64::from(line[reflect(c as isize + k as isize - radius as isize)]);
-            }
-            rows[r * n + c] = acc as f32;
-        }
+        let (line, row) = (&image[r * n..(r + 1) * n], &mut rows[r * n..(r + 1) * n]);
+        filter_line(&mut |i| line[i], &mut |c, v| row[c] = v);
     }
     let mut out = vec![0.0f32; n * n];
     for c in 0..n {
-        for r in 0..n {
-            let mut acc = 0.0f64;
-            for (k, w) in kernel.iter().enumerate() {
-                let rr = reflect(r as isize + k as isize - radius as isize);
-                acc += w * f64::from(rows[rr * n + c]);
-            }
-            out[r * n + c] = acc as f32;
-        }
+        filter_line(&mut |i| rows[i * n + c], &mut |r, v| out[r * n + c] = v);
     }
     out
 }

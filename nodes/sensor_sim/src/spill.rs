@@ -10,11 +10,13 @@
 
 use crate::field::{Field, LandMask};
 use crate::land::land_mask;
+use crate::lanes::{MAX_LANES, floor_lanes, load, low_u32s, small_int, store, whole_bits};
 use crate::params::{OriginKind, ScenarioParams, TideDraw, WindDirection};
 use crate::raster::rasterise;
 use crate::tide::{TideField, modulation};
 use asv_core::InvalidParam;
 use asv_core::rng::SimRng;
+use pulp::{Simd, WithSimd};
 
 /// One oil parcel, at (x, y) in cells (x along columns, y along rows).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -60,8 +62,11 @@ pub struct Simulation {
     particles: Vec<Particle>,
     /// Cell index of each particle, parallel to `particles`.
     cells: Vec<u32>,
-    /// Scratch of `step`: each particle's position before the land and cap checks.
-    proposed: Vec<(f64, f64)>,
+    /// Scratch of `step`: each particle's position before the land and cap checks, its cell
+    /// there (`OFF_MAP` if it left the map) and its random walk's 64-bit draw.
+    proposed: Vec<Particle>,
+    targets: Vec<u32>,
+    draws: Vec<u64>,
     per_cell: Vec<u16>,
     step: u32,
     /// Particles placed by the source (initial release included).
@@ -131,6 +136,8 @@ impl Simulation {
             particles: Vec::with_capacity(params.initial_particles as usize * 2),
             cells: Vec::with_capacity(params.initial_particles as usize * 2),
             proposed: Vec::new(),
+            targets: Vec::new(),
+            draws: Vec::new(),
             per_cell: vec![0; n * n],
             step: 0,
             emitted: 0,
@@ -181,12 +188,7 @@ impl Simulation {
     }
 
     fn cell_of(&self, x: f64, y: f64) -> Option<usize> {
-        let n = self.params.grid_cells as usize;
-        if x >= 0.0 && y >= 0.0 && x < n as f64 && y < n as f64 {
-            Some(y as usize * n + x as usize)
-        } else {
-            None
-        }
+        cell_in(self.params.grid_cells as usize, x, y)
     }
 
     /// Places up to `count` particles around the origin with spread `sigma_cells`; a particle
@@ -221,47 +223,48 @@ impl Simulation {
         let tide_scale = modulation(self.time_s(), p.tide_period_s, self.draw.tide_phase_rad) * dt;
         let cap = p.max_particles_per_cell as u16;
 
-        // Two passes: every particle's proposed position first (no particle depends on another,
-        // so the tide's lookups of many particles overlap), then the moves, one after another
-        // (the per-cell cap makes them sequential). The random draws keep their order.
-        let mut proposed = std::mem::take(&mut self.proposed);
-        proposed.clear();
-        proposed.extend(self.particles.iter().map(|&Particle { x, y }| {
-            let (tu, tv) = self.tide.velocity(x, y);
-            let mut nx = x + drift_x + tide_scale * tu;
-            let mut ny = y + drift_y + tide_scale * tv;
-            if walk > 0.0 {
-                let (ux, uy) = self.rng.symmetric_pair();
-                nx += walk * ux;
-                ny += walk * uy;
-            }
-            (nx, ny)
-        }));
-        let mut kept = 0;
-        for (i, &(nx, ny)) in proposed.iter().enumerate() {
-            let Particle { x, y } = self.particles[i];
-            let from = self.cells[i] as usize;
-            let (moved, cell) = match self.cell_of(nx, ny) {
-                None => {
-                    self.per_cell[from] -= 1;
-                    self.left_map += 1;
-                    continue;
-                }
-                Some(to) if to == from => (Particle { x: nx, y: ny }, from),
-                Some(to) if self.land.water[to] && self.per_cell[to] < cap => {
-                    self.per_cell[from] -= 1;
-                    self.per_cell[to] += 1;
-                    (Particle { x: nx, y: ny }, to)
-                }
-                Some(_) => (Particle { x, y }, from),
-            };
-            self.particles[kept] = moved;
-            self.cells[kept] = cell as u32;
-            kept += 1;
+        // Two passes: every particle's proposed position and cell first (no particle depends on
+        // another, so the tide's lookups of many particles overlap; the random draws are made
+        // beforehand, in their order), then the moves, one after another (the per-cell cap makes
+        // them sequential).
+        let count = self.particles.len();
+        let (mut proposed, mut targets, mut draws) = (
+            std::mem::take(&mut self.proposed),
+            std::mem::take(&mut self.targets),
+            std::mem::take(&mut self.draws),
+        );
+        if walk > 0.0 {
+            draws.resize(count, 0);
+            self.rng.fill_draws(&mut draws);
+        } else {
+            draws.clear();
         }
-        self.proposed = proposed;
-        self.particles.truncate(kept);
-        self.cells.truncate(kept);
+        proposed.resize(count, Particle { x: 0.0, y: 0.0 });
+        targets.resize(count, 0);
+        pulp::Arch::new().dispatch(Propose {
+            step: Step {
+                n: p.grid_cells as usize,
+                tide: &self.tide,
+                drift: (drift_x, drift_y),
+                tide_scale,
+            },
+            walk,
+            particles: &self.particles,
+            draws: &draws,
+            proposed: &mut proposed,
+            targets: &mut targets,
+        });
+        let left = settle(
+            &mut self.particles,
+            &mut self.cells,
+            &proposed,
+            &targets,
+            &mut self.per_cell,
+            &self.land.water,
+            cap,
+        );
+        self.left_map += left;
+        (self.proposed, self.targets, self.draws) = (proposed, targets, draws);
         self.step += 1;
 
         if (self.particles.len() as u64) < u64::from(self.params.max_particles) {
@@ -280,6 +283,188 @@ impl Simulation {
     /// The current frame as a field in [0, 1]: counts, Gaussian filter, land zeroed, min-max.
     pub fn field(&self) -> Field {
         rasterise(&self.counts(), &self.land, self.params.raster_sigma_cells)
+    }
+}
+
+/// The first pass of a step: every particle's proposed position and its cell there, run with the
+/// CPU's vector instructions enabled (the same operations in the same order as without them).
+struct Propose<'a> {
+    step: Step<'a>,
+    walk: f64,
+    particles: &'a [Particle],
+    /// One 64-bit draw per particle, or none without a random walk.
+    draws: &'a [u64],
+    proposed: &'a mut [Particle],
+    targets: &'a mut [u32],
+}
+
+impl WithSimd for Propose<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, simd: S) {
+        let Propose {
+            step,
+            walk,
+            particles,
+            draws,
+            proposed,
+            targets,
+        } = self;
+        let walked = |i: usize| {
+            draws.get(i).map(|&bits| {
+                let (ux, uy) = SimRng::symmetric_pair_of(bits);
+                (walk * ux, walk * uy)
+            })
+        };
+        // Whole vectors of particles, then the rest one by one.
+        let lanes = S::F64_LANES;
+        let vectors = if (2..=MAX_LANES).contains(&lanes) {
+            particles.len() / lanes
+        } else {
+            0
+        };
+        for start in (0..vectors).map(|v| v * lanes) {
+            let (mut x, mut y) = ([0.0; MAX_LANES], [0.0; MAX_LANES]);
+            let (mut wx, mut wy) = ([0.0; MAX_LANES], [0.0; MAX_LANES]);
+            for j in 0..lanes {
+                (x[j], y[j]) = (particles[start + j].x, particles[start + j].y);
+                if let Some(w) = walked(start + j) {
+                    (wx[j], wy[j]) = w;
+                }
+            }
+            let walks = (!draws.is_empty()).then(|| (load::<S>(&wx), load::<S>(&wy)));
+            let (nx, ny, cells) = step.propose_lanes(simd, load::<S>(&x), load::<S>(&y), walks);
+            store::<S>(&mut x, nx);
+            store::<S>(&mut y, ny);
+            for j in 0..lanes {
+                proposed[start + j] = Particle { x: x[j], y: y[j] };
+                targets[start + j] = cells[j];
+            }
+        }
+        for i in vectors * lanes..particles.len() {
+            (proposed[i], targets[i]) = step.propose(particles[i], walked(i));
+        }
+    }
+}
+
+/// What moves every particle alike in one step: the wind's drift and the tide of the moment.
+struct Step<'a> {
+    n: usize,
+    tide: &'a TideField,
+    drift: (f64, f64),
+    tide_scale: f64,
+}
+
+impl Step<'_> {
+    /// A particle's proposed position, given its random walk's displacement, and its cell there.
+    #[inline(always)]
+    fn propose(&self, Particle { x, y }: Particle, walked: Option<(f64, f64)>) -> (Particle, u32) {
+        let (tu, tv) = self.tide.velocity(x, y);
+        let mut nx = x + self.drift.0 + self.tide_scale * tu;
+        let mut ny = y + self.drift.1 + self.tide_scale * tv;
+        if let Some((wx, wy)) = walked {
+            (nx, ny) = (nx + wx, ny + wy);
+        }
+        let cell = cell_in(self.n, nx, ny).map_or(OFF_MAP, |c| c as u32);
+        (Particle { x: nx, y: ny }, cell)
+    }
+
+    /// [`Step::propose`] on every lane, the same operations in the same order: the proposed
+    /// positions and their cells.
+    #[inline(always)]
+    fn propose_lanes<S: Simd>(
+        &self,
+        simd: S,
+        x: S::f64s,
+        y: S::f64s,
+        walked: Option<(S::f64s, S::f64s)>,
+    ) -> (S::f64s, S::f64s, [u32; MAX_LANES]) {
+        let (tu, tv) = self.tide.velocity_lanes(simd, x, y);
+        let scale = simd.splat_f64s(self.tide_scale);
+        let mut nx = simd.add_f64s(
+            simd.add_f64s(x, simd.splat_f64s(self.drift.0)),
+            simd.mul_f64s(scale, tu),
+        );
+        let mut ny = simd.add_f64s(
+            simd.add_f64s(y, simd.splat_f64s(self.drift.1)),
+            simd.mul_f64s(scale, tv),
+        );
+        if let Some((wx, wy)) = walked {
+            (nx, ny) = (simd.add_f64s(nx, wx), simd.add_f64s(ny, wy));
+        }
+        let (zero, edge) = (simd.splat_f64s(0.0), simd.splat_f64s(self.n as f64));
+        let inside = simd.and_m64s(
+            simd.and_m64s(
+                simd.greater_than_or_equal_f64s(nx, zero),
+                simd.greater_than_or_equal_f64s(ny, zero),
+            ),
+            simd.and_m64s(simd.less_than_f64s(nx, edge), simd.less_than_f64s(ny, edge)),
+        );
+        let cell = simd.add_f64s(
+            simd.mul_f64s(floor_lanes(simd, ny), edge),
+            floor_lanes(simd, nx),
+        );
+        let bits = simd.select_u64s(
+            inside,
+            whole_bits(simd, cell),
+            simd.splat_u64s(u64::from(OFF_MAP)),
+        );
+        let index = low_u32s::<S>(bits);
+        (nx, ny, index)
+    }
+}
+
+/// The second pass of a step: the moves, one after another in the particles' order, each to its
+/// proposed position and cell unless that cell is land or holds `cap` already. Particles that
+/// left the map are dropped; returns how many.
+fn settle(
+    particles: &mut Vec<Particle>,
+    cells: &mut Vec<u32>,
+    proposed: &[Particle],
+    targets: &[u32],
+    per_cell: &mut [u16],
+    water: &[bool],
+    cap: u16,
+) -> u64 {
+    let (mut kept, mut left) = (0, 0);
+    for (i, (&to, &moved)) in targets.iter().zip(proposed).enumerate() {
+        let from = cells[i];
+        if to == OFF_MAP {
+            per_cell[from as usize] -= 1;
+            left += 1;
+            continue;
+        }
+        let goes = to == from || {
+            let room = water[to as usize] && per_cell[to as usize] < cap;
+            if room {
+                per_cell[from as usize] -= 1;
+                per_cell[to as usize] += 1;
+            }
+            room
+        };
+        (particles[kept], cells[kept]) = if goes {
+            (moved, to)
+        } else {
+            (particles[i], from)
+        };
+        kept += 1;
+    }
+    particles.truncate(kept);
+    cells.truncate(kept);
+    left
+}
+
+/// The `targets` entry of a particle that left the map.
+const OFF_MAP: u32 = u32::MAX;
+
+/// The row-major cell of an `n x n` map that holds (x, y), if any.
+#[inline(always)]
+fn cell_in(n: usize, x: f64, y: f64) -> Option<usize> {
+    if x >= 0.0 && y >= 0.0 && x < n as f64 && y < n as f64 {
+        Some(small_int(y.floor()) * n + small_int(x.floor()))
+    } else {
+        None
     }
 }
 
@@ -307,4 +492,74 @@ pub fn generate(params: &ScenarioParams, seed: u64) -> Result<Scenario, Scenario
         particles: sim.particles.len(),
         land: sim.land,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The first pass on `simd` for `particles`, with and without a random walk.
+    fn propose_on<S: Simd>(
+        simd: S,
+        sim: &Simulation,
+        particles: &[Particle],
+        draws: &[u64],
+    ) -> Vec<(u64, u64, u32)> {
+        let mut proposed = vec![Particle { x: 0.0, y: 0.0 }; particles.len()];
+        let mut targets = vec![0; particles.len()];
+        simd.vectorize(Propose {
+            step: Step {
+                n: sim.params.grid_cells as usize,
+                tide: &sim.tide,
+                drift: (0.031, -0.47),
+                tide_scale: 37.5,
+            },
+            walk: 0.93,
+            particles,
+            draws,
+            proposed: &mut proposed,
+            targets: &mut targets,
+        });
+        proposed
+            .iter()
+            .zip(targets)
+            .map(|(p, t)| (p.x.to_bits(), p.y.to_bits(), t))
+            .collect()
+    }
+
+    #[test]
+    fn every_instruction_set_proposes_the_scalar_code_s_moves_bit_for_bit() {
+        let params = ScenarioParams::default();
+        let sim = Simulation::new(&params, 11).expect("default parameters are valid");
+        let n = f64::from(params.grid_cells);
+        let mut rng = SimRng::new(2);
+        // Anywhere on the map and a little beyond it, whole and half cells, the edges.
+        let mut particles: Vec<Particle> = (0..997)
+            .map(|_| Particle {
+                x: rng.uniform_in(-2.0, n + 2.0),
+                y: rng.uniform_in(-2.0, n + 2.0),
+            })
+            .collect();
+        for v in [0.0, 0.5, 1.0, 49.5, 50.0, n - 1.0, n - 0.5, n, -0.0, -1e-12] {
+            particles.push(Particle { x: v, y: 50.0 });
+            particles.push(Particle { x: 50.0, y: v });
+            particles.push(Particle { x: v, y: v });
+        }
+        let mut draws = vec![0; particles.len()];
+        rng.fill_draws(&mut draws);
+        for draws in [&draws[..], &[]] {
+            let scalar = propose_on(pulp::Scalar::new(), &sim, &particles, draws);
+            assert!(scalar.iter().any(|m| m.2 == OFF_MAP));
+            assert!(scalar.iter().filter(|m| m.2 != OFF_MAP).count() > 900);
+            #[cfg(target_arch = "x86_64")]
+            {
+                if let Some(v3) = pulp::x86::V3::try_new() {
+                    assert_eq!(propose_on(v3, &sim, &particles, draws), scalar, "AVX2");
+                }
+                if let Some(v4) = pulp::x86::V4::try_new() {
+                    assert_eq!(propose_on(v4, &sim, &particles, draws), scalar, "AVX-512");
+                }
+            }
+        }
+    }
 }

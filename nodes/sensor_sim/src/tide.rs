@@ -6,6 +6,11 @@
 //! through every cell's four faces then sums to zero exactly, whatever psi is. The field is scaled
 //! so that its fastest cell-centre speed is the scenario's peak tidal speed.
 
+use crate::lanes::{
+    MAX_LANES, at_most, clamp, clamp_lanes, floor_lanes, load, low_u32s, small_int, whole_bits,
+};
+use pulp::Simd;
+
 /// Face velocities of the tidal current, in cells per second at peak tide.
 #[derive(Debug, Clone)]
 pub struct TideField {
@@ -14,6 +19,11 @@ pub struct TideField {
     u: Vec<f64>,
     /// y-velocity on horizontal faces: `v[r * n + c]` at x = c + 1/2, y = r.
     v: Vec<f64>,
+    /// `n` and `n - 1`.
+    bounds: (f64, f64),
+    /// `u` and `v` as the four corners of each lattice cell, so a lookup reads one entry.
+    u_corners: Corners,
+    v_corners: Corners,
 }
 
 impl TideField {
@@ -62,7 +72,7 @@ impl TideField {
                 v[r * n + c] = -(psi[r * nodes + c + 1] - psi[r * nodes + c]);
             }
         }
-        let mut field = TideField { n, u, v };
+        let mut field = TideField::new(n, u, v);
         let peak = (0..n)
             .flat_map(|r| (0..n).map(move |c| (r, c)))
             .map(|(r, c)| {
@@ -74,25 +84,58 @@ impl TideField {
             let k = peak_cells_per_s / peak;
             field.u.iter_mut().for_each(|x| *x *= k);
             field.v.iter_mut().for_each(|x| *x *= k);
+            field = TideField::new(n, field.u, field.v);
         }
         field
+    }
+
+    fn new(n: usize, u: Vec<f64>, v: Vec<f64>) -> Self {
+        let nodes = n + 1;
+        let (u_corners, v_corners) = (Corners::new(&u, nodes, n), Corners::new(&v, n, nodes));
+        TideField {
+            n,
+            u,
+            v,
+            bounds: (n as f64, (n - 1) as f64),
+            u_corners,
+            v_corners,
+        }
     }
 
     /// Velocity (dx/dt, dy/dt) at position (x, y) in cells, by linear interpolation of the face
     /// velocities (clamped at the map edge).
     #[inline(always)]
     pub fn velocity(&self, x: f64, y: f64) -> (f64, f64) {
-        let n = self.n;
-        let nodes = n + 1;
         // u lives at (x = c, y = r + 1/2): c in 0..=n, r in 0..n.
-        let ux = x.clamp(0.0, n as f64);
-        let uy = (y - 0.5).clamp(0.0, (n - 1) as f64);
-        let u = bilinear(&self.u, nodes, n, ux, uy);
+        let (edge, last) = self.bounds;
+        let (ux, uy) = (clamp(x, edge), clamp(y - 0.5, last));
         // v lives at (x = c + 1/2, y = r): c in 0..n, r in 0..=n.
-        let vx = (x - 0.5).clamp(0.0, (n - 1) as f64);
-        let vy = y.clamp(0.0, n as f64);
-        let v = bilinear(&self.v, n, nodes, vx, vy);
-        (u, v)
+        let (vx, vy) = (clamp(x - 0.5, last), clamp(y, edge));
+        (self.u_corners.at(ux, uy), self.v_corners.at(vx, vy))
+    }
+
+    /// [`TideField::velocity`] on every lane, the same operations in the same order.
+    #[inline(always)]
+    pub(crate) fn velocity_lanes<S: Simd>(
+        &self,
+        simd: S,
+        x: S::f64s,
+        y: S::f64s,
+    ) -> (S::f64s, S::f64s) {
+        let (edge, last) = self.bounds;
+        let half = simd.splat_f64s(0.5);
+        let (ux, uy) = (
+            clamp_lanes(simd, x, edge),
+            clamp_lanes(simd, simd.sub_f64s(y, half), last),
+        );
+        let (vx, vy) = (
+            clamp_lanes(simd, simd.sub_f64s(x, half), last),
+            clamp_lanes(simd, y, edge),
+        );
+        (
+            self.u_corners.at_lanes(simd, ux, uy),
+            self.v_corners.at_lanes(simd, vx, vy),
+        )
     }
 
     /// Net outward flux of each cell (cells/s): zero for a divergence-free field.
@@ -111,17 +154,82 @@ impl TideField {
     }
 }
 
-/// Bilinear interpolation on a row-major `width x height` lattice at fractional (x, y) inside it
-/// (x, y >= 0: the callers clamp, so truncation is the floor).
-#[inline(always)]
-fn bilinear(data: &[f64], width: usize, height: usize, x: f64, y: f64) -> f64 {
-    let c0 = (x as usize).min(width.saturating_sub(2));
-    let r0 = (y as usize).min(height.saturating_sub(2));
-    let (c1, r1) = ((c0 + 1).min(width - 1), (r0 + 1).min(height - 1));
-    let (fx, fy) = (x - c0 as f64, y - r0 as f64);
-    let top = data[r0 * width + c0] * (1.0 - fx) + data[r0 * width + c1] * fx;
-    let bottom = data[r1 * width + c0] * (1.0 - fx) + data[r1 * width + c1] * fx;
-    top * (1.0 - fy) + bottom * fy
+/// A row-major `width x height` lattice as its `(width - 1) x (height - 1)` cells, each the four
+/// values at its corners (top-left, top-right, bottom-left, bottom-right; a lattice one value wide
+/// or high repeats its edge), for bilinear interpolation with one lookup.
+#[derive(Debug, Clone)]
+struct Corners {
+    cols: usize,
+    /// The last column and row of cells.
+    last: (f64, f64),
+    cells: Vec<[f64; 4]>,
+}
+
+impl Corners {
+    fn new(data: &[f64], width: usize, height: usize) -> Self {
+        let (cols, rows) = (width.saturating_sub(2) + 1, height.saturating_sub(2) + 1);
+        let mut cells = Vec::with_capacity(cols * rows);
+        for r0 in 0..rows {
+            let r1 = (r0 + 1).min(height - 1);
+            for c0 in 0..cols {
+                let c1 = (c0 + 1).min(width - 1);
+                cells.push([
+                    data[r0 * width + c0],
+                    data[r0 * width + c1],
+                    data[r1 * width + c0],
+                    data[r1 * width + c1],
+                ]);
+            }
+        }
+        Corners {
+            cols,
+            last: ((cols - 1) as f64, (rows - 1) as f64),
+            cells,
+        }
+    }
+
+    /// Bilinear interpolation at fractional (x, y) inside the lattice (x, y >= 0: the callers
+    /// clamp, so the floor is the truncation).
+    #[inline(always)]
+    fn at(&self, x: f64, y: f64) -> f64 {
+        let (c0, r0) = (
+            at_most(x.floor(), self.last.0),
+            at_most(y.floor(), self.last.1),
+        );
+        let (fx, fy) = (x - c0, y - r0);
+        let [d00, d01, d10, d11] = self.cells[small_int(r0) * self.cols + small_int(c0)];
+        let top = d00 * (1.0 - fx) + d01 * fx;
+        let bottom = d10 * (1.0 - fx) + d11 * fx;
+        top * (1.0 - fy) + bottom * fy
+    }
+
+    /// [`Corners::at`] on every lane: the cells' corners read lane by lane, the rest in vectors.
+    #[inline(always)]
+    fn at_lanes<S: Simd>(&self, simd: S, x: S::f64s, y: S::f64s) -> S::f64s {
+        let c0 = simd.min_f64s(floor_lanes(simd, x), simd.splat_f64s(self.last.0));
+        let r0 = simd.min_f64s(floor_lanes(simd, y), simd.splat_f64s(self.last.1));
+        let (fx, fy) = (simd.sub_f64s(x, c0), simd.sub_f64s(y, r0));
+        let cols = simd.splat_f64s(self.last.0 + 1.0);
+        let index = low_u32s::<S>(whole_bits(simd, simd.add_f64s(simd.mul_f64s(r0, cols), c0)));
+        let lanes = S::F64_LANES;
+        let mut corners = [[0.0; MAX_LANES]; 4];
+        for (j, &i) in index[..lanes].iter().enumerate() {
+            for (corner, &value) in corners.iter_mut().zip(&self.cells[i as usize]) {
+                corner[j] = value;
+            }
+        }
+        let [d00, d01, d10, d11] = [
+            load::<S>(&corners[0]),
+            load::<S>(&corners[1]),
+            load::<S>(&corners[2]),
+            load::<S>(&corners[3]),
+        ];
+        let one = simd.splat_f64s(1.0);
+        let (gx, gy) = (simd.sub_f64s(one, fx), simd.sub_f64s(one, fy));
+        let top = simd.add_f64s(simd.mul_f64s(d00, gx), simd.mul_f64s(d01, fx));
+        let bottom = simd.add_f64s(simd.mul_f64s(d10, gx), simd.mul_f64s(d11, fx));
+        simd.add_f64s(simd.mul_f64s(top, gy), simd.mul_f64s(bottom, fy))
+    }
 }
 
 /// Tidal modulation at time `t_s`: cos(2 pi t / period + phase).
