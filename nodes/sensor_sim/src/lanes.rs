@@ -32,12 +32,6 @@ pub(crate) const MAX_LANES: usize = 8;
 /// added to and taken from any x in [0, 2^51), x rounded to the nearest whole number.
 const TWO_52: f64 = 4_503_599_627_370_496.0;
 
-/// A whole number in [0, 2^32) as an index, without the saturating conversion's checks.
-#[inline(always)]
-pub(crate) fn small_int(whole: f64) -> usize {
-    ((whole + TWO_52).to_bits() as u32) as usize
-}
-
 /// `x` clamped to [0, hi] as one comparison each way (`maxsd`, `minsd`): `x.clamp(0.0, hi)` checks
 /// its bounds' order and keeps NaN and a negative zero, which these callers need not (a NaN
 /// position comes out of the interpolation as NaN all the same; -0.0 clamps to 0.0).
@@ -48,7 +42,7 @@ pub(crate) fn clamp(x: f64, hi: f64) -> f64 {
 
 /// `min(x, hi)` as `minsd` computes it.
 #[inline(always)]
-pub(crate) fn at_most(x: f64, hi: f64) -> f64 {
+fn at_most(x: f64, hi: f64) -> f64 {
     if x < hi { x } else { hi }
 }
 
@@ -68,8 +62,8 @@ pub(crate) fn floor_lanes<S: Simd>(simd: S, x: S::f64s) -> S::f64s {
     simd.select_f64s(up, simd.sub_f64s(nearest, simd.splat_f64s(1.0)), nearest)
 }
 
-/// The lanes' whole numbers in [0, 2^32) in the low 32 bits of each lane, as [`small_int`] reads
-/// them.
+/// The lanes' whole numbers in [0, 2^32) in the low 32 bits of each lane (the conversion without
+/// its checks for NaN and range).
 #[inline(always)]
 pub(crate) fn whole_bits<S: Simd>(simd: S, whole: S::f64s) -> S::u64s {
     simd.transmute_u64s_f64s(simd.add_f64s(whole, simd.splat_f64s(TWO_52)))
@@ -93,8 +87,14 @@ pub(crate) fn load<S: Simd>(values: &[f64; MAX_LANES]) -> S::f64s {
     S::as_simd_f64s(&values[..S::F64_LANES]).0[0]
 }
 
-/// A vector into the first lanes of `values`.
+/// The first `len` values (at most) as whole vectors.
 #[inline(always)]
+pub(crate) fn vectors<S: Simd>(values: &[f64], len: usize) -> &[S::f64s] {
+    S::as_simd_f64s(&values[..len.min(values.len())]).0
+}
+
+/// A vector into the first lanes of `values`.
+#[cfg(test)]
 pub(crate) fn store<S: Simd>(values: &mut [f64; MAX_LANES], v: S::f64s) {
     S::as_mut_simd_f64s(&mut values[..S::F64_LANES]).0[0] = v;
 }
@@ -137,7 +137,6 @@ mod tests {
                 let index = low_u32s::<S>(whole_bits(simd, floor_lanes(simd, x)));
                 for (j, &v) in chunk.iter().enumerate() {
                     assert_eq!(floors[j].to_bits(), v.floor().to_bits(), "floor of {v}");
-                    assert_eq!(index[j] as usize, small_int(v.floor()));
                     assert_eq!(index[j] as usize, v.floor() as usize, "index of {v}");
                 }
                 let mut clamped = [0.0; MAX_LANES];

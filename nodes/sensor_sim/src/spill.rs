@@ -10,7 +10,7 @@
 
 use crate::field::{Field, LandMask};
 use crate::land::land_mask;
-use crate::lanes::{MAX_LANES, floor_lanes, load, low_u32s, small_int, store, whole_bits};
+use crate::lanes::{MAX_LANES, floor_lanes, low_u32s, vectors, whole_bits};
 use crate::params::{OriginKind, ScenarioParams, TideDraw, WindDirection};
 use crate::raster::rasterise;
 use crate::tide::{TideField, modulation};
@@ -59,14 +59,16 @@ pub struct Simulation {
     tide: TideField,
     draw: ScenarioDraw,
     rng: SimRng,
-    particles: Vec<Particle>,
-    /// Cell index of each particle, parallel to `particles`.
+    /// The particles afloat.
+    cloud: Cloud,
+    /// Cell index of each particle, parallel to `cloud`.
     cells: Vec<u32>,
     /// Scratch of `step`: each particle's position before the land and cap checks, its cell
-    /// there (`OFF_MAP` if it left the map) and its random walk's 64-bit draw.
-    proposed: Vec<Particle>,
+    /// there (`OFF_MAP` if it left the map), its random walk's 64-bit draw and displacement.
+    proposed: Cloud,
     targets: Vec<u32>,
     draws: Vec<u64>,
+    walks: Cloud,
     per_cell: Vec<u16>,
     step: u32,
     /// Particles placed by the source (initial release included).
@@ -133,11 +135,12 @@ impl Simulation {
             tide,
             draw,
             rng,
-            particles: Vec::with_capacity(params.initial_particles as usize * 2),
-            cells: Vec::with_capacity(params.initial_particles as usize * 2),
-            proposed: Vec::new(),
+            cloud: Cloud::default(),
+            cells: Vec::new(),
+            proposed: Cloud::default(),
             targets: Vec::new(),
             draws: Vec::new(),
+            walks: Cloud::default(),
             per_cell: vec![0; n * n],
             step: 0,
             emitted: 0,
@@ -153,8 +156,9 @@ impl Simulation {
     }
 
     /// The particles afloat.
-    pub fn particles(&self) -> &[Particle] {
-        &self.particles
+    pub fn particles(&self) -> Vec<Particle> {
+        let Cloud { x, y } = &self.cloud;
+        x.iter().zip(y).map(|(&x, &y)| Particle { x, y }).collect()
     }
 
     /// Particles placed by the source so far, initial release included.
@@ -205,7 +209,8 @@ impl Simulation {
                 && self.per_cell[cell] < cap
             {
                 self.per_cell[cell] += 1;
-                self.particles.push(Particle { x, y });
+                self.cloud.x.push(x);
+                self.cloud.y.push(y);
                 self.cells.push(cell as u32);
                 self.emitted += 1;
             }
@@ -227,19 +232,18 @@ impl Simulation {
         // another, so the tide's lookups of many particles overlap; the random draws are made
         // beforehand, in their order), then the moves, one after another (the per-cell cap makes
         // them sequential).
-        let count = self.particles.len();
-        let (mut proposed, mut targets, mut draws) = (
+        let count = self.cloud.len();
+        let (mut proposed, mut targets, mut draws, mut walks) = (
             std::mem::take(&mut self.proposed),
             std::mem::take(&mut self.targets),
             std::mem::take(&mut self.draws),
+            std::mem::take(&mut self.walks),
         );
-        if walk > 0.0 {
-            draws.resize(count, 0);
-            self.rng.fill_draws(&mut draws);
-        } else {
-            draws.clear();
-        }
-        proposed.resize(count, Particle { x: 0.0, y: 0.0 });
+        let walked = walk > 0.0;
+        draws.resize(if walked { count } else { 0 }, 0);
+        self.rng.fill_draws(&mut draws);
+        walks.resize(draws.len());
+        proposed.resize(count);
         targets.resize(count, 0);
         pulp::Arch::new().dispatch(Propose {
             step: Step {
@@ -249,13 +253,14 @@ impl Simulation {
                 tide_scale,
             },
             walk,
-            particles: &self.particles,
+            cloud: &self.cloud,
             draws: &draws,
+            walks: &mut walks,
             proposed: &mut proposed,
             targets: &mut targets,
         });
-        let left = settle(
-            &mut self.particles,
+        self.left_map += settle(
+            &mut self.cloud,
             &mut self.cells,
             &proposed,
             &targets,
@@ -263,12 +268,11 @@ impl Simulation {
             &self.land.water,
             cap,
         );
-        self.left_map += left;
-        (self.proposed, self.targets, self.draws) = (proposed, targets, draws);
+        (self.proposed, self.targets, self.draws, self.walks) = (proposed, targets, draws, walks);
         self.step += 1;
 
-        if (self.particles.len() as u64) < u64::from(self.params.max_particles) {
-            let room = u64::from(self.params.max_particles) - self.particles.len() as u64;
+        if (self.cloud.len() as u64) < u64::from(self.params.max_particles) {
+            let room = u64::from(self.params.max_particles) - self.cloud.len() as u64;
             let count = u64::from(self.params.emission_per_step).min(room) as u32;
             let spread = self.params.emission_spread_cells;
             self.release(count, spread);
@@ -286,15 +290,41 @@ impl Simulation {
     }
 }
 
+/// Particle positions as two columns (x, y), so that vectors of them load and store whole.
+#[derive(Debug, Clone, Default)]
+struct Cloud {
+    x: Vec<f64>,
+    y: Vec<f64>,
+}
+
+impl Cloud {
+    fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// `len` positions (new ones at the origin).
+    fn resize(&mut self, len: usize) {
+        self.x.resize(len, 0.0);
+        self.y.resize(len, 0.0);
+    }
+
+    fn truncate(&mut self, len: usize) {
+        self.x.truncate(len);
+        self.y.truncate(len);
+    }
+}
+
 /// The first pass of a step: every particle's proposed position and its cell there, run with the
 /// CPU's vector instructions enabled (the same operations in the same order as without them).
 struct Propose<'a> {
     step: Step<'a>,
     walk: f64,
-    particles: &'a [Particle],
+    cloud: &'a Cloud,
     /// One 64-bit draw per particle, or none without a random walk.
     draws: &'a [u64],
-    proposed: &'a mut [Particle],
+    /// Scratch: each draw's displacement, as long as `draws`.
+    walks: &'a mut Cloud,
+    proposed: &'a mut Cloud,
     targets: &'a mut [u32],
 }
 
@@ -306,44 +336,46 @@ impl WithSimd for Propose<'_> {
         let Propose {
             step,
             walk,
-            particles,
+            cloud,
             draws,
+            walks,
             proposed,
             targets,
         } = self;
-        let walked = |i: usize| {
-            draws.get(i).map(|&bits| {
-                let (ux, uy) = SimRng::symmetric_pair_of(bits);
-                (walk * ux, walk * uy)
-            })
-        };
+        for ((&bits, wx), wy) in draws.iter().zip(&mut walks.x).zip(&mut walks.y) {
+            let (ux, uy) = SimRng::symmetric_pair_of(bits);
+            (*wx, *wy) = (walk * ux, walk * uy);
+        }
+        let walked = !draws.is_empty();
+        let count = cloud.len();
         // Whole vectors of particles, then the rest one by one.
         let lanes = S::F64_LANES;
-        let vectors = if (2..=MAX_LANES).contains(&lanes) {
-            particles.len() / lanes
+        let whole = if (2..=MAX_LANES).contains(&lanes) {
+            count / lanes * lanes
         } else {
             0
         };
-        for start in (0..vectors).map(|v| v * lanes) {
-            let (mut x, mut y) = ([0.0; MAX_LANES], [0.0; MAX_LANES]);
-            let (mut wx, mut wy) = ([0.0; MAX_LANES], [0.0; MAX_LANES]);
-            for j in 0..lanes {
-                (x[j], y[j]) = (particles[start + j].x, particles[start + j].y);
-                if let Some(w) = walked(start + j) {
-                    (wx[j], wy[j]) = w;
-                }
-            }
-            let walks = (!draws.is_empty()).then(|| (load::<S>(&wx), load::<S>(&wy)));
-            let (nx, ny, cells) = step.propose_lanes(simd, load::<S>(&x), load::<S>(&y), walks);
-            store::<S>(&mut x, nx);
-            store::<S>(&mut y, ny);
-            for j in 0..lanes {
-                proposed[start + j] = Particle { x: x[j], y: y[j] };
-                targets[start + j] = cells[j];
-            }
+        let (x, y) = (vectors::<S>(&cloud.x, whole), vectors::<S>(&cloud.y, whole));
+        let (wx, wy) = (vectors::<S>(&walks.x, whole), vectors::<S>(&walks.y, whole));
+        let (px, py) = (
+            S::as_mut_simd_f64s(&mut proposed.x[..whole]).0,
+            S::as_mut_simd_f64s(&mut proposed.y[..whole]).0,
+        );
+        for (v, ((px, py), t)) in px
+            .iter_mut()
+            .zip(py.iter_mut())
+            .zip(targets.chunks_exact_mut(lanes))
+            .enumerate()
+        {
+            let walks = walked.then(|| (wx[v], wy[v]));
+            let (nx, ny, cells) = step.propose_lanes(simd, x[v], y[v], walks);
+            (*px, *py) = (nx, ny);
+            t.copy_from_slice(&cells[..lanes]);
         }
-        for i in vectors * lanes..particles.len() {
-            (proposed[i], targets[i]) = step.propose(particles[i], walked(i));
+        for i in whole..count {
+            let walks = walked.then(|| (walks.x[i], walks.y[i]));
+            (proposed.x[i], proposed.y[i], targets[i]) =
+                step.propose(cloud.x[i], cloud.y[i], walks);
         }
     }
 }
@@ -359,7 +391,7 @@ struct Step<'a> {
 impl Step<'_> {
     /// A particle's proposed position, given its random walk's displacement, and its cell there.
     #[inline(always)]
-    fn propose(&self, Particle { x, y }: Particle, walked: Option<(f64, f64)>) -> (Particle, u32) {
+    fn propose(&self, x: f64, y: f64, walked: Option<(f64, f64)>) -> (f64, f64, u32) {
         let (tu, tv) = self.tide.velocity(x, y);
         let mut nx = x + self.drift.0 + self.tide_scale * tu;
         let mut ny = y + self.drift.1 + self.tide_scale * tv;
@@ -367,7 +399,7 @@ impl Step<'_> {
             (nx, ny) = (nx + wx, ny + wy);
         }
         let cell = cell_in(self.n, nx, ny).map_or(OFF_MAP, |c| c as u32);
-        (Particle { x: nx, y: ny }, cell)
+        (nx, ny, cell)
     }
 
     /// [`Step::propose`] on every lane, the same operations in the same order: the proposed
@@ -419,16 +451,16 @@ impl Step<'_> {
 /// proposed position and cell unless that cell is land or holds `cap` already. Particles that
 /// left the map are dropped; returns how many.
 fn settle(
-    particles: &mut Vec<Particle>,
+    cloud: &mut Cloud,
     cells: &mut Vec<u32>,
-    proposed: &[Particle],
+    proposed: &Cloud,
     targets: &[u32],
     per_cell: &mut [u16],
     water: &[bool],
     cap: u16,
 ) -> u64 {
     let (mut kept, mut left) = (0, 0);
-    for (i, (&to, &moved)) in targets.iter().zip(proposed).enumerate() {
+    for (i, &to) in targets.iter().enumerate() {
         let from = cells[i];
         if to == OFF_MAP {
             per_cell[from as usize] -= 1;
@@ -443,14 +475,16 @@ fn settle(
             }
             room
         };
-        (particles[kept], cells[kept]) = if goes {
-            (moved, to)
+        let (source, cell) = if goes {
+            (proposed, to)
         } else {
-            (particles[i], from)
+            (&*cloud, from)
         };
+        let (x, y) = (source.x[i], source.y[i]);
+        (cloud.x[kept], cloud.y[kept], cells[kept]) = (x, y, cell);
         kept += 1;
     }
-    particles.truncate(kept);
+    cloud.truncate(kept);
     cells.truncate(kept);
     left
 }
@@ -462,7 +496,7 @@ const OFF_MAP: u32 = u32::MAX;
 #[inline(always)]
 fn cell_in(n: usize, x: f64, y: f64) -> Option<usize> {
     if x >= 0.0 && y >= 0.0 && x < n as f64 && y < n as f64 {
-        Some(small_int(y.floor()) * n + small_int(x.floor()))
+        Some(y as u32 as usize * n + x as u32 as usize)
     } else {
         None
     }
@@ -489,7 +523,7 @@ pub fn generate(params: &ScenarioParams, seed: u64) -> Result<Scenario, Scenario
         seed,
         field: sim.field(),
         draw: sim.draw.clone(),
-        particles: sim.particles.len(),
+        particles: sim.cloud.len(),
         land: sim.land,
     })
 }
@@ -505,7 +539,13 @@ mod tests {
         particles: &[Particle],
         draws: &[u64],
     ) -> Vec<(u64, u64, u32)> {
-        let mut proposed = vec![Particle { x: 0.0, y: 0.0 }; particles.len()];
+        let cloud = Cloud {
+            x: particles.iter().map(|p| p.x).collect(),
+            y: particles.iter().map(|p| p.y).collect(),
+        };
+        let (mut proposed, mut walks) = (Cloud::default(), Cloud::default());
+        proposed.resize(particles.len());
+        walks.resize(draws.len());
         let mut targets = vec![0; particles.len()];
         simd.vectorize(Propose {
             step: Step {
@@ -515,15 +555,14 @@ mod tests {
                 tide_scale: 37.5,
             },
             walk: 0.93,
-            particles,
+            cloud: &cloud,
             draws,
+            walks: &mut walks,
             proposed: &mut proposed,
             targets: &mut targets,
         });
-        proposed
-            .iter()
-            .zip(targets)
-            .map(|(p, t)| (p.x.to_bits(), p.y.to_bits(), t))
+        (0..particles.len())
+            .map(|i| (proposed.x[i].to_bits(), proposed.y[i].to_bits(), targets[i]))
             .collect()
     }
 

@@ -6,9 +6,7 @@
 //! through every cell's four faces then sums to zero exactly, whatever psi is. The field is scaled
 //! so that its fastest cell-centre speed is the scenario's peak tidal speed.
 
-use crate::lanes::{
-    MAX_LANES, at_most, clamp, clamp_lanes, floor_lanes, load, low_u32s, small_int, whole_bits,
-};
+use crate::lanes::{MAX_LANES, clamp, clamp_lanes, floor_lanes, load, low_u32s, whole_bits};
 use pulp::Simd;
 
 /// Face velocities of the tidal current, in cells per second at peak tide.
@@ -189,15 +187,16 @@ impl Corners {
     }
 
     /// Bilinear interpolation at fractional (x, y) inside the lattice (x, y >= 0: the callers
-    /// clamp, so the floor is the truncation).
+    /// clamp, so the floor is the truncation; `f64::floor` is a call into libm on CPUs without a
+    /// rounding instruction).
     #[inline(always)]
     fn at(&self, x: f64, y: f64) -> f64 {
         let (c0, r0) = (
-            at_most(x.floor(), self.last.0),
-            at_most(y.floor(), self.last.1),
+            (x as u32).min(self.last.0 as u32),
+            (y as u32).min(self.last.1 as u32),
         );
-        let (fx, fy) = (x - c0, y - r0);
-        let [d00, d01, d10, d11] = self.cells[small_int(r0) * self.cols + small_int(c0)];
+        let (fx, fy) = (x - f64::from(c0), y - f64::from(r0));
+        let [d00, d01, d10, d11] = self.cells[r0 as usize * self.cols + c0 as usize];
         let top = d00 * (1.0 - fx) + d01 * fx;
         let bottom = d10 * (1.0 - fx) + d11 * fx;
         top * (1.0 - fy) + bottom * fy
