@@ -372,10 +372,9 @@ impl WithSimd for Propose<'_> {
             (*px, *py) = (nx, ny);
             t.copy_from_slice(&cells[..lanes]);
         }
-        for i in whole..count {
+        for (i, target) in targets.iter_mut().enumerate().skip(whole) {
             let walks = walked.then(|| (walks.x[i], walks.y[i]));
-            (proposed.x[i], proposed.y[i], targets[i]) =
-                step.propose(cloud.x[i], cloud.y[i], walks);
+            (proposed.x[i], proposed.y[i], *target) = step.propose(cloud.x[i], cloud.y[i], walks);
         }
     }
 }
