@@ -263,7 +263,9 @@ struct Group<'a> {
 
 impl Group<'_> {
     /// Output row `r` of the group's channels `[o0, o0 + O)`: three vectors of pixels a pass
-    /// while more than two are left, then two or one.
+    /// while more than two are left, then two or one; with half a group a pass (AVX2), two
+    /// vectors a pass, then one: 3 x 4 accumulators, the three input vectors and a weight are
+    /// all of AVX2's 16 registers, and such passes ran at half the rate of two-vector ones.
     #[inline(always)]
     fn row<S: Simd, const O: usize, const RELU: bool>(
         &self,
@@ -275,9 +277,16 @@ impl Group<'_> {
     ) {
         let (lanes, width) = (S::F32_LANES, self.width);
         let mut c = 0;
-        while c + 2 * lanes < width {
-            self.pass::<S, 3, O, RELU>(simd, r, c, o0, planes, at);
-            c += 3 * lanes;
+        if O == GROUP {
+            while c + 2 * lanes < width {
+                self.pass::<S, 3, O, RELU>(simd, r, c, o0, planes, at);
+                c += 3 * lanes;
+            }
+        } else {
+            while c + 2 * lanes <= width {
+                self.pass::<S, 2, O, RELU>(simd, r, c, o0, planes, at);
+                c += 2 * lanes;
+            }
         }
         if c + lanes < width {
             self.pass::<S, 2, O, RELU>(simd, r, c, o0, planes, at);
@@ -788,8 +797,9 @@ mod tests {
         let weights = DMatrix::from_fn(9 * cin, cout, |_, _| rng.uniform() as f32 - 0.5);
         let bias: Vec<f32> = (0..cout).map(|_| rng.uniform() as f32 - 0.5).collect();
         let dw = DirectWeights::new(&weights, &bias).unwrap();
-        // A wide window (rows of vectors) and a narrow one (its pixels spread in one row).
-        for window in [((0, 21), (0, 21)), ((2, 9), (3, 10))] {
+        // A wide window (rows of vectors, the last one partly), one of exactly two AVX2 vectors
+        // (and one AVX-512 vector), and a narrow one (its pixels spread in one row).
+        for window in [((0, 21), (0, 21)), ((0, 21), (2, 18)), ((2, 9), (3, 10))] {
             let want = conv_window(&planes, cin, (side, side), window, &weights, Some(&bias));
             let scalar = |rows: Rows<'_, '_>| rows.with_simd(pulp::Scalar::new());
             let mut got = vec![conv_with(&planes, (side, side), window, &dw, &scalar).unwrap()];
