@@ -158,8 +158,9 @@ impl TideField {
 #[derive(Debug, Clone)]
 struct Corners {
     cols: usize,
-    /// The last column and row of cells.
-    last: (f64, f64),
+    /// The last column and row of cells, as indices and as numbers.
+    last: (u32, u32),
+    last_f64: (f64, f64),
     cells: Vec<[f64; 4]>,
 }
 
@@ -179,9 +180,11 @@ impl Corners {
                 ]);
             }
         }
+        let last = ((cols - 1) as u32, (rows - 1) as u32);
         Corners {
             cols,
-            last: ((cols - 1) as f64, (rows - 1) as f64),
+            last,
+            last_f64: (f64::from(last.0), f64::from(last.1)),
             cells,
         }
     }
@@ -191,10 +194,7 @@ impl Corners {
     /// rounding instruction).
     #[inline(always)]
     fn at(&self, x: f64, y: f64) -> f64 {
-        let (c0, r0) = (
-            (x as u32).min(self.last.0 as u32),
-            (y as u32).min(self.last.1 as u32),
-        );
+        let (c0, r0) = ((x as u32).min(self.last.0), (y as u32).min(self.last.1));
         let (fx, fy) = (x - f64::from(c0), y - f64::from(r0));
         let [d00, d01, d10, d11] = self.cells[r0 as usize * self.cols + c0 as usize];
         let top = d00 * (1.0 - fx) + d01 * fx;
@@ -205,10 +205,10 @@ impl Corners {
     /// [`Corners::at`] on every lane: the cells' corners read lane by lane, the rest in vectors.
     #[inline(always)]
     fn at_lanes<S: Simd>(&self, simd: S, x: S::f64s, y: S::f64s) -> S::f64s {
-        let c0 = simd.min_f64s(floor_lanes(simd, x), simd.splat_f64s(self.last.0));
-        let r0 = simd.min_f64s(floor_lanes(simd, y), simd.splat_f64s(self.last.1));
+        let c0 = simd.min_f64s(floor_lanes(simd, x), simd.splat_f64s(self.last_f64.0));
+        let r0 = simd.min_f64s(floor_lanes(simd, y), simd.splat_f64s(self.last_f64.1));
         let (fx, fy) = (simd.sub_f64s(x, c0), simd.sub_f64s(y, r0));
-        let cols = simd.splat_f64s(self.last.0 + 1.0);
+        let cols = simd.splat_f64s(self.last_f64.0 + 1.0);
         let index = low_u32s::<S>(whole_bits(simd, simd.add_f64s(simd.mul_f64s(r0, cols), c0)));
         let lanes = S::F64_LANES;
         let mut corners = [[0.0; MAX_LANES]; 4];
