@@ -82,7 +82,9 @@ impl TideField {
             let k = peak_cells_per_s / peak;
             field.u.iter_mut().for_each(|x| *x *= k);
             field.v.iter_mut().for_each(|x| *x *= k);
-            field = TideField::new(n, field.u, field.v);
+            // The corners are copies of u and v: scaled alike, they are what u and v give now.
+            field.u_corners.scale(k);
+            field.v_corners.scale(k);
         }
         field
     }
@@ -189,6 +191,10 @@ impl Corners {
         }
     }
 
+    fn scale(&mut self, k: f64) {
+        self.cells.iter_mut().flatten().for_each(|x| *x *= k);
+    }
+
     /// Bilinear interpolation at fractional (x, y) inside the lattice (x, y >= 0: the callers
     /// clamp, so the floor is the truncation; `f64::floor` is a call into libm on CPUs without a
     /// rounding instruction).
@@ -270,6 +276,16 @@ mod tests {
         let max = speeds.iter().fold(0.0f64, |m, &s| m.max(s));
         assert!((max - 0.004).abs() < 1e-12);
         assert!(speeds.iter().filter(|&&s| s > 0.0004).count() > 1000);
+    }
+
+    #[test]
+    fn the_scaled_corners_are_the_scaled_lattices_corners() {
+        for o in 0..8 {
+            let t = TideField::rosenbrock(30, o, 0.004);
+            let (u, v) = (Corners::new(&t.u, 31, 30), Corners::new(&t.v, 30, 31));
+            assert_eq!(t.u_corners.cells, u.cells, "orientation {o}");
+            assert_eq!(t.v_corners.cells, v.cells, "orientation {o}");
+        }
     }
 
     #[test]
