@@ -10,7 +10,7 @@
 //! accumulators per vector (one per output channel of a group) take, for every input channel
 //! and each of the nine shifts, one load of the shifted input row per vector and, per output
 //! channel, one broadcast weight and a fused multiply-add per vector (with AVX2's 16 registers,
-//! half a group a pass: 3 x 8 accumulators do not fit, [`fits_full_group`]). The input is copied once,
+//! half a group and at most two vectors a pass: [`fits_full_group`]). The input is copied once,
 //! into planes with a zero border and rows padded to whole vectors; a window narrower than 16
 //! pixels is spread out instead (its nine shifted copies per channel, all pixels in one row), so
 //! that the vectors stay full.
@@ -35,8 +35,9 @@ const HALF: usize = GROUP / 2;
 /// plus the three input vectors and a weight, in registers: yes with 32 vector registers
 /// (AVX-512: 16 lanes; NEON: 4), no with AVX2's 16 (8 lanes), where the compiler spilled
 /// accumulators to the stack in every multiply-add of the inner loop; there a pass takes half a
-/// group (12 accumulators), and each input vector is loaded twice instead. The scalar fallback
-/// (1 lane) has 16 general registers on x86-64 as well.
+/// group and two vectors (8 accumulators: three vectors' 12, with their inputs and the weight,
+/// were all 16 registers and ran at half the rate), and each input vector is loaded twice. The
+/// scalar fallback (1 lane) has 16 general registers on x86-64 as well.
 const fn fits_full_group(lanes: usize) -> bool {
     lanes != 8 && lanes != 1
 }
