@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
-"""MCTS of each candidate against the shipped MCTS, paired by scenario (stdlib only).
+"""One policy of each candidate against the same policy of a base run, paired by scenario
+(stdlib only).
 
-Usage: results/ablation/paired.py OUT_DIR [BASE]  -> markdown on stdout: per candidate of
-results/ablation/mcts_candidates.sh, MCTS's mean final nRMSE, its paired difference from BASE's
-MCTS (default `shipped`) with the standard error of the mean difference, and the scenarios where
-it is lower.
+Usage: results/ablation/paired.py OUT_DIR [BASE [POLICY]]  -> markdown on stdout: per run under
+OUT_DIR (e.g. of results/ablation/mcts_candidates.sh or orienteering.sh), POLICY's (default
+`mcts`) mean final nRMSE, its paired difference from BASE's (default `shipped`) with the standard
+error of the mean difference, and the scenarios where it is lower.
 """
 import csv
 import gzip
@@ -14,9 +15,10 @@ import sys
 
 out = pathlib.Path(sys.argv[1] if len(sys.argv) > 1 else "/tmp/mcts_candidates")
 base = sys.argv[2] if len(sys.argv) > 2 else "shipped"
+policy = sys.argv[3] if len(sys.argv) > 3 else "mcts"
 
 
-def finals(name, policy="mcts"):
+def finals(name):
     """{seed: final nRMSE} of `policy` with the ensemble in run `name`."""
     last = {}
     path = out / name / "episodes.csv"
@@ -29,11 +31,13 @@ def finals(name, policy="mcts"):
 
 
 ref = finals(base)
-print(f"| candidate | MCTS mean nRMSE | minus {base}'s MCTS ± SE | lower on |")
+print(f"| candidate | {policy} mean nRMSE | minus {base}'s ± SE | lower on |")
 print("|---|---|---|---|")
 for d in sorted(p.parent for p in out.glob("*/summary.json")):
     v = finals(d.name)
     seeds = sorted(set(v) & set(ref))
+    if not seeds:
+        continue
     diffs = [v[s] - ref[s] for s in seeds]
     n = len(diffs)
     mean = sum(diffs) / n
