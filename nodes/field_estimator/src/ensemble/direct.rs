@@ -10,10 +10,12 @@
 //! accumulators per vector (one per output channel of a group) take, for every input channel
 //! and each of the nine shifts, one load of the shifted input row per vector and, per output
 //! channel, one broadcast weight and a fused multiply-add per vector (with AVX2's 16 registers,
-//! half a group and at most two vectors a pass: [`fits_full_group`]). The input is copied once,
-//! into planes with a zero border and rows padded to whole vectors; a window narrower than 16
-//! pixels is spread out instead (its nine shifted copies per channel, all pixels in one row), so
-//! that the vectors stay full.
+//! half a group and at most two vectors a pass: [`fits_full_group`]). The input is read from
+//! planes with a zero border and rows padded to whole vectors: a [`Frame`], which the inference
+//! path keeps its activations in ([`conv_frame`] writes its output into the next frame), or a
+//! copy made by [`conv_direct`] of plain planes; a window narrower than 16 pixels is spread out
+//! instead (its nine shifted copies per channel, all pixels in one row), so that the vectors
+//! stay full.
 //!
 //! The vectors are whatever the CPU has, picked at run time by `pulp` (AVX-512, AVX2 + FMA, NEON,
 //! or scalar): the same binary runs on any target, with no `unsafe` here. Measured against the
@@ -114,6 +116,129 @@ struct Padded {
     shifts: [usize; 9],
 }
 
+impl Padded {
+    fn view(&self) -> View<'_> {
+        View {
+            data: &self.data,
+            origin: 0,
+            plane: self.plane,
+            row: self.row,
+            shifts: self.shifts,
+        }
+    }
+}
+
+/// What the forward kernel reads, borrowed from a [`Padded`] copy or a [`Frame`]: output pixel
+/// `c` of output row `r` takes, from channel `ch` and shift `s`,
+/// `data[origin + ch * plane + r * row + shifts[s] + c]`.
+struct View<'a> {
+    data: &'a [f32],
+    origin: usize,
+    plane: usize,
+    row: usize,
+    shifts: [usize; 9],
+}
+
+/// Values past a [`Frame`]'s last plane: the kernel's last vectors of a row may read past the
+/// row's end (into lanes it does not store), and so past the last plane when the window does
+/// not start at the frame's first column.
+const FRAME_TAIL: usize = 4 * MAX_LANES;
+
+/// The channel planes of a square image laid out as the direct convolution reads its input, so
+/// that activations go from one convolution to the next without a copy: each plane framed by a
+/// one-pixel zero border, its rows padded to whole vectors of the widest lanes (the padding
+/// zero too). A convolution ([`conv_frame`]) reads a window of a frame and writes its output
+/// into the interior of some of another frame's channels; the border and the padding stay zero.
+#[derive(Debug, Clone)]
+pub struct Frame {
+    data: Vec<f32>,
+    channels: usize,
+    side: usize,
+    stride: usize,
+    plane: usize,
+}
+
+impl Frame {
+    /// `channels` planes of `side x side` zeros.
+    pub fn zeros(channels: usize, side: usize) -> Self {
+        let stride = side.div_ceil(MAX_LANES) * MAX_LANES + 2;
+        let plane = (side + 2) * stride;
+        Frame {
+            data: vec![0.0; channels * plane + FRAME_TAIL],
+            channels,
+            side,
+            stride,
+            plane,
+        }
+    }
+
+    /// A frame of `planes` (`channels` planes of `side x side`, row-major pixels); `None` if
+    /// the length does not fit.
+    pub fn from_planes(planes: &[f32], channels: usize, side: usize) -> Option<Self> {
+        if planes.len() != channels * side * side {
+            return None;
+        }
+        let mut frame = Frame::zeros(channels, side);
+        if side > 0 {
+            for (ch, plane) in planes.chunks_exact(side * side).enumerate() {
+                for (r, row) in plane.chunks_exact(side).enumerate() {
+                    frame.row_mut(ch, r).copy_from_slice(row);
+                }
+            }
+        }
+        Some(frame)
+    }
+
+    pub fn channels(&self) -> usize {
+        self.channels
+    }
+
+    pub fn side(&self) -> usize {
+        self.side
+    }
+
+    /// Row `r` of channel `ch`: `side` pixels.
+    pub fn row(&self, ch: usize, r: usize) -> &[f32] {
+        let at = ch * self.plane + (r + 1) * self.stride + 1;
+        &self.data[at..at + self.side]
+    }
+
+    /// Row `r` of channel `ch`, to write.
+    pub fn row_mut(&mut self, ch: usize, r: usize) -> &mut [f32] {
+        let at = ch * self.plane + (r + 1) * self.stride + 1;
+        &mut self.data[at..at + self.side]
+    }
+
+    /// The pixels of rows and columns `[o, o + s)` of channels `[first, first + count)`, each
+    /// channel's `s x s` row-major, one channel after another.
+    pub fn window_planes(
+        &self,
+        (first, count): (usize, usize),
+        (o, s): (usize, usize),
+    ) -> Vec<f32> {
+        let mut out = Vec::with_capacity(count * s * s);
+        for ch in first..first + count {
+            for r in o..o + s {
+                out.extend_from_slice(&self.row(ch, r)[o..o + s]);
+            }
+        }
+        out
+    }
+
+    /// The kernel's view of this frame's channels from `first` on, for output pixels from
+    /// image row `r0` and column `c0` on.
+    fn view(&self, first: usize, (r0, c0): (usize, usize)) -> View<'_> {
+        let stride = self.stride;
+        View {
+            data: &self.data,
+            origin: first * self.plane + r0 * stride + c0,
+            plane: self.plane,
+            row: stride,
+            shifts: std::array::from_fn(|s| (s / 3) * stride + s % 3),
+        }
+    }
+}
+
 /// The input window grown by the convolution's one-pixel reach, zero outside the image, each
 /// channel a plane of `rows + 2` rows of `stride` values.
 fn pad(
@@ -204,9 +329,11 @@ fn spread_shift(
 /// Output rows `[a, b)` (relative to the window) of every output channel: `out[o]` is channel
 /// `o`'s `(b - a) width` pixels.
 struct Rows<'a, 'b> {
-    input: &'a Padded,
+    input: &'a View<'a>,
     weights: &'a DirectWeights,
     width: usize,
+    /// Distance between two output rows in `out`'s slices.
+    out_row: usize,
     rows: (usize, usize),
     out: &'a mut [&'b mut [f32]],
 }
@@ -220,6 +347,7 @@ impl WithSimd for Rows<'_, '_> {
             input,
             weights,
             width,
+            out_row,
             rows: (a, b),
             out,
         } = self;
@@ -234,7 +362,7 @@ impl WithSimd for Rows<'_, '_> {
             };
             let planes = &mut out[g * GROUP..(g + 1) * GROUP];
             for r in a..b {
-                let at = (r - a) * width;
+                let at = (r - a) * out_row;
                 match (fits_full_group(lanes), weights.relu) {
                     (true, true) => group.row::<S, GROUP, true>(simd, r, 0, planes, at),
                     (true, false) => group.row::<S, GROUP, false>(simd, r, 0, planes, at),
@@ -255,7 +383,7 @@ impl WithSimd for Rows<'_, '_> {
 
 /// One group of `GROUP` output channels of a convolution.
 struct Group<'a> {
-    input: &'a Padded,
+    input: &'a View<'a>,
     /// `[channel][shift][output in the group]`.
     weights: &'a [[[f32; GROUP]; 9]],
     bias: &'a [f32],
@@ -316,7 +444,7 @@ impl Group<'_> {
         let span = shifts[8] + K * lanes;
         let mut acc = [[zero; O]; K];
         for (ch, wc) in self.weights.iter().enumerate() {
-            let base = ch * self.input.plane + r * self.input.row + c;
+            let base = self.input.origin + ch * self.input.plane + r * self.input.row + c;
             let src = &self.input.data[base..base + span];
             for (shift, wk) in wc.iter().enumerate() {
                 let at = shifts[shift];
@@ -404,24 +532,153 @@ fn conv_with(
     let cout = weights.cout;
     let mut y = DMatrix::zeros(rows * width, cout);
     run_rows(
-        &input,
+        &input.view(),
         (rows, BLOCK_ROWS),
         width,
         weights,
-        y.as_mut_slice(),
+        (y.as_mut_slice(), Layout::planes(rows * width, width)),
         dispatch,
     );
     Some(y)
 }
 
-/// The kernel over `rows` output rows of `width` pixels of `input` into `out` (`cout` planes of
-/// `rows width` values), in tasks of `block` rows (in parallel when there are several).
+/// Where the kernel stores its output: channel `o`'s row `r` at `o * plane + first + r * row`.
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    plane: usize,
+    first: usize,
+    row: usize,
+}
+
+impl Layout {
+    /// Plain planes of `plane` values, rows `row` apart.
+    fn planes(plane: usize, row: usize) -> Self {
+        Layout {
+            plane,
+            first: 0,
+            row,
+        }
+    }
+}
+
+/// Where [`conv_frame`] puts its output.
+pub enum Dest<'a> {
+    /// Into the interior of the frame's channels from the given one on (the window as the
+    /// frame's image: its side equals the frame's).
+    Frame(&'a mut Frame, usize),
+    /// A (window pixels x cout) column-major matrix, as [`conv_direct`] returns.
+    Planes(&'a mut DMatrix<f32>),
+}
+
+/// [`conv_direct`] from a [`Frame`]'s channels `[first, first + cin)`, output pixels in rows and
+/// columns `[a, b)` of its image (zero outside it), into `dest`. `None` (nothing written) if the
+/// window, the weights and the destination do not fit together.
+pub fn conv_frame(
+    input: &Frame,
+    first: usize,
+    window: (usize, usize),
+    weights: &DirectWeights,
+    dest: Dest<'_>,
+) -> Option<()> {
+    let arch = pulp::Arch::new();
+    conv_frame_with(input, first, window, weights, dest, &|rows| {
+        arch.dispatch(rows)
+    })
+}
+
+/// [`conv_frame`] with the kernel run by `dispatch` (tests run it on each instruction set).
+fn conv_frame_with(
+    input: &Frame,
+    first: usize,
+    (a, b): (usize, usize),
+    weights: &DirectWeights,
+    dest: Dest<'_>,
+    dispatch: &(dyn Fn(Rows<'_, '_>) + Sync),
+) -> Option<()> {
+    let (cin, cout, side) = (weights.cin, weights.cout, b.checked_sub(a)?);
+    if side == 0 || b > input.side || first + cin > input.channels {
+        return None;
+    }
+    if side < SPREAD_BELOW {
+        // The window's nine shifted copies per channel, all its pixels in one row (as
+        // [`spread`]), read off the frame, whose border holds the zeros outside the image.
+        let pixels = side * side;
+        let len = pixels.div_ceil(MAX_LANES) * MAX_LANES;
+        let mut data = vec![0.0; cin * 9 * len];
+        for ch in 0..cin {
+            let src = input.view(first + ch, (a, a));
+            for shift in 0..9 {
+                let dst = &mut data[(ch * 9 + shift) * len..][..pixels];
+                let at = src.origin + src.shifts[shift];
+                for (r, dst) in dst.chunks_exact_mut(side).enumerate() {
+                    dst.copy_from_slice(&src.data[at + r * src.row..][..side]);
+                }
+            }
+        }
+        let spread = Padded {
+            data,
+            plane: 9 * len,
+            row: 0,
+            shifts: std::array::from_fn(|s| s * len),
+        };
+        match dest {
+            Dest::Planes(y) => {
+                if y.nrows() != pixels || y.ncols() != cout {
+                    return None;
+                }
+                let out = (y.as_mut_slice(), Layout::planes(pixels, pixels));
+                run_rows(&spread.view(), (1, 1), pixels, weights, out, dispatch);
+            }
+            Dest::Frame(f, at) => {
+                if f.side != side || at + cout > f.channels {
+                    return None;
+                }
+                let mut y = vec![0.0; cout * pixels];
+                let out = (y.as_mut_slice(), Layout::planes(pixels, pixels));
+                run_rows(&spread.view(), (1, 1), pixels, weights, out, dispatch);
+                for (o, plane) in y.chunks_exact(pixels).enumerate() {
+                    for (r, row) in plane.chunks_exact(side).enumerate() {
+                        f.row_mut(at + o, r).copy_from_slice(row);
+                    }
+                }
+            }
+        }
+        return Some(());
+    }
+    let view = input.view(first, (a, a));
+    match dest {
+        Dest::Planes(y) => {
+            if y.nrows() != side * side || y.ncols() != cout {
+                return None;
+            }
+            let out = (y.as_mut_slice(), Layout::planes(side * side, side));
+            run_rows(&view, (side, BLOCK_ROWS), side, weights, out, dispatch);
+        }
+        Dest::Frame(f, at) => {
+            if f.side != side || at + cout > f.channels {
+                return None;
+            }
+            let layout = Layout {
+                plane: f.plane,
+                first: f.stride + 1,
+                row: f.stride,
+            };
+            let out = (&mut f.data[at * f.plane..(at + cout) * f.plane], layout);
+            run_rows(&view, (side, BLOCK_ROWS), side, weights, out, dispatch);
+        }
+    }
+    Some(())
+}
+
+/// The kernel over `rows` output rows of `width` pixels of `input` into `out` (`cout` planes
+/// laid out as its [`Layout`] says), in tasks of `block` rows (in parallel when there are
+/// several).
 fn run_rows(
-    input: &Padded,
+    input: &View<'_>,
     (rows, block): (usize, usize),
     width: usize,
     weights: &DirectWeights,
-    out: &mut [f32],
+    (out, layout): (&mut [f32], Layout),
     dispatch: &(dyn Fn(Rows<'_, '_>) + Sync),
 ) {
     let cout = weights.cout;
@@ -431,8 +688,9 @@ fn run_rows(
         .step_by(block)
         .map(|a| (a, Vec::with_capacity(cout)))
         .collect();
-    for plane in out.chunks_exact_mut(rows * width) {
-        for (task, part) in tasks.iter_mut().zip(plane.chunks_mut(block * width)) {
+    for plane in out.chunks_exact_mut(layout.plane).take(cout) {
+        let rows_of = &mut plane[layout.first..];
+        for (task, part) in tasks.iter_mut().zip(rows_of.chunks_mut(block * layout.row)) {
             task.1.push(part);
         }
     }
@@ -441,6 +699,7 @@ fn run_rows(
             input,
             weights,
             width,
+            out_row: layout.row,
             rows: (*a, (*a + block).min(rows)),
             out,
         })
@@ -521,7 +780,8 @@ pub fn conv_direct_batch(
             .zip(out.par_chunks_exact_mut(cout * hw))
             .for_each(|(image, y)| {
                 let input = pad(image, cin, (h, w), (0, h), (0, w));
-                run_rows(&input, (h, BLOCK_ROWS), w, weights, y, &dispatch);
+                let out = (y, Layout::planes(h * w, w));
+                run_rows(&input.view(), (h, BLOCK_ROWS), w, weights, out, &dispatch);
             });
         return Some(out);
     }
@@ -550,7 +810,8 @@ pub fn conv_direct_batch(
     }
     let arch = pulp::Arch::new();
     let mut planes = vec![0.0; cout * padded];
-    run_rows(&input, (rows, 1), SPREAD_ROW, weights, &mut planes, &|r| {
+    let out = (planes.as_mut_slice(), Layout::planes(padded, SPREAD_ROW));
+    run_rows(&input.view(), (rows, 1), SPREAD_ROW, weights, out, &|r| {
         arch.dispatch(r)
     });
     // (cout, batch pixels) -> (batch, cout, pixels)
@@ -786,6 +1047,92 @@ mod tests {
             // Some outputs are cut by the ReLU, some are not: the test sees both.
             assert!(want.iter().any(|&v| v == 0.0) && want.iter().any(|&v| v > 0.0));
         }
+    }
+
+    /// The kernel on every instruction set this machine has, by name.
+    type Dispatch = Box<dyn Fn(Rows<'_, '_>) + Sync>;
+
+    fn instruction_sets() -> Vec<(&'static str, Dispatch)> {
+        let scalar: Dispatch = Box::new(|rows: Rows<'_, '_>| rows.with_simd(pulp::Scalar::new()));
+        let mut sets = vec![("scalar", scalar)];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if let Some(v3) = pulp::x86::V3::try_new() {
+                let v3: Dispatch = Box::new(move |rows: Rows<'_, '_>| rows.with_simd(v3));
+                sets.push(("x86-v3", v3));
+            }
+            if let Some(v4) = pulp::x86::V4::try_new() {
+                let v4: Dispatch = Box::new(move |rows: Rows<'_, '_>| rows.with_simd(v4));
+                sets.push(("x86-v4", v4));
+            }
+        }
+        sets
+    }
+
+    #[test]
+    fn a_frame_is_convolved_as_its_planes_are_to_the_bit() {
+        let mut rng = asv_core::rng::SimRng::new(5);
+        // (side, cin, cout, window offset, window size): several tasks of rows, windows inside
+        // the image and touching its border, widths that are and are not whole vectors, and
+        // small windows (spread out).
+        let cases = [
+            (40, 3, 16, 0, 40),
+            (37, 8, 8, 3, 30),
+            (34, 5, 24, 1, 33),
+            (20, 2, 8, 0, 20),
+            (8, 64, 16, 0, 8),
+            (6, 20, 8, 1, 4),
+            (4, 9, 32, 0, 4),
+        ];
+        for (side, cin, cout, o, s) in cases {
+            let planes: Vec<f32> = (0..side * side * cin)
+                .map(|_| rng.uniform() as f32 - 0.5)
+                .collect();
+            let weights = DMatrix::from_fn(9 * cin, cout, |_, _| rng.uniform() as f32 - 0.5);
+            let bias: Vec<f32> = (0..cout).map(|_| rng.uniform() as f32 - 0.5).collect();
+            let dw = DirectWeights::new(&weights, &bias).unwrap();
+            let window = ((o, o + s), (o, o + s));
+            // Two channels of another layer before the input's, as in a concatenation.
+            let mut input = Frame::zeros(cin + 2, side);
+            for ch in 0..cin {
+                for r in 0..side {
+                    input
+                        .row_mut(ch + 2, r)
+                        .copy_from_slice(&planes[(ch * side + r) * side..][..side]);
+                }
+            }
+            for (isa, dispatch) in instruction_sets() {
+                let want = conv_with(&planes, (side, side), window, &dw, &*dispatch).unwrap();
+                let at = format!("{isa}: side {side} window {window:?}");
+                let mut planes_out = DMatrix::zeros(s * s, cout);
+                let dest = Dest::Planes(&mut planes_out);
+                conv_frame_with(&input, 2, (o, o + s), &dw, dest, &*dispatch).unwrap();
+                assert_eq!(planes_out, want, "{at}, into planes");
+                // Into the channels after the first three of a frame of the window's side: the
+                // other channels, the border and the rows' padding stay zero.
+                let mut out = Frame::zeros(cout + 4, s);
+                let dest = Dest::Frame(&mut out, 3);
+                conv_frame_with(&input, 2, (o, o + s), &dw, dest, &*dispatch).unwrap();
+                let mut expected = Frame::zeros(cout + 4, s);
+                for (k, plane) in want.column_iter().enumerate() {
+                    for r in 0..s {
+                        expected
+                            .row_mut(3 + k, r)
+                            .copy_from_slice(&plane.as_slice()[r * s..][..s]);
+                    }
+                }
+                assert_eq!(out.data, expected.data, "{at}, into a frame");
+            }
+        }
+        // What does not fit is refused, with nothing written.
+        let dw = DirectWeights::new(&DMatrix::from_element(9 * 2, 8, 1.0), &[0.0; 8]).unwrap();
+        let input = Frame::zeros(2, 20);
+        let mut out = Frame::zeros(8, 20);
+        assert!(conv_frame(&input, 1, (0, 20), &dw, Dest::Frame(&mut out, 0)).is_none());
+        assert!(conv_frame(&input, 0, (0, 21), &dw, Dest::Frame(&mut out, 0)).is_none());
+        assert!(conv_frame(&input, 0, (0, 19), &dw, Dest::Frame(&mut out, 0)).is_none());
+        assert!(conv_frame(&input, 0, (0, 20), &dw, Dest::Frame(&mut out, 1)).is_none());
+        assert!(out.data.iter().all(|&v| v == 0.0));
     }
 
     #[test]

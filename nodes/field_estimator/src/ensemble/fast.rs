@@ -3,32 +3,28 @@
 //!
 //! BatchNorm is folded into the preceding convolution (`w' = w g / sqrt(v + eps)`,
 //! `b' = (b - m) g / sqrt(v + eps) + beta`), so each block is two (conv3x3 + bias + ReLU). An
-//! activation is a (pixels x channels) column-major matrix: one contiguous plane per channel. A
-//! 3x3 convolution is [`super::direct::conv_direct`] (vectors of output pixels, bias and ReLU
-//! applied as they are stored, rows in parallel), or [`super::conv::conv_window`] (im2col times
-//! the folded weights) when the output channels are not a multiple of 8; the decoder's
-//! upsampling is a nearest-neighbour copy then such a convolution, or (the first format) a 2x2
-//! stride-2 transposed convolution as a (pixels x in) x (in x 4 out) product and a pixel shuffle. The
+//! activation is a [`Frame`]: one plane per channel with a zero border, laid out as the direct
+//! convolution reads its input, so that each convolution writes straight into the next one's
+//! input and each encoder level straight into its half of the decoder's concatenation (the
+//! max-pool reads it there): no activation is copied between layers. A 3x3 convolution is
+//! [`super::direct::conv_frame`] (vectors of output pixels, bias and ReLU applied as they are
+//! stored, rows in parallel), or [`super::conv::conv_window`] (im2col times the folded weights)
+//! when the output channels are not a multiple of 8; the decoder's upsampling is a
+//! nearest-neighbour copy then such a convolution, or (the first format) a 2x2 stride-2
+//! transposed convolution as a (pixels x in) x (in x 4 out) product and a pixel shuffle. The
 //! products go through nalgebra to `matrixmultiply`'s packed f32 kernels (AVX-512 where the CPU
-//! has it). At full resolution only the grid's window is computed past the last
-//! upsampling, not the zero padding around it ([`FastUNet::forward_window_until`]). A forward
-//! pass can be stopped between two blocks. Measured against
-//! candle and ONNX Runtime in BENCHMARKS.md; checked against candle's forward in the tests.
+//! has it). At full resolution only the grid's window is computed past the last upsampling, not
+//! the zero padding around it ([`FastUNet::forward_window_until`]). A forward pass can be
+//! stopped between two blocks. Measured against candle and ONNX Runtime in BENCHMARKS.md;
+//! checked against candle's forward in the tests.
 
 use super::conv::{conv_window, weight_matrix};
-use super::direct::{DirectWeights, conv_direct};
+use super::direct::{Dest, DirectWeights, Frame, conv_frame};
 use super::unet::{LOG_VAR_MAX, LOG_VAR_MIN, UNet, UpParts};
 use crate::Stop;
 use candle_core::{DType, Result, Tensor};
 use candle_nn::{BatchNorm, Conv2d, ConvTranspose2d};
 use nalgebra::DMatrix;
-
-/// Channel planes of a square `side x side` image: column `c` is channel `c`, row-major pixels.
-#[derive(Debug, Clone)]
-struct Planes {
-    side: usize,
-    data: DMatrix<f32>,
-}
 
 fn values(t: &Tensor) -> Result<Vec<f32>> {
     t.to_dtype(DType::F32)?.flatten_all()?.to_vec1::<f32>()
@@ -80,27 +76,48 @@ impl ConvBnRelu {
         })
     }
 
-    fn forward(&self, x: &Planes) -> Planes {
-        self.forward_window(x, (0, x.side))
+    fn cout(&self) -> usize {
+        self.w.ncols()
     }
 
-    /// The output pixels in rows and columns `[a, b)` only.
-    fn forward_window(&self, x: &Planes, (a, b): (usize, usize)) -> Planes {
-        let window = ((a, b), (a, b));
-        if let Some(direct) = &self.direct
-            && let Some(data) = conv_direct(x.data.as_slice(), (x.side, x.side), window, direct)
-        {
-            return Planes { side: b - a, data };
+    /// The convolution of channels `[first, first + cin)` of `x`, output pixels in rows and
+    /// columns `[a, b)` of its image, into `dest`; `None` if the shapes do not fit.
+    fn run(&self, x: &Frame, first: usize, (a, b): (usize, usize), dest: Dest<'_>) -> Option<()> {
+        if let Some(direct) = &self.direct {
+            return conv_frame(x, first, (a, b), direct, dest);
         }
-        let data = conv_window(
-            x.data.as_slice(),
+        let side = x.side();
+        let planes = x.window_planes((first, self.cin), (0, side));
+        let window = ((a, b), (a, b));
+        let y = conv_window(
+            &planes,
             self.cin,
-            (x.side, x.side),
+            (side, side),
             window,
             &self.w,
             Some(&self.b),
         );
-        Planes { side: b - a, data }
+        match dest {
+            Dest::Planes(m) => {
+                if m.shape() != y.shape() {
+                    return None;
+                }
+                *m = y;
+            }
+            Dest::Frame(f, at) => {
+                let s = b - a;
+                if f.side() != s || at + y.ncols() > f.channels() {
+                    return None;
+                }
+                for (o, plane) in y.column_iter().enumerate() {
+                    for r in 0..s {
+                        f.row_mut(at + o, r)
+                            .copy_from_slice(&plane.as_slice()[r * s..(r + 1) * s]);
+                    }
+                }
+            }
+        }
+        Some(())
     }
 }
 
@@ -108,49 +125,47 @@ impl ConvBnRelu {
 struct FastBlock(ConvBnRelu, ConvBnRelu);
 
 impl FastBlock {
-    fn forward(&self, x: &Planes) -> Planes {
-        let h = self.0.forward(x);
-        self.1.forward(&h)
+    fn cout(&self) -> usize {
+        self.1.cout()
+    }
+
+    /// The block on the whole of `x`, into `dest`'s channels from `at` on.
+    fn run(&self, x: &Frame, dest: &mut Frame, at: usize) -> Option<()> {
+        let side = x.side();
+        let mut h = Frame::zeros(self.0.cout(), side);
+        self.0.run(x, 0, (0, side), Dest::Frame(&mut h, 0))?;
+        self.1.run(&h, 0, (0, side), Dest::Frame(dest, at))
     }
 
     /// The block's output in rows and columns `[o, o + s)` only: the first convolution on that
-    /// window grown by the second's one-pixel reach (within the image), the second on the window.
-    fn forward_window(&self, x: &Planes, (o, s): (usize, usize)) -> Planes {
-        let (a, b) = (o.saturating_sub(1), (o + s + 1).min(x.side));
-        let h = self.0.forward_window(x, (a, b));
-        self.1.forward_window(&h, (o - a, o - a + s))
+    /// window grown by the second's one-pixel reach (within the image; the frame of that window
+    /// is zero outside it, as the image is), the second on the window.
+    /// (`s^2` pixels x channels, column-major: one row-major plane per channel).
+    fn run_window(&self, x: &Frame, (o, s): (usize, usize)) -> Option<DMatrix<f32>> {
+        let (a, b) = (o.saturating_sub(1), (o + s + 1).min(x.side()));
+        let mut h = Frame::zeros(self.0.cout(), b - a);
+        self.0.run(x, 0, (a, b), Dest::Frame(&mut h, 0))?;
+        let mut data = DMatrix::zeros(s * s, self.cout());
+        self.1
+            .run(&h, 0, (o - a, o - a + s), Dest::Planes(&mut data))?;
+        Some(data)
     }
 }
 
-/// The square window `[o, o + s)` of every plane.
-fn crop(x: &Planes, (o, s): (usize, usize)) -> Planes {
-    let mut data = DMatrix::zeros(s * s, x.data.ncols());
-    for (src, mut dst) in x.data.column_iter().zip(data.column_iter_mut()) {
-        for r in 0..s {
-            for c in 0..s {
-                dst[r * s + c] = src[(o + r) * x.side + o + c];
+/// 2x2 max-pool, stride 2, of `x`'s channels from `first` on, into every channel of `dest`.
+fn max_pool(x: &Frame, first: usize, dest: &mut Frame) {
+    for ch in 0..dest.channels() {
+        for r in 0..dest.side() {
+            let (top, bottom) = (x.row(first + ch, 2 * r), x.row(first + ch, 2 * r + 1));
+            let out = dest.row_mut(ch, r);
+            for (c, v) in out.iter_mut().enumerate() {
+                *v = top[2 * c]
+                    .max(top[2 * c + 1])
+                    .max(bottom[2 * c])
+                    .max(bottom[2 * c + 1]);
             }
         }
     }
-    Planes { side: s, data }
-}
-
-/// 2x2 max-pool, stride 2.
-fn max_pool(x: &Planes) -> Planes {
-    let (side, half) = (x.side, x.side / 2);
-    let mut data = DMatrix::zeros(half * half, x.data.ncols());
-    for (src, mut dst) in x.data.column_iter().zip(data.column_iter_mut()) {
-        for r in 0..half {
-            for c in 0..half {
-                let i = 2 * r * side + 2 * c;
-                dst[r * half + c] = src[i]
-                    .max(src[i + 1])
-                    .max(src[i + side])
-                    .max(src[i + side + 1]);
-            }
-        }
-    }
-    Planes { side: half, data }
 }
 
 /// 2x2 stride-2 transposed convolution.
@@ -175,43 +190,44 @@ impl FastTConv {
         Ok(FastTConv { cout, w, b })
     }
 
-    fn forward(&self, x: &Planes) -> Planes {
-        let (side, out_side) = (x.side, 2 * x.side);
-        let y = &x.data * &self.w;
-        let mut data = DMatrix::zeros(out_side * out_side, self.cout);
-        for (o, mut dst) in data.column_iter_mut().enumerate() {
+    /// The upsampled `x` into `dest`'s channels from `at` on.
+    fn run(&self, x: &Frame, dest: &mut Frame, at: usize) -> Option<()> {
+        let (side, cin) = (x.side(), x.channels());
+        if cin != self.w.nrows() || dest.side() != 2 * side || at + self.cout > dest.channels() {
+            return None;
+        }
+        let planes = DMatrix::from_vec(side * side, cin, x.window_planes((0, cin), (0, side)));
+        let y = &planes * &self.w;
+        for o in 0..self.cout {
             for k in 0..4 {
                 let (ki, kj) = (k / 2, k % 2);
                 let src = y.column(4 * o + k);
                 for r in 0..side {
+                    let dst = dest.row_mut(at + o, 2 * r + ki);
                     for c in 0..side {
-                        dst[(2 * r + ki) * out_side + 2 * c + kj] = src[r * side + c] + self.b[o];
+                        dst[2 * c + kj] = src[r * side + c] + self.b[o];
                     }
                 }
             }
         }
-        Planes {
-            side: out_side,
-            data,
-        }
+        Some(())
     }
 }
 
 /// Nearest-neighbour upsampling by 2.
-fn nearest_2x(x: &Planes) -> Planes {
-    let (side, out_side) = (x.side, 2 * x.side);
-    let mut data = DMatrix::zeros(out_side * out_side, x.data.ncols());
-    for (src, mut dst) in x.data.column_iter().zip(data.column_iter_mut()) {
-        for r in 0..out_side {
-            for c in 0..out_side {
-                dst[r * out_side + c] = src[(r / 2) * side + c / 2];
+fn nearest_2x(x: &Frame) -> Frame {
+    let mut out = Frame::zeros(x.channels(), 2 * x.side());
+    for ch in 0..x.channels() {
+        for r in 0..x.side() {
+            for half in 0..2 {
+                let dst = out.row_mut(ch, 2 * r + half);
+                for (pair, &v) in dst.chunks_exact_mut(2).zip(x.row(ch, r)) {
+                    pair.fill(v);
+                }
             }
         }
     }
-    Planes {
-        side: out_side,
-        data,
-    }
+    out
 }
 
 /// A decoder's upsampling step.
@@ -229,10 +245,21 @@ impl FastUp {
         })
     }
 
-    fn forward(&self, x: &Planes) -> Planes {
+    fn cout(&self) -> usize {
         match self {
-            FastUp::Transposed(t) => t.forward(x),
-            FastUp::NearestConv(conv) => conv.forward(&nearest_2x(x)),
+            FastUp::Transposed(t) => t.cout,
+            FastUp::NearestConv(conv) => conv.cout(),
+        }
+    }
+
+    /// The upsampled `x` into `dest`'s channels from `at` on.
+    fn run(&self, x: &Frame, dest: &mut Frame, at: usize) -> Option<()> {
+        match self {
+            FastUp::Transposed(t) => t.run(x, dest, at),
+            FastUp::NearestConv(conv) => {
+                let up = nearest_2x(x);
+                conv.run(&up, 0, (0, up.side()), Dest::Frame(dest, at))
+            }
         }
     }
 }
@@ -257,8 +284,8 @@ impl Head {
         })
     }
 
-    fn forward(&self, x: &Planes) -> Vec<f32> {
-        (&x.data * &self.w).iter().map(|v| v + self.b).collect()
+    fn forward(&self, x: &DMatrix<f32>) -> Vec<f32> {
+        (x * &self.w).iter().map(|v| v + self.b).collect()
     }
 }
 
@@ -275,6 +302,8 @@ pub enum ForwardError {
     },
     #[error("stopped")]
     Stopped,
+    #[error("the {0} layer's shapes do not fit together")]
+    Shape(String),
 }
 
 /// A member ready for fast inference (weights copied out of the candle network).
@@ -299,6 +328,13 @@ impl FastUNet {
             )));
         }
         let parts = net.parts();
+        if parts.down.len() != parts.up.len() {
+            return Err(candle_core::Error::Msg(format!(
+                "{} encoder levels and {} decoder levels",
+                parts.down.len(),
+                parts.up.len()
+            )));
+        }
         let block = |b: &super::unet::BlockParts| -> Result<FastBlock> {
             Ok(FastBlock(
                 ConvBnRelu::new(b.conv1, b.bn1)?,
@@ -365,42 +401,59 @@ impl FastUNet {
                 Ok(())
             }
         };
-        let mut h = Planes {
-            side: p,
-            data: DMatrix::from_column_slice(p * p, 2, input),
-        };
-        let mut skips = Vec::with_capacity(self.down.len());
-        for block in &self.down {
+        let shape = |layer: &str| ForwardError::Shape(layer.to_string());
+        let mut h = Frame::from_planes(input, 2, p).ok_or_else(|| shape("input"))?;
+        let levels = self.up.len();
+        // Each encoder level writes its output straight into the channels of the decoder's
+        // concatenation (after the upsampled ones), and the max-pool reads it from there.
+        let mut skips = Vec::with_capacity(levels);
+        for (i, block) in self.down.iter().enumerate() {
             check()?;
-            h = block.forward(&h);
-            let pooled = max_pool(&h);
-            skips.push(h);
+            let (up, _) = &self.up[levels - 1 - i];
+            let (cu, side) = (up.cout(), h.side());
+            let mut cat = Frame::zeros(cu + block.cout(), side);
+            block
+                .run(&h, &mut cat, cu)
+                .ok_or_else(|| shape("encoder"))?;
+            let mut pooled = Frame::zeros(block.cout(), side / 2);
+            max_pool(&cat, cu, &mut pooled);
+            skips.push(cat);
             h = pooled;
         }
         check()?;
-        h = self.bottleneck.forward(&h);
-        if self.up.is_empty() {
-            h = crop(&h, (o, s));
-        }
-        let levels = self.up.len();
-        for (level, ((step, block), skip)) in self.up.iter().zip(skips.iter().rev()).enumerate() {
+        let mut bottom = Frame::zeros(self.bottleneck.cout(), h.side());
+        self.bottleneck
+            .run(&h, &mut bottom, 0)
+            .ok_or_else(|| shape("bottleneck"))?;
+        let mut h = bottom;
+        let mut last = None;
+        for (level, ((step, block), mut cat)) in
+            self.up.iter().zip(skips.into_iter().rev()).enumerate()
+        {
             check()?;
-            let up = step.forward(&h);
-            let pixels = up.data.nrows();
-            let (cu, cs) = (up.data.ncols(), skip.data.ncols());
-            let mut cat = Vec::with_capacity(pixels * (cu + cs));
-            cat.extend_from_slice(up.data.as_slice());
-            cat.extend_from_slice(skip.data.as_slice());
-            let joined = Planes {
-                side: up.side,
-                data: DMatrix::from_vec(pixels, cu + cs, cat),
-            };
-            h = if level + 1 == levels {
-                block.forward_window(&joined, (o, s))
+            step.run(&h, &mut cat, 0)
+                .ok_or_else(|| shape("upsampling"))?;
+            if level + 1 == levels {
+                last = Some(
+                    block
+                        .run_window(&cat, (o, s))
+                        .ok_or_else(|| shape("decoder"))?,
+                );
             } else {
-                block.forward(&joined)
-            };
+                let mut next = Frame::zeros(block.cout(), cat.side());
+                block
+                    .run(&cat, &mut next, 0)
+                    .ok_or_else(|| shape("decoder"))?;
+                h = next;
+            }
         }
+        let h = match last {
+            Some(planes) => planes,
+            None => {
+                let c = h.channels();
+                DMatrix::from_vec(s * s, c, h.window_planes((0, c), (o, s)))
+            }
+        };
         let mean = self.head_mean.forward(&h);
         let log_var = self
             .head_log_var
