@@ -22,15 +22,18 @@ fn main() -> anyhow::Result<()> {
             .map_err(|e| anyhow::anyhow!("REPEATS must be a whole number, got {a:?}: {e}"))?,
         None => 40,
     };
+    anyhow::ensure!(repeats > 0, "REPEATS must be at least 1");
     let mut ens = Ensemble::load(&common::root().join("models/ensemble"))?;
     let samples = ensemble_input::legs();
-    let mut best = f64::INFINITY;
+    let mut times = Vec::with_capacity(repeats);
     let mut maps = ens.estimate(&samples, 100)?;
     for _ in 0..repeats {
         let t = Instant::now();
         maps = ens.estimate(&samples, 100)?;
-        best = best.min(t.elapsed().as_secs_f64());
+        times.push(t.elapsed().as_secs_f64());
     }
+    let best = times.iter().copied().fold(f64::INFINITY, f64::min);
+    let median = common::median(times);
     // FNV-1a over every value's bits: equal only if the maps are equal to the bit.
     let bits = [&maps.mean, &maps.epistemic, &maps.aleatoric]
         .iter()
@@ -39,8 +42,9 @@ fn main() -> anyhow::Result<()> {
             (h ^ u64::from(v.to_bits())).wrapping_mul(0x0100_0000_01b3)
         });
     println!(
-        "{:.2} ms per 5-member estimate (best of {repeats}), {} rayon thread(s); {}; maps' hash {bits:016x}",
+        "{:.2} ms per 5-member estimate (best of {repeats}; median {:.2} ms), {} rayon thread(s); {}; maps' hash {bits:016x}",
         best * 1e3,
+        median * 1e3,
         rayon::current_num_threads(),
         simd_level()
     );
