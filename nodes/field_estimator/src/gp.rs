@@ -185,7 +185,7 @@ fn sq_dist(a: &[f64; 2], b: &[f64; 2]) -> f64 {
 
 /// The buffers of one likelihood evaluation (n x n each), reused by the evaluations of a fit so
 /// that none of them allocates: the RBF part of the covariance, its factor, the factor's inverse,
-/// `K^-1`, and `alpha = K^-1 y`. Filled by [`Workspace::factor`].
+/// `K^-1`, and `alpha = K^-1 y`. Filled by `Workspace::factor`.
 #[derive(Debug, Clone, Default)]
 pub struct Workspace {
     /// Lower triangle and diagonal of the RBF part (without C; zeros above the diagonal).

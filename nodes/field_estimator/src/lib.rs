@@ -270,7 +270,7 @@ pub struct FieldEstimatorParams {
     /// The grid of the maps: cells per side (the simulator's `scenario.grid_cells`; fixed once
     /// the node runs).
     pub grid_cells: u32,
-    /// The grid's cell size [m] (the simulator's `scenario.cell_size_m`; fixed once the node runs).
+    /// The grid's cell size \[m\] (the simulator's `scenario.cell_size_m`; fixed once the node runs).
     pub cell_size_m: f64,
     /// Whether the readings a sensor kept from before this node started are taken too (fixed
     /// once the node runs).

@@ -3,7 +3,7 @@
 //! nalgebra's own `cholesky`, `inverse` and `solve_lower_triangular` work one column at a time;
 //! the blocked forms below put almost all of the arithmetic in matrix products, which nalgebra
 //! runs through `matrixmultiply`'s packed kernels, on strided views of the operands in place.
-//! Only the [`NB`]-wide diagonal blocks go through unblocked routines.
+//! Only the `NB`-wide diagonal blocks go through unblocked routines.
 
 use nalgebra::storage::{Storage, StorageMut};
 use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, DVector, Dyn, Matrix};
@@ -120,7 +120,7 @@ fn block(
 /// triangle is read) and `L` on return; `l_inv` (n x n) gets `L^-1`. `None` (buffers then
 /// unspecified) if `a` is not positive definite or the shapes differ.
 ///
-/// Left-looking by blocks of [`NB`] columns: block column `j` is updated by the columns left of
+/// Left-looking by blocks of `NB` columns: block column `j` is updated by the columns left of
 /// it (`A[j.., j] -= L[j.., ..j] L[j, ..j]^T`), its diagonal block factorised (`L_jj`) and
 /// inverted, and the rows below it multiplied by `L_jj^-T`. Then `L^-1` by block rows from the
 /// top: `(L^-1)[i, ..i] = -L_ii^-1 L[i, ..i] (L^-1)[..i, ..i]`. Every product reads its operands

@@ -10,7 +10,7 @@
 //! accumulators per vector (one per output channel of a group) take, for every input channel
 //! and each of the nine shifts, one load of the shifted input row per vector and, per output
 //! channel, one broadcast weight and a fused multiply-add per vector (with AVX2's 16 registers,
-//! half a group and at most two vectors a pass: [`fits_full_group`]). The input is read from
+//! half a group and at most two vectors a pass: `fits_full_group`). The input is read from
 //! planes with a zero border and rows padded to whole vectors: a [`Frame`], which the inference
 //! path keeps its activations in ([`conv_frame`] writes its output into the next frame), or a
 //! copy made by [`conv_direct`] of plain planes; a window narrower than 16 pixels is spread out
@@ -758,7 +758,7 @@ fn spread_batch(images: &[f32], batch: usize, cin: usize, (h, w): (usize, usize)
 /// `h x w`, image after image) with `weights`: `batch` images of `cout` planes, as
 /// [`conv_direct`] gives them one at a time (bias, and ReLU unless the weights are
 /// [`DirectWeights::linear`]). Images narrower than 16 pixels are spread out together
-/// ([`spread_batch`]) and computed in one row of all their pixels. `None` if the shapes do not
+/// (`spread_batch`) and computed in one row of all their pixels. `None` if the shapes do not
 /// fit.
 pub fn conv_direct_batch(
     images: &[f32],
@@ -830,7 +830,7 @@ pub fn conv_direct_batch(
 /// (cout, cin, 3, 3) layout). `images` holds `batch` inputs of `cin` planes of `h x w`, `g` the
 /// output gradients (`cout` planes each). Each pass takes one input channel, one row shift and a
 /// group of output channels and runs over every pixel of the batch a vector at a time: images
-/// of 32 pixels or more padded one by one, smaller ones spread out together ([`spread_batch`]). The same sums as the im2col product ([`super::conv`]) up to their order.
+/// of 32 pixels or more padded one by one, smaller ones spread out together (`spread_batch`). The same sums as the im2col product ([`super::conv`]) up to their order.
 /// `None` (nothing added) unless `cout` is a multiple of 8 and the shapes fit.
 pub fn weight_grad_direct(
     images: &[f32],
