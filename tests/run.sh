@@ -28,5 +28,7 @@ export CARGO_INCREMENTAL=0
 
 cargo fmt --all --check
 cargo clippy --workspace --all-targets -- -D warnings
+# The API docs build without a broken link (dependencies' metadata comes from clippy's run).
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
 cargo build --workspace --bins
 cargo test --workspace

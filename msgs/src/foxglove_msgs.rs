@@ -39,7 +39,7 @@ pub struct Grid {
     /// The grid's corner (the outer corner of its first cell) in `frame_id`.
     pub pose: Pose,
     pub column_count: u32,
-    /// Cell size along x and y [m].
+    /// Cell size along x and y \[m\].
     pub cell_size: Vector2,
     /// Bytes from one row to the next.
     pub row_stride: u32,

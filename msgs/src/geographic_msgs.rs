@@ -9,11 +9,11 @@ use serde::{Deserialize, Serialize};
 /// `geographic_msgs/msg/GeoPoint`: a point on the WGS84 ellipsoid.
 #[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Default)]
 pub struct GeoPoint {
-    /// [deg], north positive.
+    /// \[deg\], north positive.
     pub latitude: f64,
-    /// [deg], east positive.
+    /// \[deg\], east positive.
     pub longitude: f64,
-    /// Height above the WGS84 ellipsoid [m].
+    /// Height above the WGS84 ellipsoid \[m\].
     pub altitude: f64,
 }
 

@@ -6,7 +6,7 @@ use serde::de::{self, SeqAccess, Visitor};
 use serde::ser::SerializeTuple;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-/// `geometry_msgs/msg/Point`: a position [m].
+/// `geometry_msgs/msg/Point`: a position \[m\].
 #[derive(Serialize, Deserialize, Debug, Clone, Copy, PartialEq, Default)]
 pub struct Point {
     pub x: f64,

@@ -10,9 +10,9 @@ use serde::{Deserialize, Serialize};
 pub struct GridMapInfo {
     /// Cell size [m/cell].
     pub resolution: f64,
-    /// Extent along x [m].
+    /// Extent along x \[m\].
     pub length_x: f64,
-    /// Extent along y [m].
+    /// Extent along y \[m\].
     pub length_y: f64,
     /// Pose of the map centre in `header.frame_id`.
     pub pose: Pose,

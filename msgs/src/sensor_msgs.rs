@@ -24,11 +24,11 @@ impl NavSatStatus {
 pub struct NavSatFix {
     pub header: Header,
     pub status: NavSatStatus,
-    /// [deg], north positive.
+    /// \[deg\], north positive.
     pub latitude: f64,
-    /// [deg], east positive.
+    /// \[deg\], east positive.
     pub longitude: f64,
-    /// Height above the WGS84 ellipsoid [m].
+    /// Height above the WGS84 ellipsoid \[m\].
     pub altitude: f64,
     /// Row-major east, north, up covariance [m^2] (a fixed `float64[9]`).
     pub position_covariance: [f64; 9],

@@ -91,7 +91,7 @@ impl<M: RosMessage> Topic<M> {
         }
     }
 
-    /// The untyped row of this topic in [`TOPICS`].
+    /// The untyped row of this topic in [`all`].
     pub fn info(&self) -> TopicInfo {
         TopicInfo {
             name: self.name,

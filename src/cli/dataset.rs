@@ -40,7 +40,7 @@ pub struct DatasetArgs {
     /// Largest fraction of water cells a mask observes.
     #[arg(long, default_value_t = 0.30)]
     coverage_max: f64,
-    /// Longest straight leg of a path mask [cells].
+    /// Longest straight leg of a path mask \[cells\].
     #[arg(long, default_value_t = 30.0)]
     leg_radius_cells: f64,
     /// Kinds of masks, taken in turn over masks and fields: `path` (straight legs between random
@@ -49,7 +49,7 @@ pub struct DatasetArgs {
     /// as the authors generated theirs).
     #[arg(long, value_delimiter = ',', default_value = "path,scatter")]
     mask_kinds: Vec<String>,
-    /// Path budget of the missions that policy masks come from [cells] (the authors': 500).
+    /// Path budget of the missions that policy masks come from \[cells\] (the authors': 500).
     #[arg(long, default_value_t = 500.0)]
     policy_budget_cells: f64,
 }

@@ -61,7 +61,7 @@ struct RunArgs {
     /// First scenario seed (default: the start of the held-out test partition).
     #[arg(long)]
     seed_base: Option<u64>,
-    /// Path budget [cells] (default: params/planner.yaml, the paper's 300).
+    /// Path budget \[cells\] (default: params/planner.yaml, the paper's 300).
     #[arg(long)]
     budget: Option<f64>,
     /// Run only shard K of N (1 <= K <= N): every N-th (model, policy, scenario) episode from the

@@ -232,7 +232,7 @@ pub struct MissionChoice {
     /// parameter files).
     #[arg(long)]
     pub planner: Option<planner::Algorithm>,
-    /// Path budget [cells] (default: the parameter files, the paper's 300).
+    /// Path budget \[cells\] (default: the parameter files, the paper's 300).
     #[arg(long)]
     pub budget: Option<f64>,
 }

@@ -20,7 +20,7 @@ pub struct MapOrigin {
     pub latitude_deg: f64,
     /// Longitude [deg, WGS84], east positive.
     pub longitude_deg: f64,
-    /// Height above the WGS84 ellipsoid of the water surface at the origin [m].
+    /// Height above the WGS84 ellipsoid of the water surface at the origin \[m\].
     pub altitude_m: f64,
 }
 
@@ -55,7 +55,7 @@ impl MapOrigin {
         in_range(&format!("{key}.altitude_m"), self.altitude_m, -1.0e4, 1.0e5)
     }
 
-    /// The latitude and longitude [deg] and height [m] of map point (x, y) on the water surface
+    /// The latitude and longitude \[deg\] and height \[m\] of map point (x, y) on the water surface
     /// (the tangent plane at the origin).
     pub fn to_geodetic(&self, x_m: f64, y_m: f64) -> (f64, f64, f64) {
         let (lat, lon, alt) = map_3d::enu2geodetic(
@@ -70,7 +70,7 @@ impl MapOrigin {
         (lat.to_degrees(), lon.to_degrees(), alt)
     }
 
-    /// The map point (x, y) [m] of a latitude and longitude [deg] at height `altitude_m`.
+    /// The map point (x, y) \[m\] of a latitude and longitude \[deg\] at height `altitude_m`.
     pub fn to_map(&self, latitude_deg: f64, longitude_deg: f64, altitude_m: f64) -> (f64, f64) {
         let (e, n, _u) = map_3d::geodetic2enu(
             latitude_deg.to_radians(),

@@ -54,7 +54,7 @@ pub struct GridFrame {
 }
 
 impl GridFrame {
-    /// The centre of `cell` = (row, col) in the map frame [m].
+    /// The centre of `cell` = (row, col) in the map frame \[m\].
     pub fn centre(&self, cell: (usize, usize)) -> (f64, f64) {
         (
             (cell.1 as f64 + 0.5) * self.resolution,

@@ -113,7 +113,7 @@ pub struct ErrorPool {
     pub var: Vec<f64>,
     /// Epistemic standard deviation.
     pub epi_std: Vec<f64>,
-    /// The model's mean time per map [ms].
+    /// The model's mean time per map \[ms\].
     pub ms: f64,
 }
 

@@ -89,7 +89,7 @@ pub fn paired_ratio(a: &[f64], b: &[f64], stat: Statistic, seed: u64) -> Ratio {
 }
 
 /// A metric of one episode sampled at whole cells of distance travelled: `points` are (distance
-/// [cells], value) in order of distance; the value at `d` is that of the last point at or before
+/// \[cells\], value) in order of distance; the value at `d` is that of the last point at or before
 /// `d` (the first point's before it), held to the end once the episode is over. Returns the
 /// values at 0, 1, ..., `until`.
 pub fn over_distance(points: &[(f64, f64)], until: usize) -> Vec<f64> {

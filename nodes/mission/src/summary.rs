@@ -20,7 +20,7 @@ fn nulls_are_nan<'de, D: Deserializer<'de>>(d: D) -> Result<BTreeMap<String, f64
         .collect())
 }
 
-/// Percentiles of a latency [ms] (`None` when nothing was measured).
+/// Percentiles of a latency \[ms\] (`None` when nothing was measured).
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 pub struct Percentiles {
     pub n: usize,
@@ -100,12 +100,12 @@ pub struct MemoryUse {
     /// A node, or `asv_launch` (the recorder and monitor).
     pub process: String,
     pub samples: usize,
-    /// At the first sample [MiB].
+    /// At the first sample \[MiB\].
     pub first_mib: f64,
     /// At the end of the warm-up: the median of the samples from `WARM_UP` of the run to
-    /// `WARM_UP + WARM_WINDOW` (one sample could fall in a moment's trough of the allocator) [MiB].
+    /// `WARM_UP + WARM_WINDOW` (one sample could fall in a moment's trough of the allocator) \[MiB\].
     pub warm_mib: f64,
-    /// The largest sample from the end of the warm-up on [MiB].
+    /// The largest sample from the end of the warm-up on \[MiB\].
     pub peak_after_warm_mib: f64,
     pub final_mib: f64,
 }

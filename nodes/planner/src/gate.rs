@@ -10,7 +10,7 @@ use crate::params::WatchdogParams;
 use crate::watchdog::{Stall, Watchdog};
 use asv_core::grid::GridFrame;
 
-/// How close to a cell's centre the odometry must be to count as an arrival [m].
+/// How close to a cell's centre the odometry must be to count as an arrival \[m\].
 pub const AT_CENTRE_M: f64 = 0.01;
 
 /// What the node should do after a [`DecisionGate::check`].

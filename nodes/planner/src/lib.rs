@@ -21,14 +21,14 @@ pub use params::{ALGORITHMS, Algorithm, PlannerParams, UncertaintySource, Watchd
 
 pub use asv_core::Cell;
 
-/// Euclidean distance between two cells [cells].
+/// Euclidean distance between two cells \[cells\].
 pub fn distance(a: Cell, b: Cell) -> f64 {
     let dr = a.0 as f64 - b.0 as f64;
     let dc = a.1 as f64 - b.1 as f64;
     (dr * dr + dc * dc).sqrt()
 }
 
-/// Path length of `start` followed by `waypoints` [cells].
+/// Path length of `start` followed by `waypoints` \[cells\].
 pub fn path_length(start: Cell, waypoints: &[Cell]) -> f64 {
     let mut at = start;
     waypoints
@@ -101,7 +101,7 @@ pub struct PlanRequest<'a> {
     pub observed: &'a [bool],
     /// Navigable cells, row-major: `false` is land, which no move may enter or cross.
     pub water: &'a [bool],
-    /// Path length left [cells].
+    /// Path length left \[cells\].
     pub budget_left: f64,
     /// Decision steps taken so far in this mission.
     pub step: u32,

@@ -31,7 +31,7 @@ use asv_core::for_each_cell_crossed;
 use asv_core::rng::SimRng;
 
 const NONE: u32 = u32::MAX;
-/// Rollout goals: the uncertainty-greedy radius [cells], and the coarse grid they are kept on.
+/// Rollout goals: the uncertainty-greedy radius \[cells\], and the coarse grid they are kept on.
 const GOAL_RADIUS: usize = 30;
 const GOAL_STRIDE: usize = 4;
 /// Weight of one cell of progress towards the goal against one unit of information.
@@ -182,7 +182,7 @@ struct Node {
     value_sum: f64,
     /// Information of the cells the move into this node newly visits.
     reward: f32,
-    /// Budget left after arriving [cells].
+    /// Budget left after arriving \[cells\].
     budget_left: f64,
     /// The discount on the value after this node, as its parent sees it: gamma per move, or with
     /// legs `leg_discount` per `radius_max_cells` of the leg into it.

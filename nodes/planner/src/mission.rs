@@ -80,12 +80,12 @@ impl Mission {
         &self.observed
     }
 
-    /// Path length travelled so far [cells].
+    /// Path length travelled so far \[cells\].
     pub fn travelled(&self) -> f64 {
         self.travelled
     }
 
-    /// Path length left [cells] (never negative).
+    /// Path length left \[cells\] (never negative).
     pub fn budget_left(&self) -> f64 {
         (self.budget - self.travelled).max(0.0)
     }

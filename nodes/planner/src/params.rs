@@ -73,7 +73,7 @@ impl UncertaintySource {
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct GreedyParams {
-    /// Candidates lie within this distance of the vessel [cells].
+    /// Candidates lie within this distance of the vessel \[cells\].
     pub radius_cells: f64,
 }
 
@@ -236,9 +236,9 @@ pub struct MctsParams {
     /// Discount gamma per compass move (the paper: 0.8; 0.9 decided on 30 test scenarios beyond the first
     /// 100, RESULTS.md).
     pub discount: f64,
-    /// Smallest branching radius (step length) [cells].
+    /// Smallest branching radius (step length) \[cells\].
     pub radius_min_cells: f64,
-    /// Largest branching radius (step length) [cells].
+    /// Largest branching radius (step length) \[cells\].
     pub radius_max_cells: f64,
     /// Epsilon of the radius equation.
     pub radius_epsilon: f64,
@@ -256,16 +256,16 @@ pub struct MctsParams {
     pub uct_values: UctValues,
     /// What a node's actions are: compass moves or legs.
     pub actions: Actions,
-    /// With `actions: legs`: spacing of the sub-grid of leg ends [cells] ...
+    /// With `actions: legs`: spacing of the sub-grid of leg ends \[cells\] ...
     pub leg_grid_cells: u32,
-    /// ... the longest leg [cells] ...
+    /// ... the longest leg \[cells\] ...
     pub leg_reach_cells: f64,
     /// ... the legs per node (at most 16) ...
     pub leg_candidates: u32,
     /// ... and the discount gamma per `radius_max_cells` of travel (the length of a compass move
     /// at most places, so that the same gamma means about the same horizon in cells).
     pub leg_discount: f64,
-    /// Path of the last plan followed before searching again [cells], as orienteering's
+    /// Path of the last plan followed before searching again \[cells\], as orienteering's
     /// `actuation_cells` (0: search at every call, the paper's receding horizon of one move).
     pub actuation_cells: f64,
     /// Depth is the remaining budget, but a rollout stops where gamma^depth falls below this:
@@ -313,11 +313,11 @@ impl Default for MctsParams {
 #[derive(Serialize, Deserialize, Debug, Clone, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct OrienteeringParams {
-    /// Path length of one plan [cells].
+    /// Path length of one plan \[cells\].
     pub horizon_cells: f64,
-    /// Path length executed before replanning [cells].
+    /// Path length executed before replanning \[cells\].
     pub actuation_cells: f64,
-    /// Spacing of the candidate sub-grid [cells].
+    /// Spacing of the candidate sub-grid \[cells\].
     pub subgrid_step_cells: u32,
     /// Greedy constructions (the first purely greedy, the others randomised).
     pub starts: u32,
@@ -358,7 +358,7 @@ pub struct WatchdogParams {
     /// ... and this many of `status` (a recorder's, a monitor's: the first decision's status
     /// is sent once; readers of one participant may match one topic after another).
     pub status_subscribers: u32,
-    /// The longest wait for `waypoint_subscribers` and `status_subscribers` [s]; then the
+    /// The longest wait for `waypoint_subscribers` and `status_subscribers` \[s\]; then the
     /// mission starts anyway, said.
     pub start_wait_s: f64,
 }
@@ -382,7 +382,7 @@ impl Default for WatchdogParams {
 pub struct PlannerParams {
     /// Planning algorithm.
     pub algorithm: Algorithm,
-    /// Path-length budget of the mission [cells] (the paper: 300).
+    /// Path-length budget of the mission \[cells\] (the paper: 300).
     pub budget_cells: f64,
     /// The map the planners maximise.
     pub uncertainty_source: UncertaintySource,

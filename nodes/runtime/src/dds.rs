@@ -367,7 +367,7 @@ impl<M: RosMessage> Sub<M> {
         tracing::warn!(topic = %self.name, count, "{why}");
     }
 
-    /// The next sample (see [`Sub::next_with_info`] for one that cannot be decoded).
+    /// The next sample (see `Sub::next_with_info` for one that cannot be decoded).
     pub async fn next(&self) -> M {
         self.next_with_info().await.0
     }

@@ -137,7 +137,7 @@ impl Processes {
         self.children.clear();
     }
 
-    /// Each running node's resident memory [MiB] (None where /proc does not say).
+    /// Each running node's resident memory \[MiB\] (None where /proc does not say).
     pub fn resident_mib(&self) -> Vec<(&'static str, Option<f64>)> {
         self.children
             .iter()
@@ -169,7 +169,7 @@ impl Processes {
     }
 }
 
-/// The resident memory of process `pid` [MiB], from `/proc/<pid>/status` (Linux).
+/// The resident memory of process `pid` \[MiB\], from `/proc/<pid>/status` (Linux).
 pub fn resident_mib(pid: u32) -> Option<f64> {
     let status = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
     let kib: f64 = status

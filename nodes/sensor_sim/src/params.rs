@@ -58,9 +58,9 @@ pub enum TideDraw {
 pub struct ScenarioParams {
     /// Cells per side of the square grid (the paper: 100).
     pub grid_cells: u32,
-    /// Side of one cell [m].
+    /// Side of one cell \[m\].
     pub cell_size_m: f64,
-    /// Particle time step [s].
+    /// Particle time step \[s\].
     pub time_step_s: f64,
     /// Fewest simulated steps of a scenario (drawn uniformly in [steps_min, steps_max]).
     pub steps_min: u32,
@@ -78,27 +78,27 @@ pub struct ScenarioParams {
     pub tide_speed_min_mps: f64,
     /// Fastest peak tidal current of a scenario [m/s].
     pub tide_speed_max_mps: f64,
-    /// Period of the tidal modulation [s] (M2: 12.42 h).
+    /// Period of the tidal modulation \[s\] (M2: 12.42 h).
     pub tide_period_s: f64,
     /// Particles released at once at the spill's start.
     pub initial_particles: u32,
-    /// Standard deviation of the initial release around the origin [cells].
+    /// Standard deviation of the initial release around the origin \[cells\].
     pub spill_radius_cells: f64,
     /// Particles released at the origin every step while the source is active.
     pub emission_per_step: u32,
-    /// Standard deviation of each step's emission around the origin [cells].
+    /// Standard deviation of each step's emission around the origin \[cells\].
     pub emission_spread_cells: f64,
     /// The source stops emitting once this many particles are afloat.
     pub max_particles: u32,
     /// Most particles one cell holds; a move into a full cell is undone.
     pub max_particles_per_cell: u32,
-    /// The origin is drawn among water cells at least this far from the map edge [cells].
+    /// The origin is drawn among water cells at least this far from the map edge \[cells\].
     pub spill_margin_cells: u32,
     /// Land mask of the map.
     pub land_mask: LandMaskKind,
-    /// Width of the land strip of the `border` mask [cells].
+    /// Width of the land strip of the `border` mask \[cells\].
     pub land_border_cells: u32,
-    /// Standard deviation of the Gaussian filter applied to the particle counts [cells].
+    /// Standard deviation of the Gaussian filter applied to the particle counts \[cells\].
     pub raster_sigma_cells: f64,
     /// Where the source is drawn: anywhere (within the margin) or on the main diagonal.
     pub origin: OriginKind,

@@ -43,7 +43,7 @@ pub struct ScenarioDraw {
     pub wind_mps: (f64, f64),
     /// Peak tidal speed [m/s].
     pub tide_speed_mps: f64,
-    /// Phase of the tidal modulation at t = 0 [rad].
+    /// Phase of the tidal modulation at t = 0 \[rad\].
     pub tide_phase_rad: f64,
     /// Which of the 8 orientations of the stream function.
     pub tide_orientation: u8,
@@ -176,7 +176,7 @@ impl Simulation {
         self.step
     }
 
-    /// Simulated time [s].
+    /// Simulated time \[s\].
     pub fn time_s(&self) -> f64 {
         f64::from(self.step) * self.params.time_step_s
     }

@@ -9,7 +9,7 @@ use asv_core::track::{Sampling, for_each_sample};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
-/// Slack on the along-track distance at which a cell counts as passed [m].
+/// Slack on the along-track distance at which a cell counts as passed \[m\].
 const SLACK_M: f64 = 1e-6;
 
 /// The segment being driven and the cells of it not read yet.
@@ -23,7 +23,7 @@ pub struct Survey {
     waiting: VecDeque<Cell>,
     from_xy: (f64, f64),
     direction: (f64, f64),
-    /// Cells still to read, with the along-track distance of their centre [m].
+    /// Cells still to read, with the along-track distance of their centre \[m\].
     pending: VecDeque<(Cell, f64)>,
 }
 
@@ -91,7 +91,7 @@ impl Survey {
         read
     }
 
-    /// The vessel is at (x, y) [m]; returns the cells it has passed since the last call. The first
+    /// The vessel is at (x, y) \[m\]; returns the cells it has passed since the last call. The first
     /// position anchors the survey (the start cell is not read, as in the mission semantics).
     pub fn on_position(&mut self, x: f64, y: f64) -> Vec<Cell> {
         if self.anchor.is_none() {

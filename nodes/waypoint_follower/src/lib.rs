@@ -11,15 +11,15 @@ use serde::{Deserialize, Serialize};
 pub struct WaypointFollowerParams {
     /// Cruise speed over ground [m/s].
     pub speed_mps: f64,
-    /// Distance at which a waypoint counts as reached [m].
+    /// Distance at which a waypoint counts as reached \[m\].
     pub arrival_tolerance_m: f64,
-    /// Where the vessel starts in the map frame [m] (default: the centre of cell (50, 50) of the
+    /// Where the vessel starts in the map frame \[m\] (default: the centre of cell (50, 50) of the
     /// 100 x 100 grid of 25 m cells, the authors' start).
     pub start_x_m: f64,
     pub start_y_m: f64,
     /// Where the map origin is on the Earth, for the vessel's satellite fix (`fix`).
     pub map_origin: asv_core::geo::MapOrigin,
-    /// The standard deviation of the fix's position, east and north [m] (its covariance).
+    /// The standard deviation of the fix's position, east and north \[m\] (its covariance).
     pub fix_std_m: f64,
     /// Where the node checkpoints the vessel (pose and waypoint; on each waypoint, each arrival
     /// and every 0.2 s under way), so that a restarted follower goes on from there; empty: none.
@@ -62,7 +62,7 @@ impl NodeParams for WaypointFollowerParams {
 pub struct Vessel {
     pub x_m: f64,
     pub y_m: f64,
-    /// Heading, counter-clockwise from +x [rad].
+    /// Heading, counter-clockwise from +x \[rad\].
     pub heading_rad: f64,
 }
 
