@@ -1012,6 +1012,21 @@ mod tests {
     use super::super::conv::conv_window;
     use super::*;
 
+    /// `cin` random planes of `side x side`, and a layer's random (9 cin x cout) weights and bias.
+    fn random_layer(
+        rng: &mut asv_core::rng::SimRng,
+        side: usize,
+        cin: usize,
+        cout: usize,
+    ) -> (Vec<f32>, DMatrix<f32>, Vec<f32>) {
+        let planes = (0..side * side * cin)
+            .map(|_| rng.uniform() as f32 - 0.5)
+            .collect();
+        let weights = DMatrix::from_fn(9 * cin, cout, |_, _| rng.uniform() as f32 - 0.5);
+        let bias = (0..cout).map(|_| rng.uniform() as f32 - 0.5).collect();
+        (planes, weights, bias)
+    }
+
     #[test]
     fn equals_the_im2col_convolution_on_windows_of_any_width() {
         let mut rng = asv_core::rng::SimRng::new(7);
@@ -1029,11 +1044,7 @@ mod tests {
             (4, 9, 32, 0, 4),
         ];
         for (side, cin, cout, o, s) in cases {
-            let planes: Vec<f32> = (0..side * side * cin)
-                .map(|_| rng.uniform() as f32 - 0.5)
-                .collect();
-            let weights = DMatrix::from_fn(9 * cin, cout, |_, _| rng.uniform() as f32 - 0.5);
-            let bias: Vec<f32> = (0..cout).map(|_| rng.uniform() as f32 - 0.5).collect();
+            let (planes, weights, bias) = random_layer(&mut rng, side, cin, cout);
             let window = ((o, o + s), (o, o + s));
             let want = conv_window(&planes, cin, (side, side), window, &weights, Some(&bias));
             let dw = DirectWeights::new(&weights, &bias).unwrap();
@@ -1085,11 +1096,7 @@ mod tests {
             (4, 9, 32, 0, 4),
         ];
         for (side, cin, cout, o, s) in cases {
-            let planes: Vec<f32> = (0..side * side * cin)
-                .map(|_| rng.uniform() as f32 - 0.5)
-                .collect();
-            let weights = DMatrix::from_fn(9 * cin, cout, |_, _| rng.uniform() as f32 - 0.5);
-            let bias: Vec<f32> = (0..cout).map(|_| rng.uniform() as f32 - 0.5).collect();
+            let (planes, weights, bias) = random_layer(&mut rng, side, cin, cout);
             let dw = DirectWeights::new(&weights, &bias).unwrap();
             let window = ((o, o + s), (o, o + s));
             // Two channels of another layer before the input's, as in a concatenation.
@@ -1139,31 +1146,15 @@ mod tests {
     fn every_instruction_set_gives_the_same_values() {
         let mut rng = asv_core::rng::SimRng::new(11);
         let (side, cin, cout) = (21, 3, 16);
-        let planes: Vec<f32> = (0..side * side * cin)
-            .map(|_| rng.uniform() as f32 - 0.5)
-            .collect();
-        let weights = DMatrix::from_fn(9 * cin, cout, |_, _| rng.uniform() as f32 - 0.5);
-        let bias: Vec<f32> = (0..cout).map(|_| rng.uniform() as f32 - 0.5).collect();
+        let (planes, weights, bias) = random_layer(&mut rng, side, cin, cout);
         let dw = DirectWeights::new(&weights, &bias).unwrap();
         // A wide window (rows of vectors, the last one partly), one of exactly two AVX2 vectors
         // (and one AVX-512 vector), and a narrow one (its pixels spread in one row).
         for window in [((0, 21), (0, 21)), ((0, 21), (2, 18)), ((2, 9), (3, 10))] {
             let want = conv_window(&planes, cin, (side, side), window, &weights, Some(&bias));
-            let scalar = |rows: Rows<'_, '_>| rows.with_simd(pulp::Scalar::new());
-            let mut got = vec![conv_with(&planes, (side, side), window, &dw, &scalar).unwrap()];
-            #[cfg(target_arch = "x86_64")]
-            {
-                if let Some(v3) = pulp::x86::V3::try_new() {
-                    let v3 = move |rows: Rows<'_, '_>| rows.with_simd(v3);
-                    got.push(conv_with(&planes, (side, side), window, &dw, &v3).unwrap());
-                }
-                if let Some(v4) = pulp::x86::V4::try_new() {
-                    let v4 = move |rows: Rows<'_, '_>| rows.with_simd(v4);
-                    got.push(conv_with(&planes, (side, side), window, &dw, &v4).unwrap());
-                }
-            }
-            for y in got {
-                assert!((&y - &want).abs().max() < 1e-5, "window {window:?}");
+            for (isa, dispatch) in instruction_sets() {
+                let y = conv_with(&planes, (side, side), window, &dw, &*dispatch).unwrap();
+                assert!((&y - &want).abs().max() < 1e-5, "{isa}: window {window:?}");
             }
         }
     }
