@@ -33,7 +33,7 @@ planner:
     mcts:
       simulations: 2000
       exploration_c: 1.414       # UCT constant
-      discount: 0.9                # per move (the paper: 0.8; 0.9 chosen on the 30 ablation scenarios)
+      discount: 0.9                # per compass move (the paper: 0.8; 0.9 chosen on the 30 ablation scenarios); legs use leg_discount
       radius_min_cells: 1.0      # adaptive branching radius bounds (paper eq. adaptive_radius)
       radius_max_cells: 4.0
       radius_epsilon: 0.001
