@@ -599,6 +599,13 @@ fn conv_frame_with(
     if side == 0 || b > input.side || first + cin > input.channels {
         return None;
     }
+    let fits = match &dest {
+        Dest::Planes(y) => y.nrows() == side * side && y.ncols() == cout,
+        Dest::Frame(f, at) => f.side == side && at + cout <= f.channels,
+    };
+    if !fits {
+        return None;
+    }
     if side < SPREAD_BELOW {
         // The window's nine shifted copies per channel, all its pixels in one row (as
         // [`spread`]), read off the frame, whose border holds the zeros outside the image.
@@ -623,16 +630,10 @@ fn conv_frame_with(
         };
         match dest {
             Dest::Planes(y) => {
-                if y.nrows() != pixels || y.ncols() != cout {
-                    return None;
-                }
                 let out = (y.as_mut_slice(), Layout::planes(pixels, pixels));
                 run_rows(&spread.view(), (1, 1), pixels, weights, out, dispatch);
             }
             Dest::Frame(f, at) => {
-                if f.side != side || at + cout > f.channels {
-                    return None;
-                }
                 let mut y = vec![0.0; cout * pixels];
                 let out = (y.as_mut_slice(), Layout::planes(pixels, pixels));
                 run_rows(&spread.view(), (1, 1), pixels, weights, out, dispatch);
@@ -648,16 +649,10 @@ fn conv_frame_with(
     let view = input.view(first, (a, a));
     match dest {
         Dest::Planes(y) => {
-            if y.nrows() != side * side || y.ncols() != cout {
-                return None;
-            }
             let out = (y.as_mut_slice(), Layout::planes(side * side, side));
             run_rows(&view, (side, BLOCK_ROWS), side, weights, out, dispatch);
         }
         Dest::Frame(f, at) => {
-            if f.side != side || at + cout > f.channels {
-                return None;
-            }
             let layout = Layout {
                 plane: f.plane,
                 first: f.stride + 1,
