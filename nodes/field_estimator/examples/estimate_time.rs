@@ -1,7 +1,8 @@
 //! Time of the shipped ensemble's estimate on the peer benches' input (the first held-out test
-//! scenario read along five legs, 100 x 100): the best of REPEATS estimates back to back, so that
-//! a slow spell of the machine (these VMs drift by tens of percent within minutes) moves the
-//! figure less than a median would. Compare two builds on one core each, then swapped:
+//! scenario read along five legs, 100 x 100): the best of REPEATS estimates back to back (a slow
+//! spell of the machine, these VMs drift by tens of percent within minutes, moves it less than
+//! the median printed beside it). Compare two builds by running them in turn, many times, on the
+//! same core (run side by side on the two cores they slow each other):
 //! `RAYON_NUM_THREADS=1 taskset -c 1 cargo run --release -p field_estimator --example
 //! estimate_time [REPEATS]`; the maps' hash tells whether they computed the same values.
 
