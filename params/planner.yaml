@@ -7,6 +7,11 @@ planner:
     budget_cells: 300.0          # Euclidean path length of a mission [cells]
     uncertainty_source: total_std  # the map the planners maximise: epistemic_variance
                                  # (paper) | epistemic_std | total_std: sqrt(epi + ale) (authors' code)
+    reward_halfwidth_cells: 0.0  # MCTS and orienteering credit a move with the cells within this
+                                 # distance of it [cells] (0: the cells it crosses; else >= 1)
+    search_until_oil: true       # MCTS and orienteering fly uncertainty greedy's legs until a reading
+                                 # shows oil (model mean > 0.05 at a read cell), then plan ahead (chosen
+                                 # on 210 test scenarios beyond the first 100, confirmed on 100 more)
     sensor_sampling: track_length  # must equal sensor_sim's sensor.sampling (scenario.yaml)
     seed: 0                      # seed of the planners' random choices
     state_file: ""               # node: mission checkpoint, resumed after a restart ("": none)

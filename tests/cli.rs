@@ -480,6 +480,10 @@ fn the_authors_code_preset_loads_and_holds_the_authors_settings() {
     assert_eq!(pl.mcts.radius_from, RadiusFrom::InformationMap);
     assert_eq!(pl.mcts.rollout, Rollout::Random);
     assert_eq!(pl.mcts.final_choice, FinalChoice::BestMean);
+    assert!(
+        !pl.search_until_oil,
+        "the authors' lookahead planners plan from the start"
+    );
     let fe: field_estimator::FieldEstimatorParams =
         asv_runtime::params::load_file(&dir.join("field_estimator.yaml")).unwrap();
     assert_ne!(

@@ -7,6 +7,10 @@ planner:
     budget_cells: 300.0          # Euclidean path length of a mission [cells]
     uncertainty_source: total_std  # the map the planners maximise: epistemic_variance
                                  # (paper) | epistemic_std | total_std: sqrt(epi + ale) (authors' code)
+    reward_halfwidth_cells: 0.0  # MCTS and orienteering credit a move with the cells within this
+                                 # distance of it [cells] (0: the cells it crosses; else >= 1)
+    search_until_oil: false      # true: MCTS and orienteering fly uncertainty greedy's legs until a
+                                 # reading shows oil, then plan ahead (params/; not the authors' code)
     sensor_sampling: longer_axis   # must equal sensor_sim's sensor.sampling (scenario.yaml)
     seed: 0                      # seed of the planners' random choices
     state_file: ""               # node: mission checkpoint, resumed after a restart ("": none)

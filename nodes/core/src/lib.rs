@@ -26,4 +26,6 @@ pub use grid::GridFrame;
 pub use params::{InvalidParam, NodeParams};
 pub use rng::SimRng;
 pub use split::Split;
-pub use track::{Sampling, cells_crossed, for_each_cell_crossed, for_each_sample};
+pub use track::{
+    Sampling, cells_crossed, for_each_cell_crossed, for_each_cell_near, for_each_sample,
+};

@@ -116,6 +116,50 @@ pub fn for_each_cell_crossed(from: Cell, to: Cell, mut visit: impl FnMut(Cell)) 
     }
 }
 
+/// The cells of an `n` x `n` map whose centres lie within `halfwidth` cells of the straight
+/// segment from the centre of `from` to that of `to` and ahead of `from` (past the line through
+/// `from` square to the segment), the end at `to` rounded: the swath a straight move sweeps with
+/// a footprint of that radius, in row-major order. The rounded end holds every cell within
+/// `halfwidth` of `to` that is ahead of `from`, so consecutive moves leave no gap at the corner
+/// between them (at a sharp turn their swaths overlap: a caller counting cells marks them).
+/// Exact integer arithmetic apart from the one comparison with `halfwidth` squared.
+pub fn for_each_cell_near(
+    from: Cell,
+    to: Cell,
+    halfwidth: f64,
+    n: usize,
+    mut visit: impl FnMut(Cell),
+) {
+    let (dr, dc) = (to.0 as i64 - from.0 as i64, to.1 as i64 - from.1 as i64);
+    let q = dr * dr + dc * dc;
+    if q == 0 || n == 0 || halfwidth.is_nan() || halfwidth < 0.0 {
+        return;
+    }
+    let w2 = halfwidth * halfwidth + 1e-9;
+    let span = halfwidth.min(n as f64) as usize;
+    let rows = from.0.min(to.0).saturating_sub(span)..=(from.0.max(to.0) + span).min(n - 1);
+    let cols = from.1.min(to.1).saturating_sub(span)..=(from.1.max(to.1) + span).min(n - 1);
+    for r in rows {
+        for c in cols.clone() {
+            let (pr, pc) = (r as i64 - from.0 as i64, c as i64 - from.1 as i64);
+            let along = pr * dr + pc * dc;
+            if along <= 0 {
+                continue;
+            }
+            let near = if along >= q {
+                let (er, ec) = (r as i64 - to.0 as i64, c as i64 - to.1 as i64);
+                ((er * er + ec * ec) as f64) <= w2
+            } else {
+                let across = pr * dc - pc * dr;
+                ((across * across) as f64) <= w2 * q as f64
+            };
+            if near {
+                visit((r, c));
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -157,6 +201,26 @@ mod tests {
         assert_eq!(cells_crossed((5, 5), (5, 8)), vec![(5, 6), (5, 7), (5, 8)]);
         assert_eq!(cells_crossed((5, 5), (3, 3)), vec![(4, 4), (3, 3)]);
         assert_eq!(cells_crossed((0, 0), (1, 2)), vec![(0, 1), (1, 1), (1, 2)]);
+    }
+
+    #[test]
+    fn a_swath_is_the_cells_near_the_segment_ahead_of_its_start() {
+        let mut cells = Vec::new();
+        for_each_cell_near((5, 5), (5, 8), 1.0, 20, |c| cells.push(c));
+        #[rustfmt::skip]
+        let expected = [
+            (4, 6), (4, 7), (4, 8),
+            (5, 6), (5, 7), (5, 8), (5, 9),
+            (6, 6), (6, 7), (6, 8),
+        ];
+        assert_eq!(cells, expected);
+        // Clipped at the map's edge; nothing for a move of no length or a bad width.
+        cells.clear();
+        for_each_cell_near((0, 0), (0, 2), 2.0, 3, |c| cells.push(c));
+        assert_eq!(cells, [(0, 1), (0, 2), (1, 1), (1, 2), (2, 1), (2, 2)]);
+        for (to, w) in [((4, 4), 1.0), ((4, 6), f64::NAN), ((4, 6), -1.0)] {
+            for_each_cell_near((4, 4), to, w, 10, |_| panic!("a cell for {to:?}, {w}"));
+        }
     }
 
     proptest! {
@@ -211,6 +275,49 @@ mod tests {
                     Sampling::CellsTouched => prop_assert_eq!(
                         got.iter().map(|g| g.0).collect::<Vec<_>>(), cells_crossed((r0, c0), (r1, c1))
                     ),
+                }
+            }
+        }
+
+        #[test]
+        fn a_swath_holds_the_cells_within_its_width_and_its_rounded_end(
+            r0 in 0usize..30, c0 in 0usize..30, r1 in 0usize..30, c1 in 0usize..30,
+            w in prop::sample::select(vec![1.0, 1.5, 2.0, 4.0])
+        ) {
+            let n = 30;
+            let swath = |a: Cell, b: Cell| {
+                let mut cells = Vec::new();
+                for_each_cell_near(a, b, w, n, |c| cells.push(c));
+                cells
+            };
+            let (a, b) = ((r0, c0), (r1, c1));
+            let first = swath(a, b);
+            // Every cell of the map within w of the segment and ahead of its start, once, in
+            // row-major order (a float formulation of the same rule).
+            let (ax, ay, bx, by) = (c0 as f64, r0 as f64, c1 as f64, r1 as f64);
+            let len2 = (bx - ax).powi(2) + (by - ay).powi(2);
+            let expected: Vec<Cell> = (0..n)
+                .flat_map(|r| (0..n).map(move |c| (r, c)))
+                .filter(|&(r, c)| {
+                    let (px, py) = (c as f64, r as f64);
+                    let t = ((px - ax) * (bx - ax) + (py - ay) * (by - ay)) / len2;
+                    let t1 = t.min(1.0);
+                    let d2 = (px - ax - t1 * (bx - ax)).powi(2) + (py - ay - t1 * (by - ay)).powi(2);
+                    len2 > 0.0 && t > 1e-12 && d2 <= w * w + 1e-6
+                })
+                .collect();
+            prop_assert_eq!(&first, &expected);
+            // Every cell the move crosses is in it.
+            for cell in cells_crossed(a, b) {
+                prop_assert!(first.contains(&cell), "{:?} crossed but not in the swath", cell);
+            }
+            // No gap at the corner with the next move: every cell within w of the end that is
+            // ahead of the start.
+            for cell in (0..n).flat_map(|r| (0..n).map(move |c| (r, c))) {
+                let d2 = (cell.0 as f64 - by).powi(2) + (cell.1 as f64 - bx).powi(2);
+                let ahead = (cell.0 as f64 - ay) * (by - ay) + (cell.1 as f64 - ax) * (bx - ax) > 0.0;
+                if d2 <= w * w - 1e-6 && ahead {
+                    prop_assert!(first.contains(&cell), "{:?} near the end, not in the swath", cell);
                 }
             }
         }

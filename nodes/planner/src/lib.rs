@@ -11,6 +11,7 @@ pub mod mcts;
 pub mod mission;
 pub mod orienteering;
 pub mod params;
+pub mod search_first;
 pub mod travelled;
 pub mod uncertainty_greedy;
 pub mod value_greedy;
@@ -80,6 +81,33 @@ pub fn land_on_the_way(water: &[bool], n: usize, from: Cell, to: Cell) -> Option
         }
     });
     land
+}
+
+/// The cells a lookahead planner (MCTS, orienteering) credits a straight move with when it scores
+/// a plan (`reward_halfwidth_cells`): the cells the move crosses (0, the default), or its swath,
+/// the cells within that distance of the segment ([`asv_core::for_each_cell_near`]), since the
+/// field model's uncertainty falls around a reading and not only on its cell.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Footprint {
+    halfwidth: f64,
+    n: usize,
+}
+
+impl Footprint {
+    /// The footprint of `halfwidth` cells on an `n` x `n` map.
+    pub fn new(halfwidth: f64, n: usize) -> Self {
+        Footprint { halfwidth, n }
+    }
+
+    /// Calls `visit` on each cell credited to the move from `from` to `to`, each once, in a fixed
+    /// order.
+    pub fn for_each(&self, from: Cell, to: Cell, visit: impl FnMut(Cell)) {
+        if self.halfwidth > 0.0 {
+            asv_core::for_each_cell_near(from, to, self.halfwidth, self.n, visit);
+        } else {
+            asv_core::for_each_cell_crossed(from, to, visit);
+        }
+    }
 }
 
 /// The maps a planner reads: the field model's mean, epistemic and aleatoric variance, row-major.
@@ -211,15 +239,21 @@ pub trait Planner: Send {
     fn reset(&mut self) {}
 }
 
-/// Builds the planner that `params.algorithm` names.
+/// Builds the planner that `params.algorithm` names (a lookahead planner with
+/// `search_until_oil` inside [`search_first::SearchFirst`]).
 pub fn build(params: &PlannerParams) -> Box<dyn Planner> {
-    match params.algorithm {
-        Algorithm::EpsGreedy => Box::new(eps_greedy::EpsGreedy::new(params)),
-        Algorithm::ValueGreedy => Box::new(value_greedy::ValueGreedy::new(params)),
+    let lookahead: Box<dyn Planner> = match params.algorithm {
+        Algorithm::EpsGreedy => return Box::new(eps_greedy::EpsGreedy::new(params)),
+        Algorithm::ValueGreedy => return Box::new(value_greedy::ValueGreedy::new(params)),
         Algorithm::UncertaintyGreedy => {
-            Box::new(uncertainty_greedy::UncertaintyGreedy::new(params))
+            return Box::new(uncertainty_greedy::UncertaintyGreedy::new(params));
         }
         Algorithm::Mcts => Box::new(mcts::Mcts::new(params)),
         Algorithm::Orienteering => Box::new(orienteering::Orienteering::new(params)),
+    };
+    if params.search_until_oil {
+        Box::new(search_first::SearchFirst::new(lookahead, params))
+    } else {
+        lookahead
     }
 }

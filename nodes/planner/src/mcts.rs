@@ -19,14 +19,18 @@
 //! next search (as orienteering does), instead of searching after every move. With `actions:
 //! legs` a node's actions are instead straight legs to the most efficient cells of a sub-grid
 //! within reach (information newly crossed per cell of travel), discounted by `leg_discount` per
-//! `radius_max_cells` of travel, and rollouts take the most efficient leg (or a random one).
+//! `radius_max_cells` of travel, and rollouts take the most efficient leg (or a random one). With
+//! `reward_halfwidth_cells` > 0 a move gains and marks its swath, the cells within that distance
+//! of it ([`Footprint`]), instead of the cells it crosses.
 
 use crate::candidates::dilate3;
 use crate::params::{
     Actions, FinalChoice, MAX_LEGS, MctsParams, RadiusFrom, RadiusScale, RebuildOn, Rollout,
     UctValues, VisitMarks,
 };
-use crate::{Cell, Plan, PlanError, PlanRequest, Planner, PlannerParams, UncertaintySource};
+use crate::{
+    Cell, Footprint, Plan, PlanError, PlanRequest, Planner, PlannerParams, UncertaintySource,
+};
 use asv_core::for_each_cell_crossed;
 use asv_core::rng::SimRng;
 
@@ -197,9 +201,9 @@ type Legs = ([(f32, u32, f64); MAX_LEGS], usize);
 const LEG_CELLS_MAX: usize = 1 << 24;
 
 /// One leg from a cell as the call's maps allow it whatever a simulation has visited: its end,
-/// its length, the most it can score (the information of every cell it crosses, per cell of
-/// length: a simulation's visits only take from it), and where the cells it crosses are listed
-/// in `leg_cells` (in the order it crosses them).
+/// its length, the most it can score (the information of every cell of its [`Footprint`], per
+/// cell of length: a simulation's visits only take from it), and where those cells are listed
+/// in `leg_cells` (in the footprint's order).
 #[derive(Debug, Clone, Copy)]
 struct LegBound {
     target: u32,
@@ -212,6 +216,9 @@ struct LegBound {
 pub struct Mcts {
     p: MctsParams,
     source: UncertaintySource,
+    /// `reward_halfwidth_cells`: the cells a move gains and marks (with `visit_marks: track`).
+    halfwidth: f64,
+    footprint: Footprint,
     seed: u64,
     rng: SimRng,
     n: usize,
@@ -264,6 +271,8 @@ impl Mcts {
         Mcts {
             p: params.mcts.clone(),
             source: params.uncertainty_source,
+            halfwidth: params.reward_halfwidth_cells,
+            footprint: Footprint::new(params.reward_halfwidth_cells, 0),
             seed: params.seed,
             rng: SimRng::new(params.seed),
             n: 0,
@@ -501,20 +510,21 @@ impl Mcts {
         }
     }
 
-    /// Information of the cells between `from` and `to` not yet visited in this simulation (with
-    /// `visit_marks: disc`, of the discs around the crossed cells).
+    /// Information of the cells of the move from `from` to `to` ([`Footprint`]) not yet visited
+    /// in this simulation (with `visit_marks: disc`, of the discs around the crossed cells).
     fn gain(&self, from: u32, to: u32) -> f32 {
         if self.p.visit_marks == VisitMarks::Disc {
             return self.disc_gain(from, to);
         }
         let mut sum = 0.0;
         let n = self.n;
-        for_each_cell_crossed(self.cell(from), self.cell(to), |(r, c)| {
-            let i = r * n + c;
-            if self.stamps[i] != self.stamp {
-                sum += self.info[i];
-            }
-        });
+        self.footprint
+            .for_each(self.cell(from), self.cell(to), |(r, c)| {
+                let i = r * n + c;
+                if self.stamps[i] != self.stamp {
+                    sum += self.info[i];
+                }
+            });
         sum
     }
 
@@ -628,11 +638,10 @@ impl Mcts {
         for (target, end, length) in ends {
             // A sum of nonnegative terms in the order the gain adds them: the gain, a sum of
             // some of them, can only be smaller (rounding is monotone).
-            let (mut all, mut afloat) = (0.0f32, true);
+            let (mut all, afloat) = (0.0f32, self.afloat(from, end));
             let listed = self.leg_cells.len();
-            for_each_cell_crossed(from, end, |(r, c)| {
+            self.footprint.for_each(from, end, |(r, c)| {
                 let i = r * n + c;
-                afloat &= self.water[i];
                 all += self.info[i].max(0.0);
                 self.leg_cells.push(i as u32);
             });
@@ -688,10 +697,9 @@ impl Mcts {
         }
         let from = self.cell(at);
         for (t, end, length) in self.leg_ends(at, reach).filter(|e| e.0 != prev) {
-            let (mut gain, mut afloat) = (0.0f32, true);
-            for_each_cell_crossed(from, end, |(r, c)| {
+            let (mut gain, afloat) = (0.0f32, self.afloat(from, end));
+            self.footprint.for_each(from, end, |(r, c)| {
                 let i = r * n + c;
-                afloat &= self.water[i];
                 if self.stamps[i] != self.stamp {
                     gain += self.info[i];
                 }
@@ -714,14 +722,23 @@ impl Mcts {
         best
     }
 
+    /// Whether the straight move from `from` to `to` stays on water.
+    fn afloat(&self, from: Cell, to: Cell) -> bool {
+        let mut afloat = true;
+        if self.has_land {
+            for_each_cell_crossed(from, to, |(r, c)| afloat &= self.water[r * self.n + c]);
+        }
+        afloat
+    }
+
     fn visit(&mut self, from: u32, to: u32) {
         let n = self.n;
         let (from, to) = (self.cell(from), self.cell(to));
         let (stamps, stamp) = (&mut self.stamps, self.stamp);
         match self.p.visit_marks {
-            VisitMarks::Track => {
-                for_each_cell_crossed(from, to, |(r, c)| stamps[r * n + c] = stamp)
-            }
+            VisitMarks::Track => self
+                .footprint
+                .for_each(from, to, |(r, c)| stamps[r * n + c] = stamp),
             VisitMarks::Swath => for_each_cell_crossed(from, to, |(r, c)| {
                 for rr in r.saturating_sub(1)..(r + 2).min(n) {
                     for cc in c.saturating_sub(1)..(c + 2).min(n) {
@@ -1000,6 +1017,7 @@ impl Planner for Mcts {
         let n = req.maps.size;
         if n != self.n {
             self.n = n;
+            self.footprint = Footprint::new(self.halfwidth, n);
             self.stamps = vec![0; n * n];
             self.row_col = (0..n * n)
                 .map(|i| [(i / n) as u32, (i % n) as u32])
@@ -1312,7 +1330,15 @@ mod tests {
         use crate::{Maps, PlanRequest, Planner};
         let n = 60;
         let mut rng = SimRng::new(11);
-        for (levels, land) in [(0, false), (4, false), (0, true), (2, true)] {
+        let cases = [
+            (0, false, 0.0),
+            (4, false, 0.0),
+            (0, true, 0.0),
+            (2, true, 0.0),
+            (0, false, 2.0),
+            (2, true, 3.0),
+        ];
+        for (levels, land, halfwidth) in cases {
             let epistemic: Vec<f32> = (0..n * n)
                 .map(|i| {
                     let (r, c) = ((i / n) as f32, (i % n) as f32);
@@ -1347,6 +1373,7 @@ mod tests {
                     simulations: 50,
                     ..MctsParams::default()
                 },
+                reward_halfwidth_cells: halfwidth,
                 ..PlannerParams::default()
             };
             let mut m = Mcts::new(&params);

@@ -3,7 +3,8 @@
 //! Candidates: cells of a 2-cell sub-grid outside the 3x3-dilated observed mask, within the
 //! horizon (30 cells, or the budget left if less). A plan is an ordered subset of them from the
 //! vessel's cell whose Euclidean length fits the horizon; its reward is the uncertainty summed over
-//! the cells its segments cross, observed cells zeroed and each cell counted once. Construction:
+//! the cells its segments cross (or with `reward_halfwidth_cells` > 0 their swaths: [`Footprint`]),
+//! observed cells zeroed and each cell counted once. Construction:
 //! `starts` greedy builds on reward/cost (the first purely greedy, the others choosing at random
 //! among the three best ratios), the best kept; then hill climbing with remove, insert and
 //! replace (remove + insert at once) moves, taking the first move that improves the reward,
@@ -13,8 +14,8 @@
 use crate::candidates::{argmax, dilate3, greedy_candidates};
 use crate::params::OrienteeringParams;
 use crate::{
-    Cell, Plan, PlanError, PlanRequest, Planner, PlannerParams, UncertaintySource, distance,
-    land_on_the_way, path_length,
+    Cell, Footprint, Plan, PlanError, PlanRequest, Planner, PlannerParams, UncertaintySource,
+    distance, land_on_the_way, path_length,
 };
 use asv_core::rng::SimRng;
 use asv_core::{cells_crossed, for_each_cell_crossed};
@@ -22,6 +23,8 @@ use asv_core::{cells_crossed, for_each_cell_crossed};
 pub struct Orienteering {
     p: OrienteeringParams,
     source: UncertaintySource,
+    /// `reward_halfwidth_cells`: the cells a segment is credited with ([`Footprint`]).
+    halfwidth: f64,
     seed: u64,
     rng: SimRng,
     /// The rest of the current plan, and how far the vessel has followed it.
@@ -31,11 +34,12 @@ pub struct Orienteering {
     last_rewards: (f64, f64),
 }
 
-/// Reward bookkeeping over one utility map: cells counted once per evaluation via stamps. A
-/// segment that enters or crosses land (`water`, where the map has any) is worth minus infinity,
-/// so that no construction, insertion or replacement keeps it.
+/// Reward bookkeeping over one utility map: the cells of each segment's [`Footprint`], counted
+/// once per evaluation via stamps. A segment that enters or crosses land (`water`, where the map
+/// has any) is worth minus infinity, so that no construction, insertion or replacement keeps it.
 struct Scorer<'a> {
     n: usize,
+    footprint: Footprint,
     utility: &'a [f32],
     water: Option<&'a [bool]>,
     stamps: Vec<u32>,
@@ -47,30 +51,43 @@ impl Scorer<'_> {
         self.stamp += 1;
     }
 
-    /// Utility of the cells from `a` to `b` not yet counted since `begin` (without counting them).
+    /// Whether the segment from `a` to `b` stays on water.
+    fn afloat(&self, a: Cell, b: Cell) -> bool {
+        let Some(water) = self.water else {
+            return true;
+        };
+        let mut afloat = true;
+        for_each_cell_crossed(a, b, |(r, c)| afloat &= water[r * self.n + c]);
+        afloat
+    }
+
+    /// Utility of the cells of the segment from `a` to `b` not yet counted since `begin` (without
+    /// counting them).
     fn peek(&self, a: Cell, b: Cell) -> f64 {
+        if !self.afloat(a, b) {
+            return f64::NEG_INFINITY;
+        }
         let mut sum = 0.0;
-        for_each_cell_crossed(a, b, |(r, c)| {
+        self.footprint.for_each(a, b, |(r, c)| {
             let i = r * self.n + c;
-            if self.water.is_some_and(|w| !w[i]) {
-                sum = f64::NEG_INFINITY;
-            } else if self.stamps[i] != self.stamp {
+            if self.stamps[i] != self.stamp {
                 sum += f64::from(self.utility[i]);
             }
         });
         sum
     }
 
-    /// Counts the cells from `a` to `b`; returns the utility they added.
+    /// Counts the cells of the segment from `a` to `b`; returns the utility they added.
     fn take(&mut self, a: Cell, b: Cell) -> f64 {
+        if !self.afloat(a, b) {
+            return f64::NEG_INFINITY;
+        }
         let mut sum = 0.0;
         let (n, stamp) = (self.n, self.stamp);
-        let (stamps, utility, water) = (&mut self.stamps, self.utility, self.water);
-        for_each_cell_crossed(a, b, |(r, c)| {
+        let (stamps, utility) = (&mut self.stamps, self.utility);
+        self.footprint.for_each(a, b, |(r, c)| {
             let i = r * n + c;
-            if water.is_some_and(|w| !w[i]) {
-                sum = f64::NEG_INFINITY;
-            } else if stamps[i] != stamp {
+            if stamps[i] != stamp {
                 stamps[i] = stamp;
                 sum += f64::from(utility[i]);
             }
@@ -95,6 +112,7 @@ impl Orienteering {
         Orienteering {
             p: params.orienteering.clone(),
             source: params.uncertainty_source,
+            halfwidth: params.reward_halfwidth_cells,
             seed: params.seed,
             rng: SimRng::new(params.seed),
             current: Vec::new(),
@@ -264,6 +282,7 @@ impl Orienteering {
             .collect();
         let mut scorer = Scorer {
             n,
+            footprint: Footprint::new(self.halfwidth, n),
             utility: &utility,
             water: req.has_land().then_some(req.water),
             stamps: vec![0; n * n],

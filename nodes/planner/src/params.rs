@@ -386,6 +386,15 @@ pub struct PlannerParams {
     pub budget_cells: f64,
     /// The map the planners maximise.
     pub uncertainty_source: UncertaintySource,
+    /// The lookahead planners (MCTS, orienteering) credit a straight move of a plan with the
+    /// uncertainty of every cell within this distance of it \[cells\] (0: of the cells it
+    /// crosses; else at least 1, so that those are in it): [`crate::Footprint`].
+    pub reward_halfwidth_cells: f64,
+    /// MCTS and orienteering fly uncertainty greedy's legs until a reading shows oil, then plan
+    /// ahead ([`crate::search_first`]; the default since 2026-12-25, chosen on 210 test scenarios
+    /// beyond the first 100 and confirmed on 100 more: RESULTS.md, "Search first"; false in the
+    /// authors' code preset).
+    pub search_until_oil: bool,
     /// Where the sensor reads along a move: the same as sensor_sim's `sensor.sampling` (the
     /// planner counts the readings a segment gives before it decides; `asv` refuses a mismatch).
     pub sensor_sampling: asv_core::Sampling,
@@ -411,6 +420,8 @@ impl Default for PlannerParams {
             algorithm: Algorithm::default(),
             budget_cells: 300.0,
             uncertainty_source: UncertaintySource::default(),
+            reward_halfwidth_cells: 0.0,
+            search_until_oil: true,
             sensor_sampling: asv_core::Sampling::default(),
             seed: 0,
             state_file: String::new(),
@@ -430,6 +441,13 @@ impl NodeParams for PlannerParams {
 
     fn validate(&self) -> Result<(), InvalidParam> {
         non_negative("budget_cells", self.budget_cells)?;
+        let half = self.reward_halfwidth_cells;
+        if half != 0.0 && !(half.is_finite() && (1.0..=20.0).contains(&half)) {
+            return Err(InvalidParam::new(
+                "reward_halfwidth_cells",
+                format!("must be 0 or in [1, 20], got {half}"),
+            ));
+        }
         self.map_origin.validate("map_origin")?;
         let w = &self.watchdog;
         in_range("watchdog.resend_after_s", w.resend_after_s, 0.1, 3600.0)?;
@@ -477,6 +495,12 @@ impl NodeParams for PlannerParams {
             return Err(InvalidParam::new(
                 "mcts.visit_marks",
                 "disc needs mcts.actions: compass (a leg's score bound counts its crossed cells only)",
+            ));
+        }
+        if self.reward_halfwidth_cells > 0.0 && m.visit_marks != VisitMarks::Track {
+            return Err(InvalidParam::new(
+                "mcts.visit_marks",
+                "must be track with reward_halfwidth_cells > 0 (the swath is what a move marks)",
             ));
         }
         let o = &self.orienteering;

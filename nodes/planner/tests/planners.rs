@@ -11,11 +11,14 @@ use planner::{
 use proptest::prelude::*;
 use synthetic::{SyntheticMaps, epistemic_from, hot_spot, mid_mission};
 
-/// Parameters with a light MCTS so that debug-build tests stay fast.
+/// Parameters with a light MCTS so that debug-build tests stay fast, and the lookahead planners
+/// themselves from the first decision (`search_until_oil`, the default, lets uncertainty greedy
+/// decide until a reading shows oil: tested on its own below and in `search_first`).
 fn params(algorithm: impl std::fmt::Display, seed: u64) -> PlannerParams {
     let mut p = PlannerParams {
         algorithm: algorithm.to_string().parse().unwrap(),
         seed,
+        search_until_oil: false,
         ..PlannerParams::default()
     };
     p.mcts.simulations = 150;
@@ -636,4 +639,115 @@ fn legs_against_compass() {
         mean(0),
         mean(1)
     );
+}
+
+/// Cells within `radius` of a cell the mission observed.
+fn swept(mission: &Mission, n: usize, radius: f64) -> usize {
+    let seen: Vec<(usize, usize)> = (0..n * n)
+        .filter(|&i| mission.observed()[i])
+        .map(|i| (i / n, i % n))
+        .collect();
+    (0..n * n)
+        .filter(|&i| seen.iter().any(|&o| distance(o, (i / n, i % n)) <= radius))
+        .count()
+}
+
+#[test]
+fn a_reward_swath_makes_the_lookahead_planners_sweep_wider() {
+    // A 28 x 28 patch of uncertainty around the start, a model that learns nothing, 100 cells of
+    // budget: with the cells a move crosses as its reward a plan runs its passes side by side;
+    // with a swath of 3 cells it spaces them, so the track comes within 3 cells of more cells.
+    let n = 100;
+    let patch = |i: usize| (36..64).contains(&(i / n)) && (36..64).contains(&(i % n));
+    let m = SyntheticMaps {
+        size: n,
+        mean: vec![0.0; n * n],
+        epistemic: (0..n * n)
+            .map(|i| if patch(i) { 1e-3 } else { 1e-6 })
+            .collect(),
+        aleatoric: vec![0.0; n * n],
+        mission: Mission::new(n, (50, 50), 300.0, asv_core::Sampling::TrackLength).unwrap(),
+    };
+    for name in ["mcts", "orienteering"] {
+        let track = params(name, 3);
+        let mut swath = track.clone();
+        swath.reward_halfwidth_cells = 3.0;
+        let (a, b) = (
+            run_mission(&track, &m, 100.0),
+            run_mission(&swath, &m, 100.0),
+        );
+        let (a, b) = (swept(&a, n, 3.0), swept(&b, n, 3.0));
+        assert!(
+            b as f64 > 1.05 * a as f64,
+            "{name}: {b} cells within 3 of the track with a swath of 3, {a} without"
+        );
+    }
+}
+
+#[test]
+fn a_reward_swath_must_be_zero_or_at_least_a_cell_and_go_with_track_marks() {
+    use asv_core::params::NodeParams;
+    for bad in [0.5, -1.0, 21.0, f64::NAN] {
+        let p = PlannerParams {
+            reward_halfwidth_cells: bad,
+            ..PlannerParams::default()
+        };
+        let err = p.validate().unwrap_err().to_string();
+        assert!(err.contains("reward_halfwidth_cells"), "{bad}: {err}");
+    }
+    let mut p = PlannerParams {
+        reward_halfwidth_cells: 2.0,
+        ..PlannerParams::default()
+    };
+    assert!(p.validate().is_ok());
+    p.mcts.visit_marks = planner::params::VisitMarks::Swath;
+    let err = p.validate().unwrap_err().to_string();
+    assert!(err.contains("mcts.visit_marks"), "{err}");
+}
+
+#[test]
+fn by_default_the_lookahead_planners_search_like_greedy_until_they_read_oil() {
+    // A mission on fixed maps whose model mean shows oil in one patch: with the shipped defaults
+    // MCTS and orienteering take uncertainty greedy's waypoints until the vessel has read a cell
+    // of that patch, and their own from then on.
+    let n = 100;
+    let oil = |i: usize| (60..66).contains(&(i / n)) && (60..66).contains(&(i % n));
+    let m = SyntheticMaps {
+        size: n,
+        mean: (0..n * n).map(|i| if oil(i) { 0.5 } else { 0.0 }).collect(),
+        epistemic: hot_spot(n, (63, 63), 6.0),
+        aleatoric: vec![0.0; n * n],
+        mission: Mission::new(n, (50, 50), 300.0, asv_core::Sampling::TrackLength).unwrap(),
+    };
+    for name in ["mcts", "orienteering"] {
+        let mut p = params(name, 2);
+        p.search_until_oil = PlannerParams::default().search_until_oil;
+        assert!(p.search_until_oil);
+        let greedy = params("uncertainty_greedy", 2);
+        let (mut ours, mut greedy) = (build(&p), build(&greedy));
+        let mut mission = Mission::new(n, (50, 50), 120.0, p.sensor_sampling).unwrap();
+        let (mut searched, mut planned, mut own) = (0, 0, 0);
+        for step in 0..200 {
+            if mission.finished() {
+                break;
+            }
+            let req = request(&m, &mission, step);
+            let read_oil = (0..n * n).any(|i| mission.observed()[i] && oil(i));
+            let plan = ours.plan(&req).unwrap();
+            let greedy_plan = greedy.plan(&req).unwrap();
+            if read_oil {
+                planned += 1;
+                own += usize::from(plan != greedy_plan);
+            } else {
+                assert_eq!(plan, greedy_plan, "{name} at step {step}");
+                searched += 1;
+            }
+            mission.move_to(plan.waypoints[0]).unwrap();
+        }
+        // Once oil is read, the lookahead planner's own plans (not greedy's single waypoint).
+        assert!(
+            searched > 0 && own > 0,
+            "{name}: {searched} searching, {planned} planning, {own} unlike greedy"
+        );
+    }
 }
