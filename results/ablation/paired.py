@@ -5,7 +5,8 @@
 Usage: results/ablation/paired.py OUT_DIR [BASE [POLICY]]  -> markdown on stdout: per run under
 OUT_DIR (e.g. of results/ablation/mcts_candidates.sh or orienteering.sh), POLICY's (default
 `mcts`) mean final nRMSE, its paired difference from BASE's (default `shipped`) with the standard
-error of the mean difference, and the scenarios where it is lower.
+error of the mean difference, and the scenarios where it is lower. POLICY may be a comma-separated
+list (`orienteering,mcts`): the pairs of all of them pooled, each (policy, scenario) one pair.
 """
 import csv
 import gzip
@@ -16,17 +17,18 @@ import sys
 out = pathlib.Path(sys.argv[1] if len(sys.argv) > 1 else "/tmp/mcts_candidates")
 base = sys.argv[2] if len(sys.argv) > 2 else "shipped"
 policy = sys.argv[3] if len(sys.argv) > 3 else "mcts"
+policies = policy.split(",")
 
 
 def finals(name):
-    """{seed: final nRMSE} of `policy` with the ensemble in run `name`."""
+    """{(policy, seed): final nRMSE} of each of `policies` with the ensemble in run `name`."""
     last = {}
     path = out / name / "episodes.csv"
     opener = (lambda: open(path)) if path.exists() else (lambda: gzip.open(f"{path}.gz", "rt"))
     with opener() as f:
         for row in csv.DictReader(f):
-            if row["policy"] == policy and row["model"] == "ensemble":
-                last[row["seed"]] = float(row["nrmse"])
+            if row["policy"] in policies and row["model"] == "ensemble":
+                last[(row["policy"], row["seed"])] = float(row["nrmse"])
     return last
 
 
