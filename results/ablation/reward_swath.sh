@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The lookahead planners' reward over a swath (`reward_halfwidth_cells`, 0 = the cells a move
 # crosses, shipped) on test scenarios beyond every set used before: 60 (seeds 2^33 + 250 .. 309)
-# to choose, 40 (2^33 + 310 .. 349) to confirm. RESULTS.md, "A reward over the swath of a move".
+# to choose, 40 (2^33 + 310 .. 349) to confirm, planning from the start (`search_until_oil: false`,
+# as when they were run). RESULTS.md, "A reward over the swath of a move".
 # Usage: results/ablation/reward_swath.sh [OUT [WEIGHTS_DIR]] (default /tmp/reward_swath,
 # models/ensemble), then results/ablation/paired.py OUT/s60 w0 orienteering,mcts (and one
 # policy at a time; OUT/s40 likewise).
@@ -20,8 +21,11 @@ run() {
     cp -r params "$dir"
     sed -i -E "s|^( +)weights_dir: [^ #]+|\1weights_dir: ${weights}|" "$dir/field_estimator.yaml"
     sed -i -E "s/^( +)reward_halfwidth_cells: [^ #]+/\1reward_halfwidth_cells: ${w}/" "$dir/planner.yaml"
-    grep -qE "^ +reward_halfwidth_cells: ${w}( |$)" "$dir/planner.yaml" || {
-        echo "reward_swath: could not set reward_halfwidth_cells in $dir/planner.yaml" >&2
+    # The runs were made before the search first was the default: planning from the start.
+    sed -i -E "s/^( +)search_until_oil: [^ #]+/\1search_until_oil: false/" "$dir/planner.yaml"
+    grep -qE "^ +reward_halfwidth_cells: ${w}( |$)" "$dir/planner.yaml" &&
+        grep -qE "^ +search_until_oil: false( |$)" "$dir/planner.yaml" || {
+        echo "reward_swath: could not set reward_halfwidth_cells and search_until_oil in $dir/planner.yaml" >&2
         exit 1
     }
     mkdir -p "$out/$set"
