@@ -1,8 +1,9 @@
 //! The figures RESULTS.md reports are those of the runs recorded under results/: Tables I and II of
 //! both presets' full experiments as the runs' table.md has them (and the paper preset's claims,
-//! row for row), and each table.md as its own episodes give it, recomputed by an independent numpy
-//! peer (tests/peers/check_results.py). A rerun of the full experiment whose tables are not carried
-//! into RESULTS.md, or a table edited by hand, fails here.
+//! row for row; README.md its lookahead-against-greedy claims), and each table.md as its own
+//! episodes give it, recomputed by an independent numpy peer (tests/peers/check_results.py). A
+//! rerun of the full experiment whose tables are not carried into RESULTS.md, or a table edited
+//! by hand, fails here.
 #![allow(clippy::unwrap_used)]
 
 mod common;
@@ -86,6 +87,22 @@ fn results_md_reports_the_recorded_full_experiments() {
             reported, recorded,
             "RESULTS.md's `{heading}` is not results/full/table.md's"
         );
+    }
+
+    // README.md's headline: the lookahead planners against uncertainty greedy, as claimed.
+    let readme = read("README.md")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    for claim in first_table(section(&md, "## The paper's claims")) {
+        if claim[0].contains("vs uncertainty greedy") {
+            assert!(
+                readme.contains(&claim[2]),
+                "README.md does not say `{}`: {}",
+                claim[0],
+                claim[2]
+            );
+        }
     }
 
     // The authors' code preset: its section's first two tables hold results/full_authors_code's
