@@ -3,7 +3,8 @@
 //! row for row; README.md its lookahead-against-greedy claims), and each table.md as its own
 //! episodes give it, recomputed by an independent numpy peer (tests/peers/check_results.py). A
 //! rerun of the full experiment whose tables are not carried into RESULTS.md, or a table edited
-//! by hand, fails here.
+//! by hand, fails here; so does a change of the code or the parameter files that moves the first
+//! test scenario's episodes away from the recorded ones.
 #![allow(clippy::unwrap_used)]
 
 mod common;
@@ -182,4 +183,52 @@ fn the_table_reader_sees_a_changed_figure() {
         first_table(section(md, "## Table I"))
     );
     assert_eq!(mean_std("0.2716 ± 0.1470"), (0.2716, 0.1470));
+}
+
+/// The recorded runs are what the code gives today: the first test scenario of each preset's full
+/// experiment (every model and policy, `asv eval --episodes 1`) run again, its every row equal to
+/// the recorded episode 0 but for the timings. A change of the code, the weights or the parameter
+/// files that moves the results fails here until the full experiment is rerun and recorded.
+#[test]
+fn the_recorded_runs_are_what_the_code_gives_now() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (params, recorded) in [
+        ("params", "results/full"),
+        ("params/authors_code", "results/full_authors_code"),
+    ] {
+        let out = tmp.path().join(recorded.replace('/', "_"));
+        let run = common::asv()
+            .current_dir(root())
+            .args(["eval", "--params", params, "--episodes", "1", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(
+            run.status.success(),
+            "asv eval --params {params}: {}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        let peer = common::run_peer(
+            "same_episodes.py",
+            &[
+                out.as_os_str(),
+                root().join(recorded).as_os_str(),
+                "0".as_ref(),
+            ],
+        );
+        let same: Value = serde_json::from_str(&peer).unwrap();
+        let rows = same["rows"][1].as_u64().unwrap();
+        assert!(rows > 100, "{recorded}: episode 0 has {rows} rows");
+        assert_eq!(
+            same["rows"][0], same["rows"][1],
+            "{recorded}: {}",
+            same["first_differences"]
+        );
+        assert_eq!(
+            same["equal"].as_u64(),
+            Some(rows),
+            "{recorded} is not what {params} gives now (rerun the full experiment, RESULTS.md): {}",
+            same["first_differences"]
+        );
+    }
 }
