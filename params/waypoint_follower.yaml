@@ -7,6 +7,9 @@ waypoint_follower:
     start_x_m: 1262.5            # start in the map frame: the centre of cell (50, 50) of 25 m cells
     start_y_m: 1262.5            # (asv launch sets it to the mission's start cell)
     state_file: ""               # checkpoint for a restarted node (asv launch: DIR/follower_state.json)
+    tf_subscribers: 0            # before the first odometry, wait for this many /tf subscriptions
+                                 # (asv launch: its recorder's, 1)
+    start_wait_s: 20.0           # ... at most this long [wall s]
     map_origin:                  # the map origin (outer corner of cell (0, 0)) on the Earth, WGS84:
       latitude_deg: 37.05        # a sample site off Huelva (Spain); set the mission area's own
       longitude_deg: -6.95       # (the planner's map_origin must be the same)

@@ -537,15 +537,15 @@ fn check_bag(dir: &Path, summary: &Value) {
     assert_eq!(tf["static"], json!([["map", "odom", 0.0, 0.0]]), "{tf}");
     assert_eq!(tf["odometry_frames"], json!(["odom->base_link"]), "{tf}");
     assert!(tf["odometry"].as_u64().unwrap() > 0, "{tf}");
-    // All but the first and the last odometry: the recording may stop between an odometry's
-    // two messages, and start between them (the recorder's /odom reader matched before its /tf
-    // reader, so the first transform was sent before anyone of the recorder could hear it; seen
-    // once in eight runs on 2026-12-25).
+    // All but the last odometry: the recording may stop between its two messages. It does not
+    // start between them: the follower's first odometry waits for the recorder's /tf reader
+    // (`tf_subscribers`, which launch set; before, its /odom reader matched first once in eight
+    // runs, 2026-12-25).
+    let follower: waypoint_follower::WaypointFollowerParams =
+        asv_runtime::params::load_file(&dir.join("params/waypoint_follower.yaml")).unwrap();
+    assert_eq!(follower.tf_subscribers, 1, "{follower:?}");
     for stamp in tf["unchained_stamps"].as_array().unwrap() {
-        assert!(
-            stamp == &tf["first_odometry_stamp"] || stamp == &tf["last_odometry_stamp"],
-            "{tf}"
-        );
+        assert_eq!(stamp, &tf["last_odometry_stamp"], "{tf}");
     }
     // The fix and the geographic waypoints where the odometry and the waypoints are, through
     // PROJ's conversion (the bag check's), to 0.1 m.

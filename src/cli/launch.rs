@@ -283,6 +283,12 @@ pub fn run(args: LaunchArgs) -> Result<()> {
     set.planner.watchdog.waypoint_subscribers = 2 + vessel_readers as u32;
     // ... and its first status for the monitor's two readers.
     set.planner.watchdog.status_subscribers = 2;
+    // The vessel's first odometry waits for the recorder's /tf reader (its /odom reader may match
+    // first: the bag would hold an odometry without its transform).
+    if nodes.contains(&"waypoint_follower") {
+        set.follower.tf_subscribers = 1;
+        set.follower.start_wait_s = set.planner.watchdog.start_wait_s;
+    }
     // Our simulator keeps every reading for late joiners: an estimator respawned mid-mission
     // takes them all again (a vessel's own sensor may not keep them: volatile then).
     if simulated {

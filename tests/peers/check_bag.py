@@ -193,7 +193,6 @@ def check_tf(out):
                default=0.0)
     return {"static": static, "odometry": len(odometry), "chained_to_map": chained,
             "unchained_stamps": unchained, "largest_jump_m": jump,
-            "first_odometry_stamp": list(min(s for s, *_ in odometry)) if odometry else None,
             "last_odometry_stamp": list(max(s for s, *_ in odometry)) if odometry else None,
             "odometry_frames": sorted({f"{f}->{c}" for _s, f, c, _x, _y in odometry})}
 

@@ -2,7 +2,7 @@
 //!
 //! A pure core: the caller passes the time step; no clock, no I/O.
 
-use asv_core::params::{InvalidParam, NodeParams, positive};
+use asv_core::params::{InvalidParam, NodeParams, in_range, positive};
 use serde::{Deserialize, Serialize};
 
 /// Parameters of the `waypoint_follower` node.
@@ -24,6 +24,12 @@ pub struct WaypointFollowerParams {
     /// Where the node checkpoints the vessel (pose and waypoint; on each waypoint, each arrival
     /// and every 0.2 s under way), so that a restarted follower goes on from there; empty: none.
     pub state_file: String,
+    /// Before its first odometry the node waits (up to `start_wait_s`) until `/tf` has this many
+    /// subscriptions, so that a recorder that hears the first odometry also hears its transform (a
+    /// sample sent before a reader matched never reaches it); `asv launch`: its recorder's, 1.
+    pub tf_subscribers: u32,
+    /// ... at most this long \[wall s\].
+    pub start_wait_s: f64,
 }
 
 impl Default for WaypointFollowerParams {
@@ -36,6 +42,8 @@ impl Default for WaypointFollowerParams {
             map_origin: asv_core::geo::MapOrigin::default(),
             fix_std_m: 0.5,
             state_file: String::new(),
+            tf_subscribers: 0,
+            start_wait_s: 20.0,
         }
     }
 }
@@ -47,6 +55,7 @@ impl NodeParams for WaypointFollowerParams {
         positive("speed_mps", self.speed_mps)?;
         positive("arrival_tolerance_m", self.arrival_tolerance_m)?;
         positive("fix_std_m", self.fix_std_m)?;
+        in_range("start_wait_s", self.start_wait_s, 0.0, 3600.0)?;
         self.map_origin.validate("map_origin")?;
         for (key, v) in [("start_x_m", self.start_x_m), ("start_y_m", self.start_y_m)] {
             if !v.is_finite() {

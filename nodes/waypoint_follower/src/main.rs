@@ -142,6 +142,7 @@ async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()>
         )],
     })?;
     let mut helm = Helm::start(&p)?;
+    wait_for_tf_subscribers(&pose_pubs.tf, &ctx.node, &p).await;
     let mut last: Option<f64> = None;
     loop {
         tokio::select! {
@@ -173,6 +174,29 @@ async fn run(mut ctx: NodeContext<WaypointFollowerParams>) -> anyhow::Result<()>
                 }
             }
         }
+    }
+}
+
+/// `tf_subscribers` readers of `/tf` have matched, or `start_wait_s` is over (said). Until then the
+/// node takes no tick: a recorder whose `/odom` reader matched before its `/tf` reader would
+/// otherwise record a first odometry without its transform (the vessel stands still until its
+/// first waypoint, which the planner sends once the vessel's readers have matched).
+async fn wait_for_tf_subscribers(
+    tf: &asv_runtime::Pub<TFMessage>,
+    node: &asv_runtime::ros2_client::Node,
+    p: &WaypointFollowerParams,
+) {
+    let want = p.tf_subscribers as usize;
+    let waited = std::time::Instant::now();
+    while tf.subscription_count(node) < want && waited.elapsed().as_secs_f64() < p.start_wait_s {
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+    }
+    let have = tf.subscription_count(node);
+    if have < want {
+        tracing::warn!(
+            "{have} of {want} /tf subscriptions matched after {} s (tf_subscribers): starting anyway",
+            p.start_wait_s
+        );
     }
 }
 
