@@ -23,13 +23,7 @@ fn quantile(v: &mut [f32], p: f64) -> f32 {
 }
 
 fn main() -> anyhow::Result<()> {
-    let scenarios: u64 = match std::env::args().nth(1) {
-        Some(a) => a
-            .parse()
-            .map_err(|e| anyhow::anyhow!("SCENARIOS must be a whole number, got {a:?}: {e}"))?,
-        None => 40,
-    };
-    anyhow::ensure!(scenarios > 0, "SCENARIOS must be at least 1");
+    let scenarios = validation_legs::scenarios_arg(40)?;
     let mut ens = Ensemble::load(&common::root().join("models/ensemble"))?;
     let n = 100;
     let mut rng = SimRng::new(5);

@@ -18,13 +18,7 @@ use field_estimator::{FieldModel, Sample};
 const MAX_D: usize = 20;
 
 fn main() -> anyhow::Result<()> {
-    let scenarios: u64 = match std::env::args().nth(1) {
-        Some(a) => a
-            .parse()
-            .map_err(|e| anyhow::anyhow!("SCENARIOS must be a whole number, got {a:?}: {e}"))?,
-        None => 20,
-    };
-    anyhow::ensure!(scenarios > 0, "SCENARIOS must be at least 1");
+    let scenarios = validation_legs::scenarios_arg(20)?;
     let mut ens = Ensemble::load(&common::root().join("models/ensemble"))?;
     let n = 100;
     let mut rng = SimRng::new(29);

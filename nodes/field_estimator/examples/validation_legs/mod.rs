@@ -31,3 +31,15 @@ pub fn read_along_legs(k: u64, rng: &mut SimRng) -> anyhow::Result<(Field, Senso
     }
     Ok((field, sensor, samples))
 }
+
+/// The examples' one argument, SCENARIOS: how many validation scenarios (`default` without it).
+pub fn scenarios_arg(default: u64) -> anyhow::Result<u64> {
+    let scenarios: u64 = match std::env::args().nth(1) {
+        Some(a) => a
+            .parse()
+            .map_err(|e| anyhow::anyhow!("SCENARIOS must be a whole number, got {a:?}: {e}"))?,
+        None => default,
+    };
+    anyhow::ensure!(scenarios > 0, "SCENARIOS must be at least 1");
+    Ok(scenarios)
+}
